@@ -1,0 +1,100 @@
+//! The ideal closed loop of SPEC §4, in one process: at tick `k` the state is measured, the
+//! controller computes `τ_k` from `e_k = q_k − θr(t_k)`, the plant integrates `[t_k, t_{k+1}]`.
+//! Ticks `0..K−1` apply torques; the state at `K` is measured for the metrics only.
+//!
+//! The IPC system runs exactly these operations, split across processes, so a lockstep run
+//! reproduces `simulate` bit for bit.
+
+use nalgebra::Vector3;
+use plant_sim::{reference, Scenario, TS};
+
+use crate::controller::{ControlOptions, Controller};
+use crate::gains::GainSet;
+use crate::metrics::{MetricsAccumulator, RunMetrics, Verdict};
+
+/// One sample of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    pub k: u64,
+    pub t: f64,
+    pub theta_r: Vector3<f64>,
+    pub q: Vector3<f64>,
+    pub dq: Vector3<f64>,
+    pub e: Vector3<f64>,
+    /// Torque command computed at this sample (NaN at the final measurement).
+    pub tau: Vector3<f64>,
+}
+
+/// A finished run: its metrics and, if asked for, every sample.
+#[derive(Clone, Debug)]
+pub struct RunOutcome {
+    pub metrics: RunMetrics,
+    pub trajectory: Vec<Sample>,
+}
+
+/// Runs `scenario` with `gains` and returns the metrics; `record` keeps the trajectory.
+pub fn simulate(gains: &GainSet, scenario: &Scenario, options: ControlOptions, record: bool) -> RunOutcome {
+    let mut plant = scenario.plant();
+    let mut ctrl = Controller::new(gains, TS, options);
+    let mut metrics = MetricsAccumulator::new(TS);
+    let mut trajectory = Vec::with_capacity(if record { scenario.ticks as usize + 1 } else { 0 });
+    for k in 0..=scenario.ticks {
+        let s = plant.state();
+        let t = k as f64 * TS;
+        let theta_r = reference::theta(t);
+        let e = s.q - theta_r;
+        let last = k == scenario.ticks;
+        let tau = if last {
+            Vector3::repeat(f64::NAN)
+        } else {
+            ctrl.step(&e, &s.q, &s.dq, &reference::ddtheta(t))
+        };
+        let verdict = metrics.push(&e, &s.q, &s.dq, (!last).then_some(&tau));
+        if record {
+            trajectory.push(Sample { k, t, theta_r, q: s.q, dq: s.dq, e, tau });
+        }
+        if verdict == Verdict::Diverged || last {
+            break;
+        }
+        plant.step(&tau);
+    }
+    RunOutcome { metrics: metrics.finish(), trajectory }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::structures::ControllerId;
+    use plant_sim::ScenarioId;
+
+    #[test]
+    fn paper_fofpd_fopid_tracks() {
+        let g = GainSet::resolve("paper", ControllerId::FofpdFopid).unwrap();
+        let out = simulate(&g, &ScenarioId::Tracking.scenario(), ControlOptions::default(), true);
+        assert!(!out.metrics.divergent, "{:?}", out.metrics);
+        assert_eq!(out.trajectory.len(), 10_001);
+        let itse = out.metrics.itse.unwrap();
+        assert!(itse > 0.0 && itse < 1e-2, "{itse}");
+        // The arm ends on the reference.
+        assert!(out.trajectory.last().unwrap().e.norm() < 1e-2);
+    }
+
+    #[test]
+    fn spec_divergent_paper_sets_diverge() {
+        // SPEC §7: under this page tb-fofpid and iofpd-iopid's Table III sets diverge.
+        for id in [ControllerId::TbFofpid, ControllerId::IofpdIopid] {
+            let g = GainSet::resolve("paper", id).unwrap();
+            let m = simulate(&g, &ScenarioId::Tracking.scenario(), ControlOptions::default(), false).metrics;
+            assert!(m.divergent && m.stop_s.is_some() && m.itse.is_none(), "{id}: {m:?}");
+        }
+    }
+
+    #[test]
+    fn runs_are_deterministic() {
+        let g = GainSet::resolve("paper", ControllerId::ObFofpid).unwrap();
+        let s = ScenarioId::Combined.scenario();
+        let a = simulate(&g, &s, ControlOptions::default(), false).metrics;
+        let b = simulate(&g, &s, ControlOptions::default(), false).metrics;
+        assert_eq!(a.itse.map(f64::to_bits), b.itse.map(f64::to_bits));
+    }
+}

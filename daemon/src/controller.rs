@@ -1,0 +1,72 @@
+//! The full controller for the arm: three joint controllers, one per link, and feedback
+//! linearisation. `new` / `reset` / `step(e, q, dq) -> τ`; `step` does not allocate.
+
+use nalgebra::Vector3;
+
+use crate::fuzzy::FuzzyPd;
+use crate::gains::GainSet;
+use crate::linearisation::FeedbackLinearisation;
+use crate::operators::FractionalMethod;
+use crate::structures::{ControllerId, JointController};
+
+/// Options beyond SPEC's defaults; the defaults reproduce SPEC exactly.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct ControlOptions {
+    pub method: FractionalMethod,
+    /// Add the reference acceleration `ddθr` to `v` (SPEC §8's option; off by default).
+    pub feedforward: bool,
+}
+
+#[derive(Clone, Debug)]
+pub struct Controller {
+    id: ControllerId,
+    fuzzy: FuzzyPd,
+    joints: [JointController; 3],
+    fl: FeedbackLinearisation,
+    options: ControlOptions,
+}
+
+impl Controller {
+    pub fn new(gains: &GainSet, ts: f64, options: ControlOptions) -> Self {
+        let joint = |j: usize| JointController::new(gains.controller, gains.joint(j), ts, options.method);
+        Controller {
+            id: gains.controller,
+            fuzzy: FuzzyPd::new(),
+            joints: [joint(0), joint(1), joint(2)],
+            fl: FeedbackLinearisation::default(),
+            options,
+        }
+    }
+
+    pub fn id(&self) -> ControllerId {
+        self.id
+    }
+
+    pub fn options(&self) -> ControlOptions {
+        self.options
+    }
+
+    /// Back to rest: every operator's past inputs and outputs are 0 again.
+    pub fn reset(&mut self) {
+        self.joints.iter_mut().for_each(JointController::reset);
+    }
+
+    /// Controller outputs `v` (joint acceleration commands) for error `e = q − θr`.
+    #[inline]
+    pub fn accelerations(&mut self, e: &Vector3<f64>) -> Vector3<f64> {
+        let f = &self.fuzzy;
+        let [a, b, c] = &mut self.joints;
+        Vector3::new(a.step(f, e[0]), b.step(f, e[1]), c.step(f, e[2]))
+    }
+
+    /// Torque command for this tick. `ddr` is the reference acceleration, used only when
+    /// feed-forward is on.
+    #[inline]
+    pub fn step(&mut self, e: &Vector3<f64>, q: &Vector3<f64>, dq: &Vector3<f64>, ddr: &Vector3<f64>) -> Vector3<f64> {
+        let mut v = self.accelerations(e);
+        if self.options.feedforward {
+            v += ddr;
+        }
+        self.fl.torque(q, dq, &v)
+    }
+}

@@ -1,0 +1,227 @@
+//! Performance figures (SPEC §9), computed sample by sample so that the offline simulator,
+//! an IPC run's telemetry and the tuner all go through this one implementation.
+//!
+//! - ITSE, eq. (30), trapezoid over the 1 kHz samples:
+//!   `Σ_{k=1..K} Ts·(t_{k−1}|e_{k−1}|² + t_k|e_k|²)/2`.
+//! - Per joint (n/a when `|e0| < 0.01` rad): rise time `(k10 − k90)·Ts`, settling time into the
+//!   2 % band, maximum overshoot `max(0, max_k(−sign(e0)·e_k))`.
+//! - Divergence: at sample `k`, non-finite `q`, `dq` or torque, or any `|q_i| > 10` rad.
+
+use nalgebra::Vector3;
+use serde::Serialize;
+
+/// Below this initial error (rad) a joint's rise, settling and overshoot are n/a.
+pub const MIN_E0: f64 = 0.01;
+/// Divergence bound on any joint angle, rad.
+pub const MAX_ANGLE: f64 = 10.0;
+
+/// Per-joint figures; `None` where SPEC §9 says n/a.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct JointMetrics {
+    pub rise_s: Option<f64>,
+    pub settling_s: Option<f64>,
+    pub overshoot_rad: Option<f64>,
+    pub overshoot_pct: Option<f64>,
+}
+
+impl JointMetrics {
+    const NA: JointMetrics = JointMetrics { rise_s: None, settling_s: None, overshoot_rad: None, overshoot_pct: None };
+}
+
+/// The result of one run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunMetrics {
+    pub itse: Option<f64>,
+    pub divergent: bool,
+    pub stop_s: Option<f64>,
+    pub joints: [JointMetrics; 3],
+    /// Samples taken (`K + 1` for a complete run of `K` ticks).
+    #[serde(skip)]
+    pub samples: u64,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct JointAcc {
+    e0: f64,
+    k90: Option<u64>,
+    k10: Option<u64>,
+    /// First sample of the current run inside the 2 % band.
+    band_start: Option<u64>,
+    worst: f64,
+}
+
+/// Whether a run goes on after a sample.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    Continue,
+    Diverged,
+}
+
+/// Streaming metrics: feed samples `k = 0, 1, …` with `push`, then `finish`.
+#[derive(Clone, Debug)]
+pub struct MetricsAccumulator {
+    ts: f64,
+    itse: f64,
+    prev_term: f64,
+    joints: [JointAcc; 3],
+    next_k: u64,
+    stop: Option<f64>,
+}
+
+impl MetricsAccumulator {
+    pub fn new(ts: f64) -> Self {
+        let j = JointAcc { e0: 0.0, k90: None, k10: None, band_start: None, worst: 0.0 };
+        MetricsAccumulator { ts, itse: 0.0, prev_term: 0.0, joints: [j; 3], next_k: 0, stop: None }
+    }
+
+    /// Whether a sample diverges (SPEC §9). `tau` is `None` where no torque is computed
+    /// (the final measurement).
+    pub fn diverges(q: &Vector3<f64>, dq: &Vector3<f64>, tau: Option<&Vector3<f64>>) -> bool {
+        q.iter().any(|x| !x.is_finite() || x.abs() > MAX_ANGLE)
+            || dq.iter().any(|x| !x.is_finite())
+            || tau.is_some_and(|t| t.iter().any(|x| !x.is_finite()))
+    }
+
+    /// Adds sample `k` (must be the next one). Returns `Diverged` once the run has diverged.
+    pub fn push(&mut self, e: &Vector3<f64>, q: &Vector3<f64>, dq: &Vector3<f64>, tau: Option<&Vector3<f64>>) -> Verdict {
+        if self.stop.is_some() {
+            return Verdict::Diverged;
+        }
+        let k = self.next_k;
+        self.next_k += 1;
+        let t = k as f64 * self.ts;
+        if Self::diverges(q, dq, tau) || e.iter().any(|x| !x.is_finite()) {
+            self.stop = Some(t);
+            return Verdict::Diverged;
+        }
+        let term = t * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+        if k > 0 {
+            self.itse += self.ts * (self.prev_term + term) / 2.0;
+        }
+        self.prev_term = term;
+        for (i, acc) in self.joints.iter_mut().enumerate() {
+            let ei = e[i];
+            if k == 0 {
+                acc.e0 = ei;
+            }
+            let a = ei.abs();
+            let a0 = acc.e0.abs();
+            if acc.k90.is_none() && a <= 0.9 * a0 {
+                acc.k90 = Some(k);
+            }
+            if acc.k10.is_none() && a <= 0.1 * a0 {
+                acc.k10 = Some(k);
+            }
+            if a <= 0.02 * a0 {
+                acc.band_start.get_or_insert(k);
+            } else {
+                acc.band_start = None;
+            }
+            let over = -acc.e0.signum() * ei;
+            if over > acc.worst {
+                acc.worst = over;
+            }
+        }
+        Verdict::Continue
+    }
+
+    pub fn finish(&self) -> RunMetrics {
+        if let Some(stop) = self.stop {
+            return RunMetrics { itse: None, divergent: true, stop_s: Some(stop), joints: [JointMetrics::NA; 3], samples: self.next_k };
+        }
+        let ts = self.ts;
+        let joints = self.joints.map(|acc| {
+            let a0 = acc.e0.abs();
+            if a0 < MIN_E0 || self.next_k == 0 {
+                return JointMetrics::NA;
+            }
+            let rise = match (acc.k90, acc.k10) {
+                (Some(k90), Some(k10)) => Some((k10 - k90) as f64 * ts),
+                _ => None,
+            };
+            JointMetrics {
+                rise_s: rise,
+                settling_s: acc.band_start.map(|k| k as f64 * ts),
+                overshoot_rad: Some(acc.worst),
+                overshoot_pct: Some(100.0 * acc.worst / a0),
+            }
+        });
+        RunMetrics { itse: Some(self.itse), divergent: false, stop_s: None, joints, samples: self.next_k }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TS: f64 = 1e-3;
+
+    fn run(errors: impl Fn(u64) -> [f64; 3], n: u64) -> RunMetrics {
+        let mut m = MetricsAccumulator::new(TS);
+        let z = Vector3::zeros();
+        for k in 0..n {
+            let e = Vector3::from(errors(k));
+            m.push(&e, &z, &z, Some(&z));
+        }
+        m.finish()
+    }
+
+    #[test]
+    fn itse_of_constant_error_is_trapezoid_of_t() {
+        // |e|² = 3·0.01 constant: ITSE = 0.03 · ∫₀^T t dt = 0.03 · T²/2, exactly for a trapezoid.
+        let m = run(|_| [0.1, -0.1, 0.1], 1001);
+        let expected = 0.03 * 1.0 / 2.0;
+        assert!((m.itse.unwrap() - expected).abs() < 1e-12, "{:?}", m.itse);
+    }
+
+    #[test]
+    fn linear_decay_rise_settling_overshoot() {
+        // e goes linearly from 1 to −0.05 over 1050 samples and stays there: k90 = 100, k10 = 900.
+        let e = |k: u64| {
+            let v = if k <= 1050 { 1.0 - k as f64 / 1000.0 } else { -0.05 };
+            [v, 0.0, 0.005]
+        };
+        let m = run(e, 2000);
+        let j = m.joints[0];
+        assert!((j.rise_s.unwrap() - 0.8).abs() < 1e-12, "{j:?}");
+        // Leaves the 2 % band at k = 1021 for good (|e| > 0.02 from 1021 on).
+        assert_eq!(j.settling_s, None);
+        assert!((j.overshoot_rad.unwrap() - 0.05).abs() < 1e-12);
+        assert!((j.overshoot_pct.unwrap() - 5.0).abs() < 1e-9);
+        // Joints 2 and 3 start within 0.01 rad of the reference: n/a.
+        assert_eq!(m.joints[1], JointMetrics::NA);
+        assert_eq!(m.joints[2], JointMetrics::NA);
+    }
+
+    #[test]
+    fn settling_is_first_sample_of_final_run_in_band() {
+        // Enters the band at k = 10, leaves at 20..25, re-enters at 25 for good.
+        let e = |k: u64| {
+            let v = if k < 10 { 1.0 } else if (20..25).contains(&k) { 0.5 } else { 0.01 };
+            [v, v, v]
+        };
+        let m = run(e, 100);
+        assert_eq!(m.joints[0].settling_s, Some(25.0 * TS));
+        assert_eq!(m.joints[0].rise_s, Some(0.0));
+        assert_eq!(m.joints[0].overshoot_rad, Some(0.0));
+    }
+
+    #[test]
+    fn divergence_stops_the_run_and_nulls_the_figures() {
+        let mut m = MetricsAccumulator::new(TS);
+        let z = Vector3::zeros();
+        let e = Vector3::new(0.1, 0.1, 0.1);
+        assert_eq!(m.push(&e, &z, &z, Some(&z)), Verdict::Continue);
+        assert_eq!(m.push(&e, &Vector3::new(0.0, 10.5, 0.0), &z, Some(&z)), Verdict::Diverged);
+        let r = m.finish();
+        assert!(r.divergent && r.itse.is_none() && r.stop_s == Some(TS));
+        assert!(r.joints.iter().all(|j| *j == JointMetrics::NA));
+
+        let mut m = MetricsAccumulator::new(TS);
+        m.push(&e, &z, &z, Some(&Vector3::new(f64::NAN, 0.0, 0.0)));
+        assert_eq!(m.finish().stop_s, Some(0.0));
+        let mut m = MetricsAccumulator::new(TS);
+        m.push(&e, &z, &Vector3::new(0.0, f64::INFINITY, 0.0), None);
+        assert!(m.finish().divergent);
+    }
+}

@@ -1,0 +1,286 @@
+//! The discrete derivative and integral operators the structures use (SPEC §6): Oustaloup
+//! `D^μ` and `I^λ = (1/s)·s^(1−λ)`, the integer backward difference and trapezoid, and the
+//! Grünwald–Letnikov operator of eq. (19) as a documented alternative to Oustaloup.
+//! All start at rest: every input and output before `k = 0` is 0.
+
+use crate::oustaloup::OustaloupFilter;
+
+/// How fractional orders are realised. Oustaloup is the default (SPEC §6).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum FractionalMethod {
+    #[default]
+    Oustaloup,
+    /// Grünwald–Letnikov, eq. (19), truncated to the last `memory` samples (short memory).
+    GrunwaldLetnikov { memory: usize },
+}
+
+/// Backward difference `(x_k − x_{k−1})/Ts`.
+#[derive(Clone, Copy, Debug)]
+pub struct BackwardDifference {
+    inv_ts: f64,
+    x1: f64,
+}
+
+impl BackwardDifference {
+    pub fn new(ts: f64) -> Self {
+        BackwardDifference { inv_ts: 1.0 / ts, x1: 0.0 }
+    }
+    pub fn reset(&mut self) {
+        self.x1 = 0.0;
+    }
+    #[inline]
+    pub fn step(&mut self, x: f64) -> f64 {
+        let y = (x - self.x1) * self.inv_ts;
+        self.x1 = x;
+        y
+    }
+}
+
+/// Trapezoid integral `y_k = y_{k−1} + Ts (x_k + x_{k−1})/2`.
+#[derive(Clone, Copy, Debug)]
+pub struct Trapezoid {
+    ts: f64,
+    x1: f64,
+    y: f64,
+}
+
+impl Trapezoid {
+    pub fn new(ts: f64) -> Self {
+        Trapezoid { ts, x1: 0.0, y: 0.0 }
+    }
+    pub fn reset(&mut self) {
+        self.x1 = 0.0;
+        self.y = 0.0;
+    }
+    #[inline]
+    pub fn step(&mut self, x: f64) -> f64 {
+        self.y += self.ts * (x + self.x1) / 2.0;
+        self.x1 = x;
+        self.y
+    }
+}
+
+/// Grünwald–Letnikov `D^α x_k ≈ Ts^−α Σ_{j=0..L} w_j x_{k−j}`, `w_0 = 1`,
+/// `w_j = w_{j−1} (1 − (α+1)/j)`; `α < 0` integrates. The history is allocated in `new`,
+/// never in `step`.
+#[derive(Clone, Debug)]
+pub struct GrunwaldLetnikov {
+    scale: f64,
+    weights: Vec<f64>,
+    /// Ring buffer of the last `weights.len()` inputs; `head` is where the next one goes.
+    history: Vec<f64>,
+    head: usize,
+}
+
+impl GrunwaldLetnikov {
+    /// `memory` is the number of past samples kept besides the current one (at least 1).
+    pub fn new(alpha: f64, ts: f64, memory: usize) -> Self {
+        let len = memory.max(1) + 1;
+        let mut weights = Vec::with_capacity(len);
+        let mut w = 1.0;
+        weights.push(w);
+        for j in 1..len {
+            w *= 1.0 - (alpha + 1.0) / j as f64;
+            weights.push(w);
+        }
+        GrunwaldLetnikov { scale: ts.powf(-alpha), weights, history: vec![0.0; len], head: 0 }
+    }
+
+    pub fn reset(&mut self) {
+        self.history.iter_mut().for_each(|x| *x = 0.0);
+        self.head = 0;
+    }
+
+    #[inline]
+    pub fn step(&mut self, x: f64) -> f64 {
+        let len = self.history.len();
+        self.history[self.head] = x;
+        let mut acc = 0.0;
+        let mut idx = self.head;
+        for &w in &self.weights {
+            acc += w * self.history[idx];
+            idx = if idx == 0 { len - 1 } else { idx - 1 };
+        }
+        self.head = (self.head + 1) % len;
+        self.scale * acc
+    }
+}
+
+/// `D^μ` for the FO structures, or `d/dt` for the IO twins.
+#[derive(Clone, Debug)]
+pub enum Derivative {
+    Oustaloup(OustaloupFilter),
+    Gl(GrunwaldLetnikov),
+    Integer(BackwardDifference),
+}
+
+impl Derivative {
+    /// The fractional derivative of order `mu`, realised by `method`.
+    pub fn fractional(mu: f64, ts: f64, method: FractionalMethod) -> Self {
+        match method {
+            FractionalMethod::Oustaloup => Derivative::Oustaloup(OustaloupFilter::new(mu, ts)),
+            FractionalMethod::GrunwaldLetnikov { memory } => {
+                Derivative::Gl(GrunwaldLetnikov::new(mu, ts, memory))
+            }
+        }
+    }
+
+    pub fn integer(ts: f64) -> Self {
+        Derivative::Integer(BackwardDifference::new(ts))
+    }
+
+    pub fn reset(&mut self) {
+        match self {
+            Derivative::Oustaloup(f) => f.reset(),
+            Derivative::Gl(g) => g.reset(),
+            Derivative::Integer(d) => d.reset(),
+        }
+    }
+
+    #[inline]
+    pub fn step(&mut self, x: f64) -> f64 {
+        match self {
+            Derivative::Oustaloup(f) => f.step(x),
+            Derivative::Gl(g) => g.step(x),
+            Derivative::Integer(d) => d.step(x),
+        }
+    }
+}
+
+/// `I^λ` for the FO structures, or `∫dt` for the IO twins.
+#[derive(Clone, Debug)]
+pub enum Integral {
+    /// `s^−λ = (1/s)·s^(1−λ)`: the Oustaloup filter of order `1−λ`, then the trapezoid
+    /// (as FOMCON's `oustapid` realises it).
+    Oustaloup(OustaloupFilter, Trapezoid),
+    Gl(GrunwaldLetnikov),
+    Integer(Trapezoid),
+}
+
+impl Integral {
+    pub fn fractional(lambda: f64, ts: f64, method: FractionalMethod) -> Self {
+        match method {
+            FractionalMethod::Oustaloup => {
+                Integral::Oustaloup(OustaloupFilter::new(1.0 - lambda, ts), Trapezoid::new(ts))
+            }
+            FractionalMethod::GrunwaldLetnikov { memory } => {
+                Integral::Gl(GrunwaldLetnikov::new(-lambda, ts, memory))
+            }
+        }
+    }
+
+    pub fn integer(ts: f64) -> Self {
+        Integral::Integer(Trapezoid::new(ts))
+    }
+
+    pub fn reset(&mut self) {
+        match self {
+            Integral::Oustaloup(f, t) => {
+                f.reset();
+                t.reset();
+            }
+            Integral::Gl(g) => g.reset(),
+            Integral::Integer(t) => t.reset(),
+        }
+    }
+
+    #[inline]
+    pub fn step(&mut self, x: f64) -> f64 {
+        match self {
+            Integral::Oustaloup(f, t) => t.step(f.step(x)),
+            Integral::Gl(g) => g.step(x),
+            Integral::Integer(t) => t.step(x),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    const TS: f64 = 1e-3;
+
+    proptest! {
+        /// The backward difference is exact on straight lines (after the start-up kick) and
+        /// the trapezoid is exact on straight lines from rest.
+        #[test]
+        fn integer_operators_exact_on_lines(a in -5.0..5.0f64, b in -5.0..5.0f64) {
+            let mut d = BackwardDifference::new(TS);
+            let mut i = Trapezoid::new(TS);
+            // x(t) = a + b t; the integrator sees x from k = 0 with x_{-1} = 0, so integrate
+            // b t (which is 0 at k = 0) for the exact check.
+            for k in 0..2000 {
+                let t = k as f64 * TS;
+                let dx = d.step(a + b * t);
+                if k > 0 { prop_assert!((dx - b).abs() < 1e-9 * (1.0 + a.abs() / TS), "{dx} vs {b}"); }
+                let y = i.step(b * t);
+                prop_assert!((y - b * t * t / 2.0).abs() < 1e-12 * (1.0 + b.abs()), "{y}");
+            }
+        }
+
+        /// Trapezoid of a quadratic: error is the known `Ts²/12 · x''·t` term, so the
+        /// integral of `t²` is `t³/3 + Ts² t/6`, exactly.
+        #[test]
+        fn trapezoid_on_quadratic_has_known_error(c in -3.0..3.0f64) {
+            let mut i = Trapezoid::new(TS);
+            let mut y = 0.0;
+            for k in 0..3000 {
+                let t = k as f64 * TS;
+                y = i.step(c * t * t);
+            }
+            let t = 2999.0 * TS;
+            let exact = c * (t * t * t / 3.0 + TS * TS * t / 6.0);
+            prop_assert!((y - exact).abs() < 1e-11 * (1.0 + c.abs()), "{y} vs {exact}");
+        }
+    }
+
+    #[test]
+    fn backward_difference_kicks_at_start() {
+        let mut d = BackwardDifference::new(TS);
+        assert_eq!(d.step(0.5), 500.0);
+    }
+
+    /// GL of order 1 is the backward difference; of order −1 a rectangle-rule integral.
+    #[test]
+    fn gl_integer_orders() {
+        let mut gl = GrunwaldLetnikov::new(1.0, TS, 10);
+        let mut bd = BackwardDifference::new(TS);
+        for k in 0..50 {
+            let x = (k as f64 * 0.1).sin();
+            assert!((gl.step(x) - bd.step(x)).abs() < 1e-9);
+        }
+        let mut gi = GrunwaldLetnikov::new(-1.0, TS, 10_000);
+        let mut y = 0.0;
+        for _ in 0..1000 {
+            y = gi.step(1.0);
+        }
+        assert!((y - 1.0).abs() < 1e-12, "{y}");
+    }
+
+    /// GL of order α on `t` approximates `t^(1−α)/Γ(2−α)`: for α = 0.5, `2 sqrt(t/π)`.
+    #[test]
+    fn gl_half_derivative_of_ramp() {
+        let mut gl = GrunwaldLetnikov::new(0.5, TS, 100_000);
+        let mut y = 0.0;
+        for k in 0..=2000 {
+            y = gl.step(k as f64 * TS);
+        }
+        let t = 2.0f64;
+        let exact = 2.0 * (t / std::f64::consts::PI).sqrt();
+        assert!((y - exact).abs() < 2e-3, "{y} vs {exact}");
+    }
+
+    /// Oustaloup `I^λ` of a unit step approximates `t^λ/Γ(1+λ)` inside the fitted band.
+    #[test]
+    fn oustaloup_integral_of_step() {
+        let lambda = 0.5;
+        let mut i = Integral::fractional(lambda, TS, FractionalMethod::Oustaloup);
+        let mut y = 0.0;
+        for _ in 0..1000 {
+            y = i.step(1.0);
+        }
+        let exact = 2.0 * (1.0f64 / std::f64::consts::PI).sqrt();
+        assert!((y / exact - 1.0).abs() < 0.02, "{y} vs {exact}");
+    }
+}

@@ -1,0 +1,187 @@
+//! Oustaloup's recursive approximation of `s^α` (SPEC §6), discretised by Tustin per first-order
+//! factor and run as a cascade.
+//!
+//! `s^α ≈ K Π_{k=−N..N} (s + ωz_k)/(s + ωp_k)`, `N = 5`, band `[ωb, ωh] = [1e-3, 1e3]` rad/s,
+//! `ωz_k = ωb (ωh/ωb)^((k + N + (1−α)/2)/(2N+1))`, `ωp_k = ωb (ωh/ωb)^((k + N + (1+α)/2)/(2N+1))`,
+//! `K = ωh^α`. Multiplying the factors out into one polynomial in `z` loses all precision, so
+//! each factor keeps its own state.
+
+use nalgebra::Complex;
+
+/// `N` of the approximation: `2N + 1 = 11` zero/pole pairs.
+pub const N: i32 = 5;
+/// Number of first-order sections.
+pub const SECTIONS: usize = (2 * N + 1) as usize;
+/// Lower edge of the fitted band, rad/s.
+pub const OMEGA_B: f64 = 1e-3;
+/// Upper edge of the fitted band, rad/s.
+pub const OMEGA_H: f64 = 1e3;
+
+/// The continuous-time design: corner frequencies and gain.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OustaloupDesign {
+    pub alpha: f64,
+    /// `ωz_k`, k = −N..N (the zeros are at `s = −ωz_k`).
+    pub omega_z: [f64; SECTIONS],
+    /// `ωp_k`, k = −N..N (the poles are at `s = −ωp_k`).
+    pub omega_p: [f64; SECTIONS],
+    pub gain: f64,
+}
+
+impl OustaloupDesign {
+    pub fn new(alpha: f64) -> Self {
+        let ratio = OMEGA_H / OMEGA_B;
+        let den = (2 * N + 1) as f64;
+        let corner = |k: i32, shift: f64| OMEGA_B * ratio.powf(((k + N) as f64 + shift) / den);
+        let omega_z = std::array::from_fn(|i| corner(i as i32 - N, (1.0 - alpha) / 2.0));
+        let omega_p = std::array::from_fn(|i| corner(i as i32 - N, (1.0 + alpha) / 2.0));
+        OustaloupDesign { alpha, omega_z, omega_p, gain: OMEGA_H.powf(alpha) }
+    }
+
+    /// Continuous frequency response at `ω` rad/s.
+    pub fn response(&self, omega: f64) -> Complex<f64> {
+        let jw = Complex::new(0.0, omega);
+        self.omega_z
+            .iter()
+            .zip(&self.omega_p)
+            .fold(Complex::new(self.gain, 0.0), |h, (&z, &p)| h * (jw + z) / (jw + p))
+    }
+
+    /// The Tustin-discretised cascade at sample time `ts`.
+    pub fn discretise(&self, ts: f64) -> OustaloupFilter {
+        let c = 2.0 / ts;
+        let sections = std::array::from_fn(|i| {
+            let (z, p) = (self.omega_z[i], self.omega_p[i]);
+            Section { b0: (c + z) / (c + p), b1: (z - c) / (c + p), a1: (p - c) / (c + p) }
+        });
+        OustaloupFilter { gain: self.gain, sections, x1: [0.0; SECTIONS], y1: [0.0; SECTIONS] }
+    }
+}
+
+/// One Tustin-discretised factor `(s + z)/(s + p)`: `y_k = b0 x_k + b1 x_{k−1} − a1 y_{k−1}`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Section {
+    pub b0: f64,
+    pub b1: f64,
+    pub a1: f64,
+}
+
+/// Discrete Oustaloup filter: the gain `K` on the input, then 11 sections in cascade
+/// (k = −N first), all starting at rest.
+#[derive(Clone, Debug)]
+pub struct OustaloupFilter {
+    gain: f64,
+    sections: [Section; SECTIONS],
+    x1: [f64; SECTIONS],
+    y1: [f64; SECTIONS],
+}
+
+impl OustaloupFilter {
+    pub fn new(alpha: f64, ts: f64) -> Self {
+        OustaloupDesign::new(alpha).discretise(ts)
+    }
+
+    pub fn reset(&mut self) {
+        self.x1 = [0.0; SECTIONS];
+        self.y1 = [0.0; SECTIONS];
+    }
+
+    #[inline]
+    pub fn step(&mut self, x: f64) -> f64 {
+        let mut v = self.gain * x;
+        for i in 0..SECTIONS {
+            let s = &self.sections[i];
+            let y = s.b0 * v + s.b1 * self.x1[i] - s.a1 * self.y1[i];
+            self.x1[i] = v;
+            self.y1[i] = y;
+            v = y;
+        }
+        v
+    }
+
+    /// Frequency response of the discrete cascade at `ω` rad/s (`z = e^{jωTs}`).
+    pub fn response(&self, omega: f64, ts: f64) -> Complex<f64> {
+        let zinv = Complex::from_polar(1.0, -omega * ts);
+        self.sections.iter().fold(Complex::new(self.gain, 0.0), |h, s| {
+            h * (zinv * s.b1 + s.b0) / (zinv * s.a1 + 1.0)
+        })
+    }
+}
+
+/// Magnitude in dB and phase in degrees.
+pub fn bode(h: Complex<f64>) -> (f64, f64) {
+    (20.0 * h.norm().log10(), h.arg().to_degrees())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    const TS: f64 = 1e-3;
+
+    fn log_grid() -> impl Iterator<Item = f64> {
+        (0..=80).map(|i| 10f64.powf(-2.0 + 4.0 * i as f64 / 80.0))
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// Within 0.05 dB and 6° of `(jω)^α` over [1e-2, 1e2] rad/s, continuous and discrete.
+        #[test]
+        fn matches_ideal_fractional_operator(alpha in 0.001..0.999f64) {
+            let d = OustaloupDesign::new(alpha);
+            let f = d.discretise(TS);
+            for w in log_grid() {
+                let ideal_db = 20.0 * alpha * w.log10();
+                let ideal_deg = 90.0 * alpha;
+                for (label, h) in [("continuous", d.response(w)), ("discrete", f.response(w, TS))] {
+                    let (db, deg) = bode(h);
+                    prop_assert!((db - ideal_db).abs() <= 0.05, "{label} α={alpha} ω={w}: {db} dB vs {ideal_db}");
+                    prop_assert!((deg - ideal_deg).abs() <= 6.0, "{label} α={alpha} ω={w}: {deg}° vs {ideal_deg}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn corner_frequencies_interleave_and_span_the_band() {
+        let d = OustaloupDesign::new(0.5);
+        for i in 0..SECTIONS {
+            assert!(d.omega_z[i] < d.omega_p[i]);
+            if i + 1 < SECTIONS {
+                assert!(d.omega_p[i] < d.omega_z[i + 1]);
+            }
+        }
+        assert!(d.omega_z[0] > OMEGA_B && d.omega_p[SECTIONS - 1] < OMEGA_H);
+        assert!((d.gain - 1e3f64.sqrt()).abs() < 1e-12);
+    }
+
+    /// The time-domain cascade realises the response it claims: a sinusoid through it comes
+    /// out with the discrete response's gain once transients die out.
+    #[test]
+    fn cascade_step_matches_its_frequency_response() {
+        let alpha = 0.4;
+        let mut f = OustaloupFilter::new(alpha, TS);
+        let w = 20.0;
+        let expected = f.response(w, TS).norm();
+        let mut peak = 0.0f64;
+        for k in 0..200_000 {
+            let y = f.step((w * k as f64 * TS).sin());
+            if k > 190_000 {
+                peak = peak.max(y.abs());
+            }
+        }
+        assert!((peak / expected - 1.0).abs() < 2e-3, "{peak} vs {expected}");
+    }
+
+    #[test]
+    fn starts_at_rest_and_resets() {
+        let mut f = OustaloupFilter::new(0.3, TS);
+        assert_eq!(f.step(0.0), 0.0);
+        let a = f.step(1.0);
+        f.step(2.0);
+        f.reset();
+        assert_eq!(f.step(0.0), 0.0);
+        assert_eq!(f.step(1.0), a);
+    }
+}

@@ -1,0 +1,35 @@
+//! Forward kinematics, eq. (5)–(6) and (15)–(16): the end-effector position in the x–y plane.
+
+use nalgebra::Vector3;
+
+use crate::dynamics::ArmParams;
+
+/// End-effector `(x, y)` in metres for joint angles `q` (θ1 absolute, θ2 and θ3 relative).
+pub fn end_effector(params: &ArmParams, q: &Vector3<f64>) -> (f64, f64) {
+    let [l1, l2, l3] = params.l;
+    let a1 = q[0];
+    let a2 = a1 + q[1];
+    let a3 = a2 + q[2];
+    (
+        l1 * a1.cos() + l2 * a2.cos() + l3 * a3.cos(),
+        l1 * a1.sin() + l2 * a2.sin() + l3 * a3.sin(),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_initial_reference_position() {
+        // Section V: θr(0) = (0, −0.7, −1) rad gives (x, y) = (1.0769, −0.4580) m.
+        let (x, y) = end_effector(&ArmParams::NOMINAL, &crate::reference::theta(0.0));
+        assert!((x - 1.0769).abs() < 5e-5 && (y + 0.4580).abs() < 5e-5, "({x}, {y})");
+    }
+
+    #[test]
+    fn stretched_arm_reaches_total_length() {
+        let (x, y) = end_effector(&ArmParams::NOMINAL, &Vector3::zeros());
+        assert!((x - 1.4).abs() < 1e-15 && y.abs() < 1e-15);
+    }
+}
