@@ -1,1 +1,7 @@
+//! `fofpidctl`: the client. Offline simulation, inspection commands, and (over iceoryx2) scenario
+//! runs against the daemon and the plant.
 
+pub mod cli;
+pub mod inspect;
+pub mod paper;
+pub mod results;

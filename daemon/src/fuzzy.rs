@@ -98,11 +98,10 @@ impl FuzzyPd {
         let mut agg = [0.0f64; POINTS];
         for (s, &ws) in w.iter().enumerate() {
             let mf = &self.out_mf[s];
-            for n in 0..POINTS {
-                let v = ws.min(mf[n]);
-                if v > agg[n] {
-                    agg[n] = v;
-                }
+            // Written as selects (not f64::min/max) so they compile to vector min/max.
+            for (a, &m) in agg.iter_mut().zip(mf.iter()) {
+                let v = if ws < m { ws } else { m };
+                *a = if v > *a { v } else { *a };
             }
         }
         let mid = POINTS / 2;

@@ -39,21 +39,26 @@ struct Trig {
 }
 
 impl Trig {
+    /// Three `sin_cos` calls and the angle-addition formulas, instead of nine trigonometric
+    /// calls: the model is evaluated 40 times per control period, so this is the plant's
+    /// hot spot. The results differ from direct evaluation by a few ulps.
     #[inline]
     fn new(q: &Vector3<f64>) -> Self {
+        let (s1, c1) = q[0].sin_cos();
         let (s2, c2) = q[1].sin_cos();
         let (s3, c3) = q[2].sin_cos();
-        let (s23, c23) = (q[1] + q[2]).sin_cos();
+        let c12 = c1 * c2 - s1 * s2;
+        let s12 = s1 * c2 + c1 * s2;
         Trig {
-            c1: q[0].cos(),
-            c12: (q[0] + q[1]).cos(),
-            c123: (q[0] + q[1] + q[2]).cos(),
+            c1,
+            c12,
+            c123: c12 * c3 - s12 * s3,
             s2,
             c2,
             s3,
             c3,
-            s23,
-            c23,
+            s23: s2 * c3 + c2 * s3,
+            c23: c2 * c3 - s2 * s3,
         }
     }
 }
@@ -62,11 +67,48 @@ impl Trig {
 #[derive(Clone, Copy, Debug)]
 pub struct Dynamics {
     pub params: ArmParams,
+    c: Coefficients,
+}
+
+/// Products of masses, lengths and g that the printed terms use, named after the term.
+#[derive(Clone, Copy, Debug)]
+struct Coefficients {
+    d11: f64,
+    d12: f64,
+    d22: f64,
+    d33: f64,
+    m3l1l3: f64,
+    m23l1l2: f64,
+    m3l2l3: f64,
+    l1m3l3: f64,
+    l1m2l2: f64,
+    l1m3l2: f64,
+    g1: f64,
+    g2: f64,
+    g3: f64,
 }
 
 impl Dynamics {
     pub fn new(params: ArmParams) -> Self {
-        Dynamics { params }
+        let [m1, m2, m3] = params.m;
+        let [l1, l2, l3] = params.l;
+        let g = params.g;
+        let c = Coefficients {
+            d11: (m1 + m2 + m3) * l1 * l1 + (m2 + m3) * l2 * l2 + m3 * l3 * l3,
+            d12: (m2 + m3) * l2 * l2 + m3 * l3 * l3,
+            d22: (m2 + m3) * l2 * l2 + m3 * l3 * l3,
+            d33: m3 * l3 * l3,
+            m3l1l3: m3 * l1 * l3,
+            m23l1l2: (m2 + m3) * l1 * l2,
+            m3l2l3: m3 * l2 * l3,
+            l1m3l3: l1 * m3 * l3,
+            l1m2l2: l1 * m2 * l2,
+            l1m3l2: l1 * m3 * l2,
+            g1: (m1 + m2 + m3) * g * l1,
+            g2: (m2 + m3) * g * l2,
+            g3: m3 * g * l3,
+        };
+        Dynamics { params, c }
     }
 
     /// Inertia matrix `D(q)`, symmetric positive definite.
@@ -76,24 +118,13 @@ impl Dynamics {
 
     #[inline]
     fn inertia_t(&self, t: &Trig) -> Matrix3<f64> {
-        let [m1, m2, m3] = self.params.m;
-        let [l1, l2, l3] = self.params.l;
-        let d11 = (m1 + m2 + m3) * l1 * l1
-            + (m2 + m3) * l2 * l2
-            + m3 * l3 * l3
-            + 2.0 * m3 * l1 * l3 * t.c23
-            + 2.0 * (m2 + m3) * l1 * l2 * t.c2
-            + 2.0 * m3 * l2 * l3 * t.c3;
-        let d12 = (m2 + m3) * l2 * l2
-            + m3 * l3 * l3
-            + m3 * l1 * l3 * t.c23
-            + (m2 + m3) * l1 * l2 * t.c2
-            + 2.0 * m3 * l2 * l3 * t.c3;
-        let d13 = m3 * l3 * l3 + m3 * l1 * l3 * t.c23 + m3 * l2 * l3 * t.c3;
-        let d22 = (m2 + m3) * l2 * l2 + m3 * l3 * l3 + 2.0 * m3 * l2 * l3 * t.c3;
-        let d23 = m3 * l3 * l3 + m3 * l2 * l3 * t.c3;
-        let d33 = m3 * l3 * l3;
-        Matrix3::new(d11, d12, d13, d12, d22, d23, d13, d23, d33)
+        let c = &self.c;
+        let d11 = c.d11 + 2.0 * c.m3l1l3 * t.c23 + 2.0 * c.m23l1l2 * t.c2 + 2.0 * c.m3l2l3 * t.c3;
+        let d12 = c.d12 + c.m3l1l3 * t.c23 + c.m23l1l2 * t.c2 + 2.0 * c.m3l2l3 * t.c3;
+        let d13 = c.d33 + c.m3l1l3 * t.c23 + c.m3l2l3 * t.c3;
+        let d22 = c.d22 + 2.0 * c.m3l2l3 * t.c3;
+        let d23 = c.d33 + c.m3l2l3 * t.c3;
+        Matrix3::new(d11, d12, d13, d12, d22, d23, d13, d23, c.d33)
     }
 
     /// `P + R + G`: centrifugal, Coriolis and gravity terms, as printed.
@@ -103,27 +134,24 @@ impl Dynamics {
 
     #[inline]
     fn bias_t(&self, t: &Trig, dq: &Vector3<f64>) -> Vector3<f64> {
-        let [m1, m2, m3] = self.params.m;
-        let [l1, l2, l3] = self.params.l;
-        let g = self.params.g;
+        let c = &self.c;
         let (w1, w2, w3) = (dq[0], dq[1], dq[2]);
-        let a = l1 * (m3 * l3 * t.s23 + m2 * l2 * t.s2 + m3 * l2 * t.s2);
-        let b = m3 * l3 * (l1 * t.s23 + l2 * t.s3);
-        let c = m3 * l2 * l3 * t.s3;
+        // a = l1 (m3 l3 s23 + m2 l2 s2 + m3 l2 s2), b = m3 l3 (l1 s23 + l2 s3), e = m3 l2 l3 s3.
+        let a = c.l1m3l3 * t.s23 + c.l1m2l2 * t.s2 + c.l1m3l2 * t.s2;
+        let b = c.m3l1l3 * t.s23 + c.m3l2l3 * t.s3;
+        let e = c.m3l2l3 * t.s3;
         // Centrifugal terms P.
         let p1 = -a * w2 * w2 - b * w3 * w3;
-        let p2 = a * w1 * w1 - c * w3 * w3;
-        let p3 = b * w1 * w1 + c * w2 * w2;
-        // Coriolis terms R.
-        let r1 = -2.0 * l1 * (m3 * l3 * t.s23 + (m2 + m3) * l2 * t.s2) * w1 * w2
-            - 2.0 * b * w2 * w3
-            - 2.0 * b * w1 * w3;
-        let r2 = -2.0 * c * w1 * w3 - 2.0 * c * w2 * w3;
-        let r3 = 2.0 * c * w1 * w2;
+        let p2 = a * w1 * w1 - e * w3 * w3;
+        let p3 = b * w1 * w1 + e * w2 * w2;
+        // Coriolis terms R; R1's first coefficient is l1 (m3 l3 s23 + (m2 + m3) l2 s2) = a.
+        let r1 = -2.0 * a * w1 * w2 - 2.0 * b * w2 * w3 - 2.0 * b * w1 * w3;
+        let r2 = -2.0 * e * w1 * w3 - 2.0 * e * w2 * w3;
+        let r3 = 2.0 * e * w1 * w2;
         // Gravity terms G.
-        let g3 = m3 * g * l3 * t.c123;
-        let g2 = (m2 + m3) * g * l2 * t.c12 + g3;
-        let g1 = (m1 + m2 + m3) * g * l1 * t.c1 + g2;
+        let g3 = c.g3 * t.c123;
+        let g2 = c.g2 * t.c12 + g3;
+        let g1 = c.g1 * t.c1 + g2;
         Vector3::new(p1 + r1 + g1, p2 + r2 + g2, p3 + r3 + g3)
     }
 
@@ -137,10 +165,7 @@ impl Dynamics {
     /// A `D` that is not positive definite (only possible for non-finite `q`) gives NaN.
     pub fn acceleration(&self, q: &Vector3<f64>, dq: &Vector3<f64>, tau: &Vector3<f64>) -> Vector3<f64> {
         let (d, h) = self.terms(q, dq);
-        match d.cholesky() {
-            Some(ch) => ch.solve(&(tau - h)),
-            None => Vector3::repeat(f64::NAN),
-        }
+        cholesky_solve(&d, &(tau - h))
     }
 
     /// Inverse dynamics: `D(q) v + P + R + G` (the feedback-linearising torque, SPEC §8).
@@ -161,6 +186,37 @@ impl Dynamics {
     }
 }
 
+/// Solves `D x = b` for symmetric positive definite `D` by the square-root-free Cholesky
+/// factorisation `D = L diag(d) Lᵀ`, unrolled for 3 × 3: three reciprocals and no square root
+/// on the critical path (nalgebra's generic decomposition was half of the plant's run time).
+/// A matrix that is not positive definite gives non-finite values or NaN.
+#[inline]
+pub fn cholesky_solve(a: &Matrix3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
+    let d1 = a[(0, 0)];
+    if !(d1 > 0.0) {
+        return Vector3::repeat(f64::NAN);
+    }
+    let r1 = 1.0 / d1;
+    let l21 = a[(1, 0)] * r1;
+    let l31 = a[(2, 0)] * r1;
+    let d2 = a[(1, 1)] - l21 * a[(1, 0)];
+    let r2 = 1.0 / d2;
+    let l32 = (a[(2, 1)] - l31 * a[(1, 0)]) * r2;
+    let d3 = a[(2, 2)] - l31 * a[(2, 0)] - l32 * l32 * d2;
+    if !(d2 > 0.0 && d3 > 0.0) {
+        return Vector3::repeat(f64::NAN);
+    }
+    let r3 = 1.0 / d3;
+    // L y = b, then diag(d) Lᵀ x = y.
+    let y1 = b[0];
+    let y2 = b[1] - l21 * y1;
+    let y3 = b[2] - l31 * y1 - l32 * y2;
+    let x3 = y3 * r3;
+    let x2 = y2 * r2 - l32 * x3;
+    let x1 = y1 * r1 - l21 * x2 - l31 * x3;
+    Vector3::new(x1, x2, x3)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -177,6 +233,14 @@ mod tests {
             prop_assert_eq!(d, d.transpose());
             let eig = d.symmetric_eigenvalues();
             for e in eig.iter() { prop_assert!(*e > 0.0, "eigenvalue {e} of D at {q:?}"); }
+        }
+
+        #[test]
+        fn unrolled_cholesky_matches_nalgebra(q in arb_q(), b in arb_q()) {
+            let d = Dynamics::new(ArmParams::NOMINAL).inertia(&q);
+            let ours = cholesky_solve(&d, &b);
+            let theirs = d.cholesky().expect("SPD").solve(&b);
+            prop_assert!((ours - theirs).norm() <= 1e-10 * (1.0 + theirs.norm()), "{ours:?} vs {theirs:?}");
         }
 
         #[test]

@@ -1,0 +1,174 @@
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use fofpidctl::cli::{parse_list, ControlArgs};
+use fofpidctl::{inspect, results};
+use fofpidd::closed_loop;
+use fofpidd::fuzzy::FuzzyPd;
+use fofpidd::{ControllerId, GainSet};
+use plant_sim::ScenarioId;
+use serde_json::json;
+
+/// fofpidctl: drive, measure and tune the fractional-order fuzzy PID arm controller.
+///
+/// Controllers: fofpd-i iofpd-i ob-fofpid ob-iofpid tb-fofpid tb-iofpid fofpd-fopid iofpd-iopid.
+/// Scenarios: tracking initial-condition disturbance mass-variation combined.
+/// Gain sets: `paper` (Table III, built in) or a path to a TOML gain file.
+#[derive(Parser, Debug)]
+#[command(name = "fofpidctl", version, about, long_about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run one scenario in this process (plant and controller in one loop) and print ITSE and
+    /// the per-joint rise time, settling time and overshoot.
+    Simulate {
+        /// Controller id, e.g. fofpd-fopid.
+        #[arg(long)]
+        controller: String,
+        /// Scenario id, e.g. tracking.
+        #[arg(long, default_value = "tracking")]
+        scenario: String,
+        /// `paper` (Table III) or a gain-set TOML file.
+        #[arg(long, default_value = "paper")]
+        gains: String,
+        /// Print one JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+        /// Write the per-sample trajectory (t, θr, θ, e, τ per joint, x, y) to this CSV file.
+        #[arg(long, value_name = "FILE")]
+        csv: Option<PathBuf>,
+        #[command(flatten)]
+        control: ControlArgs,
+    },
+    /// Evaluate the fuzzy PD map F(a, b) once (like MATLAB's evalfis).
+    Fuzzy {
+        #[arg(long, allow_hyphen_values = true)]
+        a: f64,
+        #[arg(long, allow_hyphen_values = true)]
+        b: f64,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Print the fuzzy map over an N × N grid of [−10, 10]² as CSV `a,b,u` (like gensurf).
+    FuzzySurface {
+        #[arg(long, default_value_t = 21)]
+        grid: usize,
+        /// Print a JSON list of {a, b, u} instead of CSV.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Show the Oustaloup approximation of s^ALPHA (N = 5, [1e-3, 1e3] rad/s): zeros, poles,
+    /// gain, and magnitude (dB) and phase (deg), continuous and Tustin-discrete at Ts = 1 ms.
+    Oustaloup {
+        /// Order, strictly inside (0, 1); negative orders are not accepted (use 1 − λ).
+        #[arg(long, allow_hyphen_values = true)]
+        order: f64,
+        /// Frequencies in rad/s, comma-separated (default: one per decade, 1e-3..1e3).
+        #[arg(long, value_name = "W1,W2,...")]
+        freqs: Option<String>,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Simulate { controller, scenario, gains, json, csv, control } => {
+            let id: ControllerId = controller.parse()?;
+            let sid: ScenarioId = scenario.parse()?;
+            let gains = GainSet::resolve(&gains, id)?;
+            let scen = sid.scenario();
+            let out = closed_loop::simulate(&gains, &scen, control.options()?, csv.is_some());
+            if let Some(path) = &csv {
+                results::write_trajectory_csv(path, &out.trajectory, &scen.plant)?;
+            }
+            if json {
+                let mut v = results::metrics_json(&out.metrics);
+                v["controller"] = json!(id.as_str());
+                v["scenario"] = json!(sid.as_str());
+                v["gains"] = json!(gains.origin);
+                println!("{v}");
+            } else {
+                let title = format!("{} on {} (gains {}), offline", id, sid, gains.origin);
+                print!("{}", results::metrics_table(&title, &out.metrics));
+                if let Some(p) = &csv {
+                    println!("  trajectory: {}", p.display());
+                }
+            }
+        }
+        Command::Fuzzy { a, b, json } => {
+            let u = FuzzyPd::new().eval(a, b);
+            if json {
+                println!("{}", json!({"a": a, "b": b, "u": u}));
+            } else {
+                println!("{u}");
+            }
+        }
+        Command::FuzzySurface { grid, json } => {
+            if grid < 2 {
+                bail!("--grid must be at least 2, got {grid}");
+            }
+            let pts = inspect::fuzzy_surface(grid);
+            if json {
+                let v: Vec<_> = pts.iter().map(|(a, b, u)| json!({"a": a, "b": b, "u": u})).collect();
+                println!("{}", serde_json::Value::Array(v));
+            } else {
+                println!("a,b,u");
+                for (a, b, u) in pts {
+                    println!("{a},{b},{u}");
+                }
+            }
+        }
+        Command::Oustaloup { order, freqs, json } => {
+            if !(order > 0.0 && order < 1.0) {
+                bail!("--order must lie strictly inside (0, 1), got {order}");
+            }
+            let freqs = match freqs {
+                Some(s) => parse_list("--freqs", &s)?,
+                None => inspect::DEFAULT_FREQS.to_vec(),
+            };
+            if let Some(w) = freqs.iter().find(|w| !(**w > 0.0 && w.is_finite())) {
+                bail!("--freqs: every frequency must be a positive number of rad/s, got {w}");
+            }
+            let v = inspect::oustaloup_json(order, &freqs, plant_sim::TS);
+            if json {
+                println!("{v}");
+            } else {
+                print_oustaloup(&v).context("formatting")?;
+            }
+        }
+    }
+    Ok(())
+}
+
+fn print_oustaloup(v: &serde_json::Value) -> Result<()> {
+    let list = |k: &str| -> String {
+        v[k].as_array().map(|a| a.iter().map(|x| format!("{:.6e}", x.as_f64().unwrap_or(f64::NAN))).collect::<Vec<_>>().join(" ")).unwrap_or_default()
+    };
+    println!("Oustaloup s^{} (N = 5, band [1e-3, 1e3] rad/s)", v["order"]);
+    println!("gain  {:.6e}", v["gain"].as_f64().unwrap_or(f64::NAN));
+    println!("zeros {}", list("zeros"));
+    println!("poles {}", list("poles"));
+    println!("{:>12} {:>10} {:>10} {:>12} {:>12}", "w (rad/s)", "mag (dB)", "phase (°)", "mag_d (dB)", "phase_d (°)");
+    for r in v["response"].as_array().into_iter().flatten() {
+        let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
+        println!("{:>12.4e} {:>10.4} {:>10.4} {:>12.4} {:>12.4}", f("w"), f("mag_db"), f("phase_deg"), f("mag_db_discrete"), f("phase_deg_discrete"));
+    }
+    Ok(())
+}

@@ -1,0 +1,59 @@
+//! The paper's published results (Tables IV–VIII), compiled in for comparison.
+
+use fofpidd::ControllerId;
+use plant_sim::ScenarioId;
+
+const TEXT: &str = include_str!("../data/paper-results.toml");
+
+/// The paper's Table IV row for one controller on `tracking`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrackingRow {
+    pub itse: f64,
+    pub settling_s: [f64; 3],
+    pub rise_s: [f64; 3],
+    pub overshoot_rad: [f64; 3],
+}
+
+fn table() -> toml::Table {
+    TEXT.parse().expect("compiled-in paper-results.toml is valid")
+}
+
+/// The paper's ITSE for `controller` on `scenario`.
+pub fn itse(controller: ControllerId, scenario: ScenarioId) -> f64 {
+    let t = table();
+    let s = &t[scenario.as_str()];
+    let v = match scenario {
+        ScenarioId::Tracking => &s[controller.as_str()]["itse"],
+        _ => &s[controller.as_str()],
+    };
+    v.as_float().expect("number")
+}
+
+/// Table IV's row for `controller`.
+pub fn tracking_row(controller: ControllerId) -> TrackingRow {
+    let t = table();
+    let r = &t["tracking"][controller.as_str()];
+    let three = |k: &str| -> [f64; 3] {
+        let a = r[k].as_array().expect("array");
+        std::array::from_fn(|i| a[i].as_float().expect("number"))
+    };
+    TrackingRow { itse: r["itse"].as_float().expect("number"), settling_s: three("settling_s"), rise_s: three("rise_s"), overshoot_rad: three("overshoot_rad") }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_cell_present() {
+        for c in ControllerId::ALL {
+            for s in ScenarioId::ALL {
+                assert!(itse(c, s) > 0.0);
+            }
+            let r = tracking_row(c);
+            assert!(r.rise_s.iter().all(|x| *x > 0.0));
+        }
+        assert_eq!(itse(ControllerId::FofpdFopid, ScenarioId::Tracking), 2.742e-6);
+        assert_eq!(itse(ControllerId::ObFofpid, ScenarioId::InitialCondition), 1.6253e-4);
+    }
+}

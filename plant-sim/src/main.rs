@@ -1,0 +1,75 @@
+use std::process::ExitCode;
+
+use anyhow::{bail, Result};
+use clap::{Parser, Subcommand};
+use nalgebra::Vector3;
+use plant_sim::{ArmParams, Dynamics};
+
+/// plant-sim: the three-link arm's stand-in hardware process.
+#[derive(Parser, Debug)]
+#[command(name = "plant-sim", version, about, long_about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Forward dynamics: print ddq = D(q)⁻¹ (τ − P − R − G) for one state and torque
+    /// (no actuator clamp, no disturbance).
+    Accel {
+        /// Joint angles θ1,θ2,θ3 in rad.
+        #[arg(long, allow_hyphen_values = true, value_name = "A,B,C")]
+        theta: String,
+        /// Joint rates in rad/s.
+        #[arg(long, allow_hyphen_values = true, value_name = "A,B,C", default_value = "0,0,0")]
+        dtheta: String,
+        /// Joint torques in N·m.
+        #[arg(long, allow_hyphen_values = true, value_name = "A,B,C", default_value = "0,0,0")]
+        tau: String,
+        /// Mass of link 3 in kg (nominal 0.1).
+        #[arg(long, default_value_t = 0.1)]
+        m3: f64,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn vec3(flag: &str, s: &str) -> Result<Vector3<f64>> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>().map_err(|_| anyhow::anyhow!("{flag}: `{x}` is not a number")))
+        .collect::<Result<_>>()?;
+    if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
+        bail!("{flag} takes three finite numbers A,B,C, got `{s}`");
+    }
+    Ok(Vector3::new(v[0], v[1], v[2]))
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Accel { theta, dtheta, tau, m3, json } => {
+            if !(m3 > 0.0 && m3.is_finite()) {
+                bail!("--m3 must be a positive mass in kg, got {m3}");
+            }
+            let (q, dq, t) = (vec3("--theta", &theta)?, vec3("--dtheta", &dtheta)?, vec3("--tau", &tau)?);
+            let ddq = Dynamics::new(ArmParams::with_m3(m3)).acceleration(&q, &dq, &t);
+            if json {
+                println!("{{\"ddq\":[{},{},{}]}}", ddq[0], ddq[1], ddq[2]);
+            } else {
+                println!("{} {} {}", ddq[0], ddq[1], ddq[2]);
+            }
+        }
+    }
+    Ok(())
+}
