@@ -2,6 +2,8 @@
 //! runs against the daemon and the plant.
 
 pub mod cli;
+pub mod demo;
 pub mod inspect;
+pub mod ipc;
 pub mod paper;
 pub mod results;

@@ -4,7 +4,11 @@ use std::process::ExitCode;
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 use fofpidctl::cli::{parse_list, ControlArgs};
-use fofpidctl::{inspect, results};
+use fofpidctl::ipc::{self, Connection, RunSettings};
+use fofpidctl::{demo, inspect, results};
+use shm_schema::{Pace, SyncMode, DEFAULT_NAMESPACE};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use fofpidd::closed_loop;
 use fofpidd::fuzzy::FuzzyPd;
 use fofpidd::{ControllerId, GainSet};
@@ -23,8 +27,90 @@ struct Cli {
     command: Command,
 }
 
+#[derive(clap::Args, Debug, Clone)]
+struct IpcArgs {
+    /// Namespace of the fofpidd and plant-sim to talk to (their --namespace).
+    #[arg(long, default_value = DEFAULT_NAMESPACE)]
+    namespace: String,
+    /// `lockstep`: the plant waits for each torque (deterministic, equals `simulate` bit for bit);
+    /// `free`: the plant runs on its own 1 kHz clock and holds the last torque, like real drives.
+    #[arg(long, default_value = "lockstep", value_name = "lockstep|free")]
+    sync: String,
+    /// Lockstep pacing: `realtime` (1 kHz wall clock) or `asap` (as fast as possible).
+    #[arg(long, default_value = "realtime", value_name = "realtime|asap")]
+    pace: String,
+}
+
+impl IpcArgs {
+    fn settings(&self, control: &ControlArgs) -> Result<RunSettings> {
+        let sync = match self.sync.as_str() {
+            "lockstep" => SyncMode::Lockstep,
+            "free" => SyncMode::Free,
+            s => bail!("--sync `{s}` unknown; valid: lockstep, free"),
+        };
+        let pace = match self.pace.as_str() {
+            "realtime" => Pace::Realtime,
+            "asap" => Pace::Asap,
+            p => bail!("--pace `{p}` unknown; valid: realtime, asap"),
+        };
+        if sync == SyncMode::Free && pace == Pace::Asap {
+            bail!("--pace asap needs --sync lockstep: a free-running plant keeps its own 1 kHz clock");
+        }
+        Ok(RunSettings { sync, pace, control: control.options()? })
+    }
+}
+
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Run one scenario over iceoryx2 against a running fofpidd and plant-sim, collect every
+    /// telemetry sample, and print ITSE, the per-joint metrics and the timing table.
+    Run {
+        #[arg(long)]
+        controller: String,
+        #[arg(long, default_value = "tracking")]
+        scenario: String,
+        #[arg(long, default_value = "paper")]
+        gains: String,
+        #[command(flatten)]
+        ipc: IpcArgs,
+        /// Print one JSON object (the `simulate` keys plus `timing` and `valid`).
+        #[arg(long)]
+        json: bool,
+        #[arg(long, value_name = "FILE")]
+        csv: Option<PathBuf>,
+        #[command(flatten)]
+        control: ControlArgs,
+    },
+    /// All 8 controllers × 5 scenarios over IPC, with a progress bar, ending in a Markdown table.
+    Suite {
+        #[arg(long, default_value = "paper")]
+        gains: String,
+        #[command(flatten)]
+        ipc: IpcArgs,
+        #[command(flatten)]
+        control: ControlArgs,
+    },
+    /// The daemon's state (unconfigured / idle / running / fault), loaded controller, cycle
+    /// count and timing figures, and the plant's state.
+    Status {
+        #[arg(long, default_value = DEFAULT_NAMESPACE)]
+        namespace: String,
+        #[arg(long)]
+        json: bool,
+    },
+    /// A first look: starts plant-sim and fofpidd as child processes, runs `tracking` with
+    /// fofpd-fopid at 1 kHz real time in lockstep, prints the result and timing, and stops both.
+    Demo {
+        #[arg(long, default_value = "fofpd-fopid")]
+        controller: String,
+        #[arg(long, default_value = "tracking")]
+        scenario: String,
+        #[arg(long, default_value = "paper")]
+        gains: String,
+        /// `realtime` (the default, 10 s) or `asap`.
+        #[arg(long, default_value = "realtime")]
+        pace: String,
+    },
     /// Run one scenario in this process (plant and controller in one loop) and print ITSE and
     /// the per-joint rise time, settling time and overshoot.
     Simulate {
@@ -87,8 +173,85 @@ fn main() -> ExitCode {
     }
 }
 
+fn stop_flag() -> Result<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed)).context("installing the Ctrl-C handler")?;
+    Ok(stop)
+}
+
+fn run_json(run: &ipc::IpcRun, id: ControllerId, sid: ScenarioId, gains: &GainSet) -> serde_json::Value {
+    let mut v = results::metrics_json(&run.metrics);
+    v["controller"] = json!(id.as_str());
+    v["scenario"] = json!(sid.as_str());
+    v["gains"] = json!(gains.origin);
+    v["valid"] = json!(run.timing.valid);
+    v["problems"] = json!(run.problems);
+    v["timing"] = serde_json::to_value(&run.timing).unwrap_or_default();
+    v
+}
+
+fn print_run(run: &ipc::IpcRun, id: ControllerId, sid: ScenarioId, gains: &GainSet) {
+    let title = format!("{} on {} (gains {}), over IPC", id, sid, gains.origin);
+    print!("{}", results::metrics_table(&title, &run.metrics));
+    print!("{}", results::run_timing_table(&run.timing));
+    for p in &run.problems {
+        println!("  problem: {p}");
+    }
+}
+
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Run { controller, scenario, gains, ipc: ipc_args, json, csv, control } => {
+            let id: ControllerId = controller.parse()?;
+            let sid: ScenarioId = scenario.parse()?;
+            let gains = GainSet::resolve(&gains, id)?;
+            let settings = ipc_args.settings(&control)?;
+            let stop = stop_flag()?;
+            let conn = Connection::open(&ipc_args.namespace)?;
+            let scen = sid.scenario();
+            let out = ipc::run(&conn, &gains, &scen, settings, csv.is_some(), &stop)?;
+            if let Some(path) = &csv {
+                results::write_trajectory_csv(path, &out.trajectory, &scen.plant)?;
+            }
+            if json {
+                println!("{}", run_json(&out, id, sid, &gains));
+            } else {
+                print_run(&out, id, sid, &gains);
+            }
+            if !out.timing.valid {
+                bail!("the run is invalid: {}", out.problems.join("; "));
+            }
+        }
+        Command::Suite { gains, ipc: ipc_args, control } => {
+            let settings = ipc_args.settings(&control)?;
+            let stop = stop_flag()?;
+            let conn = Connection::open(&ipc_args.namespace)?;
+            let table = demo::suite(&conn, &gains, settings, &stop)?;
+            println!("{table}");
+        }
+        Command::Status { namespace, json } => {
+            let conn = Connection::open(&namespace)?;
+            let d = conn.daemon_status()?;
+            let p = conn.plant_status();
+            demo::print_status(&d, p.as_ref().ok(), json);
+            if let Err(e) = p {
+                eprintln!("note: {e}");
+            }
+        }
+        Command::Demo { controller, scenario, gains, pace } => {
+            let id: ControllerId = controller.parse()?;
+            let sid: ScenarioId = scenario.parse()?;
+            let gains = GainSet::resolve(&gains, id)?;
+            let pace = match pace.as_str() {
+                "realtime" => Pace::Realtime,
+                "asap" => Pace::Asap,
+                p => bail!("--pace `{p}` unknown; valid: realtime, asap"),
+            };
+            let stop = stop_flag()?;
+            let out = demo::demo(&gains, sid, pace, &stop)?;
+            print_run(&out, id, sid, &gains);
+        }
         Command::Simulate { controller, scenario, gains, json, csv, control } => {
             let id: ControllerId = controller.parse()?;
             let sid: ScenarioId = scenario.parse()?;

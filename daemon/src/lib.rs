@@ -6,13 +6,17 @@
 
 pub mod closed_loop;
 pub mod controller;
+pub mod cycle;
 pub mod fuzzy;
 pub mod gains;
 pub mod linearisation;
 pub mod metrics;
 pub mod operators;
 pub mod oustaloup;
+pub mod rt;
+pub mod service;
 pub mod structures;
+pub mod timing;
 
 pub use controller::{ControlOptions, Controller};
 pub use gains::{GainError, GainSet};

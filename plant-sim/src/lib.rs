@@ -11,6 +11,7 @@ pub mod integrator;
 pub mod kinematics;
 pub mod reference;
 pub mod scenario;
+pub mod service;
 
 pub use dynamics::{ArmParams, Dynamics};
 pub use integrator::{Plant, PlantState};

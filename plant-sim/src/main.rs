@@ -8,9 +8,15 @@ use plant_sim::{ArmParams, Dynamics};
 /// plant-sim: the three-link arm's stand-in hardware process.
 #[derive(Parser, Debug)]
 #[command(name = "plant-sim", version, about, long_about)]
+///
+/// Without a subcommand it serves: publishes the joint state every 1 ms period over iceoryx2 and
+/// applies the torque fofpidd sends back, for the scenario that fofpidctl sets up.
 struct Cli {
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
+    /// Prefix of every service name, so several systems share one machine.
+    #[arg(long, default_value = shm_schema::DEFAULT_NAMESPACE, global = true)]
+    namespace: String,
 }
 
 #[derive(Subcommand, Debug)]
@@ -58,7 +64,8 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Accel { theta, dtheta, tau, m3, json } => {
+        None => serve(&cli.namespace),
+        Some(Command::Accel { theta, dtheta, tau, m3, json }) => {
             if !(m3 > 0.0 && m3.is_finite()) {
                 bail!("--m3 must be a positive mass in kg, got {m3}");
             }
@@ -69,7 +76,21 @@ fn run(cli: Cli) -> Result<()> {
             } else {
                 println!("{} {} {}", ddq[0], ddq[1], ddq[2]);
             }
+            Ok(())
         }
     }
+}
+
+fn serve(namespace: &str) -> Result<()> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    let names = shm_schema::Names::new(namespace).map_err(anyhow::Error::msg)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed))?;
+    let mut service = plant_sim::service::PlantService::new(&names).map_err(anyhow::Error::msg)?;
+    eprintln!("plant-sim serving namespace `{}`", names.namespace);
+    service.serve(&stop).map_err(anyhow::Error::msg)?;
+    eprintln!("plant-sim stopped");
     Ok(())
 }

@@ -1,0 +1,98 @@
+//! The daemon's 1 kHz cycle code allocates nothing after start-up: a counting global allocator
+//! watches thousands of cycles (controller, feedback linearisation, timing histograms,
+//! telemetry), with the plant's per-period integration in the same loop. The transport
+//! (iceoryx2 loan/send) is outside this seam; its own count is measured by
+//! `cargo bench -p fofpidd --bench transport_alloc`.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use fofpidd::controller::{ControlOptions, Controller};
+use fofpidd::cycle::{Cycle, CycleClock};
+use fofpidd::operators::FractionalMethod;
+use fofpidd::{ControllerId, GainSet};
+use nalgebra::Vector3;
+use plant_sim::{ScenarioId, TS};
+use shm_schema::JointState;
+
+struct Counting;
+
+thread_local! {
+    /// Allocations made by this thread: the test harness runs other tests on other threads.
+    static ALLOCS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn allocs() -> u64 {
+    ALLOCS.with(Cell::get)
+}
+
+fn bump() {
+    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        bump();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        bump();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations_in_cycles(id: ControllerId, method: FractionalMethod, cycles: u64) -> u64 {
+    let gains = GainSet::resolve("paper", id).expect("paper gains");
+    let mut cycle = Cycle::new(Controller::new(&gains, TS, ControlOptions { method, feedforward: false }));
+    cycle.start(7);
+    let scenario = ScenarioId::Combined.scenario();
+    let mut plant = scenario.plant();
+    let mut state = JointState::default();
+    let mut run = |k: u64, cycle: &mut Cycle| {
+        let s = plant.state();
+        state.seq = k;
+        state.t = k as f64 * TS;
+        state.q = s.q.into();
+        state.dq = s.dq.into();
+        state.publish_ns = k;
+        let out = cycle.update(&state, CycleClock { read_ns: k + 1, wake_latency_ns: 1000 });
+        let tau = out.torque.map_or([0.0; 3], |c| c.tau);
+        std::hint::black_box(out.telemetry);
+        plant.step(&Vector3::from(tau));
+    };
+    // Start-up: the first cycles may touch lazily initialised state.
+    for k in 0..10 {
+        run(k, &mut cycle);
+    }
+    let before = allocs();
+    for k in 10..10 + cycles {
+        run(k, &mut cycle);
+    }
+    let _ = cycle.summaries();
+    allocs() - before
+}
+
+#[test]
+fn cycle_allocates_nothing_for_any_controller() {
+    for id in ControllerId::ALL {
+        let n = allocations_in_cycles(id, FractionalMethod::Oustaloup, 5_000);
+        assert_eq!(n, 0, "{id}: {n} allocations in 5000 cycles");
+    }
+    let n = allocations_in_cycles(ControllerId::FofpdFopid, FractionalMethod::GrunwaldLetnikov { memory: 500 }, 3_000);
+    assert_eq!(n, 0, "Grünwald–Letnikov: {n} allocations");
+}
+
+/// The counter does count: a sanity check that the test could fail.
+#[test]
+fn counter_sees_an_allocation() {
+    let before = allocs();
+    let v: Vec<u64> = std::hint::black_box(Vec::with_capacity(16));
+    drop(v);
+    assert!(allocs() > before);
+}
