@@ -47,6 +47,8 @@ pub struct Daemon {
     next_deadline: Option<u64>,
     /// The state the last cycle used (timer trigger re-uses it when no new one came).
     last_state: Option<JointState>,
+    /// Cycles run since the process started (the `Cycle` restarts its own count on `LOAD`).
+    cycles_before: u64,
     shutdown: bool,
     message: String,
 }
@@ -66,6 +68,7 @@ impl Daemon {
             sync: SyncMode::Lockstep,
             next_deadline: None,
             last_state: None,
+            cycles_before: 0,
             shutdown: false,
             message: String::new(),
         })
@@ -107,7 +110,7 @@ impl Daemon {
         if let Some(c) = &self.cycle {
             r.controller = c.controller().id().code();
             r.run_id = c.run_id();
-            r.cycles = c.cycles;
+            r.cycles = self.cycles_before + c.cycles;
             r.overruns = c.overruns();
             r.timing = c.summaries();
         }
@@ -129,6 +132,7 @@ impl Daemon {
                 match load(req) {
                     Ok(ctrl) => {
                         let id = ctrl.id();
+                        self.cycles_before += self.cycle.as_ref().map_or(0, |c| c.cycles);
                         self.cycle = Some(Cycle::new(ctrl));
                         self.state = DaemonState::Idle;
                         self.message = format!("loaded {id}");

@@ -133,6 +133,7 @@ impl PlantService {
                 if self.state == plant_state::RUNNING {
                     self.state = plant_state::DONE;
                 }
+                self.message = "stopped".into();
                 (self.reply(true, "stopped"), false)
             }
             plant_cmd::SHUTDOWN => {
