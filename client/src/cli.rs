@@ -29,11 +29,16 @@ impl ControlArgs {
                 if self.gl_memory == 0 {
                     bail!("--gl-memory must be at least 1");
                 }
-                FractionalMethod::GrunwaldLetnikov { memory: self.gl_memory }
+                FractionalMethod::GrunwaldLetnikov {
+                    memory: self.gl_memory,
+                }
             }
             other => bail!("unknown --method `{other}`; valid: oustaloup, gl"),
         };
-        Ok(ControlOptions { method, feedforward: self.feedforward })
+        Ok(ControlOptions {
+            method,
+            feedforward: self.feedforward,
+        })
     }
 }
 
@@ -41,7 +46,9 @@ impl ControlArgs {
 pub fn parse_list(flag: &str, s: &str) -> Result<Vec<f64>> {
     s.split(',')
         .map(|x| {
-            x.trim().parse::<f64>().map_err(|_| anyhow::anyhow!("{flag}: `{x}` is not a number (expected e.g. 0.1,0.2,0.3)"))
+            x.trim().parse::<f64>().map_err(|_| {
+                anyhow::anyhow!("{flag}: `{x}` is not a number (expected e.g. 0.1,0.2,0.3)")
+            })
         })
         .collect()
 }

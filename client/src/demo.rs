@@ -24,15 +24,17 @@ pub fn sibling(name: &str) -> Result<PathBuf> {
 }
 
 /// Child processes that are shut down (then killed, if they must be) when dropped.
-struct Children {
+pub struct Children {
     conn: Option<Connection>,
     kids: Vec<(String, Child, PathBuf)>,
 }
 
 impl Children {
     fn spawn(&mut self, name: &str, namespace: &str, extra: &[&str]) -> Result<()> {
-        let log = std::env::temp_dir().join(format!("fofpidctl-demo-{}-{name}.log", std::process::id()));
-        let file = std::fs::File::create(&log).with_context(|| format!("creating {}", log.display()))?;
+        let log =
+            std::env::temp_dir().join(format!("fofpidctl-demo-{}-{name}.log", std::process::id()));
+        let file =
+            std::fs::File::create(&log).with_context(|| format!("creating {}", log.display()))?;
         let child = Command::new(sibling(name)?)
             .args(["--namespace", namespace])
             .args(extra)
@@ -63,9 +65,14 @@ impl Drop for Children {
                         }
                         break;
                     }
-                    Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(20)),
+                    Ok(None) if Instant::now() < deadline => {
+                        std::thread::sleep(Duration::from_millis(20))
+                    }
                     _ => {
-                        eprintln!("{name} did not stop in time; killing it (log: {})", log.display());
+                        eprintln!(
+                            "{name} did not stop in time; killing it (log: {})",
+                            log.display()
+                        );
                         let _ = child.kill();
                         let _ = child.wait();
                         break;
@@ -76,48 +83,91 @@ impl Drop for Children {
     }
 }
 
+impl Children {
+    /// Starts `plant-sim` and `fofpidd` (with `daemon_args`) in a private namespace and waits
+    /// until both answer. Dropping the result shuts both down.
+    pub fn start_system(daemon_args: &[&str]) -> Result<(Connection, Children)> {
+        let ns = format!("demo-{}", std::process::id());
+        let mut kids = Children {
+            conn: None,
+            kids: Vec::new(),
+        };
+        kids.spawn("plant-sim", &ns, &[])?;
+        kids.spawn("fofpidd", &ns, daemon_args)?;
+        let conn = Connection::open(&ns)?;
+        kids.wait_ready(&conn)?;
+        kids.conn = Some(Connection::open(&ns)?);
+        eprintln!("plant-sim and fofpidd running in namespace `{ns}`");
+        Ok((conn, kids))
+    }
+
+    fn wait_ready(&mut self, conn: &Connection) -> Result<()> {
+        let deadline = Instant::now() + Duration::from_secs(10);
+        loop {
+            match (conn.daemon_status(), conn.plant_status()) {
+                (Ok(_), Ok(_)) => break,
+                (d, p) if Instant::now() > deadline => {
+                    let why = d
+                        .err()
+                        .or(p.err())
+                        .map(|e| e.to_string())
+                        .unwrap_or_default();
+                    bail!("plant-sim and fofpidd did not come up within 10 s: {why}");
+                }
+                _ => std::thread::sleep(Duration::from_millis(50)),
+            }
+            for (name, child, log) in &mut self.kids {
+                if let Ok(Some(status)) = child.try_wait() {
+                    bail!(
+                        "{name} exited during start-up ({status}); its log: {}",
+                        log.display()
+                    );
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Starts `plant-sim` and `fofpidd` in a private namespace, runs one scenario in lockstep, and
 /// stops both children, also on Ctrl-C.
-pub fn demo(gains: &GainSet, scenario: ScenarioId, pace: Pace, stop: &AtomicBool) -> Result<IpcRun> {
-    let ns = format!("demo-{}", std::process::id());
-    let mut kids = Children { conn: None, kids: Vec::new() };
-    kids.spawn("plant-sim", &ns, &[])?;
-    kids.spawn("fofpidd", &ns, &[])?;
-    let conn = Connection::open(&ns)?;
-    let deadline = Instant::now() + Duration::from_secs(10);
-    loop {
-        match (conn.daemon_status(), conn.plant_status()) {
-            (Ok(_), Ok(_)) => break,
-            (d, p) if Instant::now() > deadline => {
-                let why = d.err().or(p.err()).map(|e| e.to_string()).unwrap_or_default();
-                bail!("plant-sim and fofpidd did not come up within 10 s: {why}");
-            }
-            _ => std::thread::sleep(Duration::from_millis(50)),
-        }
-        for (name, child, log) in &mut kids.kids {
-            if let Ok(Some(status)) = child.try_wait() {
-                bail!("{name} exited during start-up ({status}); its log: {}", log.display());
-            }
-        }
-    }
+pub fn demo(
+    gains: &GainSet,
+    scenario: ScenarioId,
+    pace: Pace,
+    stop: &AtomicBool,
+) -> Result<IpcRun> {
+    let (conn, kids) = Children::start_system(&[])?;
     eprintln!(
-        "demo: plant-sim and fofpidd running in namespace `{ns}`; {} on {} at 1 kHz ({}), lockstep",
-        gains.controller, scenario, pace.as_str()
+        "demo: {} on {} at 1 kHz ({}), lockstep",
+        gains.controller,
+        scenario,
+        pace.as_str()
     );
-    let settings = RunSettings { sync: SyncMode::Lockstep, pace, control: ControlOptions::default() };
+    let settings = RunSettings {
+        sync: SyncMode::Lockstep,
+        pace,
+        control: ControlOptions::default(),
+    };
     let run = ipc::run(&conn, gains, &scenario.scenario(), settings, false, stop);
-    kids.conn = Some(conn);
     drop(kids);
     run
 }
 
 /// All 8 controllers × 5 scenarios over IPC; returns the Markdown table.
-pub fn suite(conn: &Connection, gains: &str, settings: RunSettings, stop: &AtomicBool) -> Result<String> {
+pub fn suite(
+    conn: &Connection,
+    gains: &str,
+    settings: RunSettings,
+    stop: &AtomicBool,
+) -> Result<String> {
     let total = (ControllerId::ALL.len() * ScenarioId::ALL.len()) as u64;
     let bar = ProgressBar::new(total);
     bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} runs  {msg}  [{elapsed_precise}, ETA {eta}]")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} runs  {msg}  [{elapsed_precise}, ETA {eta}]",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let mut rows = Vec::new();
     for id in ControllerId::ALL {
@@ -138,7 +188,11 @@ pub fn suite(conn: &Connection, gains: &str, settings: RunSettings, stop: &Atomi
     bar.finish_with_message("done");
     let header = format!(
         "| controller | {} |\n|---|{}",
-        ScenarioId::ALL.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(" | "),
+        ScenarioId::ALL
+            .iter()
+            .map(|s| s.as_str())
+            .collect::<Vec<_>>()
+            .join(" | "),
         "---|".repeat(ScenarioId::ALL.len())
     );
     Ok(format!(
@@ -169,7 +223,12 @@ pub fn print_status(d: &DaemonReply, p: Option<&PlantReply>, json: bool) {
         let t: serde_json::Map<String, serde_json::Value> = names
             .iter()
             .zip(d.timing.iter())
-            .map(|(n, s)| (n.replace([' ', '-'], "_"), serde_json::to_value(Percentiles::from(*s)).unwrap_or_default()))
+            .map(|(n, s)| {
+                (
+                    n.replace([' ', '-'], "_"),
+                    serde_json::to_value(Percentiles::from(*s)).unwrap_or_default(),
+                )
+            })
             .collect();
         let v = serde_json::json!({
             "state": state,
@@ -185,17 +244,31 @@ pub fn print_status(d: &DaemonReply, p: Option<&PlantReply>, json: bool) {
         println!("{v}");
         return;
     }
-    println!("fofpidd: {state}, controller {controller}, {} cycles, {} overruns", d.cycles, d.overruns);
+    println!(
+        "fofpidd: {state}, controller {controller}, {} cycles, {} overruns",
+        d.cycles, d.overruns
+    );
     println!(
         "  trigger {} (free coupling), SCHED_FIFO {}; {}",
         Trigger::from_u32(d.trigger).map_or("?", |t| t.as_str()),
         if d.realtime != 0 { "on" } else { "off" },
         message(&d.message)
     );
-    let rows: Vec<(&str, Option<Percentiles>)> = names.iter().zip(d.timing.iter()).map(|(n, s)| (*n, Some(Percentiles::from(*s)))).collect();
+    let rows: Vec<(&str, Option<Percentiles>)> = names
+        .iter()
+        .zip(d.timing.iter())
+        .map(|(n, s)| (*n, Some(Percentiles::from(*s))))
+        .collect();
     print!("{}", crate::results::timing_table(&rows));
     match p {
-        Some(p) => println!("plant-sim: {}, tick {}, late {}, missing {}; {}", plant_state::name(p.state), p.tick, p.late, p.missing, message(&p.message)),
+        Some(p) => println!(
+            "plant-sim: {}, tick {}, late {}, missing {}; {}",
+            plant_state::name(p.state),
+            p.tick,
+            p.late,
+            p.missing,
+            message(&p.message)
+        ),
         None => println!("plant-sim: not answering"),
     }
 }

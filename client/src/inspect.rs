@@ -11,8 +11,17 @@ pub const DEFAULT_FREQS: [f64; 7] = [1e-3, 1e-2, 1e-1, 1.0, 1e1, 1e2, 1e3];
 /// `(a, b, u)` over an `n × n` grid of the input universe.
 pub fn fuzzy_surface(n: usize) -> Vec<(f64, f64, f64)> {
     let f = FuzzyPd::new();
-    let at = |i: usize| if n <= 1 { 0.0 } else { -10.0 + 20.0 * i as f64 / (n - 1) as f64 };
-    (0..n).flat_map(|i| (0..n).map(move |j| (at(i), at(j)))).map(|(a, b)| (a, b, f.eval(a, b))).collect()
+    let at = |i: usize| {
+        if n <= 1 {
+            0.0
+        } else {
+            -10.0 + 20.0 * i as f64 / (n - 1) as f64
+        }
+    };
+    (0..n)
+        .flat_map(|i| (0..n).map(move |j| (at(i), at(j))))
+        .map(|(a, b)| (a, b, f.eval(a, b)))
+        .collect()
 }
 
 /// Zeros and poles (as s-plane roots, `−ωz_k` and `−ωp_k`), gain, and the continuous and

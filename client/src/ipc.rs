@@ -25,27 +25,37 @@ pub struct Connection {
     daemon: Client<ipc::Service, DaemonRequest, (), DaemonReply, ()>,
     plant: Client<ipc::Service, PlantRequest, (), PlantReply, ()>,
     telemetry: Subscriber<ipc::Service, Telemetry, ()>,
-    states: Subscriber<ipc::Service, JointState, ()>,
 }
 
-fn request<Req: core::fmt::Debug + ZeroCopySend + Copy, Rep: core::fmt::Debug + ZeroCopySend + Copy>(
+fn request<
+    Req: core::fmt::Debug + ZeroCopySend + Copy,
+    Rep: core::fmt::Debug + ZeroCopySend + Copy,
+>(
     client: &Client<ipc::Service, Req, (), Rep, ()>,
     req: Req,
     who: &str,
     service: &str,
     ns: &str,
 ) -> Result<Rep> {
-    let pending = client.send_copy(req).map_err(|e| anyhow!("sending to {who} on `{service}`: {e:?}"))?;
+    let pending = client
+        .send_copy(req)
+        .map_err(|e| anyhow!("sending to {who} on `{service}`: {e:?}"))?;
     if pending.number_of_server_connections() == 0 {
         bail!("{who} is not running in namespace `{ns}` (nothing serves `{service}`); start it first, e.g. `{who} --namespace {ns}`, or use `fofpidctl demo`");
     }
     let deadline = Instant::now() + REPLY_TIMEOUT;
     loop {
-        if let Some(r) = pending.receive().map_err(|e| anyhow!("reply from {who}: {e:?}"))? {
+        if let Some(r) = pending
+            .receive()
+            .map_err(|e| anyhow!("reply from {who}: {e:?}"))?
+        {
             return Ok(*r.payload());
         }
         if Instant::now() > deadline {
-            bail!("{who} in namespace `{ns}` did not answer within {} s", REPLY_TIMEOUT.as_secs());
+            bail!(
+                "{who} in namespace `{ns}` did not answer within {} s",
+                REPLY_TIMEOUT.as_secs()
+            );
         }
         std::thread::sleep(Duration::from_micros(100));
     }
@@ -54,25 +64,37 @@ fn request<Req: core::fmt::Debug + ZeroCopySend + Copy, Rep: core::fmt::Debug + 
 impl Connection {
     pub fn open(namespace: &str) -> Result<Self> {
         let names = Names::new(namespace).map_err(anyhow::Error::msg)?;
-        let node = node(&format!("fofpidctl-{}", std::process::id())).map_err(anyhow::Error::msg)?;
+        let node =
+            node(&format!("fofpidctl-{}", std::process::id())).map_err(anyhow::Error::msg)?;
         Ok(Connection {
             daemon: daemon_client(&node, &names).map_err(anyhow::Error::msg)?,
             plant: plant_client(&node, &names).map_err(anyhow::Error::msg)?,
             telemetry: telemetry_subscriber(&node, &names).map_err(anyhow::Error::msg)?,
-            states: joint_state_observer(&node, &names).map_err(anyhow::Error::msg)?,
             _node: node,
             names,
         })
     }
 
     pub fn daemon(&self, req: DaemonRequest) -> Result<DaemonReply> {
-        let r = request(&self.daemon, req, "fofpidd", &self.names.daemon_control(), &self.names.namespace)?;
+        let r = request(
+            &self.daemon,
+            req,
+            "fofpidd",
+            &self.names.daemon_control(),
+            &self.names.namespace,
+        )?;
         check_protocol(r.protocol, "fofpidd")?;
         Ok(r)
     }
 
     pub fn plant(&self, req: PlantRequest) -> Result<PlantReply> {
-        let r = request(&self.plant, req, "plant-sim", &self.names.plant_control(), &self.names.namespace)?;
+        let r = request(
+            &self.plant,
+            req,
+            "plant-sim",
+            &self.names.plant_control(),
+            &self.names.namespace,
+        )?;
         check_protocol(r.protocol, "plant-sim")?;
         Ok(r)
     }
@@ -103,15 +125,23 @@ impl Connection {
 
     pub fn shutdown_both(&self) -> (Result<DaemonReply>, Result<PlantReply>) {
         (
-            self.daemon(DaemonRequest { kind: daemon_cmd::SHUTDOWN, ..Default::default() }),
-            self.plant(PlantRequest { kind: plant_cmd::SHUTDOWN, ..Default::default() }),
+            self.daemon(DaemonRequest {
+                kind: daemon_cmd::SHUTDOWN,
+                ..Default::default()
+            }),
+            self.plant(PlantRequest {
+                kind: plant_cmd::SHUTDOWN,
+                ..Default::default()
+            }),
         )
     }
 }
 
 fn check_protocol(v: u32, who: &str) -> Result<()> {
     if v != PROTOCOL_VERSION {
-        bail!("{who} speaks protocol v{v}, this fofpidctl v{PROTOCOL_VERSION}: run matching versions");
+        bail!(
+            "{who} speaks protocol v{v}, this fofpidctl v{PROTOCOL_VERSION}: run matching versions"
+        );
     }
     Ok(())
 }
@@ -137,7 +167,13 @@ pub struct Percentiles {
 impl From<TimingSummary> for Percentiles {
     fn from(s: TimingSummary) -> Self {
         let us = |ns: u64| ns as f64 / 1000.0;
-        Percentiles { p50_us: us(s.p50_ns), p99_us: us(s.p99_ns), p999_us: us(s.p999_ns), max_us: us(s.max_ns), count: s.count }
+        Percentiles {
+            p50_us: us(s.p50_ns),
+            p99_us: us(s.p99_ns),
+            p999_us: us(s.p999_ns),
+            max_us: us(s.max_ns),
+            count: s.count,
+        }
     }
 }
 
@@ -217,27 +253,66 @@ fn plant_setup(s: &Scenario, run_id: u64, settings: &RunSettings) -> PlantReques
 
 /// Runs `scenario` with `gains` on the running daemon and plant and collects every sample.
 /// `stop` (Ctrl-C) ends the run early; what was recorded is kept and marked incomplete.
-pub fn run(conn: &Connection, gains: &GainSet, scenario: &Scenario, settings: RunSettings, record: bool, stop: &AtomicBool) -> Result<IpcRun> {
+pub fn run(
+    conn: &Connection,
+    gains: &GainSet,
+    scenario: &Scenario,
+    settings: RunSettings,
+    record: bool,
+    stop: &AtomicBool,
+) -> Result<IpcRun> {
     let status = conn.daemon_status()?;
     conn.plant_status()?;
     let run_id = monotonic_ns() ^ ((std::process::id() as u64) << 40);
     conn.daemon_ok(gains_request(gains, &settings.control), "the gain set")?;
     conn.plant_ok(plant_setup(scenario, run_id, &settings), "the scenario")?;
-    while conn.telemetry.receive().map_err(|e| anyhow!("telemetry: {e:?}"))?.is_some() {}
-    conn.daemon_ok(DaemonRequest { kind: daemon_cmd::START, run_id, sync: settings.sync as u32, ..Default::default() }, "start")?;
+    while conn
+        .telemetry
+        .receive()
+        .map_err(|e| anyhow!("telemetry: {e:?}"))?
+        .is_some()
+    {}
+    // Free coupling only: the plant's own states (lockstep telemetry already has them all).
+    let observer = match settings.sync {
+        SyncMode::Free => {
+            Some(joint_state_observer(&conn._node, &conn.names).map_err(anyhow::Error::msg)?)
+        }
+        SyncMode::Lockstep => None,
+    };
+    conn.daemon_ok(
+        DaemonRequest {
+            kind: daemon_cmd::START,
+            run_id,
+            sync: settings.sync as u32,
+            ..Default::default()
+        },
+        "start",
+    )?;
     let started = Instant::now();
-    conn.plant_ok(PlantRequest { kind: plant_cmd::START, run_id, ..Default::default() }, "start")?;
+    conn.plant_ok(
+        PlantRequest {
+            kind: plant_cmd::START,
+            run_id,
+            ..Default::default()
+        },
+        "start",
+    )?;
 
     let free = settings.sync == SyncMode::Free;
     let mut metrics = MetricsAccumulator::new(plant_sim::TS);
     let mut hist: [TimingHistogram; 4] = std::array::from_fn(|_| TimingHistogram::new());
-    let cap = if record { scenario.ticks as usize + 1 } else { 0 };
+    let cap = if record {
+        scenario.ticks as usize + 1
+    } else {
+        0
+    };
     let mut trajectory = Vec::with_capacity(cap);
     // Free coupling: the plant's states, and the torque the daemon computed for each.
     let mut states: Vec<JointState> = Vec::with_capacity(cap);
     let mut tau_of_state: Vec<[f64; 3]> = Vec::with_capacity(cap);
     let mut problems = Vec::new();
-    let (mut next_seq, mut last_state, mut gaps, mut missed, mut stale, mut overruns) = (0u64, None::<u64>, 0u64, 0u64, 0u64, 0u64);
+    let (mut next_seq, mut last_state, mut gaps, mut missed, mut stale, mut overruns) =
+        (0u64, None::<u64>, 0u64, 0u64, 0u64, 0u64);
     let (mut next_state, mut state_gaps) = (0u64, 0u64);
     let mut last_rx = Instant::now();
     let mut finished = false;
@@ -245,7 +320,11 @@ pub fn run(conn: &Connection, gains: &GainSet, scenario: &Scenario, settings: Ru
     let mut grace_until: Option<Instant> = None;
     'collect: loop {
         let mut got = false;
-        while let Some(sample) = conn.telemetry.receive().map_err(|e| anyhow!("telemetry: {e:?}"))? {
+        while let Some(sample) = conn
+            .telemetry
+            .receive()
+            .map_err(|e| anyhow!("telemetry: {e:?}"))?
+        {
             let t = *sample.payload();
             if t.run_id != run_id {
                 continue;
@@ -281,9 +360,22 @@ pub fn run(conn: &Connection, gains: &GainSet, scenario: &Scenario, settings: Ru
                 continue;
             }
             // Lockstep: the telemetry is the run, one sample per plant tick.
-            let (e, q, dq, tau) = (Vector3::from(t.e), Vector3::from(t.q), Vector3::from(t.dq), Vector3::from(t.tau));
+            let (e, q, dq, tau) = (
+                Vector3::from(t.e),
+                Vector3::from(t.q),
+                Vector3::from(t.dq),
+                Vector3::from(t.tau),
+            );
             if record {
-                trajectory.push(Sample { k: t.state_seq, t: t.t, theta_r: Vector3::from(t.theta_r), q, dq, e, tau });
+                trajectory.push(Sample {
+                    k: t.state_seq,
+                    t: t.t,
+                    theta_r: Vector3::from(t.theta_r),
+                    q,
+                    dq,
+                    e,
+                    tau,
+                });
             }
             if metrics.push(&e, &q, &dq, (!fin).then_some(&tau)) == Verdict::Diverged {
                 diverged = true;
@@ -296,9 +388,12 @@ pub fn run(conn: &Connection, gains: &GainSet, scenario: &Scenario, settings: Ru
         }
         // The plant's own states: in free coupling they are the run (every tick, whatever the
         // daemon managed to answer); the torque check uses what the daemon sent, if anything.
-        while let Some(sample) = conn.states.receive().map_err(|e| anyhow!("joint state: {e:?}"))? {
+        while let Some(sample) = match &observer {
+            Some(o) => o.receive().map_err(|e| anyhow!("joint state: {e:?}"))?,
+            None => None,
+        } {
             let st = *sample.payload();
-            if st.run_id != run_id || !free || grace_until.is_some() {
+            if st.run_id != run_id || grace_until.is_some() {
                 continue;
             }
             got = true;
@@ -333,8 +428,20 @@ pub fn run(conn: &Connection, gains: &GainSet, scenario: &Scenario, settings: Ru
                 break;
             }
             if last_rx.elapsed() > Duration::from_secs(3) {
-                let d = conn.daemon_status().map(|r| format!("fofpidd {}: {}", DaemonState::from_u32(r.state).map_or("?", |s| s.as_str()), message(&r.message)));
-                let p = conn.plant_status().map(|r| format!("plant-sim {}: {}", plant_state::name(r.state), message(&r.message)));
+                let d = conn.daemon_status().map(|r| {
+                    format!(
+                        "fofpidd {}: {}",
+                        DaemonState::from_u32(r.state).map_or("?", |s| s.as_str()),
+                        message(&r.message)
+                    )
+                });
+                let p = conn.plant_status().map(|r| {
+                    format!(
+                        "plant-sim {}: {}",
+                        plant_state::name(r.state),
+                        message(&r.message)
+                    )
+                });
                 problems.push(format!(
                     "no telemetry for 3 s after {} samples ({}; {})",
                     next_seq,
@@ -343,22 +450,43 @@ pub fn run(conn: &Connection, gains: &GainSet, scenario: &Scenario, settings: Ru
                 ));
                 break;
             }
-            std::thread::sleep(Duration::from_micros(200));
+            // The buffers hold a whole run: polling every 1 ms loses nothing and keeps the
+            // client from waking the machine 5000 times a second next to the real-time loop.
+            std::thread::sleep(Duration::from_millis(1));
         }
     }
     if free && record {
         for st in &states {
             let q = Vector3::from(st.q);
             let theta_r = plant_sim::reference::theta(st.t);
-            let tau = tau_of_state.get(st.seq as usize).copied().unwrap_or([f64::NAN; 3]);
-            trajectory.push(Sample { k: st.seq, t: st.t, theta_r, q, dq: Vector3::from(st.dq), e: q - theta_r, tau: Vector3::from(tau) });
+            let tau = tau_of_state
+                .get(st.seq as usize)
+                .copied()
+                .unwrap_or([f64::NAN; 3]);
+            trajectory.push(Sample {
+                k: st.seq,
+                t: st.t,
+                theta_r,
+                q,
+                dq: Vector3::from(st.dq),
+                e: q - theta_r,
+                tau: Vector3::from(tau),
+            });
         }
     }
     let wall_s = started.elapsed().as_secs_f64();
     if !finished {
         // Diverged, interrupted or stalled: bring both back to idle.
-        let _ = conn.plant(PlantRequest { kind: plant_cmd::STOP, run_id, ..Default::default() });
-        let _ = conn.daemon(DaemonRequest { kind: daemon_cmd::STOP, run_id, ..Default::default() });
+        let _ = conn.plant(PlantRequest {
+            kind: plant_cmd::STOP,
+            run_id,
+            ..Default::default()
+        });
+        let _ = conn.daemon(DaemonRequest {
+            kind: daemon_cmd::STOP,
+            run_id,
+            ..Default::default()
+        });
     }
     let plant = conn.plant_status()?;
     if gaps > 0 {
@@ -368,7 +496,9 @@ pub fn run(conn: &Connection, gains: &GainSet, scenario: &Scenario, settings: Ru
         problems.push(format!("{state_gaps} joint states missing (sequence gaps)"));
     }
     if !free && missed > 0 {
-        problems.push(format!("{missed} plant states never answered by the daemon in lockstep"));
+        problems.push(format!(
+            "{missed} plant states never answered by the daemon in lockstep"
+        ));
     }
     if !free && stale > 0 {
         problems.push(format!("{stale} stale cycles in lockstep"));
@@ -377,12 +507,17 @@ pub fn run(conn: &Connection, gains: &GainSet, scenario: &Scenario, settings: Ru
     let timing = RunTiming {
         sync: settings.sync.as_str(),
         pace: settings.pace.as_str(),
-        trigger: if settings.sync == SyncMode::Lockstep { "state" } else { Trigger::from_u32(status.trigger).map_or("?", |t| t.as_str()) },
+        trigger: if settings.sync == SyncMode::Lockstep {
+            "state"
+        } else {
+            Trigger::from_u32(status.trigger).map_or("?", |t| t.as_str())
+        },
         realtime: status.realtime != 0,
         wake_latency: hist[timing::WAKE_LATENCY].summary().into(),
         compute: hist[timing::COMPUTE].summary().into(),
         state_age: hist[timing::STATE_AGE].summary().into(),
-        round_trip: (settings.sync == SyncMode::Lockstep).then(|| hist[timing::ROUND_TRIP].summary().into()),
+        round_trip: (settings.sync == SyncMode::Lockstep)
+            .then(|| hist[timing::ROUND_TRIP].summary().into()),
         overruns,
         missing_samples: gaps + state_gaps,
         missed_states: missed,
@@ -392,5 +527,10 @@ pub fn run(conn: &Connection, gains: &GainSet, scenario: &Scenario, settings: Ru
         valid,
         wall_s,
     };
-    Ok(IpcRun { metrics: metrics.finish(), timing, trajectory, problems })
+    Ok(IpcRun {
+        metrics: metrics.finish(),
+        timing,
+        trajectory,
+        problems,
+    })
 }

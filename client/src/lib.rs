@@ -1,9 +1,12 @@
 //! `fofpidctl`: the client. Offline simulation, inspection commands, and (over iceoryx2) scenario
 //! runs against the daemon and the plant.
 
+pub mod bench;
 pub mod cli;
 pub mod demo;
 pub mod inspect;
 pub mod ipc;
+pub mod mvpa;
 pub mod paper;
 pub mod results;
+pub mod tune;

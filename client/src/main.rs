@@ -6,14 +6,14 @@ use clap::{Parser, Subcommand};
 use fofpidctl::cli::{parse_list, ControlArgs};
 use fofpidctl::ipc::{self, Connection, RunSettings};
 use fofpidctl::{demo, inspect, results};
-use shm_schema::{Pace, SyncMode, DEFAULT_NAMESPACE};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use fofpidd::closed_loop;
 use fofpidd::fuzzy::FuzzyPd;
 use fofpidd::{ControllerId, GainSet};
 use plant_sim::ScenarioId;
 use serde_json::json;
+use shm_schema::{Pace, SyncMode, DEFAULT_NAMESPACE};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 /// fofpidctl: drive, measure and tune the fractional-order fuzzy PID arm controller.
 ///
@@ -54,9 +54,15 @@ impl IpcArgs {
             p => bail!("--pace `{p}` unknown; valid: realtime, asap"),
         };
         if sync == SyncMode::Free && pace == Pace::Asap {
-            bail!("--pace asap needs --sync lockstep: a free-running plant keeps its own 1 kHz clock");
+            bail!(
+                "--pace asap needs --sync lockstep: a free-running plant keeps its own 1 kHz clock"
+            );
         }
-        Ok(RunSettings { sync, pace, control: control.options()? })
+        Ok(RunSettings {
+            sync,
+            pace,
+            control: control.options()?,
+        })
     }
 }
 
@@ -110,6 +116,59 @@ enum Command {
         /// `realtime` (the default, 10 s) or `asap`.
         #[arg(long, default_value = "realtime")]
         pace: String,
+    },
+    /// Tune a controller's gains with the Most Valuable Player Algorithm (SPEC §10), scoring
+    /// each candidate by an offline simulation, in parallel. Writes a gain set that simulate,
+    /// run and the daemon accept, with the seed and settings recorded, and the convergence
+    /// history as CSV. Ctrl-C stops and still writes the best gains found so far.
+    Tune {
+        #[arg(long)]
+        controller: String,
+        #[arg(long, default_value_t = 40)]
+        players: usize,
+        #[arg(long, default_value_t = 5)]
+        teams: usize,
+        #[arg(long, default_value_t = 100)]
+        fixtures: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Worker threads (default: all cores). The result does not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// `spec` (gains ±120, orders [0.01, 0.99]), `signs` (negative-feedback signs only),
+        /// or a TOML file of `NAME = [lo, hi]` per parameter name.
+        #[arg(long, default_value = "spec")]
+        bounds: String,
+        /// `tracking` (the paper's: ITSE of tracking), `sum[:SCENARIOS]` (sum of ITSE) or
+        /// `worst-ratio[:SCENARIOS]` (largest ITSE / paper ITSE); SCENARIOS = all or a list.
+        #[arg(long, default_value = "tracking")]
+        objective: String,
+        /// Gain file to write (default tuned-CONTROLLER.toml).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Convergence history CSV (default: the gain file with .history.csv).
+        #[arg(long)]
+        history: Option<PathBuf>,
+        /// No progress bar (for logs).
+        #[arg(long)]
+        quiet: bool,
+        #[command(flatten)]
+        control: ControlArgs,
+    },
+    /// Latency benchmark: lockstep round trip over iceoryx2 and the daemon's timer-loop
+    /// wake-up latency, p50/p99/p99.9/max over N cycles each, beside cyclictest (rt-tests)
+    /// measured in the same invocation. Takes about 2·N/1000 s.
+    BenchLatency {
+        #[arg(long, default_value_t = 60_000)]
+        cycles: u64,
+        /// Skip cyclictest (when rt-tests is not installed).
+        #[arg(long)]
+        no_cyclictest: bool,
+        /// cyclictest's SCHED_FIFO priority (fofpidd's default is 80).
+        #[arg(long, default_value_t = 80)]
+        priority: i32,
+        #[arg(long)]
+        json: bool,
     },
     /// Run one scenario in this process (plant and controller in one loop) and print ITSE and
     /// the per-joint rise time, settling time and overshoot.
@@ -176,11 +235,17 @@ fn main() -> ExitCode {
 fn stop_flag() -> Result<Arc<AtomicBool>> {
     let stop = Arc::new(AtomicBool::new(false));
     let s = stop.clone();
-    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed)).context("installing the Ctrl-C handler")?;
+    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
     Ok(stop)
 }
 
-fn run_json(run: &ipc::IpcRun, id: ControllerId, sid: ScenarioId, gains: &GainSet) -> serde_json::Value {
+fn run_json(
+    run: &ipc::IpcRun,
+    id: ControllerId,
+    sid: ScenarioId,
+    gains: &GainSet,
+) -> serde_json::Value {
     let mut v = results::metrics_json(&run.metrics);
     v["controller"] = json!(id.as_str());
     v["scenario"] = json!(sid.as_str());
@@ -202,7 +267,15 @@ fn print_run(run: &ipc::IpcRun, id: ControllerId, sid: ScenarioId, gains: &GainS
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Run { controller, scenario, gains, ipc: ipc_args, json, csv, control } => {
+        Command::Run {
+            controller,
+            scenario,
+            gains,
+            ipc: ipc_args,
+            json,
+            csv,
+            control,
+        } => {
             let id: ControllerId = controller.parse()?;
             let sid: ScenarioId = scenario.parse()?;
             let gains = GainSet::resolve(&gains, id)?;
@@ -223,7 +296,11 @@ fn run(cli: Cli) -> Result<()> {
                 bail!("the run is invalid: {}", out.problems.join("; "));
             }
         }
-        Command::Suite { gains, ipc: ipc_args, control } => {
+        Command::Suite {
+            gains,
+            ipc: ipc_args,
+            control,
+        } => {
             let settings = ipc_args.settings(&control)?;
             let stop = stop_flag()?;
             let conn = Connection::open(&ipc_args.namespace)?;
@@ -239,7 +316,105 @@ fn run(cli: Cli) -> Result<()> {
                 eprintln!("note: {e}");
             }
         }
-        Command::Demo { controller, scenario, gains, pace } => {
+        Command::Tune {
+            controller,
+            players,
+            teams,
+            fixtures,
+            seed,
+            threads,
+            bounds,
+            objective,
+            out,
+            history,
+            quiet,
+            control,
+        } => {
+            let id: ControllerId = controller.parse()?;
+            let req = fofpidctl::tune::TuneRequest {
+                controller: id,
+                settings: fofpidctl::mvpa::Settings {
+                    players,
+                    teams,
+                    fixtures,
+                    seed,
+                },
+                objective: fofpidctl::tune::ObjectiveKind::parse(&objective)?,
+                bounds,
+                options: control.options()?,
+            };
+            req.settings.validate().map_err(anyhow::Error::msg)?;
+            fofpidctl::tune::bounds(id, &req.bounds)?;
+            let out = out.unwrap_or_else(|| PathBuf::from(format!("tuned-{id}.toml")));
+            let history = history.unwrap_or_else(|| out.with_extension("history.csv"));
+            let stop = stop_flag()?;
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads.unwrap_or(0))
+                .build()?;
+            let bar = if quiet {
+                indicatif::ProgressBar::hidden()
+            } else {
+                indicatif::ProgressBar::new(fixtures as u64)
+            };
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:30} fixture {pos}/{len}  best {msg}  [{elapsed_precise}, ETA {eta}]",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            let result = pool.install(|| {
+                fofpidctl::tune::tune(&req, |r| {
+                    bar.set_position(r.fixture as u64);
+                    bar.set_message(format!("{:.4e} ({} evaluations)", r.best, r.evaluations));
+                    !stop.load(Ordering::Relaxed)
+                })
+            })?;
+            bar.finish();
+            fofpidctl::tune::write_atomically(&out, &result.gains.to_toml())?;
+            fofpidctl::tune::write_atomically(
+                &history,
+                &fofpidctl::tune::history_csv(&result.outcome),
+            )?;
+            println!(
+                "{} {}: best score {:.6e} after {} fixtures, {} evaluations ({} stable), {:.1} s",
+                id,
+                if result.interrupted {
+                    "interrupted"
+                } else {
+                    "tuned"
+                },
+                result.outcome.best_f,
+                result.outcome.fixtures,
+                result.evaluations,
+                result.stable,
+                result.wall_s
+            );
+            println!(
+                "  gains: {}\n  history: {}",
+                out.display(),
+                history.display()
+            );
+        }
+        Command::BenchLatency {
+            cycles,
+            no_cyclictest,
+            priority,
+            json,
+        } => {
+            let stop = stop_flag()?;
+            let r = fofpidctl::bench::run(cycles, !no_cyclictest, priority, &stop)?;
+            if json {
+                println!("{}", serde_json::to_string(&r)?);
+            } else {
+                fofpidctl::bench::print(&r);
+            }
+        }
+        Command::Demo {
+            controller,
+            scenario,
+            gains,
+            pace,
+        } => {
             let id: ControllerId = controller.parse()?;
             let sid: ScenarioId = scenario.parse()?;
             let gains = GainSet::resolve(&gains, id)?;
@@ -252,7 +427,14 @@ fn run(cli: Cli) -> Result<()> {
             let out = demo::demo(&gains, sid, pace, &stop)?;
             print_run(&out, id, sid, &gains);
         }
-        Command::Simulate { controller, scenario, gains, json, csv, control } => {
+        Command::Simulate {
+            controller,
+            scenario,
+            gains,
+            json,
+            csv,
+            control,
+        } => {
             let id: ControllerId = controller.parse()?;
             let sid: ScenarioId = scenario.parse()?;
             let gains = GainSet::resolve(&gains, id)?;
@@ -289,7 +471,10 @@ fn run(cli: Cli) -> Result<()> {
             }
             let pts = inspect::fuzzy_surface(grid);
             if json {
-                let v: Vec<_> = pts.iter().map(|(a, b, u)| json!({"a": a, "b": b, "u": u})).collect();
+                let v: Vec<_> = pts
+                    .iter()
+                    .map(|(a, b, u)| json!({"a": a, "b": b, "u": u}))
+                    .collect();
                 println!("{}", serde_json::Value::Array(v));
             } else {
                 println!("a,b,u");
@@ -322,16 +507,33 @@ fn run(cli: Cli) -> Result<()> {
 
 fn print_oustaloup(v: &serde_json::Value) -> Result<()> {
     let list = |k: &str| -> String {
-        v[k].as_array().map(|a| a.iter().map(|x| format!("{:.6e}", x.as_f64().unwrap_or(f64::NAN))).collect::<Vec<_>>().join(" ")).unwrap_or_default()
+        v[k].as_array()
+            .map(|a| {
+                a.iter()
+                    .map(|x| format!("{:.6e}", x.as_f64().unwrap_or(f64::NAN)))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            })
+            .unwrap_or_default()
     };
     println!("Oustaloup s^{} (N = 5, band [1e-3, 1e3] rad/s)", v["order"]);
     println!("gain  {:.6e}", v["gain"].as_f64().unwrap_or(f64::NAN));
     println!("zeros {}", list("zeros"));
     println!("poles {}", list("poles"));
-    println!("{:>12} {:>10} {:>10} {:>12} {:>12}", "w (rad/s)", "mag (dB)", "phase (°)", "mag_d (dB)", "phase_d (°)");
+    println!(
+        "{:>12} {:>10} {:>10} {:>12} {:>12}",
+        "w (rad/s)", "mag (dB)", "phase (°)", "mag_d (dB)", "phase_d (°)"
+    );
     for r in v["response"].as_array().into_iter().flatten() {
         let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
-        println!("{:>12.4e} {:>10.4} {:>10.4} {:>12.4} {:>12.4}", f("w"), f("mag_db"), f("phase_deg"), f("mag_db_discrete"), f("phase_deg_discrete"));
+        println!(
+            "{:>12.4e} {:>10.4} {:>10.4} {:>12.4} {:>12.4}",
+            f("w"),
+            f("mag_db"),
+            f("phase_deg"),
+            f("mag_db_discrete"),
+            f("phase_deg_discrete")
+        );
     }
     Ok(())
 }

@@ -15,7 +15,8 @@ pub struct TrackingRow {
 }
 
 fn table() -> toml::Table {
-    TEXT.parse().expect("compiled-in paper-results.toml is valid")
+    TEXT.parse()
+        .expect("compiled-in paper-results.toml is valid")
 }
 
 /// The paper's ITSE for `controller` on `scenario`.
@@ -37,7 +38,12 @@ pub fn tracking_row(controller: ControllerId) -> TrackingRow {
         let a = r[k].as_array().expect("array");
         std::array::from_fn(|i| a[i].as_float().expect("number"))
     };
-    TrackingRow { itse: r["itse"].as_float().expect("number"), settling_s: three("settling_s"), rise_s: three("rise_s"), overshoot_rad: three("overshoot_rad") }
+    TrackingRow {
+        itse: r["itse"].as_float().expect("number"),
+        settling_s: three("settling_s"),
+        rise_s: three("rise_s"),
+        overshoot_rad: three("overshoot_rad"),
+    }
 }
 
 #[cfg(test)]
@@ -53,7 +59,13 @@ mod tests {
             let r = tracking_row(c);
             assert!(r.rise_s.iter().all(|x| *x > 0.0));
         }
-        assert_eq!(itse(ControllerId::FofpdFopid, ScenarioId::Tracking), 2.742e-6);
-        assert_eq!(itse(ControllerId::ObFofpid, ScenarioId::InitialCondition), 1.6253e-4);
+        assert_eq!(
+            itse(ControllerId::FofpdFopid, ScenarioId::Tracking),
+            2.742e-6
+        );
+        assert_eq!(
+            itse(ControllerId::ObFofpid, ScenarioId::InitialCondition),
+            1.6253e-4
+        );
     }
 }

@@ -55,13 +55,23 @@ pub fn metrics_table(title: &str, m: &RunMetrics) -> String {
 /// Written to a temporary file and renamed, so a failure never leaves a truncated CSV behind.
 pub fn write_trajectory_csv(path: &Path, samples: &[Sample], params: &ArmParams) -> Result<()> {
     let tmp = path.with_extension("csv.tmp");
-    let file = std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+    let file =
+        std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
     let mut w = std::io::BufWriter::new(file);
-    writeln!(w, "t,theta_r1,theta_r2,theta_r3,theta1,theta2,theta3,e1,e2,e3,tau1,tau2,tau3,x,y")?;
+    writeln!(
+        w,
+        "t,theta_r1,theta_r2,theta_r3,theta1,theta2,theta3,e1,e2,e3,tau1,tau2,tau3,x,y"
+    )?;
     for s in samples {
         let (x, y) = kinematics::end_effector(params, &s.q);
         write!(w, "{}", s.t)?;
-        for v in s.theta_r.iter().chain(s.q.iter()).chain(s.e.iter()).chain(s.tau.iter()) {
+        for v in s
+            .theta_r
+            .iter()
+            .chain(s.q.iter())
+            .chain(s.e.iter())
+            .chain(s.tau.iter())
+        {
             write!(w, ",{v}")?;
         }
         writeln!(w, ",{x},{y}")?;
@@ -74,11 +84,17 @@ pub fn write_trajectory_csv(path: &Path, samples: &[Sample], params: &ArmParams)
 
 /// The timing table `run` and `status` print: p50 / p99 / p99.9 / max in µs.
 pub fn timing_table(rows: &[(&str, Option<crate::ipc::Percentiles>)]) -> String {
-    let mut s = format!("  {:<16} {:>9} {:>9} {:>9} {:>9} {:>8}\n", "timing (µs)", "p50", "p99", "p99.9", "max", "count");
+    let mut s = format!(
+        "  {:<16} {:>9} {:>9} {:>9} {:>9} {:>8}\n",
+        "timing (µs)", "p50", "p99", "p99.9", "max", "count"
+    );
     for (name, p) in rows {
         match p {
             Some(p) if p.count > 0 => {
-                s += &format!("  {:<16} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>8}\n", name, p.p50_us, p.p99_us, p.p999_us, p.max_us, p.count)
+                s += &format!(
+                    "  {:<16} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>8}\n",
+                    name, p.p50_us, p.p99_us, p.p999_us, p.max_us, p.count
+                )
             }
             _ => s += &format!("  {:<16} {:>9}\n", name, "n/a"),
         }
@@ -90,7 +106,11 @@ pub fn timing_table(rows: &[(&str, Option<crate::ipc::Percentiles>)]) -> String 
 pub fn run_timing_table(t: &crate::ipc::RunTiming) -> String {
     let mut s = format!(
         "  coupling {} / pace {} / trigger {} / SCHED_FIFO {}; wall time {:.2} s\n",
-        t.sync, t.pace, t.trigger, if t.realtime { "on" } else { "off" }, t.wall_s
+        t.sync,
+        t.pace,
+        t.trigger,
+        if t.realtime { "on" } else { "off" },
+        t.wall_s
     );
     s += &timing_table(&[
         ("wake-up latency", Some(t.wake_latency)),
@@ -102,6 +122,10 @@ pub fn run_timing_table(t: &crate::ipc::RunTiming) -> String {
         "  overruns {}  missing telemetry samples {}  missed states {}  stale cycles {}  late commands {}  missing commands {}\n",
         t.overruns, t.missing_samples, t.missed_states, t.stale_cycles, t.late_commands, t.missing_commands
     );
-    s += if t.valid { "  run VALID\n" } else { "  run INVALID: it does not count\n" };
+    s += if t.valid {
+        "  run VALID\n"
+    } else {
+        "  run INVALID: it does not count\n"
+    };
     s
 }

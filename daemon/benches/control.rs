@@ -37,7 +37,13 @@ fn whole_run(c: &mut Criterion) {
     let mut group = c.benchmark_group("run_10s");
     group.sample_size(20);
     group.bench_function("tracking/fofpd-fopid", |b| {
-        b.iter(|| black_box(simulate(&gains, &scenario, ControlOptions::default(), false).metrics.itse))
+        b.iter(|| {
+            black_box(
+                simulate(&gains, &scenario, ControlOptions::default(), false)
+                    .metrics
+                    .itse,
+            )
+        })
     });
     group.finish();
 }

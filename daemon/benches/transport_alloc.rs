@@ -37,7 +37,10 @@ fn count(label: &str, n: u64, mut f: impl FnMut()) {
         f();
     }
     let a = ALLOCS.load(Ordering::Relaxed) - before;
-    println!("{label:<44} {a:>7} allocations in {n} calls = {:.2} per call", a as f64 / n as f64);
+    println!(
+        "{label:<44} {a:>7} allocations in {n} calls = {:.2} per call",
+        a as f64 / n as f64
+    );
 }
 
 fn main() {
@@ -49,9 +52,13 @@ fn main() {
     let tel_sub = shm_schema::telemetry_subscriber(&node, &names).expect("subscriber");
     let server = shm_schema::daemon_server(&node, &names).expect("server");
     const N: u64 = 10_000;
-    println!("iceoryx2 transport, heap allocations per call (counting global allocator, {N} calls):");
+    println!(
+        "iceoryx2 transport, heap allocations per call (counting global allocator, {N} calls):"
+    );
     count("publisher.send_copy(TorqueCommand)", N, || {
-        torque_pub.send_copy(TorqueCommand::default()).expect("send");
+        torque_pub
+            .send_copy(TorqueCommand::default())
+            .expect("send");
         while torque_sub.receive().expect("receive").is_some() {}
     });
     count("subscriber.receive() with nothing pending", N, || {

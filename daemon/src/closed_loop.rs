@@ -33,11 +33,20 @@ pub struct RunOutcome {
 }
 
 /// Runs `scenario` with `gains` and returns the metrics; `record` keeps the trajectory.
-pub fn simulate(gains: &GainSet, scenario: &Scenario, options: ControlOptions, record: bool) -> RunOutcome {
+pub fn simulate(
+    gains: &GainSet,
+    scenario: &Scenario,
+    options: ControlOptions,
+    record: bool,
+) -> RunOutcome {
     let mut plant = scenario.plant();
     let mut ctrl = Controller::new(gains, TS, options);
     let mut metrics = MetricsAccumulator::new(TS);
-    let mut trajectory = Vec::with_capacity(if record { scenario.ticks as usize + 1 } else { 0 });
+    let mut trajectory = Vec::with_capacity(if record {
+        scenario.ticks as usize + 1
+    } else {
+        0
+    });
     for k in 0..=scenario.ticks {
         let s = plant.state();
         let t = k as f64 * TS;
@@ -51,14 +60,74 @@ pub fn simulate(gains: &GainSet, scenario: &Scenario, options: ControlOptions, r
         };
         let verdict = metrics.push(&e, &s.q, &s.dq, (!last).then_some(&tau));
         if record {
-            trajectory.push(Sample { k, t, theta_r, q: s.q, dq: s.dq, e, tau });
+            trajectory.push(Sample {
+                k,
+                t,
+                theta_r,
+                q: s.q,
+                dq: s.dq,
+                e,
+                tau,
+            });
         }
         if verdict == Verdict::Diverged || last {
             break;
         }
         plant.step(&tau);
     }
-    RunOutcome { metrics: metrics.finish(), trajectory }
+    RunOutcome {
+        metrics: metrics.finish(),
+        trajectory,
+    }
+}
+
+/// Outcome of a run scored for the tuner.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Score {
+    Stable {
+        itse: f64,
+    },
+    Divergent {
+        stop_s: f64,
+    },
+    /// The ITSE passed the cut-off at some sample; the run was not finished.
+    Exceeded {
+        partial_itse: f64,
+    },
+}
+
+/// The ITSE of a run, stopping early once it exceeds `cutoff` (ITSE only grows, so such a run
+/// can never come in under it). Same loop as [`simulate`], without recording.
+pub fn score(gains: &GainSet, scenario: &Scenario, options: ControlOptions, cutoff: f64) -> Score {
+    let mut plant = scenario.plant();
+    let mut ctrl = Controller::new(gains, TS, options);
+    let mut metrics = MetricsAccumulator::new(TS);
+    for k in 0..=scenario.ticks {
+        let s = plant.state();
+        let t = k as f64 * TS;
+        let e = s.q - reference::theta(t);
+        let last = k == scenario.ticks;
+        let tau = if last {
+            Vector3::repeat(f64::NAN)
+        } else {
+            ctrl.step(&e, &s.q, &s.dq, &reference::ddtheta(t))
+        };
+        if metrics.push(&e, &s.q, &s.dq, (!last).then_some(&tau)) == Verdict::Diverged {
+            return Score::Divergent { stop_s: t };
+        }
+        if metrics.partial_itse() > cutoff {
+            return Score::Exceeded {
+                partial_itse: metrics.partial_itse(),
+            };
+        }
+        if last {
+            break;
+        }
+        plant.step(&tau);
+    }
+    Score::Stable {
+        itse: metrics.partial_itse(),
+    }
 }
 
 #[cfg(test)]
@@ -70,7 +139,12 @@ mod tests {
     #[test]
     fn paper_fofpd_fopid_tracks() {
         let g = GainSet::resolve("paper", ControllerId::FofpdFopid).unwrap();
-        let out = simulate(&g, &ScenarioId::Tracking.scenario(), ControlOptions::default(), true);
+        let out = simulate(
+            &g,
+            &ScenarioId::Tracking.scenario(),
+            ControlOptions::default(),
+            true,
+        );
         assert!(!out.metrics.divergent, "{:?}", out.metrics);
         assert_eq!(out.trajectory.len(), 10_001);
         let itse = out.metrics.itse.unwrap();
@@ -84,9 +158,47 @@ mod tests {
         // SPEC §7: under this page tb-fofpid and iofpd-iopid's Table III sets diverge.
         for id in [ControllerId::TbFofpid, ControllerId::IofpdIopid] {
             let g = GainSet::resolve("paper", id).unwrap();
-            let m = simulate(&g, &ScenarioId::Tracking.scenario(), ControlOptions::default(), false).metrics;
-            assert!(m.divergent && m.stop_s.is_some() && m.itse.is_none(), "{id}: {m:?}");
+            let m = simulate(
+                &g,
+                &ScenarioId::Tracking.scenario(),
+                ControlOptions::default(),
+                false,
+            )
+            .metrics;
+            assert!(
+                m.divergent && m.stop_s.is_some() && m.itse.is_none(),
+                "{id}: {m:?}"
+            );
         }
+    }
+
+    #[test]
+    fn score_agrees_with_simulate_and_cuts_off() {
+        let g = GainSet::resolve("paper", ControllerId::FofpdI).unwrap();
+        let s = ScenarioId::Tracking.scenario();
+        let full = simulate(&g, &s, ControlOptions::default(), false)
+            .metrics
+            .itse
+            .unwrap();
+        assert_eq!(
+            score(&g, &s, ControlOptions::default(), f64::INFINITY),
+            Score::Stable { itse: full }
+        );
+        match score(&g, &s, ControlOptions::default(), full / 2.0) {
+            Score::Exceeded { partial_itse } => {
+                assert!(partial_itse > full / 2.0 && partial_itse <= full)
+            }
+            other => panic!("{other:?}"),
+        }
+        let d = GainSet::resolve("paper", ControllerId::IofpdIopid).unwrap();
+        let stop = simulate(&d, &s, ControlOptions::default(), false)
+            .metrics
+            .stop_s
+            .unwrap();
+        assert_eq!(
+            score(&d, &s, ControlOptions::default(), f64::INFINITY),
+            Score::Divergent { stop_s: stop }
+        );
     }
 
     #[test]

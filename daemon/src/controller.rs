@@ -28,7 +28,8 @@ pub struct Controller {
 
 impl Controller {
     pub fn new(gains: &GainSet, ts: f64, options: ControlOptions) -> Self {
-        let joint = |j: usize| JointController::new(gains.controller, gains.joint(j), ts, options.method);
+        let joint =
+            |j: usize| JointController::new(gains.controller, gains.joint(j), ts, options.method);
         Controller {
             id: gains.controller,
             fuzzy: FuzzyPd::new(),
@@ -62,7 +63,13 @@ impl Controller {
     /// Torque command for this tick. `ddr` is the reference acceleration, used only when
     /// feed-forward is on.
     #[inline]
-    pub fn step(&mut self, e: &Vector3<f64>, q: &Vector3<f64>, dq: &Vector3<f64>, ddr: &Vector3<f64>) -> Vector3<f64> {
+    pub fn step(
+        &mut self,
+        e: &Vector3<f64>,
+        q: &Vector3<f64>,
+        dq: &Vector3<f64>,
+        ddr: &Vector3<f64>,
+    ) -> Vector3<f64> {
         let mut v = self.accelerations(e);
         if self.options.feedforward {
             v += ddr;

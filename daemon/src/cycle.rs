@@ -6,8 +6,8 @@ use nalgebra::Vector3;
 use plant_sim::reference;
 use shm_schema::clock::monotonic_ns;
 use shm_schema::{
-    timing, JointState, Telemetry, TimingSummary, TorqueCommand, STATE_FINAL, STATUS_BAD_STATE, TELEMETRY_BAD_STATE,
-    TELEMETRY_FINAL, TELEMETRY_STALE,
+    timing, JointState, Telemetry, TimingSummary, TorqueCommand, STATE_FINAL, STATUS_BAD_STATE,
+    TELEMETRY_BAD_STATE, TELEMETRY_FINAL, TELEMETRY_STALE,
 };
 
 use crate::controller::Controller;
@@ -168,6 +168,10 @@ impl Cycle {
             status: if bad { STATUS_BAD_STATE } else { 0 },
             _reserved: 0,
         });
-        CycleOutput { torque, telemetry, bad_state: bad }
+        CycleOutput {
+            torque,
+            telemetry,
+            bad_state: bad,
+        }
     }
 }

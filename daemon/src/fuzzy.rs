@@ -56,7 +56,12 @@ impl FuzzyPd {
                 (-d * d * inv_two_sigma2).exp()
             })
         });
-        FuzzyPd { inv_two_sigma2, centres, out_mf, grid }
+        FuzzyPd {
+            inv_two_sigma2,
+            centres,
+            out_mf,
+            grid,
+        }
     }
 
     /// Membership of `x` (clamped to the universe) in each of the seven sets.
@@ -139,7 +144,10 @@ mod tests {
     fn neighbours_cross_at_one_half() {
         let f = FuzzyPd::new();
         let m = f.fuzzify(5.0);
-        assert!((m[4] - 0.5).abs() < 1e-12 && (m[5] - 0.5).abs() < 1e-12, "{m:?}");
+        assert!(
+            (m[4] - 0.5).abs() < 1e-12 && (m[5] - 0.5).abs() < 1e-12,
+            "{m:?}"
+        );
     }
 
     #[test]

@@ -34,8 +34,15 @@ macro_rules! builtin {
 
 /// `(set, controller, file contents)` of every compiled-in gain file.
 const BUILTIN: &[(&str, &str, &str)] = builtin!(
-    "paper", "fofpd-i", "iofpd-i", "ob-fofpid", "ob-iofpid", "tb-fofpid", "tb-iofpid",
-    "fofpd-fopid", "iofpd-iopid"
+    "paper",
+    "fofpd-i",
+    "iofpd-i",
+    "ob-fofpid",
+    "ob-iofpid",
+    "tb-fofpid",
+    "tb-iofpid",
+    "fofpd-fopid",
+    "iofpd-iopid"
 );
 
 /// Names of the built-in gain sets.
@@ -54,21 +61,52 @@ pub enum GainError {
     #[error("{file}: missing `controller = \"...\"`; valid controllers: {valid}")]
     MissingController { file: String, valid: String },
     #[error("{file}: `controller` is `{found}`, but `{expected}` was asked for")]
-    WrongController { file: String, expected: String, found: String },
+    WrongController {
+        file: String,
+        expected: String,
+        found: String,
+    },
     #[error("{file}: unknown top-level key `{key}`; allowed: controller, source, description, tuning, L1, L2, L3")]
     UnknownKey { file: String, key: String },
     #[error("{file}: missing table [{joint}]")]
     MissingJoint { file: String, joint: String },
     #[error("{file}: [{joint}] is missing `{field}`; {controller} needs {allowed}")]
-    Missing { file: String, joint: String, field: String, controller: String, allowed: String },
+    Missing {
+        file: String,
+        joint: String,
+        field: String,
+        controller: String,
+        allowed: String,
+    },
     #[error("{file}: [{joint}] has unknown field `{field}`; {controller} takes exactly {allowed}")]
-    Extra { file: String, joint: String, field: String, controller: String, allowed: String },
+    Extra {
+        file: String,
+        joint: String,
+        field: String,
+        controller: String,
+        allowed: String,
+    },
     #[error("{file}: [{joint}] `{field}` must be a number, got {found}")]
-    NotANumber { file: String, joint: String, field: String, found: String },
+    NotANumber {
+        file: String,
+        joint: String,
+        field: String,
+        found: String,
+    },
     #[error("{file}: [{joint}] `{field}` = {value} is out of range; allowed: {allowed}")]
-    OutOfRange { file: String, joint: String, field: String, value: f64, allowed: String },
+    OutOfRange {
+        file: String,
+        joint: String,
+        field: String,
+        value: f64,
+        allowed: String,
+    },
     #[error("no built-in gain set `{set}` for {controller}; built-in sets: {available}; or give a path to a TOML file")]
-    NoBuiltin { set: String, controller: String, available: String },
+    NoBuiltin {
+        set: String,
+        controller: String,
+        available: String,
+    },
 }
 
 /// A validated gain set for one controller: per joint, the parameters in
@@ -87,7 +125,10 @@ pub struct GainSet {
 
 impl GainSet {
     /// A set from explicit values (e.g. the tuner's), validated like a file.
-    pub fn from_values(controller: ControllerId, joints: [&[f64]; 3]) -> Result<GainSet, GainError> {
+    pub fn from_values(
+        controller: ControllerId,
+        joints: [&[f64]; 3],
+    ) -> Result<GainSet, GainError> {
         let names = controller.param_names();
         let mut out = [[0.0; MAX_PARAMS]; 3];
         for (j, vals) in joints.iter().enumerate() {
@@ -97,7 +138,14 @@ impl GainSet {
                 out[j][p] = v;
             }
         }
-        Ok(GainSet { controller, joints: out, origin: "values".into(), source: None, description: None, tuning: None })
+        Ok(GainSet {
+            controller,
+            joints: out,
+            origin: "values".into(),
+            source: None,
+            description: None,
+            tuning: None,
+        })
     }
 
     /// Parameters of joint `j` (0-based), in `param_names()` order.
@@ -107,7 +155,11 @@ impl GainSet {
 
     /// Value of parameter `name` of joint `j`.
     pub fn get(&self, j: usize, name: &str) -> Option<f64> {
-        let i = self.controller.param_names().iter().position(|n| *n == name)?;
+        let i = self
+            .controller
+            .param_names()
+            .iter()
+            .position(|n| *n == name)?;
         Some(self.joints[j][i])
     }
 
@@ -120,8 +172,15 @@ impl GainSet {
     pub fn resolve(spec: &str, controller: ControllerId) -> Result<GainSet, GainError> {
         let sets = builtin_sets();
         if sets.contains(&spec) || !looks_like_path(spec) {
-            return match BUILTIN.iter().find(|b| b.0 == spec && b.1 == controller.as_str()) {
-                Some((set, _, text)) => GainSet::parse(text, &format!("builtin:{set}/{controller}"), Some(controller)),
+            return match BUILTIN
+                .iter()
+                .find(|b| b.0 == spec && b.1 == controller.as_str())
+            {
+                Some((set, _, text)) => GainSet::parse(
+                    text,
+                    &format!("builtin:{set}/{controller}"),
+                    Some(controller),
+                ),
                 None => Err(GainError::NoBuiltin {
                     set: spec.into(),
                     controller: controller.to_string(),
@@ -135,29 +194,55 @@ impl GainSet {
     /// Reads a gain file; if `expected` is given, the file's controller must match it.
     pub fn load(path: &Path, expected: Option<ControllerId>) -> Result<GainSet, GainError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| GainError::Io { file: file.clone(), message: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|e| GainError::Io {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
         GainSet::parse(&text, &file, expected)
     }
 
-    pub fn parse(text: &str, file: &str, expected: Option<ControllerId>) -> Result<GainSet, GainError> {
+    pub fn parse(
+        text: &str,
+        file: &str,
+        expected: Option<ControllerId>,
+    ) -> Result<GainSet, GainError> {
         let f = || file.to_string();
-        let table: toml::Table =
-            text.parse().map_err(|e: toml::de::Error| GainError::Syntax { file: f(), message: e.to_string() })?;
-        let valid = ControllerId::ALL.iter().map(|c| c.as_str()).collect::<Vec<_>>().join(", ");
+        let table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| GainError::Syntax {
+                file: f(),
+                message: e.to_string(),
+            })?;
+        let valid = ControllerId::ALL
+            .iter()
+            .map(|c| c.as_str())
+            .collect::<Vec<_>>()
+            .join(", ");
         let controller = match table.get("controller") {
-            Some(toml::Value::String(s)) => s
-                .parse::<ControllerId>()
-                .map_err(|_| GainError::MissingController { file: f(), valid: valid.clone() })?,
+            Some(toml::Value::String(s)) => {
+                s.parse::<ControllerId>()
+                    .map_err(|_| GainError::MissingController {
+                        file: f(),
+                        valid: valid.clone(),
+                    })?
+            }
             _ => return Err(GainError::MissingController { file: f(), valid }),
         };
         if let Some(exp) = expected {
             if exp != controller {
-                return Err(GainError::WrongController { file: f(), expected: exp.to_string(), found: controller.to_string() });
+                return Err(GainError::WrongController {
+                    file: f(),
+                    expected: exp.to_string(),
+                    found: controller.to_string(),
+                });
             }
         }
         for key in table.keys() {
             if !TOP_LEVEL.contains(&key.as_str()) && !JOINTS.contains(&key.as_str()) {
-                return Err(GainError::UnknownKey { file: f(), key: key.clone() });
+                return Err(GainError::UnknownKey {
+                    file: f(),
+                    key: key.clone(),
+                });
             }
         }
         let names = controller.param_names();
@@ -166,13 +251,21 @@ impl GainSet {
         for (j, joint) in JOINTS.iter().enumerate() {
             let jt = match table.get(*joint) {
                 Some(toml::Value::Table(t)) => t,
-                _ => return Err(GainError::MissingJoint { file: f(), joint: joint.to_string() }),
+                _ => {
+                    return Err(GainError::MissingJoint {
+                        file: f(),
+                        joint: joint.to_string(),
+                    })
+                }
             };
             for key in jt.keys() {
                 if !names.contains(&key.as_str()) {
                     return Err(GainError::Extra {
-                        file: f(), joint: joint.to_string(), field: key.clone(),
-                        controller: controller.to_string(), allowed: allowed.clone(),
+                        file: f(),
+                        joint: joint.to_string(),
+                        field: key.clone(),
+                        controller: controller.to_string(),
+                        allowed: allowed.clone(),
                     });
                 }
             }
@@ -182,13 +275,19 @@ impl GainSet {
                     Some(toml::Value::Integer(i)) => *i as f64,
                     Some(other) => {
                         return Err(GainError::NotANumber {
-                            file: f(), joint: joint.to_string(), field: name.to_string(), found: other.to_string(),
+                            file: f(),
+                            joint: joint.to_string(),
+                            field: name.to_string(),
+                            found: other.to_string(),
                         })
                     }
                     None => {
                         return Err(GainError::Missing {
-                            file: f(), joint: joint.to_string(), field: name.to_string(),
-                            controller: controller.to_string(), allowed: allowed.clone(),
+                            file: f(),
+                            joint: joint.to_string(),
+                            field: name.to_string(),
+                            controller: controller.to_string(),
+                            allowed: allowed.clone(),
                         })
                     }
                 };
@@ -239,7 +338,11 @@ fn looks_like_path(spec: &str) -> bool {
 
 fn check_range(file: &str, joint: &str, name: &str, v: f64) -> Result<(), GainError> {
     let err = |allowed: &str| GainError::OutOfRange {
-        file: file.into(), joint: joint.into(), field: name.into(), value: v, allowed: allowed.into(),
+        file: file.into(),
+        joint: joint.into(),
+        field: name.into(),
+        value: v,
+        allowed: allowed.into(),
     };
     if ControllerId::is_order(name) {
         if !(v > 0.0 && v < 1.0) {
@@ -265,7 +368,12 @@ mod tests {
         let g = GainSet::resolve("paper", ControllerId::FofpdFopid).unwrap();
         assert_eq!(g.get(0, "Kp1"), Some(15.7339));
         assert_eq!(g.get(2, "mu2"), Some(0.9375));
-        assert_eq!(GainSet::resolve("paper", ControllerId::IofpdI).unwrap().get(2, "Ki"), Some(-48.9998));
+        assert_eq!(
+            GainSet::resolve("paper", ControllerId::IofpdI)
+                .unwrap()
+                .get(2, "Ki"),
+            Some(-48.9998)
+        );
     }
 
     #[test]
@@ -286,35 +394,62 @@ mod tests {
     fn missing_extra_and_out_of_range_name_file_joint_field() {
         let base = paper_text(ControllerId::ObFofpid);
         let missing = base.replace("Kd = -10.0103\n", "");
-        let e = GainSet::parse(&missing, "g.toml", None).unwrap_err().to_string();
-        assert!(e.contains("g.toml") && e.contains("[L2]") && e.contains("`Kd`"), "{e}");
+        let e = GainSet::parse(&missing, "g.toml", None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("g.toml") && e.contains("[L2]") && e.contains("`Kd`"),
+            "{e}"
+        );
 
         let extra = base.replacen("[L3]\n", "[L3]\nKp2 = 1.0\n", 1);
-        let e = GainSet::parse(&extra, "g.toml", None).unwrap_err().to_string();
-        assert!(e.contains("[L3]") && e.contains("`Kp2`") && e.contains("Kp, Kd, Ki, Ko, mu, lambda"), "{e}");
+        let e = GainSet::parse(&extra, "g.toml", None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("[L3]") && e.contains("`Kp2`") && e.contains("Kp, Kd, Ki, Ko, mu, lambda"),
+            "{e}"
+        );
 
         let bad_order = base.replace("mu = 0.367\n", "mu = 1.0\n");
         let e = GainSet::parse(&bad_order, "g.toml", None).unwrap_err();
-        assert!(matches!(&e, GainError::OutOfRange { joint, field, .. } if joint == "L2" && field == "mu"), "{e}");
+        assert!(
+            matches!(&e, GainError::OutOfRange { joint, field, .. } if joint == "L2" && field == "mu"),
+            "{e}"
+        );
 
         let nan = base.replace("Ko = 63.997\n", "Ko = nan\n");
-        let e = GainSet::parse(&nan, "g.toml", None).unwrap_err().to_string();
-        assert!(e.contains("[L3]") && e.contains("`Ko`") && e.contains("out of range"), "{e}");
+        let e = GainSet::parse(&nan, "g.toml", None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("[L3]") && e.contains("`Ko`") && e.contains("out of range"),
+            "{e}"
+        );
 
-        let e = GainSet::parse(&base, "g.toml", Some(ControllerId::FofpdI)).unwrap_err().to_string();
+        let e = GainSet::parse(&base, "g.toml", Some(ControllerId::FofpdI))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("ob-fofpid") && e.contains("fofpd-i"), "{e}");
 
-        let e = GainSet::parse(&format!("gain = 1\n{base}"), "g.toml", None).unwrap_err().to_string();
+        let e = GainSet::parse(&format!("gain = 1\n{base}"), "g.toml", None)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("`gain`"), "{e}");
 
-        let io_with_order = paper_text(ControllerId::ObIofpid).replacen("[L1]\n", "[L1]\nmu = 0.5\n", 1);
-        let e = GainSet::parse(&io_with_order, "g.toml", None).unwrap_err().to_string();
+        let io_with_order =
+            paper_text(ControllerId::ObIofpid).replacen("[L1]\n", "[L1]\nmu = 0.5\n", 1);
+        let e = GainSet::parse(&io_with_order, "g.toml", None)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("`mu`") && e.contains("Kp, Kd, Ki, Ko"), "{e}");
     }
 
     #[test]
     fn unknown_builtin_lists_sets() {
-        let e = GainSet::resolve("best", ControllerId::FofpdI).unwrap_err().to_string();
+        let e = GainSet::resolve("best", ControllerId::FofpdI)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("best") && e.contains("paper"), "{e}");
     }
 }

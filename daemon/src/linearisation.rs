@@ -19,7 +19,10 @@ impl Default for FeedbackLinearisation {
 
 impl FeedbackLinearisation {
     pub fn new(model: ArmParams) -> Self {
-        FeedbackLinearisation { model: Dynamics::new(model), limit: TORQUE_LIMIT }
+        FeedbackLinearisation {
+            model: Dynamics::new(model),
+            limit: TORQUE_LIMIT,
+        }
     }
 
     /// The torque command for acceleration command `v` at state `(q, dq)`. This is the one
@@ -51,7 +54,13 @@ mod tests {
     fn command_is_clamped() {
         let fl = FeedbackLinearisation::default();
         let big = Vector3::repeat(1e6);
-        assert_eq!(fl.torque(&Vector3::zeros(), &Vector3::zeros(), &big), Vector3::repeat(200.0));
-        assert_eq!(fl.torque(&Vector3::zeros(), &Vector3::zeros(), &-big), Vector3::repeat(-200.0));
+        assert_eq!(
+            fl.torque(&Vector3::zeros(), &Vector3::zeros(), &big),
+            Vector3::repeat(200.0)
+        );
+        assert_eq!(
+            fl.torque(&Vector3::zeros(), &Vector3::zeros(), &-big),
+            Vector3::repeat(-200.0)
+        );
     }
 }

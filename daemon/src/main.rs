@@ -41,7 +41,10 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    tracing_subscriber::fmt().with_writer(std::io::stderr).with_target(false).init();
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .init();
     let args = Args::parse();
     match run(args) {
         Ok(()) => ExitCode::SUCCESS,
@@ -59,17 +62,28 @@ fn run(args: Args) -> Result<(), String> {
         t => return Err(format!("--trigger `{t}` unknown; valid: timer, state")),
     };
     if !(0..=99).contains(&args.priority) {
-        return Err(format!("--priority {} out of range; allowed 0 (off) or 1-99", args.priority));
+        return Err(format!(
+            "--priority {} out of range; allowed 0 (off) or 1-99",
+            args.priority
+        ));
     }
     if args.phase_us >= 1000 {
-        return Err(format!("--phase-us {} must be below the 1000 µs period", args.phase_us));
+        return Err(format!(
+            "--phase-us {} must be below the 1000 µs period",
+            args.phase_us
+        ));
     }
     let names = Names::new(&args.namespace)?;
     let stop = Arc::new(AtomicBool::new(false));
     let s = stop.clone();
-    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed)).map_err(|e| format!("signal handler: {e}"))?;
+    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed))
+        .map_err(|e| format!("signal handler: {e}"))?;
 
-    let (status, warnings) = rt::apply(RtRequest { priority: args.priority, lock_memory: !args.no_mlock, cpu: args.cpu });
+    let (status, warnings) = rt::apply(RtRequest {
+        priority: args.priority,
+        lock_memory: !args.no_mlock,
+        cpu: args.cpu,
+    });
     for w in &warnings {
         tracing::warn!("real-time set-up: {w}");
     }
@@ -82,7 +96,11 @@ fn run(args: Args) -> Result<(), String> {
     let mut daemon = Daemon::new(&names, config)?;
     tracing::info!(
         "fofpidd serving namespace `{}`: trigger {}, SCHED_FIFO {}, mlockall {}, pinned {}",
-        names.namespace, trigger.as_str(), status.fifo, status.memory_locked, status.pinned
+        names.namespace,
+        trigger.as_str(),
+        status.fifo,
+        status.memory_locked,
+        status.pinned
     );
     daemon.serve(&stop)?;
     tracing::info!("fofpidd stopped");

@@ -25,7 +25,12 @@ pub struct JointMetrics {
 }
 
 impl JointMetrics {
-    const NA: JointMetrics = JointMetrics { rise_s: None, settling_s: None, overshoot_rad: None, overshoot_pct: None };
+    const NA: JointMetrics = JointMetrics {
+        rise_s: None,
+        settling_s: None,
+        overshoot_rad: None,
+        overshoot_pct: None,
+    };
 }
 
 /// The result of one run.
@@ -70,8 +75,21 @@ pub struct MetricsAccumulator {
 
 impl MetricsAccumulator {
     pub fn new(ts: f64) -> Self {
-        let j = JointAcc { e0: 0.0, k90: None, k10: None, band_start: None, worst: 0.0 };
-        MetricsAccumulator { ts, itse: 0.0, prev_term: 0.0, joints: [j; 3], next_k: 0, stop: None }
+        let j = JointAcc {
+            e0: 0.0,
+            k90: None,
+            k10: None,
+            band_start: None,
+            worst: 0.0,
+        };
+        MetricsAccumulator {
+            ts,
+            itse: 0.0,
+            prev_term: 0.0,
+            joints: [j; 3],
+            next_k: 0,
+            stop: None,
+        }
     }
 
     /// Whether a sample diverges (SPEC §9). `tau` is `None` where no torque is computed
@@ -83,7 +101,13 @@ impl MetricsAccumulator {
     }
 
     /// Adds sample `k` (must be the next one). Returns `Diverged` once the run has diverged.
-    pub fn push(&mut self, e: &Vector3<f64>, q: &Vector3<f64>, dq: &Vector3<f64>, tau: Option<&Vector3<f64>>) -> Verdict {
+    pub fn push(
+        &mut self,
+        e: &Vector3<f64>,
+        q: &Vector3<f64>,
+        dq: &Vector3<f64>,
+        tau: Option<&Vector3<f64>>,
+    ) -> Verdict {
         if self.stop.is_some() {
             return Verdict::Diverged;
         }
@@ -125,9 +149,20 @@ impl MetricsAccumulator {
         Verdict::Continue
     }
 
+    /// ITSE accumulated so far (it only grows, so it bounds the final value from below).
+    pub fn partial_itse(&self) -> f64 {
+        self.itse
+    }
+
     pub fn finish(&self) -> RunMetrics {
         if let Some(stop) = self.stop {
-            return RunMetrics { itse: None, divergent: true, stop_s: Some(stop), joints: [JointMetrics::NA; 3], samples: self.next_k };
+            return RunMetrics {
+                itse: None,
+                divergent: true,
+                stop_s: Some(stop),
+                joints: [JointMetrics::NA; 3],
+                samples: self.next_k,
+            };
         }
         let ts = self.ts;
         let joints = self.joints.map(|acc| {
@@ -146,7 +181,13 @@ impl MetricsAccumulator {
                 overshoot_pct: Some(100.0 * acc.worst / a0),
             }
         });
-        RunMetrics { itse: Some(self.itse), divergent: false, stop_s: None, joints, samples: self.next_k }
+        RunMetrics {
+            itse: Some(self.itse),
+            divergent: false,
+            stop_s: None,
+            joints,
+            samples: self.next_k,
+        }
     }
 }
 
@@ -178,7 +219,11 @@ mod tests {
     fn linear_decay_rise_settling_overshoot() {
         // e goes linearly from 1 to −0.05 over 1050 samples and stays there: k90 = 100, k10 = 900.
         let e = |k: u64| {
-            let v = if k <= 1050 { 1.0 - k as f64 / 1000.0 } else { -0.05 };
+            let v = if k <= 1050 {
+                1.0 - k as f64 / 1000.0
+            } else {
+                -0.05
+            };
             [v, 0.0, 0.005]
         };
         let m = run(e, 2000);
@@ -197,7 +242,13 @@ mod tests {
     fn settling_is_first_sample_of_final_run_in_band() {
         // Enters the band at k = 10, leaves at 20..25, re-enters at 25 for good.
         let e = |k: u64| {
-            let v = if k < 10 { 1.0 } else if (20..25).contains(&k) { 0.5 } else { 0.01 };
+            let v = if k < 10 {
+                1.0
+            } else if (20..25).contains(&k) {
+                0.5
+            } else {
+                0.01
+            };
             [v, v, v]
         };
         let m = run(e, 100);
@@ -212,7 +263,10 @@ mod tests {
         let z = Vector3::zeros();
         let e = Vector3::new(0.1, 0.1, 0.1);
         assert_eq!(m.push(&e, &z, &z, Some(&z)), Verdict::Continue);
-        assert_eq!(m.push(&e, &Vector3::new(0.0, 10.5, 0.0), &z, Some(&z)), Verdict::Diverged);
+        assert_eq!(
+            m.push(&e, &Vector3::new(0.0, 10.5, 0.0), &z, Some(&z)),
+            Verdict::Diverged
+        );
         let r = m.finish();
         assert!(r.divergent && r.itse.is_none() && r.stop_s == Some(TS));
         assert!(r.joints.iter().all(|j| *j == JointMetrics::NA));

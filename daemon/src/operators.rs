@@ -23,7 +23,10 @@ pub struct BackwardDifference {
 
 impl BackwardDifference {
     pub fn new(ts: f64) -> Self {
-        BackwardDifference { inv_ts: 1.0 / ts, x1: 0.0 }
+        BackwardDifference {
+            inv_ts: 1.0 / ts,
+            x1: 0.0,
+        }
     }
     pub fn reset(&mut self) {
         self.x1 = 0.0;
@@ -46,7 +49,11 @@ pub struct Trapezoid {
 
 impl Trapezoid {
     pub fn new(ts: f64) -> Self {
-        Trapezoid { ts, x1: 0.0, y: 0.0 }
+        Trapezoid {
+            ts,
+            x1: 0.0,
+            y: 0.0,
+        }
     }
     pub fn reset(&mut self) {
         self.x1 = 0.0;
@@ -83,7 +90,12 @@ impl GrunwaldLetnikov {
             w *= 1.0 - (alpha + 1.0) / j as f64;
             weights.push(w);
         }
-        GrunwaldLetnikov { scale: ts.powf(-alpha), weights, history: vec![0.0; len], head: 0 }
+        GrunwaldLetnikov {
+            scale: ts.powf(-alpha),
+            weights,
+            history: vec![0.0; len],
+            head: 0,
+        }
     }
 
     pub fn reset(&mut self) {

@@ -35,7 +35,12 @@ impl OustaloupDesign {
         let corner = |k: i32, shift: f64| OMEGA_B * ratio.powf(((k + N) as f64 + shift) / den);
         let omega_z = std::array::from_fn(|i| corner(i as i32 - N, (1.0 - alpha) / 2.0));
         let omega_p = std::array::from_fn(|i| corner(i as i32 - N, (1.0 + alpha) / 2.0));
-        OustaloupDesign { alpha, omega_z, omega_p, gain: OMEGA_H.powf(alpha) }
+        OustaloupDesign {
+            alpha,
+            omega_z,
+            omega_p,
+            gain: OMEGA_H.powf(alpha),
+        }
     }
 
     /// Continuous frequency response at `ω` rad/s.
@@ -44,7 +49,9 @@ impl OustaloupDesign {
         self.omega_z
             .iter()
             .zip(&self.omega_p)
-            .fold(Complex::new(self.gain, 0.0), |h, (&z, &p)| h * (jw + z) / (jw + p))
+            .fold(Complex::new(self.gain, 0.0), |h, (&z, &p)| {
+                h * (jw + z) / (jw + p)
+            })
     }
 
     /// The Tustin-discretised cascade at sample time `ts`.
@@ -52,9 +59,18 @@ impl OustaloupDesign {
         let c = 2.0 / ts;
         let sections = std::array::from_fn(|i| {
             let (z, p) = (self.omega_z[i], self.omega_p[i]);
-            Section { b0: (c + z) / (c + p), b1: (z - c) / (c + p), a1: (p - c) / (c + p) }
+            Section {
+                b0: (c + z) / (c + p),
+                b1: (z - c) / (c + p),
+                a1: (p - c) / (c + p),
+            }
         });
-        OustaloupFilter { gain: self.gain, sections, x1: [0.0; SECTIONS], y1: [0.0; SECTIONS] }
+        OustaloupFilter {
+            gain: self.gain,
+            sections,
+            x1: [0.0; SECTIONS],
+            y1: [0.0; SECTIONS],
+        }
     }
 }
 
@@ -102,9 +118,11 @@ impl OustaloupFilter {
     /// Frequency response of the discrete cascade at `ω` rad/s (`z = e^{jωTs}`).
     pub fn response(&self, omega: f64, ts: f64) -> Complex<f64> {
         let zinv = Complex::from_polar(1.0, -omega * ts);
-        self.sections.iter().fold(Complex::new(self.gain, 0.0), |h, s| {
-            h * (zinv * s.b1 + s.b0) / (zinv * s.a1 + 1.0)
-        })
+        self.sections
+            .iter()
+            .fold(Complex::new(self.gain, 0.0), |h, s| {
+                h * (zinv * s.b1 + s.b0) / (zinv * s.a1 + 1.0)
+            })
     }
 }
 

@@ -28,7 +28,10 @@ pub fn apply(req: RtRequest) -> (RtStatus, Vec<String>) {
         if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0 {
             st.memory_locked = true;
         } else {
-            warnings.push(format!("mlockall refused ({}): page faults may add latency", std::io::Error::last_os_error()));
+            warnings.push(format!(
+                "mlockall refused ({}): page faults may add latency",
+                std::io::Error::last_os_error()
+            ));
         }
     }
     if let Some(cpu) = req.cpu {
@@ -39,12 +42,17 @@ pub fn apply(req: RtRequest) -> (RtStatus, Vec<String>) {
             if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0 {
                 st.pinned = true;
             } else {
-                warnings.push(format!("cannot pin to CPU {cpu} ({})", std::io::Error::last_os_error()));
+                warnings.push(format!(
+                    "cannot pin to CPU {cpu} ({})",
+                    std::io::Error::last_os_error()
+                ));
             }
         }
     }
     if req.priority > 0 {
-        let param = libc::sched_param { sched_priority: req.priority.clamp(1, 99) };
+        let param = libc::sched_param {
+            sched_priority: req.priority.clamp(1, 99),
+        };
         // SAFETY: valid sched_param for the calling thread.
         if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } == 0 {
             st.fifo = true;

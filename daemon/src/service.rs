@@ -92,9 +92,14 @@ impl Daemon {
     }
 
     fn poll_commands(&mut self) -> Result<(), String> {
-        while let Some(req) = self.server.receive().map_err(|e| format!("command server: {e:?}"))? {
+        while let Some(req) = self
+            .server
+            .receive()
+            .map_err(|e| format!("command server: {e:?}"))?
+        {
             let reply = self.handle(req.payload());
-            req.send_copy(reply).map_err(|e| format!("command reply: {e:?}"))?;
+            req.send_copy(reply)
+                .map_err(|e| format!("command reply: {e:?}"))?;
         }
         Ok(())
     }
@@ -114,14 +119,24 @@ impl Daemon {
             r.overruns = c.overruns();
             r.timing = c.summaries();
         }
-        let text = if msg.is_empty() { self.message.as_str() } else { msg };
+        let text = if msg.is_empty() {
+            self.message.as_str()
+        } else {
+            msg
+        };
         set_message(&mut r.message, text);
         r
     }
 
     fn handle(&mut self, req: &DaemonRequest) -> DaemonReply {
         if req.protocol != PROTOCOL_VERSION {
-            return self.reply(false, &format!("protocol mismatch: request is v{}, fofpidd speaks v{PROTOCOL_VERSION}", req.protocol));
+            return self.reply(
+                false,
+                &format!(
+                    "protocol mismatch: request is v{}, fofpidd speaks v{PROTOCOL_VERSION}",
+                    req.protocol
+                ),
+            );
         }
         match req.kind {
             daemon_cmd::STATUS => self.reply(true, ""),
@@ -180,7 +195,11 @@ impl Daemon {
     #[inline]
     fn latest_state(&self, run_id: u64) -> Result<Option<JointState>, String> {
         let mut latest = None;
-        while let Some(s) = self.state_sub.receive().map_err(|e| format!("joint state: {e:?}"))? {
+        while let Some(s) = self
+            .state_sub
+            .receive()
+            .map_err(|e| format!("joint state: {e:?}"))?
+        {
             if s.run_id == run_id {
                 latest = Some(*s.payload());
             }
@@ -226,7 +245,8 @@ impl Daemon {
                             let now = monotonic_ns();
                             self.cycle_once(&s, now, now as i64 - s.publish_ns as i64)?;
                             if timer {
-                                self.next_deadline = Some(s.publish_ns + self.config.phase_ns + PERIOD_NS);
+                                self.next_deadline =
+                                    Some(s.publish_ns + self.config.phase_ns + PERIOD_NS);
                             }
                             break;
                         }
@@ -251,18 +271,38 @@ impl Daemon {
     }
 
     #[inline]
-    fn cycle_once(&mut self, s: &JointState, read_ns: u64, wake_latency_ns: i64) -> Result<(), String> {
-        let Some(cycle) = self.cycle.as_mut() else { return Ok(()) };
+    fn cycle_once(
+        &mut self,
+        s: &JointState,
+        read_ns: u64,
+        wake_latency_ns: i64,
+    ) -> Result<(), String> {
+        let Some(cycle) = self.cycle.as_mut() else {
+            return Ok(());
+        };
         self.last_state = Some(*s);
-        let out = cycle.update(s, CycleClock { read_ns, wake_latency_ns });
+        let out = cycle.update(
+            s,
+            CycleClock {
+                read_ns,
+                wake_latency_ns,
+            },
+        );
         if let Some(mut cmd) = out.torque {
             cmd.publish_ns = monotonic_ns();
-            self.torque_pub.send_copy(cmd).map_err(|e| format!("torque publish: {e:?}"))?;
+            self.torque_pub
+                .send_copy(cmd)
+                .map_err(|e| format!("torque publish: {e:?}"))?;
         }
-        self.telemetry_pub.send_copy(out.telemetry).map_err(|e| format!("telemetry publish: {e:?}"))?;
+        self.telemetry_pub
+            .send_copy(out.telemetry)
+            .map_err(|e| format!("telemetry publish: {e:?}"))?;
         if out.bad_state {
             self.state = DaemonState::Fault;
-            self.message = format!("fault: joint state {} is not finite or beyond ±10 rad; torque set to zero", s.seq);
+            self.message = format!(
+                "fault: joint state {} is not finite or beyond ±10 rad; torque set to zero",
+                s.seq
+            );
         } else if out.telemetry.flags & TELEMETRY_FINAL != 0 {
             self.state = DaemonState::Idle;
             self.message = format!("run {} complete", s.run_id);
@@ -274,16 +314,36 @@ impl Daemon {
 /// Builds the controller a `LOAD` asks for, validating every field.
 fn load(req: &DaemonRequest) -> Result<Controller, String> {
     let id = ControllerId::from_code(req.controller).ok_or_else(|| {
-        format!("controller code {} unknown; valid 0..{}", req.controller, ControllerId::ALL.len() - 1)
+        format!(
+            "controller code {} unknown; valid 0..{}",
+            req.controller,
+            ControllerId::ALL.len() - 1
+        )
     })?;
     let n = id.param_names().len();
-    let gains = GainSet::from_values(id, [&req.gains[0][..n], &req.gains[1][..n], &req.gains[2][..n]])
-        .map_err(|e| e.to_string())?;
+    let gains = GainSet::from_values(
+        id,
+        [&req.gains[0][..n], &req.gains[1][..n], &req.gains[2][..n]],
+    )
+    .map_err(|e| e.to_string())?;
     let method = match req.method {
         method::OUSTALOUP => FractionalMethod::Oustaloup,
-        method::GRUNWALD_LETNIKOV if req.gl_memory >= 1 => FractionalMethod::GrunwaldLetnikov { memory: req.gl_memory as usize },
+        method::GRUNWALD_LETNIKOV if req.gl_memory >= 1 => FractionalMethod::GrunwaldLetnikov {
+            memory: req.gl_memory as usize,
+        },
         method::GRUNWALD_LETNIKOV => return Err("Grünwald–Letnikov needs gl_memory >= 1".into()),
-        m => return Err(format!("method {m} unknown; valid: 0 oustaloup, 1 grunwald-letnikov")),
+        m => {
+            return Err(format!(
+                "method {m} unknown; valid: 0 oustaloup, 1 grunwald-letnikov"
+            ))
+        }
     };
-    Ok(Controller::new(&gains, plant_sim::TS, ControlOptions { method, feedforward: req.feedforward != 0 }))
+    Ok(Controller::new(
+        &gains,
+        plant_sim::TS,
+        ControlOptions {
+            method,
+            feedforward: req.feedforward != 0,
+        },
+    ))
 }

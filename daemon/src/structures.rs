@@ -110,13 +110,19 @@ impl ControllerId {
 
     /// The integer-order twin of a fractional controller, and vice versa.
     pub fn twin(self) -> ControllerId {
-        let i = ControllerId::ALL.iter().position(|c| *c == self).unwrap_or(0);
+        let i = ControllerId::ALL
+            .iter()
+            .position(|c| *c == self)
+            .unwrap_or(0);
         ControllerId::ALL[i ^ 1]
     }
 
     /// Stable small integer for the wire format.
     pub fn code(self) -> u32 {
-        ControllerId::ALL.iter().position(|c| *c == self).unwrap_or(0) as u32
+        ControllerId::ALL
+            .iter()
+            .position(|c| *c == self)
+            .unwrap_or(0) as u32
     }
 
     pub fn from_code(code: u32) -> Option<ControllerId> {
@@ -173,7 +179,9 @@ impl FromStr for ControllerId {
             .iter()
             .copied()
             .find(|c| c.as_str() == s)
-            .ok_or_else(|| UnknownController { given: s.to_string() })
+            .ok_or_else(|| UnknownController {
+                given: s.to_string(),
+            })
     }
 }
 
@@ -185,10 +193,42 @@ pub struct JointController {
 
 #[derive(Clone, Debug)]
 enum Law {
-    PdPlusI { kp: f64, kd: f64, ki: f64, ko: f64, d: Derivative, i: Integral },
-    OneBlock { kp: f64, kd: f64, ki: f64, ko: f64, d: Derivative, i: Integral },
-    TwoBlock { kp1: f64, kp2: f64, kd1: f64, kd2: f64, ki: f64, ko: f64, d: Derivative, i: Integral },
-    PdPid { kp1: f64, kp2: f64, kd1: f64, kd2: f64, ki: f64, d1: Derivative, d2: Derivative, i: Integral },
+    PdPlusI {
+        kp: f64,
+        kd: f64,
+        ki: f64,
+        ko: f64,
+        d: Derivative,
+        i: Integral,
+    },
+    OneBlock {
+        kp: f64,
+        kd: f64,
+        ki: f64,
+        ko: f64,
+        d: Derivative,
+        i: Integral,
+    },
+    TwoBlock {
+        kp1: f64,
+        kp2: f64,
+        kd1: f64,
+        kd2: f64,
+        ki: f64,
+        ko: f64,
+        d: Derivative,
+        i: Integral,
+    },
+    PdPid {
+        kp1: f64,
+        kp2: f64,
+        kd1: f64,
+        kd2: f64,
+        ki: f64,
+        d1: Derivative,
+        d2: Derivative,
+        i: Integral,
+    },
 }
 
 impl JointController {
@@ -212,18 +252,40 @@ impl JointController {
         let at = |i: usize| p.get(i).copied().unwrap_or(1.0);
         let law = match id.structure() {
             Structure::PdPlusI => Law::PdPlusI {
-                kp: at(0), kd: at(1), ki: at(2), ko: at(3), d: der(at(4)), i: int(at(5)),
+                kp: at(0),
+                kd: at(1),
+                ki: at(2),
+                ko: at(3),
+                d: der(at(4)),
+                i: int(at(5)),
             },
             Structure::OneBlock => Law::OneBlock {
-                kp: at(0), kd: at(1), ki: at(2), ko: at(3), d: der(at(4)), i: int(at(5)),
+                kp: at(0),
+                kd: at(1),
+                ki: at(2),
+                ko: at(3),
+                d: der(at(4)),
+                i: int(at(5)),
             },
             Structure::TwoBlock => Law::TwoBlock {
-                kp1: at(0), kp2: at(1), kd1: at(2), kd2: at(3), ki: at(4), ko: at(5),
-                d: der(at(6)), i: int(at(7)),
+                kp1: at(0),
+                kp2: at(1),
+                kd1: at(2),
+                kd2: at(3),
+                ki: at(4),
+                ko: at(5),
+                d: der(at(6)),
+                i: int(at(7)),
             },
             Structure::PdPid => Law::PdPid {
-                kp1: at(0), kp2: at(1), kd1: at(2), kd2: at(3), ki: at(4),
-                d1: der(at(5)), d2: der(at(6)), i: int(at(7)),
+                kp1: at(0),
+                kp2: at(1),
+                kd1: at(2),
+                kd2: at(3),
+                ki: at(4),
+                d1: der(at(5)),
+                d2: der(at(6)),
+                i: int(at(7)),
             },
         };
         JointController { law }
@@ -247,21 +309,53 @@ impl JointController {
     #[inline]
     pub fn step(&mut self, f: &FuzzyPd, e: f64) -> f64 {
         match &mut self.law {
-            Law::PdPlusI { kp, kd, ki, ko, d, i } => {
+            Law::PdPlusI {
+                kp,
+                kd,
+                ki,
+                ko,
+                d,
+                i,
+            } => {
                 let de = d.step(e);
                 *ko * f.eval(*kp * e, *kd * de) + *ki * i.step(e)
             }
-            Law::OneBlock { kp, kd, ki, ko, d, i } => {
+            Law::OneBlock {
+                kp,
+                kd,
+                ki,
+                ko,
+                d,
+                i,
+            } => {
                 let y = f.eval(*kp * e, *kd * d.step(e));
                 *ko * y + *ki * i.step(y)
             }
-            Law::TwoBlock { kp1, kp2, kd1, kd2, ki, ko, d, i } => {
+            Law::TwoBlock {
+                kp1,
+                kp2,
+                kd1,
+                kd2,
+                ki,
+                ko,
+                d,
+                i,
+            } => {
                 let de = d.step(e);
                 let y1 = f.eval(*kp1 * e, *kd1 * de);
                 let y2 = f.eval(*kp2 * e, *kd2 * de);
                 *ko * y1 + *ki * i.step(y2)
             }
-            Law::PdPid { kp1, kp2, kd1, kd2, ki, d1, d2, i } => {
+            Law::PdPid {
+                kp1,
+                kp2,
+                kd1,
+                kd2,
+                ki,
+                d1,
+                d2,
+                i,
+            } => {
                 let y = f.eval(*kp1 * e, *kd1 * d1.step(e));
                 *kp2 * y + *ki * i.step(y) + *kd2 * d2.step(y)
             }
@@ -283,10 +377,19 @@ mod tests {
             assert_eq!(ControllerId::from_code(id.code()), Some(id));
         }
         let err = "pid".parse::<ControllerId>().unwrap_err().to_string();
-        assert!(err.contains("fofpd-fopid") && err.contains("iofpd-i"), "{err}");
-        assert_eq!(ControllerId::IofpdIopid.param_names(), &["Kp1", "Kp2", "Kd1", "Kd2", "Ki"]);
+        assert!(
+            err.contains("fofpd-fopid") && err.contains("iofpd-i"),
+            "{err}"
+        );
+        assert_eq!(
+            ControllerId::IofpdIopid.param_names(),
+            &["Kp1", "Kp2", "Kd1", "Kd2", "Ki"]
+        );
         assert_eq!(ControllerId::FofpdFopid.param_names().len(), 8);
-        assert_eq!(ControllerId::ObIofpid.param_names(), &["Kp", "Kd", "Ki", "Ko"]);
+        assert_eq!(
+            ControllerId::ObIofpid.param_names(),
+            &["Kp", "Kd", "Ki", "Ko"]
+        );
     }
 
     /// Every structure is odd in `e`: negating the error sequence negates the output exactly.
@@ -298,7 +401,13 @@ mod tests {
                 .param_names()
                 .iter()
                 .enumerate()
-                .map(|(k, n)| if ControllerId::is_order(n) { 0.3 + 0.1 * k as f64 } else { 1.5 - k as f64 })
+                .map(|(k, n)| {
+                    if ControllerId::is_order(n) {
+                        0.3 + 0.1 * k as f64
+                    } else {
+                        1.5 - k as f64
+                    }
+                })
                 .collect();
             let mut a = JointController::new(id, &p, 1e-3, FractionalMethod::Oustaloup);
             let mut b = a.clone();
@@ -313,7 +422,12 @@ mod tests {
     #[test]
     fn io_one_block_reduces_to_fuzzy_pd() {
         let f = FuzzyPd::new();
-        let mut c = JointController::new(ControllerId::ObIofpid, &[2.0, 0.01, 0.0, 1.0], 1e-3, FractionalMethod::Oustaloup);
+        let mut c = JointController::new(
+            ControllerId::ObIofpid,
+            &[2.0, 0.01, 0.0, 1.0],
+            1e-3,
+            FractionalMethod::Oustaloup,
+        );
         let u0 = c.step(&f, 0.5);
         assert_eq!(u0, f.eval(1.0, 0.01 * 500.0));
         let u1 = c.step(&f, 0.4);

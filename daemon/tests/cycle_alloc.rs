@@ -49,7 +49,14 @@ static GLOBAL: Counting = Counting;
 
 fn allocations_in_cycles(id: ControllerId, method: FractionalMethod, cycles: u64) -> u64 {
     let gains = GainSet::resolve("paper", id).expect("paper gains");
-    let mut cycle = Cycle::new(Controller::new(&gains, TS, ControlOptions { method, feedforward: false }));
+    let mut cycle = Cycle::new(Controller::new(
+        &gains,
+        TS,
+        ControlOptions {
+            method,
+            feedforward: false,
+        },
+    ));
     cycle.start(7);
     let scenario = ScenarioId::Combined.scenario();
     let mut plant = scenario.plant();
@@ -61,7 +68,13 @@ fn allocations_in_cycles(id: ControllerId, method: FractionalMethod, cycles: u64
         state.q = s.q.into();
         state.dq = s.dq.into();
         state.publish_ns = k;
-        let out = cycle.update(&state, CycleClock { read_ns: k + 1, wake_latency_ns: 1000 });
+        let out = cycle.update(
+            &state,
+            CycleClock {
+                read_ns: k + 1,
+                wake_latency_ns: 1000,
+            },
+        );
         let tau = out.torque.map_or([0.0; 3], |c| c.tau);
         std::hint::black_box(out.telemetry);
         plant.step(&Vector3::from(tau));
@@ -84,7 +97,11 @@ fn cycle_allocates_nothing_for_any_controller() {
         let n = allocations_in_cycles(id, FractionalMethod::Oustaloup, 5_000);
         assert_eq!(n, 0, "{id}: {n} allocations in 5000 cycles");
     }
-    let n = allocations_in_cycles(ControllerId::FofpdFopid, FractionalMethod::GrunwaldLetnikov { memory: 500 }, 3_000);
+    let n = allocations_in_cycles(
+        ControllerId::FofpdFopid,
+        FractionalMethod::GrunwaldLetnikov { memory: 500 },
+        3_000,
+    );
     assert_eq!(n, 0, "Grünwald–Letnikov: {n} allocations");
 }
 

@@ -14,7 +14,11 @@ pub struct ArmParams {
 
 impl ArmParams {
     /// The nominal parameters of Table I, which the controller's model always uses.
-    pub const NOMINAL: ArmParams = ArmParams { m: [0.1, 0.1, 0.1], l: [0.8, 0.4, 0.2], g: 9.81 };
+    pub const NOMINAL: ArmParams = ArmParams {
+        m: [0.1, 0.1, 0.1],
+        l: [0.8, 0.4, 0.2],
+        g: 9.81,
+    };
 
     /// Nominal parameters with a different end mass `m3` (the mass-variation scenarios).
     pub fn with_m3(m3: f64) -> Self {
@@ -163,7 +167,12 @@ impl Dynamics {
 
     /// Forward dynamics: `ddq` from `D ddq = τ − P − R − G` by Cholesky (never an inverse).
     /// A `D` that is not positive definite (only possible for non-finite `q`) gives NaN.
-    pub fn acceleration(&self, q: &Vector3<f64>, dq: &Vector3<f64>, tau: &Vector3<f64>) -> Vector3<f64> {
+    pub fn acceleration(
+        &self,
+        q: &Vector3<f64>,
+        dq: &Vector3<f64>,
+        tau: &Vector3<f64>,
+    ) -> Vector3<f64> {
         let (d, h) = self.terms(q, dq);
         cholesky_solve(&d, &(tau - h))
     }
@@ -257,7 +266,10 @@ mod tests {
     /// centrifugal or Coriolis coefficient breaks.
     #[test]
     fn coriolis_terms_do_no_work_beyond_inertia_change() {
-        let dy = Dynamics::new(ArmParams { g: 0.0, ..ArmParams::NOMINAL });
+        let dy = Dynamics::new(ArmParams {
+            g: 0.0,
+            ..ArmParams::NOMINAL
+        });
         let q = Vector3::new(0.3, -0.7, 1.1);
         let dq = Vector3::new(0.9, -1.3, 2.1);
         let h = 1e-6;

@@ -37,7 +37,10 @@ impl Plant {
             dynamics: Dynamics::new(params),
             disturbance,
             torque_limit: TORQUE_LIMIT,
-            state: PlantState { q: Vector3::zeros(), dq: Vector3::zeros() },
+            state: PlantState {
+                q: Vector3::zeros(),
+                dq: Vector3::zeros(),
+            },
             k: 0,
         }
     }
@@ -76,7 +79,8 @@ impl Plant {
         let t_k = self.k as f64 * TS;
         let (mut q, mut dq) = (self.state.q, self.state.dq);
         let f = |q: &Vector3<f64>, dq: &Vector3<f64>, t: f64| {
-            self.dynamics.acceleration(q, dq, &self.applied(&clamped, t))
+            self.dynamics
+                .acceleration(q, dq, &self.applied(&clamped, t))
         };
         for j in 0..SUBSTEPS {
             let t = t_k + j as f64 * h;
@@ -105,7 +109,10 @@ mod tests {
     /// kinetic energy of a fast tumbling motion constant to high accuracy.
     #[test]
     fn energy_conserved_without_gravity_and_torque() {
-        let params = ArmParams { g: 0.0, ..ArmParams::NOMINAL };
+        let params = ArmParams {
+            g: 0.0,
+            ..ArmParams::NOMINAL
+        };
         let mut plant = Plant::new(params, Disturbance::None);
         plant.reset(Vector3::new(0.1, -0.6, -0.9), Vector3::new(1.5, -2.0, 3.0));
         let dy = Dynamics::new(params);
@@ -138,7 +145,10 @@ mod tests {
 
     #[test]
     fn torque_is_clamped_before_disturbance() {
-        let params = ArmParams { g: 0.0, ..ArmParams::NOMINAL };
+        let params = ArmParams {
+            g: 0.0,
+            ..ArmParams::NOMINAL
+        };
         let q0 = Vector3::new(0.0, 0.5, 0.5);
         let mut a = Plant::new(params, Disturbance::None);
         let mut b = Plant::new(params, Disturbance::None);

@@ -24,7 +24,10 @@ mod tests {
     fn paper_initial_reference_position() {
         // Section V: θr(0) = (0, −0.7, −1) rad gives (x, y) = (1.0769, −0.4580) m.
         let (x, y) = end_effector(&ArmParams::NOMINAL, &crate::reference::theta(0.0));
-        assert!((x - 1.0769).abs() < 5e-5 && (y + 0.4580).abs() < 5e-5, "({x}, {y})");
+        assert!(
+            (x - 1.0769).abs() < 5e-5 && (y + 0.4580).abs() < 5e-5,
+            "({x}, {y})"
+        );
     }
 
     #[test]

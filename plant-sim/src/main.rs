@@ -28,10 +28,20 @@ enum Command {
         #[arg(long, allow_hyphen_values = true, value_name = "A,B,C")]
         theta: String,
         /// Joint rates in rad/s.
-        #[arg(long, allow_hyphen_values = true, value_name = "A,B,C", default_value = "0,0,0")]
+        #[arg(
+            long,
+            allow_hyphen_values = true,
+            value_name = "A,B,C",
+            default_value = "0,0,0"
+        )]
         dtheta: String,
         /// Joint torques in N·m.
-        #[arg(long, allow_hyphen_values = true, value_name = "A,B,C", default_value = "0,0,0")]
+        #[arg(
+            long,
+            allow_hyphen_values = true,
+            value_name = "A,B,C",
+            default_value = "0,0,0"
+        )]
         tau: String,
         /// Mass of link 3 in kg (nominal 0.1).
         #[arg(long, default_value_t = 0.1)]
@@ -44,7 +54,11 @@ enum Command {
 fn vec3(flag: &str, s: &str) -> Result<Vector3<f64>> {
     let v: Vec<f64> = s
         .split(',')
-        .map(|x| x.trim().parse::<f64>().map_err(|_| anyhow::anyhow!("{flag}: `{x}` is not a number")))
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .map_err(|_| anyhow::anyhow!("{flag}: `{x}` is not a number"))
+        })
         .collect::<Result<_>>()?;
     if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
         bail!("{flag} takes three finite numbers A,B,C, got `{s}`");
@@ -65,11 +79,21 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         None => serve(&cli.namespace),
-        Some(Command::Accel { theta, dtheta, tau, m3, json }) => {
+        Some(Command::Accel {
+            theta,
+            dtheta,
+            tau,
+            m3,
+            json,
+        }) => {
             if !(m3 > 0.0 && m3.is_finite()) {
                 bail!("--m3 must be a positive mass in kg, got {m3}");
             }
-            let (q, dq, t) = (vec3("--theta", &theta)?, vec3("--dtheta", &dtheta)?, vec3("--tau", &tau)?);
+            let (q, dq, t) = (
+                vec3("--theta", &theta)?,
+                vec3("--dtheta", &dtheta)?,
+                vec3("--tau", &tau)?,
+            );
             let ddq = Dynamics::new(ArmParams::with_m3(m3)).acceleration(&q, &dq, &t);
             if json {
                 println!("{{\"ddq\":[{},{},{}]}}", ddq[0], ddq[1], ddq[2]);

@@ -13,7 +13,10 @@ use crate::dynamics::ArmParams;
 pub enum Disturbance {
     None,
     /// `amplitude · sin(omega · t)` N·m (the paper: `sin(100t)`).
-    Sine { amplitude: f64, omega: f64 },
+    Sine {
+        amplitude: f64,
+        omega: f64,
+    },
 }
 
 impl Disturbance {
@@ -94,7 +97,11 @@ pub struct UnknownScenario {
 }
 
 fn valid_list() -> String {
-    ScenarioId::ALL.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
+    ScenarioId::ALL
+        .iter()
+        .map(|s| s.as_str())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 impl FromStr for ScenarioId {
@@ -104,7 +111,9 @@ impl FromStr for ScenarioId {
             .iter()
             .copied()
             .find(|id| id.as_str() == s)
-            .ok_or_else(|| UnknownScenario { given: s.to_string() })
+            .ok_or_else(|| UnknownScenario {
+                given: s.to_string(),
+            })
     }
 }
 
@@ -123,7 +132,10 @@ pub struct Scenario {
 
 impl Scenario {
     pub fn of(id: ScenarioId) -> Scenario {
-        let sine = Disturbance::Sine { amplitude: 1.0, omega: 100.0 };
+        let sine = Disturbance::Sine {
+            amplitude: 1.0,
+            omega: 100.0,
+        };
         let (q0, disturbance, m3) = match id {
             ScenarioId::Tracking => ([0.1, -0.6, -0.9], Disturbance::None, 0.1),
             ScenarioId::InitialCondition => ([0.2, -0.5, -0.8], Disturbance::None, 0.1),
@@ -168,7 +180,10 @@ mod tests {
             assert_eq!(ScenarioId::from_code(id.code()), Some(id));
         }
         let err = "track".parse::<ScenarioId>().unwrap_err().to_string();
-        assert!(err.contains("track") && err.contains("mass-variation"), "{err}");
+        assert!(
+            err.contains("track") && err.contains("mass-variation"),
+            "{err}"
+        );
     }
 
     #[test]
@@ -177,6 +192,9 @@ mod tests {
         assert_eq!(c.q0, [0.2, -0.5, -0.8]);
         assert_eq!(c.plant.m[2], 0.11);
         assert!((c.disturbance.at(0.01) - 1.0f64.sin()).abs() < 1e-15);
-        assert_eq!(Scenario::of(ScenarioId::Tracking).disturbance, Disturbance::None);
+        assert_eq!(
+            Scenario::of(ScenarioId::Tracking).disturbance,
+            Disturbance::None
+        );
     }
 }

@@ -81,10 +81,15 @@ impl PlantService {
     /// Serves pending commands; true when a `START` arrived.
     fn poll_commands(&mut self) -> Result<bool, String> {
         let mut start = false;
-        while let Some(req) = self.server.receive().map_err(|e| format!("command server: {e:?}"))? {
+        while let Some(req) = self
+            .server
+            .receive()
+            .map_err(|e| format!("command server: {e:?}"))?
+        {
             let (reply, s) = self.handle(req.payload());
             start |= s;
-            req.send_copy(reply).map_err(|e| format!("command reply: {e:?}"))?;
+            req.send_copy(reply)
+                .map_err(|e| format!("command reply: {e:?}"))?;
         }
         Ok(start)
     }
@@ -99,13 +104,19 @@ impl PlantService {
             missing: self.missing,
             ..Default::default()
         };
-        set_message(&mut r.message, if msg.is_empty() { &self.message } else { msg });
+        set_message(
+            &mut r.message,
+            if msg.is_empty() { &self.message } else { msg },
+        );
         r
     }
 
     fn handle(&mut self, req: &PlantRequest) -> (PlantReply, bool) {
         if req.protocol != PROTOCOL_VERSION {
-            let m = format!("protocol mismatch: request is v{}, plant-sim speaks v{PROTOCOL_VERSION}", req.protocol);
+            let m = format!(
+                "protocol mismatch: request is v{}, plant-sim speaks v{PROTOCOL_VERSION}",
+                req.protocol
+            );
             return (self.reply(false, &m), false);
         }
         match req.kind {
@@ -144,7 +155,13 @@ impl PlantService {
         }
     }
 
-    fn publish(&self, setup: &RunSetup, plant: &Plant, k: u64, round_trip_ns: u64) -> Result<u64, String> {
+    fn publish(
+        &self,
+        setup: &RunSetup,
+        plant: &Plant,
+        k: u64,
+        round_trip_ns: u64,
+    ) -> Result<u64, String> {
         let s = plant.state();
         let now = monotonic_ns();
         let msg = JointState {
@@ -158,14 +175,20 @@ impl PlantService {
             flags: if k == setup.ticks { STATE_FINAL } else { 0 },
             _reserved: 0,
         };
-        self.state_pub.send_copy(msg).map_err(|e| format!("joint state publish: {e:?}"))?;
+        self.state_pub
+            .send_copy(msg)
+            .map_err(|e| format!("joint state publish: {e:?}"))?;
         Ok(now)
     }
 
     /// Newest torque of this run in the buffer.
     fn latest_torque(&self, run_id: u64) -> Result<Option<TorqueCommand>, String> {
         let mut latest = None;
-        while let Some(c) = self.torque_sub.receive().map_err(|e| format!("torque: {e:?}"))? {
+        while let Some(c) = self
+            .torque_sub
+            .receive()
+            .map_err(|e| format!("torque: {e:?}"))?
+        {
             if c.run_id == run_id {
                 latest = Some(*c.payload());
             }
@@ -174,10 +197,17 @@ impl PlantService {
     }
 
     fn run(&mut self, stop: &AtomicBool) -> Result<(), String> {
-        let Some(setup) = self.setup else { return Ok(()) };
+        let Some(setup) = self.setup else {
+            return Ok(());
+        };
         let mut plant = Plant::new(setup.plant, setup.disturbance);
         plant.reset(Vector3::from(setup.q0), Vector3::from(setup.dq0));
-        while self.torque_sub.receive().map_err(|e| format!("torque: {e:?}"))?.is_some() {}
+        while self
+            .torque_sub
+            .receive()
+            .map_err(|e| format!("torque: {e:?}"))?
+            .is_some()
+        {}
         let mut round_trip = 0;
         let mut held = Vector3::zeros();
         let mut have_torque = false;
@@ -203,12 +233,18 @@ impl PlantService {
                         if now - last_command_poll > PERIOD_NS {
                             last_command_poll = now;
                             self.poll_commands()?;
-                            if self.state != plant_state::RUNNING || stop.load(Ordering::Relaxed) || self.shutdown {
+                            if self.state != plant_state::RUNNING
+                                || stop.load(Ordering::Relaxed)
+                                || self.shutdown
+                            {
                                 break None;
                             }
                         }
                         if now - published > TORQUE_TIMEOUT_NS {
-                            self.message = format!("no torque answered state {k} within 2 s: run {} aborted", setup.run_id);
+                            self.message = format!(
+                                "no torque answered state {k} within 2 s: run {} aborted",
+                                setup.run_id
+                            );
                             self.state = plant_state::DONE;
                             break None;
                         }
@@ -244,7 +280,10 @@ impl PlantService {
                     if now - last_command_poll > 10 * PERIOD_NS {
                         last_command_poll = now;
                         self.poll_commands()?;
-                        if self.state != plant_state::RUNNING || stop.load(Ordering::Relaxed) || self.shutdown {
+                        if self.state != plant_state::RUNNING
+                            || stop.load(Ordering::Relaxed)
+                            || self.shutdown
+                        {
                             return Ok(());
                         }
                     }
@@ -272,14 +311,20 @@ fn validate(req: &PlantRequest) -> Result<RunSetup, String> {
     if !(req.m3 > 0.0 && req.m3.is_finite()) {
         return Err(format!("m3 must be a positive mass in kg, got {}", req.m3));
     }
-    finite("disturbance", &[req.disturbance_amplitude, req.disturbance_omega])?;
+    finite(
+        "disturbance",
+        &[req.disturbance_amplitude, req.disturbance_omega],
+    )?;
     if req.ticks == 0 || req.ticks > 100_000_000 {
         return Err(format!("ticks must be 1..=100000000, got {}", req.ticks));
     }
     let disturbance = if req.disturbance_amplitude == 0.0 {
         Disturbance::None
     } else {
-        Disturbance::Sine { amplitude: req.disturbance_amplitude, omega: req.disturbance_omega }
+        Disturbance::Sine {
+            amplitude: req.disturbance_amplitude,
+            omega: req.disturbance_omega,
+        }
     };
     Ok(RunSetup {
         run_id: req.run_id,

@@ -2,7 +2,10 @@
 //! tests in `tests/`).
 #[test]
 fn help_lists_subcommands() {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_plant-sim")).arg("--help").output().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_plant-sim"))
+        .arg("--help")
+        .output()
+        .unwrap();
     assert!(out.status.success());
     assert!(String::from_utf8_lossy(&out.stdout).contains("accel"));
 }

@@ -147,7 +147,9 @@ pub enum Trigger {
 
 impl SyncMode {
     pub fn from_u32(v: u32) -> Option<Self> {
-        [SyncMode::Lockstep, SyncMode::Free].into_iter().find(|m| *m as u32 == v)
+        [SyncMode::Lockstep, SyncMode::Free]
+            .into_iter()
+            .find(|m| *m as u32 == v)
     }
     pub fn as_str(self) -> &'static str {
         match self {
@@ -159,7 +161,9 @@ impl SyncMode {
 
 impl Pace {
     pub fn from_u32(v: u32) -> Option<Self> {
-        [Pace::Realtime, Pace::Asap].into_iter().find(|m| *m as u32 == v)
+        [Pace::Realtime, Pace::Asap]
+            .into_iter()
+            .find(|m| *m as u32 == v)
     }
     pub fn as_str(self) -> &'static str {
         match self {
@@ -171,7 +175,9 @@ impl Pace {
 
 impl Trigger {
     pub fn from_u32(v: u32) -> Option<Self> {
-        [Trigger::Timer, Trigger::State].into_iter().find(|m| *m as u32 == v)
+        [Trigger::Timer, Trigger::State]
+            .into_iter()
+            .find(|m| *m as u32 == v)
     }
     pub fn as_str(self) -> &'static str {
         match self {
@@ -196,9 +202,14 @@ pub enum DaemonState {
 
 impl DaemonState {
     pub fn from_u32(v: u32) -> Option<Self> {
-        [DaemonState::Unconfigured, DaemonState::Idle, DaemonState::Running, DaemonState::Fault]
-            .into_iter()
-            .find(|m| *m as u32 == v)
+        [
+            DaemonState::Unconfigured,
+            DaemonState::Idle,
+            DaemonState::Running,
+            DaemonState::Fault,
+        ]
+        .into_iter()
+        .find(|m| *m as u32 == v)
     }
     pub fn as_str(self) -> &'static str {
         match self {

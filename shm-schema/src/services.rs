@@ -4,17 +4,17 @@
 use core::time::Duration;
 
 use iceoryx2::node::Node;
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::client::Client;
+use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::server::Server;
+use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
 use crate::*;
 
-/// Telemetry buffer per subscriber: a whole 10 s run (10 001 samples) fits, so a client that
-/// falls behind for a while loses nothing.
-pub const TELEMETRY_BUFFER: usize = 16_384;
+/// Telemetry buffer per subscriber: a whole 60 s run (60 001 samples, the latency benchmark)
+/// fits, so a client that falls behind for a while loses nothing.
+pub const TELEMETRY_BUFFER: usize = 65_536;
 /// Largest joint-state buffer a subscriber may ask for: an observer (the client, in free
 /// coupling) keeps a whole run.
 pub const STATE_BUFFER: usize = 16_384;
@@ -31,13 +31,17 @@ impl Names {
     pub fn new(namespace: &str) -> Result<Self, String> {
         let ok = !namespace.is_empty()
             && namespace.len() <= 64
-            && namespace.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+            && namespace
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
         if !ok {
             return Err(format!(
                 "namespace `{namespace}` is not allowed: use 1-64 characters from A-Z a-z 0-9 - _"
             ));
         }
-        Ok(Names { namespace: namespace.to_string() })
+        Ok(Names {
+            namespace: namespace.to_string(),
+        })
     }
     fn name(&self, leaf: &str) -> String {
         format!("{}/{}", self.namespace, leaf)
@@ -88,12 +92,16 @@ fn service_name(s: &str) -> Result<ServiceName, String> {
     ServiceName::new(s).map_err(|e| format!("service name `{s}`: {e:?}"))
 }
 
-type PubSub<T> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>;
+type PubSub<T> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>;
 
 macro_rules! pubsub {
-    ($open:ident, $fn_pub:ident, $fn_sub:ident, $ty:ty, $name:ident, $max_buffer:expr, $sub_buffer:expr) => {
+    ($open:ident, $fn_pub:ident, $fn_sub:ident, $ty:ty, $name:ident, $max_buffer:expr, $sub_buffer:expr, $max_subs:expr) => {
         /// Opens (or creates) the service with the settings every process shares.
-        fn $open(node: &Node<ipc::Service>, names: &Names) -> Result<(PubSub<$ty>, String), String> {
+        fn $open(
+            node: &Node<ipc::Service>,
+            names: &Names,
+        ) -> Result<(PubSub<$ty>, String), String> {
             let n = names.$name();
             let svc = node
                 .service_builder(&service_name(&n)?)
@@ -101,38 +109,85 @@ macro_rules! pubsub {
                 .subscriber_max_buffer_size($max_buffer)
                 .history_size(0)
                 .max_publishers(2)
-                .max_subscribers(8)
+                .max_subscribers($max_subs)
                 .max_nodes(16)
                 .enable_safe_overflow(true)
                 .open_or_create()
                 .map_err(|e| open_error(&n, e))?;
             Ok((svc, n))
         }
-        pub fn $fn_pub(node: &Node<ipc::Service>, names: &Names) -> Result<Publisher<ipc::Service, $ty, ()>, String> {
+        pub fn $fn_pub(
+            node: &Node<ipc::Service>,
+            names: &Names,
+        ) -> Result<Publisher<ipc::Service, $ty, ()>, String> {
             let (svc, n) = $open(node, names)?;
-            svc.publisher_builder().create().map_err(|e| open_error(&n, e))
+            svc.publisher_builder()
+                .create()
+                .map_err(|e| open_error(&n, e))
         }
         /// A subscriber with the default buffer for its role.
-        pub fn $fn_sub(node: &Node<ipc::Service>, names: &Names) -> Result<Subscriber<ipc::Service, $ty, ()>, String> {
+        pub fn $fn_sub(
+            node: &Node<ipc::Service>,
+            names: &Names,
+        ) -> Result<Subscriber<ipc::Service, $ty, ()>, String> {
             let (svc, n) = $open(node, names)?;
-            svc.subscriber_builder().buffer_size($sub_buffer).create().map_err(|e| open_error(&n, e))
+            svc.subscriber_builder()
+                .buffer_size($sub_buffer)
+                .create()
+                .map_err(|e| open_error(&n, e))
         }
     };
 }
 
-pubsub!(open_joint_state, joint_state_publisher, joint_state_subscriber, JointState, joint_state, STATE_BUFFER, 16);
-pubsub!(open_torque, torque_publisher, torque_subscriber, TorqueCommand, torque, TORQUE_BUFFER, TORQUE_BUFFER);
-pubsub!(open_telemetry, telemetry_publisher, telemetry_subscriber, Telemetry, telemetry, TELEMETRY_BUFFER, TELEMETRY_BUFFER);
+pubsub!(
+    open_joint_state,
+    joint_state_publisher,
+    joint_state_subscriber,
+    JointState,
+    joint_state,
+    STATE_BUFFER,
+    16,
+    8
+);
+pubsub!(
+    open_torque,
+    torque_publisher,
+    torque_subscriber,
+    TorqueCommand,
+    torque,
+    TORQUE_BUFFER,
+    TORQUE_BUFFER,
+    8
+);
+pubsub!(
+    open_telemetry,
+    telemetry_publisher,
+    telemetry_subscriber,
+    Telemetry,
+    telemetry,
+    TELEMETRY_BUFFER,
+    TELEMETRY_BUFFER,
+    4
+);
 
 /// A joint-state subscriber that keeps a whole run (an observer such as the client).
-pub fn joint_state_observer(node: &Node<ipc::Service>, names: &Names) -> Result<Subscriber<ipc::Service, JointState, ()>, String> {
+pub fn joint_state_observer(
+    node: &Node<ipc::Service>,
+    names: &Names,
+) -> Result<Subscriber<ipc::Service, JointState, ()>, String> {
     let (svc, n) = open_joint_state(node, names)?;
-    svc.subscriber_builder().buffer_size(STATE_BUFFER).create().map_err(|e| open_error(&n, e))
+    svc.subscriber_builder()
+        .buffer_size(STATE_BUFFER)
+        .create()
+        .map_err(|e| open_error(&n, e))
 }
 
 macro_rules! reqres {
     ($fn_server:ident, $fn_client:ident, $req:ty, $rep:ty, $name:ident) => {
-        pub fn $fn_server(node: &Node<ipc::Service>, names: &Names) -> Result<Server<ipc::Service, $req, (), $rep, ()>, String> {
+        pub fn $fn_server(
+            node: &Node<ipc::Service>,
+            names: &Names,
+        ) -> Result<Server<ipc::Service, $req, (), $rep, ()>, String> {
             let n = names.$name();
             let svc = node
                 .service_builder(&service_name(&n)?)
@@ -144,7 +199,10 @@ macro_rules! reqres {
                 .map_err(|e| open_error(&n, e))?;
             svc.server_builder().create().map_err(|e| open_error(&n, e))
         }
-        pub fn $fn_client(node: &Node<ipc::Service>, names: &Names) -> Result<Client<ipc::Service, $req, (), $rep, ()>, String> {
+        pub fn $fn_client(
+            node: &Node<ipc::Service>,
+            names: &Names,
+        ) -> Result<Client<ipc::Service, $req, (), $rep, ()>, String> {
             let n = names.$name();
             let svc = node
                 .service_builder(&service_name(&n)?)
@@ -159,9 +217,20 @@ macro_rules! reqres {
     };
 }
 
-reqres!(daemon_server, daemon_client, DaemonRequest, DaemonReply, daemon_control);
-reqres!(plant_server, plant_client, PlantRequest, PlantReply, plant_control);
+reqres!(
+    daemon_server,
+    daemon_client,
+    DaemonRequest,
+    DaemonReply,
+    daemon_control
+);
+reqres!(
+    plant_server,
+    plant_client,
+    PlantRequest,
+    PlantReply,
+    plant_control
+);
 
 /// How long a client waits for a reply before saying the peer is not answering.
 pub const REPLY_TIMEOUT: Duration = Duration::from_secs(1);
-

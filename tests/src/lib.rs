@@ -8,9 +8,16 @@ use std::process::Command;
 /// own package has an integration test, which makes cargo build the binary first.
 pub fn bin_path(name: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("current_exe");
-    let dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>");
+    let dir = exe
+        .parent()
+        .and_then(|d| d.parent())
+        .expect("target/<profile>");
     let p = dir.join(name);
-    assert!(p.exists(), "{} not built; run the tests with `cargo test --workspace` (or nextest)", p.display());
+    assert!(
+        p.exists(),
+        "{} not built; run the tests with `cargo test --workspace` (or nextest)",
+        p.display()
+    );
     p
 }
 
@@ -32,7 +39,10 @@ impl System {
     /// Starts both and waits until `fofpidctl status` sees them.
     pub fn start(tag: &str) -> System {
         let namespace = format!("t-{tag}-{}", std::process::id());
-        let mut sys = System { namespace: namespace.clone(), children: Vec::new() };
+        let mut sys = System {
+            namespace: namespace.clone(),
+            children: Vec::new(),
+        };
         for name in ["plant-sim", "fofpidd"] {
             let child = bin(name)
                 .args(["--namespace", &namespace])
@@ -45,12 +55,19 @@ impl System {
         }
         let deadline = Instant::now() + Duration::from_secs(20);
         loop {
-            let out = bin("fofpidctl").args(["status", "--json", "--namespace", &namespace]).output().expect("fofpidctl");
+            let out = bin("fofpidctl")
+                .args(["status", "--json", "--namespace", &namespace])
+                .output()
+                .expect("fofpidctl");
             let text = String::from_utf8_lossy(&out.stdout);
             if out.status.success() && text.contains("\"plant\":{") {
                 break;
             }
-            assert!(Instant::now() < deadline, "services did not come up: {}", String::from_utf8_lossy(&out.stderr));
+            assert!(
+                Instant::now() < deadline,
+                "services did not come up: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
             std::thread::sleep(Duration::from_millis(100));
         }
         sys
@@ -58,7 +75,11 @@ impl System {
 
     /// `fofpidctl ARGS --namespace NS`.
     pub fn ctl(&self, args: &[&str]) -> std::process::Output {
-        bin("fofpidctl").args(args).args(["--namespace", &self.namespace]).output().expect("fofpidctl")
+        bin("fofpidctl")
+            .args(args)
+            .args(["--namespace", &self.namespace])
+            .output()
+            .expect("fofpidctl")
     }
 }
 
@@ -73,7 +94,9 @@ impl Drop for System {
             loop {
                 match child.try_wait() {
                     Ok(Some(_)) => break,
-                    Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(20)),
+                    Ok(None) if Instant::now() < deadline => {
+                        std::thread::sleep(Duration::from_millis(20))
+                    }
                     _ => {
                         eprintln!("{name} ignored SIGTERM; killing it");
                         let _ = child.kill();

@@ -5,16 +5,35 @@ use std::process::Command;
 use e2e_tests::bin;
 use serde_json::Value;
 
-
 fn run_json(cmd: &mut Command) -> Value {
     let out = cmd.output().expect("spawn");
-    assert!(out.status.success(), "{:?} failed: {}", cmd, String::from_utf8_lossy(&out.stderr));
-    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("bad JSON ({e}): {}", String::from_utf8_lossy(&out.stdout)))
+    assert!(
+        out.status.success(),
+        "{:?} failed: {}",
+        cmd,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("bad JSON ({e}): {}", String::from_utf8_lossy(&out.stdout)))
 }
 
-const CONTROLLERS: [&str; 8] =
-    ["fofpd-i", "iofpd-i", "ob-fofpid", "ob-iofpid", "tb-fofpid", "tb-iofpid", "fofpd-fopid", "iofpd-iopid"];
-const SCENARIOS: [&str; 5] = ["tracking", "initial-condition", "disturbance", "mass-variation", "combined"];
+const CONTROLLERS: [&str; 8] = [
+    "fofpd-i",
+    "iofpd-i",
+    "ob-fofpid",
+    "ob-iofpid",
+    "tb-fofpid",
+    "tb-iofpid",
+    "fofpd-fopid",
+    "iofpd-iopid",
+];
+const SCENARIOS: [&str; 5] = [
+    "tracking",
+    "initial-condition",
+    "disturbance",
+    "mass-variation",
+    "combined",
+];
 
 /// All 8 × 5 with the paper's gains: every run ends stable with a finite ITSE or is reported as
 /// divergent with its stop time; SPEC §7 says which two sets diverge.
@@ -22,7 +41,14 @@ const SCENARIOS: [&str; 5] = ["tracking", "initial-condition", "disturbance", "m
 fn simulate_all_forty_with_paper_gains() {
     for c in CONTROLLERS {
         for s in SCENARIOS {
-            let v = run_json(bin("fofpidctl").args(["simulate", "--controller", c, "--scenario", s, "--json"]));
+            let v = run_json(bin("fofpidctl").args([
+                "simulate",
+                "--controller",
+                c,
+                "--scenario",
+                s,
+                "--json",
+            ]));
             let divergent = v["divergent"].as_bool().expect("divergent");
             let joints = v["joints"].as_array().expect("joints");
             assert_eq!(joints.len(), 3);
@@ -32,7 +58,10 @@ fn simulate_all_forty_with_paper_gains() {
                 }
             }
             if divergent {
-                assert!(v["itse"].is_null() && v["stop_s"].as_f64().is_some(), "{c}/{s}: {v}");
+                assert!(
+                    v["itse"].is_null() && v["stop_s"].as_f64().is_some(),
+                    "{c}/{s}: {v}"
+                );
             } else {
                 let itse = v["itse"].as_f64().expect("itse");
                 assert!(itse.is_finite() && itse > 0.0, "{c}/{s}: {itse}");
@@ -47,9 +76,19 @@ fn simulate_all_forty_with_paper_gains() {
 /// Joints that start on the reference (|e0| < 0.01 rad) have null figures.
 #[test]
 fn null_metrics_where_spec_says_na() {
-    let v = run_json(bin("fofpidctl").args(["simulate", "--controller", "fofpd-fopid", "--scenario", "disturbance", "--json"]));
+    let v = run_json(bin("fofpidctl").args([
+        "simulate",
+        "--controller",
+        "fofpd-fopid",
+        "--scenario",
+        "disturbance",
+        "--json",
+    ]));
     // disturbance starts at θr(0) = (0, −0.7071, −1) from q0 = (0, −0.7, −1): joints 1 and 3 are on it.
-    assert!(v["joints"][0]["rise_s"].is_null() && v["joints"][2]["settling_s"].is_null(), "{v}");
+    assert!(
+        v["joints"][0]["rise_s"].is_null() && v["joints"][2]["settling_s"].is_null(),
+        "{v}"
+    );
 }
 
 #[test]
@@ -57,7 +96,11 @@ fn csv_has_every_sample_and_column() {
     let dir = std::env::temp_dir().join(format!("fofpid-csv-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("run.csv");
-    let v = run_json(bin("fofpidctl").args(["simulate", "--controller", "ob-fofpid", "--json", "--csv"]).arg(&path));
+    let v = run_json(
+        bin("fofpidctl")
+            .args(["simulate", "--controller", "ob-fofpid", "--json", "--csv"])
+            .arg(&path),
+    );
     assert!(!v["divergent"].as_bool().unwrap());
     let text = std::fs::read_to_string(&path).unwrap();
     let mut lines = text.lines();
@@ -76,11 +119,20 @@ fn csv_has_every_sample_and_column() {
 
 #[test]
 fn unknown_ids_list_the_valid_ones() {
-    let out = bin("fofpidctl").args(["simulate", "--controller", "pid"]).output().unwrap();
+    let out = bin("fofpidctl")
+        .args(["simulate", "--controller", "pid"])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("pid") && err.contains("fofpd-fopid") && err.contains("iofpd-iopid"), "{err}");
-    let out = bin("fofpidctl").args(["simulate", "--controller", "fofpd-i", "--scenario", "walk"]).output().unwrap();
+    assert!(
+        err.contains("pid") && err.contains("fofpd-fopid") && err.contains("iofpd-iopid"),
+        "{err}"
+    );
+    let out = bin("fofpidctl")
+        .args(["simulate", "--controller", "fofpd-i", "--scenario", "walk"])
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("combined"), "{err}");
 }
@@ -90,11 +142,25 @@ fn bad_gain_file_names_file_joint_and_field() {
     let dir = std::env::temp_dir().join(format!("fofpid-gains-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("bad.toml");
-    std::fs::write(&path, "controller = \"fofpd-i\"\n[L1]\nKp=1\nKd=1\nKi=1\nKo=1\nmu=0.5\nlambda=1.5\n[L2]\n[L3]\n").unwrap();
-    let out = bin("fofpidctl").args(["simulate", "--controller", "fofpd-i", "--gains"]).arg(&path).output().unwrap();
+    std::fs::write(
+        &path,
+        "controller = \"fofpd-i\"\n[L1]\nKp=1\nKd=1\nKi=1\nKo=1\nmu=0.5\nlambda=1.5\n[L2]\n[L3]\n",
+    )
+    .unwrap();
+    let out = bin("fofpidctl")
+        .args(["simulate", "--controller", "fofpd-i", "--gains"])
+        .arg(&path)
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
-    assert!(err.contains("bad.toml") && err.contains("[L1]") && err.contains("lambda") && err.contains("(0, 1)"), "{err}");
+    assert!(
+        err.contains("bad.toml")
+            && err.contains("[L1]")
+            && err.contains("lambda")
+            && err.contains("(0, 1)"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -103,15 +169,31 @@ fn inspection_commands() {
     let v = run_json(bin("fofpidctl").args(["fuzzy", "--a", "3", "--b", "-2", "--json"]));
     assert!((v["u"].as_f64().unwrap() - 0.935078267142907).abs() < 1e-12);
 
-    let out = bin("fofpidctl").args(["fuzzy-surface", "--grid", "5"]).output().unwrap();
+    let out = bin("fofpidctl")
+        .args(["fuzzy-surface", "--grid", "5"])
+        .output()
+        .unwrap();
     let text = String::from_utf8(out.stdout).unwrap();
     assert_eq!(text.lines().next(), Some("a,b,u"));
     assert_eq!(text.lines().count(), 26);
-    let last: Vec<f64> = text.lines().last().unwrap().split(',').map(|x| x.parse().unwrap()).collect();
+    let last: Vec<f64> = text
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|x| x.parse().unwrap())
+        .collect();
     assert_eq!(&last[..2], &[10.0, 10.0]);
     assert!((last[2] - 8.932404907648596).abs() < 1e-12, "{last:?}");
 
-    let v = run_json(bin("fofpidctl").args(["oustaloup", "--order", "0.5", "--freqs", "0.1,1,10", "--json"]));
+    let v = run_json(bin("fofpidctl").args([
+        "oustaloup",
+        "--order",
+        "0.5",
+        "--freqs",
+        "0.1,1,10",
+        "--json",
+    ]));
     assert_eq!(v["zeros"].as_array().unwrap().len(), 11);
     assert_eq!(v["poles"].as_array().unwrap().len(), 11);
     assert!((v["gain"].as_f64().unwrap() - 1000f64.sqrt()).abs() < 1e-9);
@@ -121,14 +203,25 @@ fn inspection_commands() {
     assert!((r[1]["phase_deg"].as_f64().unwrap() - 45.0).abs() < 6.0);
     assert!(r[2].get("phase_deg_discrete").is_some());
 
-    let out = bin("fofpidctl").args(["oustaloup", "--order", "1.2"]).output().unwrap();
+    let out = bin("fofpidctl")
+        .args(["oustaloup", "--order", "1.2"])
+        .output()
+        .unwrap();
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("(0, 1)"));
 
     // At rest with zero torque, only gravity acts: the arm falls (ddq of joint 1 negative at θ = 0).
     let v = run_json(bin("plant-sim").args(["accel", "--theta", "0,0,0", "--json"]));
-    let ddq: Vec<f64> = v["ddq"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let ddq: Vec<f64> = v["ddq"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
     assert_eq!(ddq.len(), 3);
     assert!(ddq[0] < 0.0, "{ddq:?}");
-    let out = bin("plant-sim").args(["accel", "--theta", "0,0"]).output().unwrap();
+    let out = bin("plant-sim")
+        .args(["accel", "--theta", "0,0"])
+        .output()
+        .unwrap();
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--theta"));
 }

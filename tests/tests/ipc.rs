@@ -7,12 +7,26 @@ use serde_json::Value;
 
 fn json_of(out: &std::process::Output) -> Value {
     serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
-        panic!("bad JSON ({e}): {}\nstderr: {}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr))
+        panic!(
+            "bad JSON ({e}): {}\nstderr: {}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        )
     })
 }
 
 fn simulate(controller: &str, scenario: &str) -> Value {
-    let out = bin("fofpidctl").args(["simulate", "--controller", controller, "--scenario", scenario, "--json"]).output().unwrap();
+    let out = bin("fofpidctl")
+        .args([
+            "simulate",
+            "--controller",
+            controller,
+            "--scenario",
+            scenario,
+            "--json",
+        ])
+        .output()
+        .unwrap();
     assert!(out.status.success());
     json_of(&out)
 }
@@ -32,8 +46,23 @@ fn lockstep_equals_offline_bit_for_bit() {
         ("tb-fofpid", "tracking"),
     ];
     for (c, s) in cases {
-        let out = sys.ctl(&["run", "--controller", c, "--scenario", s, "--sync", "lockstep", "--pace", "asap", "--json"]);
-        assert!(out.status.success(), "{c}/{s}: {}", String::from_utf8_lossy(&out.stderr));
+        let out = sys.ctl(&[
+            "run",
+            "--controller",
+            c,
+            "--scenario",
+            s,
+            "--sync",
+            "lockstep",
+            "--pace",
+            "asap",
+            "--json",
+        ]);
+        assert!(
+            out.status.success(),
+            "{c}/{s}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let ipc = json_of(&out);
         let off = simulate(c, s);
         assert_eq!(ipc["valid"], Value::Bool(true), "{c}/{s}: {ipc}");
@@ -41,7 +70,11 @@ fn lockstep_equals_offline_bit_for_bit() {
         assert_eq!(ipc["divergent"], off["divergent"], "{c}/{s}");
         assert_eq!(ipc["stop_s"], off["stop_s"], "{c}/{s}");
         match (ipc["itse"].as_f64(), off["itse"].as_f64()) {
-            (Some(a), Some(b)) => assert_eq!(a.to_bits(), b.to_bits(), "{c}/{s}: IPC {a:e} vs offline {b:e}"),
+            (Some(a), Some(b)) => assert_eq!(
+                a.to_bits(),
+                b.to_bits(),
+                "{c}/{s}: IPC {a:e} vs offline {b:e}"
+            ),
             (None, None) => {}
             other => panic!("{c}/{s}: {other:?}"),
         }
@@ -61,28 +94,54 @@ fn free_realtime_run_is_valid_with_plausible_timing() {
     let sys = System::start("free");
     let csv = std::env::temp_dir().join(format!("free-{}.csv", std::process::id()));
     let started = Instant::now();
-    let out = sys.ctl(&["run", "--controller", "fofpd-i", "--sync", "free", "--json", "--csv", csv.to_str().unwrap()]);
+    let out = sys.ctl(&[
+        "run",
+        "--controller",
+        "fofpd-i",
+        "--sync",
+        "free",
+        "--json",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
     let wall = started.elapsed();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v = json_of(&out);
     assert_eq!(v["valid"], Value::Bool(true), "{v}");
     assert_eq!(v["timing"]["missing_samples"], 0);
-    assert!(wall >= Duration::from_secs(9), "a real-time 10 s run took {wall:?}");
+    assert!(
+        wall >= Duration::from_secs(9),
+        "a real-time 10 s run took {wall:?}"
+    );
     let itse = v["itse"].as_f64().expect("stable run has an ITSE");
     let offline = simulate("fofpd-i", "tracking")["itse"].as_f64().unwrap();
     // Late commands cost something but the same controller still tracks (on this VM, stalls
     // of 100 ms have been seen, hence the loose bound).
-    assert!(itse.is_finite() && itse > 0.0 && itse < 20.0 * offline, "free {itse:e} vs offline {offline:e}");
+    assert!(
+        itse.is_finite() && itse > 0.0 && itse < 20.0 * offline,
+        "free {itse:e} vs offline {offline:e}"
+    );
     let t = &v["timing"];
     assert_eq!(t["sync"], "free");
     // Every 1 ms tick of the timer loop either ran a cycle or was skipped and counted as an
     // overrun (a late cycle skips the missed ticks instead of bursting).
     let cycles = t["wake_latency"]["count"].as_u64().unwrap();
     let overruns = t["overruns"].as_u64().unwrap();
-    assert!((9_900..=10_100).contains(&(cycles + overruns)), "{cycles} cycles + {overruns} overruns");
+    assert!(
+        (9_900..=10_100).contains(&(cycles + overruns)),
+        "{cycles} cycles + {overruns} overruns"
+    );
     for fig in ["wake_latency", "compute", "state_age"] {
         let p = &t[fig];
-        let (p50, p99, max) = (p["p50_us"].as_f64().unwrap(), p["p99_us"].as_f64().unwrap(), p["max_us"].as_f64().unwrap());
+        let (p50, p99, max) = (
+            p["p50_us"].as_f64().unwrap(),
+            p["p99_us"].as_f64().unwrap(),
+            p["max_us"].as_f64().unwrap(),
+        );
         assert_eq!(p["count"].as_u64().unwrap(), cycles, "{fig}: {p}");
         assert!(p50 > 0.0 && p50 <= p99 && p99 <= max, "{fig}: {p}");
     }
@@ -99,22 +158,38 @@ fn free_realtime_run_is_valid_with_plausible_timing() {
 #[test]
 fn missing_peer_is_reported_within_a_second() {
     let ns = format!("nobody-{}", std::process::id());
-    for args in [vec!["status"], vec!["run", "--controller", "fofpd-i", "--pace", "asap"]] {
+    for args in [
+        vec!["status"],
+        vec!["run", "--controller", "fofpd-i", "--pace", "asap"],
+    ] {
         let started = Instant::now();
-        let out = bin("fofpidctl").args(&args).args(["--namespace", &ns]).output().unwrap();
+        let out = bin("fofpidctl")
+            .args(&args)
+            .args(["--namespace", &ns])
+            .output()
+            .unwrap();
         let took = started.elapsed();
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success(), "{args:?} succeeded without peers");
-        assert!(err.contains("not running") && err.contains(&ns), "{args:?}: {err}");
+        assert!(
+            err.contains("not running") && err.contains(&ns),
+            "{args:?}: {err}"
+        );
         assert!(took < Duration::from_secs(3), "{args:?} took {took:?}");
     }
     // A plant without a daemon: the daemon is named as the missing one.
     let sys_plant = bin("plant-sim").args(["--namespace", &ns]).spawn().unwrap();
     let mut guard = KillOnDrop(sys_plant);
     std::thread::sleep(Duration::from_millis(300));
-    let out = bin("fofpidctl").args(["run", "--controller", "fofpd-i", "--namespace", &ns]).output().unwrap();
+    let out = bin("fofpidctl")
+        .args(["run", "--controller", "fofpd-i", "--namespace", &ns])
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && err.contains("fofpidd is not running"), "{err}");
+    assert!(
+        !out.status.success() && err.contains("fofpidd is not running"),
+        "{err}"
+    );
     guard.0.kill().ok();
 }
 
@@ -133,27 +208,65 @@ fn daemon_rejects_bad_gains_and_keeps_serving() {
     let dir = std::env::temp_dir().join(format!("badgains-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("g.toml");
-    std::fs::write(&path, "controller = \"fofpd-i\"\n[L1]\nKp=1\nKd=1\nKi=1\nKo=1\nmu=0.5\n[L2]\n[L3]\n").unwrap();
-    let out = sys.ctl(&["run", "--controller", "fofpd-i", "--gains", path.to_str().unwrap()]);
+    std::fs::write(
+        &path,
+        "controller = \"fofpd-i\"\n[L1]\nKp=1\nKd=1\nKi=1\nKo=1\nmu=0.5\n[L2]\n[L3]\n",
+    )
+    .unwrap();
+    let out = sys.ctl(&[
+        "run",
+        "--controller",
+        "fofpd-i",
+        "--gains",
+        path.to_str().unwrap(),
+    ]);
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && err.contains("[L1]") && err.contains("lambda"), "{err}");
+    assert!(
+        !out.status.success() && err.contains("[L1]") && err.contains("lambda"),
+        "{err}"
+    );
     let out = sys.ctl(&["run", "--controller", "fofpd-i", "--pace", "asap", "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
 /// `fofpidctl demo` starts both children, runs, prints, and leaves nothing behind.
 #[test]
 fn demo_runs_and_stops_its_children() {
-    let out = bin("fofpidctl").args(["demo", "--pace", "asap"]).output().unwrap();
+    let out = bin("fofpidctl")
+        .args(["demo", "--pace", "asap"])
+        .output()
+        .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(text.contains("ITSE = ") && text.contains("round trip") && text.contains("run VALID"), "{text}");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("ITSE = ") && text.contains("round trip") && text.contains("run VALID"),
+        "{text}"
+    );
     // Its children are gone from the process table.
-    let ps = std::process::Command::new("ps").args(["-eo", "args"]).output().unwrap();
+    let ps = std::process::Command::new("ps")
+        .args(["-eo", "args"])
+        .output()
+        .unwrap();
     let table = String::from_utf8_lossy(&ps.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    let ns_line = stderr.lines().find(|l| l.contains("namespace `")).unwrap_or("");
+    let ns_line = stderr
+        .lines()
+        .find(|l| l.contains("namespace `"))
+        .unwrap_or("");
     let ns = ns_line.split('`').nth(1).unwrap_or("demo-");
-    assert!(!table.lines().any(|l| l.contains(ns) && (l.contains("fofpidd") || l.contains("plant-sim"))), "children left: {table}");
+    assert!(
+        !table
+            .lines()
+            .any(|l| l.contains(ns) && (l.contains("fofpidd") || l.contains("plant-sim"))),
+        "children left: {table}"
+    );
 }

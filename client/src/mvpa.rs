@@ -1,0 +1,510 @@
+//! Most Valuable Player Algorithm (section IV, SPEC §10): minimises any objective over a box.
+//!
+//! Players are points; teams are a random partition fixed for the run; a team's franchise
+//! player (FP) is its best, the MVP the best of all. Each fixture: individual competition
+//! (eq. 25), team competition (eq. 26–29, k = 1), greedy acceptance after each, duplicate
+//! removal, elitism (the worst third replaced by the best third from before the fixture).
+//!
+//! All random numbers are drawn on the calling thread in a fixed order and evaluations are
+//! pure, so a seed gives the same result whatever the number of threads evaluating.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+/// An objective to minimise. `cutoff` is the value the candidate must not exceed to be
+/// accepted (`f64::INFINITY` when its exact value is needed): an objective may stop early and
+/// return any value above `cutoff` once it knows the result will exceed it.
+pub trait Objective: Sync {
+    fn eval(&self, x: &[f64], cutoff: f64) -> f64;
+}
+
+impl<F: Fn(&[f64]) -> f64 + Sync> Objective for F {
+    fn eval(&self, x: &[f64], _cutoff: f64) -> f64 {
+        self(x)
+    }
+}
+
+/// The search box.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bounds {
+    pub lo: Vec<f64>,
+    pub hi: Vec<f64>,
+}
+
+impl Bounds {
+    pub fn new(lo: Vec<f64>, hi: Vec<f64>) -> Result<Self, String> {
+        if lo.len() != hi.len() || lo.is_empty() {
+            return Err(format!(
+                "bounds need equal, non-zero lengths (got {} and {})",
+                lo.len(),
+                hi.len()
+            ));
+        }
+        if let Some(i) =
+            (0..lo.len()).find(|&i| !(lo[i].is_finite() && hi[i].is_finite() && lo[i] <= hi[i]))
+        {
+            return Err(format!(
+                "bound {i}: [{}, {}] is not a finite interval",
+                lo[i], hi[i]
+            ));
+        }
+        Ok(Bounds { lo, hi })
+    }
+
+    pub fn uniform(dim: usize, lo: f64, hi: f64) -> Self {
+        Bounds {
+            lo: vec![lo; dim],
+            hi: vec![hi; dim],
+        }
+    }
+
+    pub fn dim(&self) -> usize {
+        self.lo.len()
+    }
+
+    fn clip(&self, x: &mut [f64]) {
+        for (i, v) in x.iter_mut().enumerate() {
+            *v = v.clamp(self.lo[i], self.hi[i]);
+        }
+    }
+
+    fn draw(&self, rng: &mut ChaCha8Rng) -> Vec<f64> {
+        (0..self.dim())
+            .map(|i| self.lo[i] + rng.random::<f64>() * (self.hi[i] - self.lo[i]))
+            .collect()
+    }
+}
+
+/// The paper's defaults: 40 players, 5 teams of 8, 100 fixtures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Settings {
+    pub players: usize,
+    pub teams: usize,
+    pub fixtures: usize,
+    pub seed: u64,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            players: 40,
+            teams: 5,
+            fixtures: 100,
+            seed: 1,
+        }
+    }
+}
+
+impl Settings {
+    pub fn validate(&self) -> Result<(), String> {
+        if self.teams < 2 {
+            return Err(format!(
+                "teams must be at least 2 (team competition needs an opponent), got {}",
+                self.teams
+            ));
+        }
+        if self.players < self.teams || self.players % self.teams != 0 {
+            return Err(format!(
+                "players ({}) must be a multiple of teams ({})",
+                self.players, self.teams
+            ));
+        }
+        Ok(())
+    }
+
+    /// Number of elite players: a third of the league, rounded (13 of 40).
+    pub fn elites(&self) -> usize {
+        (self.players as f64 / 3.0).round() as usize
+    }
+}
+
+/// What a progress callback sees after each fixture.
+#[derive(Clone, Copy, Debug)]
+pub struct FixtureReport {
+    pub fixture: usize,
+    pub best: f64,
+    pub mean: f64,
+    pub evaluations: u64,
+}
+
+/// Result of a run.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    pub best_x: Vec<f64>,
+    pub best_f: f64,
+    /// Best and mean fitness of the league after each fixture.
+    pub history: Vec<(f64, f64)>,
+    pub evaluations: u64,
+    /// Fixtures completed (fewer than asked when stopped early).
+    pub fixtures: usize,
+}
+
+struct League<'a, O: Objective> {
+    obj: &'a O,
+    bounds: &'a Bounds,
+    x: Vec<Vec<f64>>,
+    f: Vec<f64>,
+    teams: Vec<Vec<usize>>,
+    evaluations: u64,
+}
+
+impl<O: Objective> League<'_, O> {
+    /// Evaluates `cands` in parallel, each against its own cutoff.
+    fn evaluate(&mut self, cands: &[Vec<f64>], cutoffs: &[f64]) -> Vec<f64> {
+        self.evaluations += cands.len() as u64;
+        let obj = self.obj;
+        cands
+            .par_iter()
+            .zip(cutoffs.par_iter())
+            .map(|(x, &c)| {
+                let v = obj.eval(x, c);
+                if v.is_nan() {
+                    f64::INFINITY
+                } else {
+                    v
+                }
+            })
+            .collect()
+    }
+
+    /// Clip, evaluate, and keep each move only if it does not worsen its player.
+    fn greedy(&mut self, mut cands: Vec<Vec<f64>>) {
+        for c in &mut cands {
+            self.bounds.clip(c);
+        }
+        let cutoffs = self.f.clone();
+        let vals = self.evaluate(&cands, &cutoffs);
+        for (i, (c, v)) in cands.into_iter().zip(vals).enumerate() {
+            if v <= self.f[i] {
+                self.x[i] = c;
+                self.f[i] = v;
+            }
+        }
+    }
+
+    fn best_of(&self, members: &[usize]) -> usize {
+        let mut b = members[0];
+        for &m in members {
+            if self.f[m] < self.f[b] {
+                b = m;
+            }
+        }
+        b
+    }
+
+    fn mvp(&self) -> usize {
+        let all: Vec<usize> = (0..self.x.len()).collect();
+        self.best_of(&all)
+    }
+}
+
+/// Minimises `obj` over `bounds`. `progress` is called after every fixture; returning false
+/// stops the run (the best found so far is returned).
+pub fn minimize<O: Objective>(
+    obj: &O,
+    bounds: &Bounds,
+    settings: Settings,
+    mut progress: impl FnMut(&FixtureReport) -> bool,
+) -> Result<Outcome, String> {
+    settings.validate()?;
+    let n = settings.players;
+    let dim = bounds.dim();
+    let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
+
+    // 1. Initialise, and partition into teams once.
+    let x: Vec<Vec<f64>> = (0..n).map(|_| bounds.draw(&mut rng)).collect();
+    let mut order: Vec<usize> = (0..n).collect();
+    for i in (1..n).rev() {
+        let j = rng.random_range(0..=i);
+        order.swap(i, j);
+    }
+    let size = n / settings.teams;
+    let teams: Vec<Vec<usize>> = order.chunks(size).map(|c| c.to_vec()).collect();
+    let mut league = League {
+        obj,
+        bounds,
+        x,
+        f: vec![f64::INFINITY; n],
+        teams,
+        evaluations: 0,
+    };
+    let init = league.x.clone();
+    league.f = league.evaluate(&init, &vec![f64::INFINITY; n]);
+
+    let elites = settings.elites().min(n);
+    let mut history = Vec::with_capacity(settings.fixtures);
+    let mut done = 0;
+    for fixture in 0..settings.fixtures {
+        // The best third before the fixture, for elitism.
+        let mut rank: Vec<usize> = (0..n).collect();
+        rank.sort_by(|&a, &b| league.f[a].total_cmp(&league.f[b]));
+        let elite: Vec<(Vec<f64>, f64)> = rank[..elites]
+            .iter()
+            .map(|&i| (league.x[i].clone(), league.f[i]))
+            .collect();
+
+        // 2. Individual competition, eq. (25), every player from the state before the step.
+        let mvp = league.x[league.mvp()].clone();
+        let fps: Vec<Vec<f64>> = league
+            .teams
+            .iter()
+            .map(|t| league.x[league.best_of(t)].clone())
+            .collect();
+        let mut team_of = vec![0; n];
+        for (ti, t) in league.teams.iter().enumerate() {
+            for &p in t {
+                team_of[p] = ti;
+            }
+        }
+        let cands: Vec<Vec<f64>> = (0..n)
+            .map(|p| {
+                let fp = &fps[team_of[p]];
+                (0..dim)
+                    .map(|d| {
+                        let (r1, r2): (f64, f64) = (rng.random(), rng.random());
+                        let xi = league.x[p][d];
+                        xi + r1 * (fp[d] - xi) + 2.0 * r2 * (mvp[d] - xi)
+                    })
+                    .collect()
+            })
+            .collect();
+        league.greedy(cands);
+
+        // 3. Team competition, eq. (26)–(29) with k = 1.
+        let fp_idx: Vec<usize> = league.teams.iter().map(|t| league.best_of(t)).collect();
+        let tf: Vec<f64> = fp_idx.iter().map(|&i| league.f[i]).collect();
+        let fmin = tf.iter().copied().fold(f64::INFINITY, f64::min);
+        let fnorm: Vec<f64> = tf.iter().map(|f| f - fmin).collect();
+        let mut cands = league.x.clone();
+        let nt = league.teams.len();
+        for i in 0..nt {
+            let mut j = rng.random_range(0..nt - 1);
+            if j >= i {
+                j += 1;
+            }
+            let (a, b) = (fnorm[i], fnorm[j]);
+            let p_win = if a + b == 0.0 || !(a + b).is_finite() {
+                0.5
+            } else {
+                1.0 - a / (a + b)
+            };
+            let wins = rng.random::<f64>() < p_win;
+            let fpj = league.x[fp_idx[j]].clone();
+            for &p in &league.teams[i] {
+                let r: f64 = rng.random();
+                for d in 0..dim {
+                    let xi = league.x[p][d];
+                    cands[p][d] = if wins {
+                        xi + r * (xi - fpj[d])
+                    } else {
+                        xi + r * (fpj[d] - xi)
+                    };
+                }
+            }
+        }
+        league.greedy(cands);
+
+        // 5. Remove duplicates: a player equal to an earlier one is re-drawn.
+        let mut redraw = Vec::new();
+        for p in 1..n {
+            if (0..p).any(|q| league.x[q] == league.x[p]) {
+                redraw.push(p);
+            }
+        }
+        if !redraw.is_empty() {
+            let fresh: Vec<Vec<f64>> = redraw.iter().map(|_| bounds.draw(&mut rng)).collect();
+            let vals = league.evaluate(&fresh, &vec![f64::INFINITY; fresh.len()]);
+            for ((p, x), v) in redraw.into_iter().zip(fresh).zip(vals) {
+                league.x[p] = x;
+                league.f[p] = v;
+            }
+        }
+
+        // 6. Elitism: the worst third becomes the best third from before the fixture.
+        let mut rank: Vec<usize> = (0..n).collect();
+        rank.sort_by(|&a, &b| league.f[b].total_cmp(&league.f[a]));
+        for (slot, (x, f)) in rank[..elites].iter().zip(elite) {
+            league.x[*slot] = x;
+            league.f[*slot] = f;
+        }
+
+        let best = league.f[league.mvp()];
+        let mean = league.f.iter().sum::<f64>() / n as f64;
+        history.push((best, mean));
+        done = fixture + 1;
+        if !progress(&FixtureReport {
+            fixture: done,
+            best,
+            mean,
+            evaluations: league.evaluations,
+        }) {
+            break;
+        }
+    }
+    let b = league.mvp();
+    Ok(Outcome {
+        best_x: league.x[b].clone(),
+        best_f: league.f[b],
+        history,
+        evaluations: league.evaluations,
+        fixtures: done,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sphere(x: &[f64]) -> f64 {
+        x.iter().map(|v| v * v).sum()
+    }
+
+    fn rosenbrock(x: &[f64]) -> f64 {
+        x.windows(2)
+            .map(|w| 100.0 * (w[1] - w[0] * w[0]).powi(2) + (1.0 - w[0]).powi(2))
+            .sum()
+    }
+
+    fn rastrigin(x: &[f64]) -> f64 {
+        10.0 * x.len() as f64
+            + x.iter()
+                .map(|v| v * v - 10.0 * (2.0 * std::f64::consts::PI * v).cos())
+                .sum::<f64>()
+    }
+
+    /// Random search with the same number of evaluations: the baseline MVPA must beat.
+    fn random_search(f: fn(&[f64]) -> f64, bounds: &Bounds, evals: u64, seed: u64) -> f64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        (0..evals)
+            .map(|_| f(&bounds.draw(&mut rng)))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    fn check(name: &str, f: fn(&[f64]) -> f64, dim: usize, half: f64, threshold: f64) {
+        let bounds = Bounds::uniform(dim, -half, half);
+        let out = minimize(
+            &f,
+            &bounds,
+            Settings {
+                seed: 7,
+                ..Settings::default()
+            },
+            |_| true,
+        )
+        .unwrap();
+        let rs = random_search(f, &bounds, out.evaluations, 7);
+        assert!(
+            out.best_f < threshold,
+            "{name} {dim}-D: MVPA reached {:.3e}, threshold {threshold:e}",
+            out.best_f
+        );
+        assert!(
+            rs > threshold,
+            "{name} {dim}-D: random search reached {rs:.3e}, threshold {threshold:e} too lax"
+        );
+        // The history is monotone: elitism never loses the best.
+        assert!(
+            out.history.windows(2).all(|w| w[1].0 <= w[0].0),
+            "{name}: best got worse"
+        );
+    }
+
+    #[test]
+    fn sphere_10_and_30() {
+        check("sphere", sphere, 10, 5.12, 1e-3);
+        check("sphere", sphere, 30, 5.12, 1.0);
+    }
+
+    #[test]
+    fn rosenbrock_10_and_30() {
+        check("rosenbrock", rosenbrock, 10, 2.048, 50.0);
+        check("rosenbrock", rosenbrock, 30, 2.048, 500.0);
+    }
+
+    #[test]
+    fn rastrigin_10_and_30() {
+        check("rastrigin", rastrigin, 10, 5.12, 30.0);
+        check("rastrigin", rastrigin, 30, 5.12, 200.0);
+    }
+
+    #[test]
+    fn same_seed_same_result_any_thread_count() {
+        let bounds = Bounds::uniform(8, -5.0, 5.0);
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                minimize(
+                    &rastrigin,
+                    &bounds,
+                    Settings {
+                        fixtures: 30,
+                        seed: 3,
+                        ..Settings::default()
+                    },
+                    |_| true,
+                )
+                .unwrap()
+            })
+        };
+        let (a, b) = (run(1), run(3));
+        assert_eq!(a.best_x, b.best_x);
+        assert_eq!(a.best_f.to_bits(), b.best_f.to_bits());
+        assert_eq!(a.evaluations, b.evaluations);
+    }
+
+    #[test]
+    fn respects_bounds_and_stops_on_request() {
+        let bounds = Bounds::new(vec![1.0, -2.0], vec![3.0, -1.0]).unwrap();
+        // Minimum of the sphere over this box is at (1, -1).
+        let out = minimize(
+            &sphere,
+            &bounds,
+            Settings {
+                fixtures: 50,
+                ..Settings::default()
+            },
+            |r| r.fixture < 20,
+        )
+        .unwrap();
+        assert_eq!(out.fixtures, 20);
+        assert!(
+            (out.best_x[0] - 1.0).abs() < 1e-3 && (out.best_x[1] + 1.0).abs() < 1e-3,
+            "{:?}",
+            out.best_x
+        );
+        assert!(Bounds::new(vec![1.0], vec![0.0]).is_err());
+        assert!(Settings {
+            players: 41,
+            ..Settings::default()
+        }
+        .validate()
+        .is_err());
+    }
+
+    /// Non-finite objective values never crash a run and never win.
+    #[test]
+    fn nan_scores_are_worst() {
+        let f = |x: &[f64]| {
+            if x[0] > 0.0 {
+                f64::NAN
+            } else {
+                x[0] * x[0] + x[1] * x[1]
+            }
+        };
+        let out = minimize(
+            &f,
+            &Bounds::uniform(2, -1.0, 1.0),
+            Settings {
+                fixtures: 20,
+                ..Settings::default()
+            },
+            |_| true,
+        )
+        .unwrap();
+        assert!(out.best_f.is_finite() && out.best_x[0] <= 0.0);
+    }
+}

@@ -1,0 +1,398 @@
+//! `fofpidctl tune`: MVPA over a controller's gains, scored by offline simulation (SPEC §10).
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use anyhow::{bail, Context, Result};
+use fofpidd::closed_loop::{score, Score};
+use fofpidd::{ControlOptions, ControllerId, GainSet};
+use plant_sim::{Scenario, ScenarioId};
+
+use crate::mvpa::{Bounds, Objective};
+
+/// Score of a divergent run: `1e6 · (2 − stop_s/10)`, worse than any stable run, better the
+/// longer it survived.
+pub fn divergence_penalty(survived_s: f64) -> f64 {
+    1e6 * (2.0 - survived_s / 10.0)
+}
+
+/// What a tuning run minimises.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ObjectiveKind {
+    /// The paper's: ITSE of `tracking`.
+    Tracking,
+    /// Sum of ITSE over the scenarios.
+    Sum(Vec<ScenarioId>),
+    /// Largest ratio of ITSE to the paper's ITSE for the same controller and scenario.
+    WorstRatio(Vec<ScenarioId>),
+}
+
+impl ObjectiveKind {
+    pub fn parse(s: &str) -> Result<Self> {
+        let (kind, list) = s.split_once(':').unwrap_or((s, "all"));
+        let scenarios = || -> Result<Vec<ScenarioId>> {
+            if list == "all" {
+                return Ok(ScenarioId::ALL.to_vec());
+            }
+            list.split(',')
+                .map(|x| Ok(x.trim().parse::<ScenarioId>()?))
+                .collect()
+        };
+        Ok(match kind {
+            "tracking" => ObjectiveKind::Tracking,
+            "sum" => ObjectiveKind::Sum(scenarios()?),
+            "worst-ratio" => ObjectiveKind::WorstRatio(scenarios()?),
+            _ => bail!("--objective `{s}` unknown; valid: tracking, sum[:SCENARIOS], worst-ratio[:SCENARIOS] (SCENARIOS: all or a comma list)"),
+        })
+    }
+
+    pub fn describe(&self) -> String {
+        let list = |v: &[ScenarioId]| v.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(",");
+        match self {
+            ObjectiveKind::Tracking => "tracking".into(),
+            ObjectiveKind::Sum(v) => format!("sum:{}", list(v)),
+            ObjectiveKind::WorstRatio(v) => format!("worst-ratio:{}", list(v)),
+        }
+    }
+}
+
+/// The arm as an MVPA objective: a point is the three joints' parameters, joint 1 first.
+pub struct ArmObjective {
+    pub controller: ControllerId,
+    pub kind: ObjectiveKind,
+    pub options: ControlOptions,
+    scenarios: Vec<(Scenario, f64)>,
+    pub stable: AtomicU64,
+    pub evaluations: AtomicU64,
+}
+
+impl ArmObjective {
+    pub fn new(controller: ControllerId, kind: ObjectiveKind, options: ControlOptions) -> Self {
+        let ids = match &kind {
+            ObjectiveKind::Tracking => vec![ScenarioId::Tracking],
+            ObjectiveKind::Sum(v) | ObjectiveKind::WorstRatio(v) => v.clone(),
+        };
+        let scenarios = ids
+            .into_iter()
+            .map(|id| (id.scenario(), crate::paper::itse(controller, id)))
+            .collect();
+        ArmObjective {
+            controller,
+            kind,
+            options,
+            scenarios,
+            stable: AtomicU64::new(0),
+            evaluations: AtomicU64::new(0),
+        }
+    }
+
+    pub fn gains(&self, x: &[f64]) -> Result<GainSet> {
+        let n = self.controller.param_names().len();
+        if x.len() != 3 * n {
+            bail!(
+                "{} needs {} parameters, got {}",
+                self.controller,
+                3 * n,
+                x.len()
+            );
+        }
+        Ok(GainSet::from_values(
+            self.controller,
+            [&x[..n], &x[n..2 * n], &x[2 * n..]],
+        )?)
+    }
+}
+
+impl Objective for ArmObjective {
+    fn eval(&self, x: &[f64], cutoff: f64) -> f64 {
+        self.evaluations.fetch_add(1, Ordering::Relaxed);
+        let Ok(gains) = self.gains(x) else {
+            return f64::INFINITY;
+        };
+        let ratio = matches!(self.kind, ObjectiveKind::WorstRatio(_));
+        let mut total = 0.0f64;
+        let mut survived = 0.0;
+        let mut divergent = false;
+        for (s, reference) in &self.scenarios {
+            // A stable candidate only matters if it comes in under the cut-off.
+            let left = if divergent {
+                f64::INFINITY
+            } else if ratio {
+                cutoff * reference
+            } else {
+                cutoff - total
+            };
+            match score(&gains, s, self.options, left) {
+                Score::Stable { itse } => {
+                    survived += s.ticks as f64 * plant_sim::TS;
+                    total = if ratio {
+                        total.max(itse / reference)
+                    } else {
+                        total + itse
+                    };
+                }
+                Score::Exceeded { partial_itse } if !divergent => {
+                    self.stable.fetch_add(1, Ordering::Relaxed);
+                    return if ratio {
+                        partial_itse / reference
+                    } else {
+                        total + partial_itse
+                    };
+                }
+                Score::Exceeded { .. } => survived += s.ticks as f64 * plant_sim::TS,
+                Score::Divergent { stop_s } => {
+                    divergent = true;
+                    survived += stop_s;
+                }
+            }
+        }
+        if divergent {
+            return divergence_penalty(survived / self.scenarios.len() as f64);
+        }
+        self.stable.fetch_add(1, Ordering::Relaxed);
+        total
+    }
+}
+
+/// The search box of a controller: `spec` (gains ±120, orders [0.01, 0.99]), `signs`
+/// (the same, restricted to negative feedback for e = q − θr), or a TOML file of
+/// `NAME = [lo, hi]` entries (per parameter name, for every joint).
+pub fn bounds(controller: ControllerId, spec: &str) -> Result<(Bounds, String)> {
+    let names = controller.param_names();
+    let default = |name: &str| {
+        if ControllerId::is_order(name) {
+            (0.01, 0.99)
+        } else {
+            (-120.0, 120.0)
+        }
+    };
+    let per_name: Vec<(f64, f64)> = match spec {
+        "spec" => names.iter().map(|n| default(n)).collect(),
+        "signs" => names
+            .iter()
+            .map(|n| signs(controller, n).unwrap_or_else(|| default(n)))
+            .collect(),
+        path => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading bounds file {path}"))?;
+            let table: toml::Table = text
+                .parse()
+                .with_context(|| format!("{path}: not valid TOML"))?;
+            for k in table.keys() {
+                if !names.contains(&k.as_str()) {
+                    bail!(
+                        "{path}: unknown parameter `{k}`; {controller} has {}",
+                        names.join(", ")
+                    );
+                }
+            }
+            names
+                .iter()
+                .map(|n| match table.get(*n) {
+                    None => Ok(default(n)),
+                    Some(v) => {
+                        let a = v.as_array().filter(|a| a.len() == 2);
+                        let num = |x: &toml::Value| x.as_float().or(x.as_integer().map(|i| i as f64));
+                        match a.and_then(|a| Some((num(&a[0])?, num(&a[1])?))) {
+                            Some((lo, hi)) if lo <= hi && (!ControllerId::is_order(n) || (lo > 0.0 && hi < 1.0)) => Ok((lo, hi)),
+                            _ => bail!("{path}: `{n}` must be [lo, hi] with lo <= hi (orders strictly inside (0, 1))"),
+                        }
+                    }
+                })
+                .collect::<Result<_>>()?
+        }
+    };
+    let lo: Vec<f64> = (0..3).flat_map(|_| per_name.iter().map(|b| b.0)).collect();
+    let hi: Vec<f64> = (0..3).flat_map(|_| per_name.iter().map(|b| b.1)).collect();
+    Ok((
+        Bounds::new(lo, hi).map_err(anyhow::Error::msg)?,
+        spec.to_string(),
+    ))
+}
+
+/// Negative-feedback sign of a scaling gain: inputs of the fuzzy map ≥ 0, what leaves it
+/// (and Ki) ≤ 0 (SPEC §10).
+fn signs(controller: ControllerId, name: &str) -> Option<(f64, f64)> {
+    use fofpidd::structures::Structure::*;
+    let input = match (controller.structure(), name) {
+        (_, "Kp" | "Kd" | "Kp1" | "Kd1") => true,
+        (TwoBlock, "Kp2" | "Kd2") => true,
+        (PdPid, "Kp2" | "Kd2") => false,
+        (_, "Ki" | "Ko") => false,
+        _ => return None,
+    };
+    Some(if input { (0.0, 120.0) } else { (-120.0, 0.0) })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn objective_parsing() {
+        assert_eq!(
+            ObjectiveKind::parse("tracking").unwrap(),
+            ObjectiveKind::Tracking
+        );
+        assert_eq!(
+            ObjectiveKind::parse("sum").unwrap(),
+            ObjectiveKind::Sum(ScenarioId::ALL.to_vec())
+        );
+        assert_eq!(
+            ObjectiveKind::parse("worst-ratio:tracking,combined").unwrap(),
+            ObjectiveKind::WorstRatio(vec![ScenarioId::Tracking, ScenarioId::Combined])
+        );
+        assert!(ObjectiveKind::parse("best").is_err());
+        assert!(ObjectiveKind::parse("sum:nowhere").is_err());
+    }
+
+    #[test]
+    fn sign_box_matches_negative_feedback() {
+        let (b, _) = bounds(ControllerId::FofpdFopid, "signs").unwrap();
+        // Kp1 Kp2 Kd1 Kd2 Ki mu1 mu2 lambda
+        assert_eq!((b.lo[0], b.hi[0]), (0.0, 120.0));
+        assert_eq!((b.lo[1], b.hi[1]), (-120.0, 0.0));
+        assert_eq!((b.lo[4], b.hi[4]), (-120.0, 0.0));
+        assert_eq!((b.lo[5], b.hi[5]), (0.01, 0.99));
+        let (b, _) = bounds(ControllerId::TbIofpid, "signs").unwrap();
+        assert_eq!((b.lo[1], b.hi[1]), (0.0, 120.0));
+        assert_eq!(b.dim(), 18);
+    }
+
+    /// Divergent candidates score worse than any stable one, and better the longer they last.
+    #[test]
+    fn scores_order_divergent_after_stable() {
+        let obj = ArmObjective::new(
+            ControllerId::IofpdIopid,
+            ObjectiveKind::Tracking,
+            ControlOptions::default(),
+        );
+        let paper = GainSet::resolve("paper", ControllerId::IofpdIopid)
+            .unwrap()
+            .flat();
+        let d = obj.eval(&paper, f64::INFINITY);
+        assert!(d > 1e6 && d < 2e6, "{d}");
+        assert!(divergence_penalty(5.0) < divergence_penalty(1.0));
+        let obj = ArmObjective::new(
+            ControllerId::FofpdI,
+            ObjectiveKind::Sum(ScenarioId::ALL.to_vec()),
+            ControlOptions::default(),
+        );
+        let paper = GainSet::resolve("paper", ControllerId::FofpdI)
+            .unwrap()
+            .flat();
+        let s = obj.eval(&paper, f64::INFINITY);
+        assert!(s < 1.0, "{s}");
+    }
+}
+
+/// Settings of a `tune` invocation, recorded in the gain file.
+#[derive(Clone, Debug)]
+pub struct TuneRequest {
+    pub controller: ControllerId,
+    pub settings: crate::mvpa::Settings,
+    pub objective: ObjectiveKind,
+    pub bounds: String,
+    pub options: ControlOptions,
+}
+
+/// Result of `tune`: the gain set (with its `[tuning]` record) and the history.
+pub struct TuneResult {
+    pub gains: GainSet,
+    pub outcome: crate::mvpa::Outcome,
+    pub stable: u64,
+    pub evaluations: u64,
+    pub wall_s: f64,
+    pub interrupted: bool,
+}
+
+/// Runs MVPA; `on_fixture` returns false to stop early (the best so far is still returned).
+pub fn tune(
+    req: &TuneRequest,
+    mut on_fixture: impl FnMut(&crate::mvpa::FixtureReport) -> bool,
+) -> Result<TuneResult> {
+    let (b, _) = bounds(req.controller, &req.bounds)?;
+    let obj = ArmObjective::new(req.controller, req.objective.clone(), req.options);
+    let started = std::time::Instant::now();
+    let mut interrupted = false;
+    let outcome = crate::mvpa::minimize(&obj, &b, req.settings, |r| {
+        let go = on_fixture(r);
+        interrupted |= !go && r.fixture < req.settings.fixtures;
+        go
+    })
+    .map_err(anyhow::Error::msg)?;
+    let wall_s = started.elapsed().as_secs_f64();
+    let mut gains = obj.gains(&outcome.best_x)?;
+    let stable = obj.stable.load(Ordering::Relaxed);
+    let evaluations = obj.evaluations.load(Ordering::Relaxed);
+    let mut t = toml::Table::new();
+    let s = req.settings;
+    t.insert("tool".into(), "fofpidctl tune (MVPA, SPEC §10)".into());
+    t.insert("objective".into(), req.objective.describe().into());
+    t.insert("score".into(), outcome.best_f.into());
+    t.insert("seed".into(), (s.seed as i64).into());
+    t.insert("players".into(), (s.players as i64).into());
+    t.insert("teams".into(), (s.teams as i64).into());
+    t.insert("fixtures".into(), (s.fixtures as i64).into());
+    t.insert(
+        "fixtures_completed".into(),
+        (outcome.fixtures as i64).into(),
+    );
+    t.insert("bounds".into(), req.bounds.clone().into());
+    t.insert(
+        "box_lo".into(),
+        toml::Value::Array(b.lo.iter().map(|v| (*v).into()).collect()),
+    );
+    t.insert(
+        "box_hi".into(),
+        toml::Value::Array(b.hi.iter().map(|v| (*v).into()).collect()),
+    );
+    t.insert("evaluations".into(), (evaluations as i64).into());
+    t.insert("stable_evaluations".into(), (stable as i64).into());
+    t.insert("wall_s".into(), wall_s.into());
+    t.insert(
+        "command".into(),
+        format!(
+            "fofpidctl tune --controller {} --players {} --teams {} --fixtures {} --seed {} --bounds {} --objective {}",
+            req.controller, s.players, s.teams, s.fixtures, s.seed, req.bounds, req.objective.describe()
+        )
+        .into(),
+    );
+    gains.source = Some("fofpidctl tune".into());
+    gains.description = Some(format!(
+        "MVPA-tuned {} on {} (score {:.6e}){}",
+        req.controller,
+        req.objective.describe(),
+        outcome.best_f,
+        if interrupted {
+            "; interrupted early"
+        } else {
+            ""
+        }
+    ));
+    gains.tuning = Some(t);
+    Ok(TuneResult {
+        gains,
+        outcome,
+        stable,
+        evaluations,
+        wall_s,
+        interrupted,
+    })
+}
+
+/// Writes `text` to `path` through a temporary file, so an interrupted write never leaves a
+/// truncated file where a good one was.
+pub fn write_atomically(path: &std::path::Path, text: &str) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+pub fn history_csv(outcome: &crate::mvpa::Outcome) -> String {
+    let mut s = String::from("fixture,best,mean\n");
+    for (i, (b, m)) in outcome.history.iter().enumerate() {
+        s += &format!("{},{b:e},{m:e}\n", i + 1);
+    }
+    s
+}
