@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Regenerates the shipped gain sets with `fofpidctl tune`:
+#   daemon/gains/tuned/ID.toml   the paper's objective (ITSE of tracking), all eight controllers
+#   daemon/gains/robust/ID.toml  sum of ITSE over all five scenarios, the four FO structures
+# Usage: scripts/tune-shipped.sh [tuned|robust|all]   (a full `all` takes about an hour on 2 cores)
+# The seeds and settings are recorded in each file; the result does not depend on the thread count.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release -p fofpidctl
+ctl=target/release/fofpidctl
+what=${1:-all}
+if [[ $what == tuned || $what == all ]]; then
+  for c in fofpd-fopid iofpd-iopid tb-fofpid tb-iofpid ob-fofpid ob-iofpid fofpd-i iofpd-i; do
+    $ctl tune --controller "$c" --players 40 --teams 5 --fixtures 100 --seed 1 --bounds signs \
+      --objective tracking --out "daemon/gains/tuned/$c.toml" --history "daemon/gains/tuned/$c.history.csv" --quiet
+  done
+fi
+if [[ $what == robust || $what == all ]]; then
+  for c in fofpd-fopid tb-fofpid ob-fofpid fofpd-i; do
+    $ctl tune --controller "$c" --players 40 --teams 5 --fixtures 60 --seed 1 --bounds signs \
+      --objective sum:all --out "daemon/gains/robust/$c.toml" --history "daemon/gains/robust/$c.history.csv" --quiet
+  done
+fi

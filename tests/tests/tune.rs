@@ -1,0 +1,138 @@
+//! A reduced tuning run end to end (the full runs are `scripts/tune-shipped.sh`, not CI).
+
+use std::time::{Duration, Instant};
+
+use e2e_tests::bin;
+use serde_json::Value;
+
+fn tmpdir(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("tune-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn tune(dir: &std::path::Path, name: &str, threads: &str) -> String {
+    let out = dir.join(format!("{name}.toml"));
+    let o = bin("fofpidctl")
+        .args([
+            "tune",
+            "--controller",
+            "ob-fofpid",
+            "--players",
+            "10",
+            "--teams",
+            "2",
+            "--fixtures",
+            "4",
+            "--seed",
+            "5",
+        ])
+        .args([
+            "--bounds",
+            "signs",
+            "--threads",
+            threads,
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::read_to_string(&out).unwrap()
+}
+
+#[test]
+fn reduced_tuning_is_reproducible_and_usable() {
+    let dir = tmpdir("repro");
+    let a = tune(&dir, "a", "1");
+    let b = tune(&dir, "b", "2");
+    // Identical but for the wall time.
+    let strip = |s: &str| {
+        s.lines()
+            .filter(|l| !l.starts_with("wall_s"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    assert_eq!(strip(&a), strip(&b));
+    for key in [
+        "seed = 5",
+        "players = 10",
+        "fixtures = 4",
+        "bounds = \"signs\"",
+        "objective = \"tracking\"",
+        "stable_evaluations",
+    ] {
+        assert!(a.contains(key), "gain file lacks {key}:\n{a}");
+    }
+    let history = std::fs::read_to_string(dir.join("a.history.csv")).unwrap();
+    assert_eq!(history.lines().count(), 5, "{history}");
+    // simulate accepts the file unchanged and reproduces the recorded score.
+    let o = bin("fofpidctl")
+        .args(["simulate", "--controller", "ob-fofpid", "--json", "--gains"])
+        .arg(dir.join("a.toml"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let score: f64 = a
+        .lines()
+        .find_map(|l| l.strip_prefix("score = "))
+        .unwrap()
+        .parse()
+        .unwrap();
+    match v["itse"].as_f64() {
+        Some(itse) => assert_eq!(itse.to_bits(), score.to_bits(), "{itse:e} vs {score:e}"),
+        None => assert!(
+            score >= 1e6,
+            "a divergent best must carry the penalty score, got {score}"
+        ),
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Ctrl-C (SIGINT) stops a tuning run and still writes the best gains found so far.
+#[test]
+fn interrupted_tuning_keeps_the_best_so_far() {
+    let dir = tmpdir("int");
+    let out = dir.join("int.toml");
+    let mut child = bin("fofpidctl")
+        .args([
+            "tune",
+            "--controller",
+            "fofpd-fopid",
+            "--fixtures",
+            "1000",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out)
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(3));
+    // SAFETY: kill(2) on our own child.
+    unsafe { kill(child.id() as i32, 2) };
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(Instant::now() < deadline, "tune ignored SIGINT");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert!(status.success(), "{status}");
+    let text = std::fs::read_to_string(&out).expect("gain file written");
+    let done: u64 = text
+        .lines()
+        .find_map(|l| l.strip_prefix("fixtures_completed = "))
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(done >= 1 && done < 1000, "{done}");
+    assert!(text.contains("interrupted early"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+extern "C" {
+    fn kill(pid: i32, sig: i32) -> i32;
+}
