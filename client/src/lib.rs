@@ -4,9 +4,11 @@
 pub mod bench;
 pub mod cli;
 pub mod demo;
+pub mod figures;
 pub mod inspect;
 pub mod ipc;
 pub mod mvpa;
 pub mod paper;
+pub mod report;
 pub mod results;
 pub mod tune;

@@ -155,6 +155,23 @@ enum Command {
         #[command(flatten)]
         control: ControlArgs,
     },
+    /// Reproduce the paper: all 8 controllers × 5 scenarios, written into DIR as report.md
+    /// (Tables III–VIII, ours beside the paper's, ITSE ratios, the paper's conclusions
+    /// checked), figures (PNG and SVG) like its Figs. 8–13, results.json and one CSV per run.
+    Report {
+        /// Gain sets, applied in order: a built-in name (`tuned`, `robust`, `paper`) fills every
+        /// controller it has; a file sets the controller it names.
+        #[arg(long = "gains", default_value = "tuned", num_args = 1..)]
+        gains: Vec<String>,
+        /// `offline` (in-process closed loop) or `ipc` (lockstep over iceoryx2 with plant-sim and
+        /// fofpidd started for the report; also checks the numbers equal the offline ones).
+        #[arg(long, default_value = "offline", value_name = "offline|ipc")]
+        via: String,
+        #[arg(long, default_value = "report")]
+        out: PathBuf,
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Latency benchmark: lockstep round trip over iceoryx2 and the daemon's timer-loop
     /// wake-up latency, p50/p99/p99.9/max over N cycles each, beside cyclictest (rt-tests)
     /// measured in the same invocation. Takes about 2·N/1000 s.
@@ -393,6 +410,46 @@ fn run(cli: Cli) -> Result<()> {
                 "  gains: {}\n  history: {}",
                 out.display(),
                 history.display()
+            );
+        }
+        Command::Report {
+            gains,
+            via,
+            out,
+            quiet,
+        } => {
+            use fofpidctl::report::{self, Via};
+            let via = match via.as_str() {
+                "offline" => Via::Offline,
+                "ipc" => Via::Ipc,
+                v => bail!("--via `{v}` unknown; valid: offline, ipc"),
+            };
+            let (sets, label) = report::resolve_gains(&gains)?;
+            let stop = stop_flag()?;
+            let runs = report::run_all(&sets, via, &stop, quiet)?;
+            let matches = match via {
+                Via::Ipc => Some(report::same_numbers(
+                    &runs,
+                    &report::run_all(&sets, Via::Offline, &stop, true)?,
+                )),
+                Via::Offline => None,
+            };
+            let files = report::write(&out, &runs, &sets, &label, via, matches)?;
+            print!("{}", report::summary(&runs));
+            if let Some(m) = matches {
+                println!(
+                    "IPC lockstep numbers {} the offline ones",
+                    if m {
+                        "equal, to the last bit,"
+                    } else {
+                        "DIFFER from"
+                    }
+                );
+            }
+            println!(
+                "wrote {} files into {} (report.md, results.json, figures, runs/)",
+                files.len(),
+                out.display()
             );
         }
         Command::BenchLatency {

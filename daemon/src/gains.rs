@@ -45,6 +45,14 @@ const BUILTIN: &[(&str, &str, &str)] = builtin!(
     "iofpd-iopid"
 );
 
+/// The convergence history CSV shipped with a built-in set (`SET/controller`), if any.
+pub fn builtin_history(name: &str) -> Option<&'static str> {
+    BUILTIN_HISTORY.iter().find(|h| h.0 == name).map(|h| h.1)
+}
+
+/// `(SET/controller, history CSV)` of the tuned built-in sets.
+const BUILTIN_HISTORY: &[(&str, &str)] = &[];
+
 /// Names of the built-in gain sets.
 pub fn builtin_sets() -> Vec<&'static str> {
     let mut v: Vec<&str> = BUILTIN.iter().map(|b| b.0).collect();

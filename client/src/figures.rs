@@ -1,0 +1,372 @@
+//! Figures as the paper's Figs. 8–13, drawn with plotters into PNG and SVG with an embedded
+//! font (DejaVu Sans, `assets/`), so they render with no display and no system fonts.
+
+use std::path::Path;
+
+use anyhow::{anyhow, Result};
+use fofpidd::closed_loop::Sample;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+
+/// Registers the embedded font once.
+pub fn init_font() -> Result<()> {
+    static ONCE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let ok = *ONCE.get_or_init(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).is_ok()
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(anyhow!("the embedded font could not be loaded"))
+    }
+}
+
+/// One controller's run, as the figures need it.
+pub struct Series<'a> {
+    pub label: String,
+    pub fractional: bool,
+    pub samples: &'a [Sample],
+    /// End-effector path, metres.
+    pub path: Vec<(f64, f64)>,
+}
+
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+];
+
+/// Keeps every sample of the first half second (the transients) and every 10th after.
+fn thin<T: Copy>(v: &[T], t: impl Fn(&T) -> f64) -> Vec<T> {
+    v.iter()
+        .enumerate()
+        .filter(|(i, s)| t(s) < 0.5 || i % 10 == 0)
+        .map(|(_, s)| *s)
+        .collect()
+}
+
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-6);
+    (lo - pad, hi + pad)
+}
+
+type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+fn time_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    y_desc: &str,
+    series: &[Series],
+    value: impl Fn(&Sample) -> f64,
+    reference: Option<&dyn Fn(&Sample) -> f64>,
+    y_clip: Option<(f64, f64)>,
+) -> DrawResult<DB> {
+    let mut all: Vec<f64> = series
+        .iter()
+        .flat_map(|s| s.samples.iter().map(&value))
+        .collect();
+    if let Some(r) = reference {
+        all.extend(series.iter().flat_map(|s| s.samples.iter().map(r)));
+    }
+    let (mut lo, mut hi) = range(all.into_iter());
+    if let Some((a, b)) = y_clip {
+        lo = lo.max(a);
+        hi = hi.min(b);
+    }
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 22))
+        .margin(8)
+        .x_label_area_size(40)
+        .y_label_area_size(64)
+        .build_cartesian_2d(0f64..10f64, lo..hi)?;
+    chart
+        .configure_mesh()
+        .x_desc("t (s)")
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()?;
+    if let (Some(r), Some(first)) = (reference, series.first()) {
+        let pts: Vec<(f64, f64)> = thin(first.samples, |s| s.t)
+            .iter()
+            .map(|s| (s.t, r(s)))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(pts, BLACK.stroke_width(3)))?
+            .label("desired")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLACK.stroke_width(3)));
+    }
+    for (i, s) in series.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let pts: Vec<(f64, f64)> = thin(s.samples, |s| s.t)
+            .iter()
+            .map(|p| (p.t, value(p)))
+            .filter(|(_, v)| v.is_finite())
+            .map(|(t, v)| (t, v.clamp(lo, hi)))
+            .collect();
+        let style = if s.fractional {
+            color.stroke_width(2)
+        } else {
+            color.stroke_width(1)
+        };
+        chart
+            .draw_series(LineSeries::new(pts, style))?
+            .label(s.label.clone())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 13))
+        .draw()?;
+    Ok(())
+}
+
+fn path_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    series: &[Series],
+    desired: &[(f64, f64)],
+) -> DrawResult<DB> {
+    let (xl, xh) = range(
+        desired
+            .iter()
+            .map(|p| p.0)
+            .chain(series.iter().flat_map(|s| s.path.iter().map(|p| p.0))),
+    );
+    let (yl, yh) = range(
+        desired
+            .iter()
+            .map(|p| p.1)
+            .chain(series.iter().flat_map(|s| s.path.iter().map(|p| p.1))),
+    );
+    let (xl, xh, yl, yh) = (xl.max(-1.5), xh.min(1.5), yl.max(-1.5), yh.min(1.5));
+    let mut chart = ChartBuilder::on(area)
+        .caption("(g) end-effector path", ("sans-serif", 22))
+        .margin(8)
+        .x_label_area_size(40)
+        .y_label_area_size(64)
+        .build_cartesian_2d(xl..xh, yl..yh)?;
+    chart
+        .configure_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()?;
+    chart
+        .draw_series(LineSeries::new(desired.to_vec(), BLACK.stroke_width(3)))?
+        .label("desired")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLACK.stroke_width(3)));
+    for (i, s) in series.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let pts: Vec<(f64, f64)> = thin(&s.path, |_| 1.0)
+            .into_iter()
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+            .map(|(x, y)| (x.clamp(xl, xh), y.clamp(yl, yh)))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(
+                pts,
+                color.stroke_width(if s.fractional { 2 } else { 1 }),
+            ))?
+            .label(s.label.clone())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 13))
+        .draw()?;
+    Ok(())
+}
+
+fn scenario_figure<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    series: &[Series],
+    desired: &[(f64, f64)],
+) -> DrawResult<DB> {
+    root.fill(&WHITE)?;
+    let (top, body) = root.split_vertically(70);
+    top.titled(title, ("sans-serif", 28))?;
+    let panels = body.split_evenly((4, 2));
+    let joint = |j: usize| move |s: &Sample| s.q[j];
+    let refj = |j: usize| move |s: &Sample| s.theta_r[j];
+    let names = ["(a) θ1", "(b) θ2", "(c) θ3"];
+    for j in 0..3 {
+        let r = refj(j);
+        time_panel(
+            &panels[2 * j],
+            &format!("{} desired and actual", names[j]),
+            &format!("θ{} (rad)", j + 1),
+            series,
+            joint(j),
+            Some(&r),
+            Some((-10.0, 10.0)),
+        )?;
+    }
+    let tnames = ["(d) torque τ1", "(e) torque τ2", "(f) torque τ3"];
+    for j in 0..3 {
+        let panel = if j == 0 {
+            &panels[1]
+        } else if j == 1 {
+            &panels[3]
+        } else {
+            &panels[5]
+        };
+        time_panel(
+            panel,
+            tnames[j],
+            &format!("τ{} (N·m)", j + 1),
+            series,
+            move |s: &Sample| s.tau[j],
+            None,
+            Some((-200.0, 200.0)),
+        )?;
+    }
+    path_panel(&panels[6], series, desired)?;
+    // The last panel names the figure's content.
+    let legend = &panels[7];
+    let lines = [
+        "black: desired trajectory",
+        "thick lines: fractional-order controllers",
+        "thin lines: integer-order twins",
+        "divergent runs end where they diverged",
+    ];
+    for (i, l) in lines.iter().enumerate() {
+        legend.draw(&Text::new(
+            l.to_string(),
+            (30, 40 + 30 * i as i32),
+            ("sans-serif", 18),
+        ))?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// Writes `stem.png` and `stem.svg` for one scenario.
+pub fn write_scenario(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    series: &[Series],
+    desired: &[(f64, f64)],
+) -> Result<()> {
+    init_font()?;
+    let png = dir.join(format!("{stem}.png"));
+    let svg = dir.join(format!("{stem}.svg"));
+    scenario_figure(
+        BitMapBackend::new(&png, (1600, 2000)).into_drawing_area(),
+        title,
+        series,
+        desired,
+    )
+    .map_err(|e| anyhow!("drawing {}: {e:?}", png.display()))?;
+    scenario_figure(
+        SVGBackend::new(&svg, (1600, 2000)).into_drawing_area(),
+        title,
+        series,
+        desired,
+    )
+    .map_err(|e| anyhow!("drawing {}: {e:?}", svg.display()))?;
+    Ok(())
+}
+
+fn convergence_figure<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    histories: &[(String, Vec<f64>)],
+) -> DrawResult<DB> {
+    root.fill(&WHITE)?;
+    let n = histories
+        .iter()
+        .map(|h| h.1.len())
+        .max()
+        .unwrap_or(1)
+        .max(2);
+    let (lo, hi) = range(
+        histories
+            .iter()
+            .flat_map(|h| h.1.iter().map(|v| v.max(1e-12).log10())),
+    );
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "MVPA convergence: best score per fixture (log10)",
+            ("sans-serif", 24),
+        )
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(1f64..n as f64, lo..hi)?;
+    chart
+        .configure_mesh()
+        .x_desc("fixture")
+        .y_desc("log10(best score)")
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .draw()?;
+    for (i, (label, h)) in histories.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let pts: Vec<(f64, f64)> = h
+            .iter()
+            .enumerate()
+            .map(|(k, v)| ((k + 1) as f64, v.max(1e-12).log10()))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(pts, color.stroke_width(2)))?
+            .label(label.clone())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+/// Writes `convergence.png` and `convergence.svg` from the tuners' histories.
+pub fn write_convergence(dir: &Path, histories: &[(String, Vec<f64>)]) -> Result<()> {
+    init_font()?;
+    let png = dir.join("convergence.png");
+    let svg = dir.join("convergence.svg");
+    convergence_figure(
+        BitMapBackend::new(&png, (1200, 700)).into_drawing_area(),
+        histories,
+    )
+    .map_err(|e| anyhow!("{e:?}"))?;
+    convergence_figure(
+        SVGBackend::new(&svg, (1200, 700)).into_drawing_area(),
+        histories,
+    )
+    .map_err(|e| anyhow!("{e:?}"))?;
+    Ok(())
+}

@@ -1,0 +1,481 @@
+//! `fofpidctl report`: all 8 controllers × 5 scenarios, written as the paper's Tables III–VIII
+//! (ours beside the paper's, with ITSE ratios and the paper's conclusions checked), figures as
+//! its Figs. 8–13, `results.json` and one trajectory CSV per run.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+use anyhow::{bail, Context, Result};
+use fofpidd::closed_loop::{self, Sample};
+use fofpidd::metrics::RunMetrics;
+use fofpidd::{ControlOptions, ControllerId, GainSet};
+use indicatif::{ProgressBar, ProgressStyle};
+use plant_sim::{kinematics, reference, ScenarioId};
+use serde_json::{json, Value};
+use shm_schema::{Pace, SyncMode};
+
+use crate::figures::{self, Series};
+use crate::ipc::{self, RunSettings};
+use crate::{paper, results};
+
+/// How the runs are made.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Via {
+    Offline,
+    /// Lockstep over iceoryx2 against a plant-sim and fofpidd started for the report.
+    Ipc,
+}
+
+/// One run of the report.
+pub struct Run {
+    pub controller: ControllerId,
+    pub scenario: ScenarioId,
+    pub metrics: RunMetrics,
+    pub trajectory: Vec<Sample>,
+}
+
+/// Resolves `--gains` values in order: a built-in set name fills every controller it has, a
+/// file sets the controller it names.
+pub fn resolve_gains(specs: &[String]) -> Result<(BTreeMap<u32, GainSet>, String)> {
+    let mut out = BTreeMap::new();
+    for spec in specs {
+        if fofpidd::gains::builtin_sets().contains(&spec.as_str()) {
+            for id in ControllerId::ALL {
+                if let Ok(g) = GainSet::resolve(spec, id) {
+                    out.insert(id.code(), g);
+                }
+            }
+        } else {
+            let g = GainSet::load(Path::new(spec), None)?;
+            out.insert(g.controller.code(), g);
+        }
+    }
+    let missing: Vec<&str> = ControllerId::ALL
+        .iter()
+        .filter(|c| !out.contains_key(&c.code()))
+        .map(|c| c.as_str())
+        .collect();
+    if !missing.is_empty() {
+        bail!("--gains {} has no gain set for {}; add a built-in set or files for them (e.g. --gains tuned --gains paper)", specs.join(" "), missing.join(", "));
+    }
+    Ok((out, specs.join(" + ")))
+}
+
+/// Runs all 40, with a progress bar.
+pub fn run_all(
+    gains: &BTreeMap<u32, GainSet>,
+    via: Via,
+    stop: &AtomicBool,
+    quiet: bool,
+) -> Result<Vec<Run>> {
+    let total = (ControllerId::ALL.len() * ScenarioId::ALL.len()) as u64;
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(total)
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} runs  {msg}  [{elapsed_precise}, ETA {eta}]",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let system = match via {
+        Via::Ipc => Some(crate::demo::Children::start_system(&[])?),
+        Via::Offline => None,
+    };
+    let mut runs = Vec::new();
+    for id in ControllerId::ALL {
+        let g = &gains[&id.code()];
+        for sid in ScenarioId::ALL {
+            bar.set_message(format!("{id} / {sid}"));
+            if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                bail!("interrupted after {} of {total} runs", runs.len());
+            }
+            let (metrics, trajectory) = match &system {
+                None => {
+                    let o =
+                        closed_loop::simulate(g, &sid.scenario(), ControlOptions::default(), true);
+                    (o.metrics, o.trajectory)
+                }
+                Some((conn, _)) => {
+                    let settings = RunSettings {
+                        sync: SyncMode::Lockstep,
+                        pace: Pace::Asap,
+                        control: ControlOptions::default(),
+                    };
+                    let r = ipc::run(conn, g, &sid.scenario(), settings, true, stop)?;
+                    if !r.timing.valid {
+                        bail!(
+                            "{id} / {sid} over IPC is invalid: {}",
+                            r.problems.join("; ")
+                        );
+                    }
+                    (r.metrics, r.trajectory)
+                }
+            };
+            runs.push(Run {
+                controller: id,
+                scenario: sid,
+                metrics,
+                trajectory,
+            });
+            bar.inc(1);
+        }
+    }
+    bar.finish_and_clear();
+    Ok(runs)
+}
+
+fn sci(x: f64) -> String {
+    format!("{x:.4e}")
+}
+
+fn opt(x: Option<f64>, f: impl Fn(f64) -> String) -> String {
+    x.map_or_else(|| "n/a".into(), f)
+}
+
+fn itse_cell(m: &RunMetrics) -> String {
+    match (m.itse, m.stop_s) {
+        (Some(x), _) => sci(x),
+        (None, Some(t)) => format!("div. @ {t:.3} s"),
+        _ => "n/a".into(),
+    }
+}
+
+fn ratio_cell(m: &RunMetrics, paper: f64) -> String {
+    m.itse
+        .map_or_else(|| "—".into(), |x| format!("{:.3}", x / paper))
+}
+
+/// Ranking key: stable runs by ITSE, then divergent ones by how long they lasted.
+fn rank_key(m: &RunMetrics) -> (u8, f64) {
+    match (m.itse, m.stop_s) {
+        (Some(x), _) => (0, x),
+        (None, Some(t)) => (1, -t),
+        _ => (2, 0.0),
+    }
+}
+
+fn find<'a>(runs: &'a [Run], c: ControllerId, s: ScenarioId) -> &'a Run {
+    runs.iter()
+        .find(|r| r.controller == c && r.scenario == s)
+        .expect("every run present")
+}
+
+/// The `report.md` text.
+pub fn markdown(
+    runs: &[Run],
+    gains: &BTreeMap<u32, GainSet>,
+    gains_label: &str,
+    via: Via,
+    ipc_matches: Option<bool>,
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Reproduction report\n");
+    let _ = writeln!(
+        s,
+        "Gains: `{gains_label}`. Runs: {} ({} controllers × {} scenarios, 10 s each, Ts = 1 ms). Each cell is *ours / paper*; ratios are ours ÷ paper (below 1: we do better).\n",
+        match via {
+            Via::Offline => "offline (`fofpidctl simulate`'s closed loop)",
+            Via::Ipc => "over iceoryx2, lockstep, plant-sim and fofpidd as separate processes",
+        },
+        ControllerId::ALL.len(),
+        ScenarioId::ALL.len()
+    );
+    if let Some(m) = ipc_matches {
+        let _ = writeln!(
+            s,
+            "IPC check: the 40 lockstep runs over IPC give {} the offline simulation.\n",
+            if m {
+                "exactly the same ITSE, to the last bit, as"
+            } else {
+                "**different** numbers from"
+            }
+        );
+    }
+    // Table III.
+    let _ = writeln!(s, "## Table III: gains (ours / paper)\n");
+    for id in ControllerId::ALL {
+        let ours = &gains[&id.code()];
+        let theirs = GainSet::resolve("paper", id).ok();
+        let names = id.param_names();
+        let _ = writeln!(
+            s,
+            "**{}** (`{id}`, from {})\n",
+            id.paper_name(),
+            ours.origin
+        );
+        let _ = writeln!(s, "| link | {} |", names.join(" | "));
+        let _ = writeln!(s, "|---|{}", "---|".repeat(names.len()));
+        for j in 0..3 {
+            let cells: Vec<String> = (0..names.len())
+                .map(|p| {
+                    let o = ours.joint(j)[p];
+                    match &theirs {
+                        Some(t) => format!("{o:.4} / {:.4}", t.joint(j)[p]),
+                        None => format!("{o:.4}"),
+                    }
+                })
+                .collect();
+            let _ = writeln!(s, "| L{} | {} |", j + 1, cells.join(" | "));
+        }
+        let _ = writeln!(s);
+    }
+    // Table IV.
+    let _ = writeln!(
+        s,
+        "## Table IV: tracking, initial position (0.1, −0.6, −0.9) rad\n"
+    );
+    let _ = writeln!(
+        s,
+        "| controller | link | settling (s) | rise (s) | max overshoot (rad) | ITSE | ITSE ratio |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+    for id in ControllerId::ALL {
+        let r = find(runs, id, ScenarioId::Tracking);
+        let p = paper::tracking_row(id);
+        for j in 0..3 {
+            let jm = r.metrics.joints[j];
+            let (itse, ratio) = if j == 0 {
+                (
+                    format!("{} / {}", itse_cell(&r.metrics), sci(p.itse)),
+                    ratio_cell(&r.metrics, p.itse),
+                )
+            } else {
+                (String::new(), String::new())
+            };
+            let _ = writeln!(
+                s,
+                "| {} | L{} | {} / {:.4} | {} / {:.4} | {} / {:.4} | {itse} | {ratio} |",
+                if j == 0 { id.paper_name() } else { "" },
+                j + 1,
+                opt(jm.settling_s, |x| format!("{x:.4}")),
+                p.settling_s[j],
+                opt(jm.rise_s, |x| format!("{x:.4}")),
+                p.rise_s[j],
+                opt(jm.overshoot_rad, |x| format!("{x:.4}")),
+                p.overshoot_rad[j]
+            );
+        }
+    }
+    let _ = writeln!(s);
+    // Tables V–VIII.
+    for sid in ScenarioId::ALL.iter().skip(1).copied() {
+        let title = match sid {
+            ScenarioId::InitialCondition => "initial position (0.2, −0.5, −0.8) rad",
+            ScenarioId::Disturbance => "disturbance sin(100t) N·m on every link",
+            ScenarioId::MassVariation => "mass of link 3 +10 %",
+            _ => "initial position, disturbance and mass variation combined",
+        };
+        let _ = writeln!(
+            s,
+            "## Table {}: ITSE, {title} (`{sid}`)\n",
+            sid.paper_table()
+        );
+        let _ = writeln!(s, "| controller | ITSE ours | ITSE paper | ratio |");
+        let _ = writeln!(s, "|---|---|---|---|");
+        for id in ControllerId::ALL {
+            let r = find(runs, id, sid);
+            let p = paper::itse(id, sid);
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} |",
+                id.paper_name(),
+                itse_cell(&r.metrics),
+                sci(p),
+                ratio_cell(&r.metrics, p)
+            );
+        }
+        let _ = writeln!(s);
+    }
+    // Conclusions.
+    let _ = writeln!(s, "## The paper's conclusions\n");
+    let _ = writeln!(
+        s,
+        "| scenario | best (paper) | best (ours) | reproduced | FO ahead of its IO twin (ours) |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|");
+    for sid in ScenarioId::ALL {
+        let paper_best = ControllerId::ALL
+            .iter()
+            .copied()
+            .min_by(|a, b| paper::itse(*a, sid).total_cmp(&paper::itse(*b, sid)))
+            .unwrap_or(ControllerId::FofpdFopid);
+        let ours_best = ControllerId::ALL
+            .iter()
+            .copied()
+            .min_by(|a, b| {
+                rank_key(&find(runs, *a, sid).metrics)
+                    .partial_cmp(&rank_key(&find(runs, *b, sid).metrics))
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            })
+            .unwrap_or(ControllerId::FofpdFopid);
+        let fo_wins: Vec<String> = ControllerId::ALL
+            .iter()
+            .filter(|c| c.is_fractional())
+            .map(|c| {
+                let fo = rank_key(&find(runs, *c, sid).metrics);
+                let io = rank_key(&find(runs, c.twin(), sid).metrics);
+                format!("{} {}", c.paper_name(), if fo < io { "yes" } else { "no" })
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "| {sid} | {} | {} | {} | {} |",
+            paper_best.paper_name(),
+            ours_best.paper_name(),
+            if paper_best == ours_best { "yes" } else { "no" },
+            fo_wins.join(", ")
+        );
+    }
+    let _ = writeln!(s, "\nIn the paper every fractional-order structure beats its integer-order twin in every scenario.\n");
+    let _ = writeln!(s, "## Figures\n");
+    for sid in ScenarioId::ALL {
+        let _ = writeln!(s, "- `{sid}`: [PNG](fig-{sid}.png), [SVG](fig-{sid}.svg)");
+    }
+    s
+}
+
+/// `results.json`: every run's figures, the paper's, and the CSV it wrote.
+pub fn results_json(runs: &[Run], gains_label: &str, via: Via) -> Value {
+    let list: Vec<Value> = runs
+        .iter()
+        .map(|r| {
+            let mut v = results::metrics_json(&r.metrics);
+            v["controller"] = json!(r.controller.as_str());
+            v["scenario"] = json!(r.scenario.as_str());
+            v["paper_itse"] = json!(paper::itse(r.controller, r.scenario));
+            v["csv"] = json!(csv_name(r));
+            v
+        })
+        .collect();
+    json!({"gains": gains_label, "via": match via { Via::Offline => "offline", Via::Ipc => "ipc" }, "runs": list})
+}
+
+fn csv_name(r: &Run) -> String {
+    format!("runs/{}-{}.csv", r.controller, r.scenario)
+}
+
+/// Writes everything into `dir`.
+pub fn write(
+    dir: &Path,
+    runs: &[Run],
+    gains: &BTreeMap<u32, GainSet>,
+    gains_label: &str,
+    via: Via,
+    ipc_matches: Option<bool>,
+) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir.join("runs"))
+        .with_context(|| format!("creating {}", dir.display()))?;
+    let mut written = Vec::new();
+    for r in runs {
+        let p = dir.join(csv_name(r));
+        results::write_trajectory_csv(&p, &r.trajectory, &r.scenario.scenario().plant)?;
+        written.push(p);
+    }
+    let md = dir.join("report.md");
+    crate::tune::write_atomically(&md, &markdown(runs, gains, gains_label, via, ipc_matches))?;
+    written.push(md);
+    let js = dir.join("results.json");
+    crate::tune::write_atomically(
+        &js,
+        &serde_json::to_string_pretty(&results_json(runs, gains_label, via))?,
+    )?;
+    written.push(js);
+    for sid in ScenarioId::ALL {
+        let series: Vec<Series> = ControllerId::ALL
+            .iter()
+            .map(|c| {
+                let r = find(runs, *c, sid);
+                let params = sid.scenario().plant;
+                Series {
+                    label: c.paper_name().to_string(),
+                    fractional: c.is_fractional(),
+                    samples: &r.trajectory,
+                    path: r
+                        .trajectory
+                        .iter()
+                        .map(|s| kinematics::end_effector(&params, &s.q))
+                        .collect(),
+                }
+            })
+            .collect();
+        let desired: Vec<(f64, f64)> = (0..=1000)
+            .map(|k| {
+                kinematics::end_effector(
+                    &plant_sim::ArmParams::NOMINAL,
+                    &reference::theta(k as f64 * 0.01),
+                )
+            })
+            .collect();
+        let title = format!(
+            "{} (paper Table {}): all eight controllers",
+            sid,
+            sid.paper_table()
+        );
+        figures::write_scenario(dir, &format!("fig-{sid}"), &title, &series, &desired)?;
+        written.push(dir.join(format!("fig-{sid}.png")));
+        written.push(dir.join(format!("fig-{sid}.svg")));
+    }
+    // Convergence of the tuner, where the gain sets came with a history.
+    let histories: Vec<(String, Vec<f64>)> = gains
+        .values()
+        .filter_map(|g| {
+            let path = Path::new(&g.origin);
+            let text = if let Some(name) = g.origin.strip_prefix("builtin:") {
+                fofpidd::gains::builtin_history(name)?.to_string()
+            } else {
+                std::fs::read_to_string(path.with_extension("history.csv")).ok()?
+            };
+            let best: Vec<f64> = text
+                .lines()
+                .skip(1)
+                .filter_map(|l| l.split(',').nth(1)?.parse().ok())
+                .collect();
+            (!best.is_empty()).then(|| (g.controller.paper_name().to_string(), best))
+        })
+        .collect();
+    if !histories.is_empty() {
+        figures::write_convergence(dir, &histories)?;
+        written.push(dir.join("convergence.png"));
+        written.push(dir.join("convergence.svg"));
+    }
+    Ok(written)
+}
+
+/// Whether two sets of runs have bit-identical ITSE and stop times.
+pub fn same_numbers(a: &[Run], b: &[Run]) -> bool {
+    a.len() == b.len()
+        && a.iter().zip(b).all(|(x, y)| {
+            x.controller == y.controller
+                && x.scenario == y.scenario
+                && x.metrics.itse.map(f64::to_bits) == y.metrics.itse.map(f64::to_bits)
+                && x.metrics.stop_s.map(f64::to_bits) == y.metrics.stop_s.map(f64::to_bits)
+        })
+}
+
+/// The one-screen summary printed at the end.
+pub fn summary(runs: &[Run]) -> String {
+    let mut s = format!("{:<13}", "ITSE");
+    for sid in ScenarioId::ALL {
+        s += &format!(" {:>18}", sid.as_str());
+    }
+    s += "\n";
+    for id in ControllerId::ALL {
+        s += &format!("{:<13}", id.paper_name());
+        for sid in ScenarioId::ALL {
+            let r = find(runs, id, sid);
+            let cell = match (r.metrics.itse, r.metrics.stop_s) {
+                (Some(x), _) => format!("{x:.3e} ({:.2}×)", x / paper::itse(id, sid)),
+                (None, Some(t)) => format!("div. @ {t:.2} s"),
+                _ => "n/a".into(),
+            };
+            s += &format!(" {cell:>18}");
+        }
+        s += "\n";
+    }
+    s + "(ours, and the ratio to the paper's ITSE)\n"
+}
