@@ -66,6 +66,48 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// A captioned panel with labelled axes, in the report's style.
+#[allow(clippy::too_many_arguments)]
+fn panel<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: &str,
+    x: (f64, f64),
+    y: (f64, f64),
+    x_desc: &str,
+    y_desc: &str,
+) -> Result<Chart<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 22))
+        .margin(8)
+        .x_label_area_size(40)
+        .y_label_area_size(64)
+        .build_cartesian_2d(x.0..x.1, y.0..y.1)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()?;
+    Ok(chart)
+}
+
+fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>) -> DrawResult<DB> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 13))
+        .draw()
+}
 
 fn time_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
@@ -88,20 +130,7 @@ fn time_panel<DB: DrawingBackend>(
         lo = lo.max(a);
         hi = hi.min(b);
     }
-    let mut chart = ChartBuilder::on(area)
-        .caption(title, ("sans-serif", 22))
-        .margin(8)
-        .x_label_area_size(40)
-        .y_label_area_size(64)
-        .build_cartesian_2d(0f64..10f64, lo..hi)?;
-    chart
-        .configure_mesh()
-        .x_desc("t (s)")
-        .y_desc(y_desc)
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 16))
-        .light_line_style(WHITE.mix(0.0))
-        .draw()?;
+    let mut chart = panel(area, title, (0.0, 10.0), (lo, hi), "t (s)", y_desc)?;
     if let (Some(r), Some(first)) = (reference, series.first()) {
         let pts: Vec<(f64, f64)> = thin(first.samples, |s| s.t)
             .iter()
@@ -132,14 +161,7 @@ fn time_panel<DB: DrawingBackend>(
                 PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
             });
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
-        .draw()?;
-    Ok(())
+    legend(&mut chart)
 }
 
 fn path_panel<DB: DrawingBackend>(
@@ -160,20 +182,14 @@ fn path_panel<DB: DrawingBackend>(
             .chain(series.iter().flat_map(|s| s.path.iter().map(|p| p.1))),
     );
     let (xl, xh, yl, yh) = (xl.max(-1.5), xh.min(1.5), yl.max(-1.5), yh.min(1.5));
-    let mut chart = ChartBuilder::on(area)
-        .caption("(g) end-effector path", ("sans-serif", 22))
-        .margin(8)
-        .x_label_area_size(40)
-        .y_label_area_size(64)
-        .build_cartesian_2d(xl..xh, yl..yh)?;
-    chart
-        .configure_mesh()
-        .x_desc("x (m)")
-        .y_desc("y (m)")
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 16))
-        .light_line_style(WHITE.mix(0.0))
-        .draw()?;
+    let mut chart = panel(
+        area,
+        "(g) end-effector path",
+        (xl, xh),
+        (yl, yh),
+        "x (m)",
+        "y (m)",
+    )?;
     chart
         .draw_series(LineSeries::new(desired.to_vec(), BLACK.stroke_width(3)))?
         .label("desired")
@@ -195,14 +211,7 @@ fn path_panel<DB: DrawingBackend>(
                 PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
             });
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
-        .draw()?;
-    Ok(())
+    legend(&mut chart)
 }
 
 fn scenario_figure<DB: DrawingBackend>(

@@ -48,11 +48,7 @@ impl IpcArgs {
             "free" => SyncMode::Free,
             s => bail!("--sync `{s}` unknown; valid: lockstep, free"),
         };
-        let pace = match self.pace.as_str() {
-            "realtime" => Pace::Realtime,
-            "asap" => Pace::Asap,
-            p => bail!("--pace `{p}` unknown; valid: realtime, asap"),
-        };
+        let pace = parse_pace(&self.pace)?;
         if sync == SyncMode::Free && pace == Pace::Asap {
             bail!(
                 "--pace asap needs --sync lockstep: a free-running plant keeps its own 1 kHz clock"
@@ -249,6 +245,25 @@ fn main() -> ExitCode {
     }
 }
 
+/// The controller, scenario and gain set a command names.
+fn target(
+    controller: &str,
+    scenario: &str,
+    gains: &str,
+) -> Result<(ControllerId, ScenarioId, GainSet)> {
+    let id: ControllerId = controller.parse()?;
+    let sid: ScenarioId = scenario.parse()?;
+    Ok((id, sid, GainSet::resolve(gains, id)?))
+}
+
+fn parse_pace(pace: &str) -> Result<Pace> {
+    match pace {
+        "realtime" => Ok(Pace::Realtime),
+        "asap" => Ok(Pace::Asap),
+        p => bail!("--pace `{p}` unknown; valid: realtime, asap"),
+    }
+}
+
 fn stop_flag() -> Result<Arc<AtomicBool>> {
     let stop = Arc::new(AtomicBool::new(false));
     let s = stop.clone();
@@ -293,9 +308,7 @@ fn run(cli: Cli) -> Result<()> {
             csv,
             control,
         } => {
-            let id: ControllerId = controller.parse()?;
-            let sid: ScenarioId = scenario.parse()?;
-            let gains = GainSet::resolve(&gains, id)?;
+            let (id, sid, gains) = target(&controller, &scenario, &gains)?;
             let settings = ipc_args.settings(&control)?;
             let stop = stop_flag()?;
             let conn = Connection::open(&ipc_args.namespace)?;
@@ -472,14 +485,8 @@ fn run(cli: Cli) -> Result<()> {
             gains,
             pace,
         } => {
-            let id: ControllerId = controller.parse()?;
-            let sid: ScenarioId = scenario.parse()?;
-            let gains = GainSet::resolve(&gains, id)?;
-            let pace = match pace.as_str() {
-                "realtime" => Pace::Realtime,
-                "asap" => Pace::Asap,
-                p => bail!("--pace `{p}` unknown; valid: realtime, asap"),
-            };
+            let (id, sid, gains) = target(&controller, &scenario, &gains)?;
+            let pace = parse_pace(&pace)?;
             let stop = stop_flag()?;
             let out = demo::demo(&gains, sid, pace, &stop)?;
             print_run(&out, id, sid, &gains);
@@ -492,9 +499,7 @@ fn run(cli: Cli) -> Result<()> {
             csv,
             control,
         } => {
-            let id: ControllerId = controller.parse()?;
-            let sid: ScenarioId = scenario.parse()?;
-            let gains = GainSet::resolve(&gains, id)?;
+            let (id, sid, gains) = target(&controller, &scenario, &gains)?;
             let scen = sid.scenario();
             let out = closed_loop::simulate(&gains, &scen, control.options()?, csv.is_some());
             if let Some(path) = &csv {

@@ -182,12 +182,16 @@ pub fn joint_state_observer(
         .map_err(|e| open_error(&n, e))
 }
 
+type ReqRes<Req, Rep> =
+    iceoryx2::service::port_factory::request_response::PortFactory<ipc::Service, Req, (), Rep, ()>;
+
 macro_rules! reqres {
-    ($fn_server:ident, $fn_client:ident, $req:ty, $rep:ty, $name:ident) => {
-        pub fn $fn_server(
+    ($open:ident, $fn_server:ident, $fn_client:ident, $req:ty, $rep:ty, $name:ident) => {
+        /// Opens (or creates) the service with the settings every process shares.
+        fn $open(
             node: &Node<ipc::Service>,
             names: &Names,
-        ) -> Result<Server<ipc::Service, $req, (), $rep, ()>, String> {
+        ) -> Result<(ReqRes<$req, $rep>, String), String> {
             let n = names.$name();
             let svc = node
                 .service_builder(&service_name(&n)?)
@@ -197,27 +201,27 @@ macro_rules! reqres {
                 .max_nodes(16)
                 .open_or_create()
                 .map_err(|e| open_error(&n, e))?;
+            Ok((svc, n))
+        }
+        pub fn $fn_server(
+            node: &Node<ipc::Service>,
+            names: &Names,
+        ) -> Result<Server<ipc::Service, $req, (), $rep, ()>, String> {
+            let (svc, n) = $open(node, names)?;
             svc.server_builder().create().map_err(|e| open_error(&n, e))
         }
         pub fn $fn_client(
             node: &Node<ipc::Service>,
             names: &Names,
         ) -> Result<Client<ipc::Service, $req, (), $rep, ()>, String> {
-            let n = names.$name();
-            let svc = node
-                .service_builder(&service_name(&n)?)
-                .request_response::<$req, $rep>()
-                .max_servers(1)
-                .max_clients(8)
-                .max_nodes(16)
-                .open_or_create()
-                .map_err(|e| open_error(&n, e))?;
+            let (svc, n) = $open(node, names)?;
             svc.client_builder().create().map_err(|e| open_error(&n, e))
         }
     };
 }
 
 reqres!(
+    open_daemon_control,
     daemon_server,
     daemon_client,
     DaemonRequest,
@@ -225,6 +229,7 @@ reqres!(
     daemon_control
 );
 reqres!(
+    open_plant_control,
     plant_server,
     plant_client,
     PlantRequest,
