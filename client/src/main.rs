@@ -236,6 +236,10 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // Behave like other Unix tools when the reader goes away (`fofpidctl ... | head`): Rust
+    // ignores SIGPIPE by default, which turns a closed pipe into a panic.
+    // SAFETY: setting a signal's disposition to its default at start-up, before any thread.
+    unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
