@@ -49,7 +49,8 @@ pub fn run(
     if cycles < 1000 {
         bail!("--cycles must be at least 1000 (the issue's figure needs >= 60000)");
     }
-    let (conn, kids) = Children::start_system(&[])?;
+    // The daemon on its own CPU; plant-sim and this client share the other.
+    let (conn, kids) = Children::start_system(&["--cpu", "1"])?;
     let paper = GainSet::resolve("paper", ControllerId::FofpdFopid)?;
     let mut scenario = ScenarioId::Tracking.scenario();
     scenario.ticks = cycles;

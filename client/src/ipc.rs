@@ -422,6 +422,9 @@ pub fn run(
         }
         if got {
             last_rx = Instant::now();
+            // The buffer holds a whole run: draining once a millisecond loses nothing and
+            // leaves the cores to the plant and the daemon, even at full speed.
+            std::thread::sleep(Duration::from_millis(1));
         } else {
             if stop.load(Ordering::Relaxed) {
                 problems.push("interrupted before the end of the run".to_string());
