@@ -50,7 +50,35 @@ pub struct Daemon {
     /// Cycles run since the process started (the `Cycle` restarts its own count on `LOAD`).
     cycles_before: u64,
     shutdown: bool,
-    message: String,
+    /// The last state change, formatted only when a status reply is built (never in the cycle).
+    event: Event,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Event {
+    Started,
+    Loaded(ControllerId),
+    Running { run_id: u64 },
+    Completed { run_id: u64 },
+    Fault { seq: u64 },
+    Stopped,
+}
+
+impl Event {
+    fn describe(&self) -> String {
+        match self {
+            Event::Started => "started; no controller loaded".into(),
+            Event::Loaded(id) => format!("loaded {id}"),
+            Event::Running { run_id } => format!("running run {run_id}"),
+            Event::Completed { run_id } => format!("run {run_id} complete"),
+            Event::Fault { seq } => {
+                format!(
+                    "fault: joint state {seq} is not finite or beyond ±10 rad; torque set to zero"
+                )
+            }
+            Event::Stopped => "stopped".into(),
+        }
+    }
 }
 
 impl Daemon {
@@ -70,7 +98,7 @@ impl Daemon {
             last_state: None,
             cycles_before: 0,
             shutdown: false,
-            message: String::new(),
+            event: Event::Started,
         })
     }
 
@@ -120,11 +148,11 @@ impl Daemon {
             r.timing = c.summaries();
         }
         let text = if msg.is_empty() {
-            self.message.as_str()
+            self.event.describe()
         } else {
-            msg
+            msg.to_string()
         };
-        set_message(&mut r.message, text);
+        set_message(&mut r.message, &text);
         r
     }
 
@@ -150,7 +178,7 @@ impl Daemon {
                         self.cycles_before += self.cycle.as_ref().map_or(0, |c| c.cycles);
                         self.cycle = Some(Cycle::new(ctrl));
                         self.state = DaemonState::Idle;
-                        self.message = format!("loaded {id}");
+                        self.event = Event::Loaded(id);
                         self.reply(true, "")
                     }
                     Err(e) => self.reply(false, &e),
@@ -171,7 +199,7 @@ impl Daemon {
                         self.next_deadline = None;
                         self.last_state = None;
                         self.state = DaemonState::Running;
-                        self.message = format!("running run {}", req.run_id);
+                        self.event = Event::Running { run_id: req.run_id };
                         self.reply(true, "")
                     }
                 }
@@ -180,7 +208,7 @@ impl Daemon {
                 if self.cycle.is_some() {
                     self.state = DaemonState::Idle;
                 }
-                self.message = "stopped".into();
+                self.event = Event::Stopped;
                 self.reply(true, "")
             }
             daemon_cmd::SHUTDOWN => {
@@ -299,13 +327,10 @@ impl Daemon {
             .map_err(|e| format!("telemetry publish: {e:?}"))?;
         if out.bad_state {
             self.state = DaemonState::Fault;
-            self.message = format!(
-                "fault: joint state {} is not finite or beyond ±10 rad; torque set to zero",
-                s.seq
-            );
+            self.event = Event::Fault { seq: s.seq };
         } else if out.telemetry.flags & TELEMETRY_FINAL != 0 {
             self.state = DaemonState::Idle;
-            self.message = format!("run {} complete", s.run_id);
+            self.event = Event::Completed { run_id: s.run_id };
         }
         Ok(())
     }
