@@ -33,8 +33,53 @@ macro_rules! builtin {
 }
 
 /// `(set, controller, file contents)` of every compiled-in gain file.
-const BUILTIN: &[(&str, &str, &str)] = builtin!(
-    "paper",
+const BUILTIN: &[&[(&str, &str, &str)]] = &[
+    builtin!(
+        "paper",
+        "fofpd-i",
+        "iofpd-i",
+        "ob-fofpid",
+        "ob-iofpid",
+        "tb-fofpid",
+        "tb-iofpid",
+        "fofpd-fopid",
+        "iofpd-iopid"
+    ),
+    builtin!(
+        "tuned",
+        "fofpd-i",
+        "iofpd-i",
+        "ob-fofpid",
+        "ob-iofpid",
+        "tb-fofpid",
+        "tb-iofpid",
+        "fofpd-fopid",
+        "iofpd-iopid"
+    ),
+];
+
+fn builtin() -> impl Iterator<Item = &'static (&'static str, &'static str, &'static str)> {
+    BUILTIN.iter().flat_map(|set| set.iter())
+}
+
+/// The convergence history CSV shipped with a built-in set (`SET/controller`), if any.
+pub fn builtin_history(name: &str) -> Option<&'static str> {
+    BUILTIN_HISTORY
+        .iter()
+        .flat_map(|s| s.iter())
+        .find(|h| h.0 == name)
+        .map(|h| h.1)
+}
+
+macro_rules! history {
+    ($set:literal, $($id:literal),*) => {
+        &[$((concat!($set, "/", $id), include_str!(concat!("../gains/", $set, "/", $id, ".history.csv")))),*]
+    };
+}
+
+/// `(SET/controller, history CSV)` of the tuned built-in sets.
+const BUILTIN_HISTORY: &[&[(&str, &str)]] = &[history!(
+    "tuned",
     "fofpd-i",
     "iofpd-i",
     "ob-fofpid",
@@ -43,19 +88,11 @@ const BUILTIN: &[(&str, &str, &str)] = builtin!(
     "tb-iofpid",
     "fofpd-fopid",
     "iofpd-iopid"
-);
-
-/// The convergence history CSV shipped with a built-in set (`SET/controller`), if any.
-pub fn builtin_history(name: &str) -> Option<&'static str> {
-    BUILTIN_HISTORY.iter().find(|h| h.0 == name).map(|h| h.1)
-}
-
-/// `(SET/controller, history CSV)` of the tuned built-in sets.
-const BUILTIN_HISTORY: &[(&str, &str)] = &[];
+)];
 
 /// Names of the built-in gain sets.
 pub fn builtin_sets() -> Vec<&'static str> {
-    let mut v: Vec<&str> = BUILTIN.iter().map(|b| b.0).collect();
+    let mut v: Vec<&str> = builtin().map(|b| b.0).collect();
     v.dedup();
     v
 }
@@ -180,10 +217,7 @@ impl GainSet {
     pub fn resolve(spec: &str, controller: ControllerId) -> Result<GainSet, GainError> {
         let sets = builtin_sets();
         if sets.contains(&spec) || !looks_like_path(spec) {
-            return match BUILTIN
-                .iter()
-                .find(|b| b.0 == spec && b.1 == controller.as_str())
-            {
+            return match builtin().find(|b| b.0 == spec && b.1 == controller.as_str()) {
                 Some((set, _, text)) => GainSet::parse(
                     text,
                     &format!("builtin:{set}/{controller}"),
