@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Regenerates the shipped gain sets with `fofpidctl tune`:
 #   daemon/gains/tuned/ID.toml   the paper's objective (ITSE of tracking), all eight controllers
-#   daemon/gains/robust/ID.toml  worst ratio to the paper over the 5 scenarios, 4 FO structures
+#   daemon/gains/robust/ID.toml  worst ratio to the paper over the 5 scenarios, 4 FO structures,
+#                                started from the tuned set (--init tuned)
 # Usage: scripts/tune-shipped.sh [tuned|robust|all]   (a full `all` takes about an hour on 2 cores)
 # The seeds and settings are recorded in each file; the result does not depend on the thread count.
 set -euo pipefail
@@ -17,7 +18,7 @@ if [[ $what == tuned || $what == all ]]; then
 fi
 if [[ $what == robust || $what == all ]]; then
   for c in fofpd-fopid tb-fofpid ob-fofpid fofpd-i; do
-    $ctl tune --controller "$c" --players 40 --teams 5 --fixtures 60 --seed 1 --bounds signs \
-      --objective worst-ratio:all --out "daemon/gains/robust/$c.toml" --history "daemon/gains/robust/$c.history.csv" --quiet
+    $ctl tune --controller "$c" --players 40 --teams 5 --fixtures 30 --seed 1 --bounds signs \
+      --init tuned --objective worst-ratio:all --out "daemon/gains/robust/$c.toml" --history "daemon/gains/robust/$c.history.csv" --quiet
   done
 fi

@@ -139,6 +139,10 @@ enum Command {
         /// `worst-ratio[:SCENARIOS]` (largest ITSE / paper ITSE); SCENARIOS = all or a list.
         #[arg(long, default_value = "tracking")]
         objective: String,
+        /// Put this gain set (`tuned`, `paper` or a file) into the initial league as one player;
+        /// elitism then never returns anything worse. Repeatable. Not the paper's setting.
+        #[arg(long)]
+        init: Vec<String>,
         /// Gain file to write (default tuned-CONTROLLER.toml).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -363,8 +367,13 @@ fn run(cli: Cli) -> Result<()> {
             history,
             quiet,
             control,
+            init,
         } => {
             let id: ControllerId = controller.parse()?;
+            let init = init
+                .iter()
+                .map(|g| GainSet::resolve(g, id))
+                .collect::<Result<Vec<_>, _>>()?;
             let req = fofpidctl::tune::TuneRequest {
                 controller: id,
                 settings: fofpidctl::mvpa::Settings {
@@ -376,6 +385,7 @@ fn run(cli: Cli) -> Result<()> {
                 objective: fofpidctl::tune::ObjectiveKind::parse(&objective)?,
                 bounds,
                 options: control.options()?,
+                init,
             };
             req.settings.validate().map_err(anyhow::Error::msg)?;
             fofpidctl::tune::bounds(id, &req.bounds)?;

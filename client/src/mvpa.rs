@@ -205,6 +205,19 @@ pub fn minimize<O: Objective>(
     obj: &O,
     bounds: &Bounds,
     settings: Settings,
+    progress: impl FnMut(&FixtureReport) -> bool,
+) -> Result<Outcome, String> {
+    minimize_from(obj, bounds, settings, &[], progress)
+}
+
+/// As [`minimize`], with the first players set to `initial` (clipped to the box) instead of
+/// uniform draws; the draws are still made, so the rest of the run's random sequence is the
+/// same. With elitism, the result is never worse than the best initial point.
+pub fn minimize_from<O: Objective>(
+    obj: &O,
+    bounds: &Bounds,
+    settings: Settings,
+    initial: &[Vec<f64>],
     mut progress: impl FnMut(&FixtureReport) -> bool,
 ) -> Result<Outcome, String> {
     settings.validate()?;
@@ -213,7 +226,20 @@ pub fn minimize<O: Objective>(
     let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
 
     // 1. Initialise, and partition into teams once.
-    let x: Vec<Vec<f64>> = (0..n).map(|_| bounds.draw(&mut rng)).collect();
+    let mut x: Vec<Vec<f64>> = (0..n).map(|_| bounds.draw(&mut rng)).collect();
+    if initial.len() > n {
+        return Err(format!("{} initial points for {n} players", initial.len()));
+    }
+    for (slot, p) in x.iter_mut().zip(initial) {
+        if p.len() != dim {
+            return Err(format!(
+                "an initial point has {} values, the box {dim}",
+                p.len()
+            ));
+        }
+        *slot = p.clone();
+        bounds.clip(slot);
+    }
     let mut order: Vec<usize> = (0..n).collect();
     for i in (1..n).rev() {
         let j = rng.random_range(0..=i);
@@ -483,6 +509,24 @@ mod tests {
         }
         .validate()
         .is_err());
+    }
+
+    #[test]
+    fn initial_point_is_never_lost() {
+        let bounds = Bounds::uniform(10, -5.12, 5.12);
+        let start = vec![0.01; 10];
+        let out = minimize_from(
+            &rastrigin,
+            &bounds,
+            Settings {
+                fixtures: 3,
+                ..Settings::default()
+            },
+            &[start.clone()],
+            |_| true,
+        )
+        .unwrap();
+        assert!(out.best_f <= rastrigin(&start));
     }
 
     /// Non-finite objective values never crash a run and never win.

@@ -293,6 +293,8 @@ pub struct TuneRequest {
     pub objective: ObjectiveKind,
     pub bounds: String,
     pub options: ControlOptions,
+    /// Gain sets placed in the initial league (e.g. `tuned`, to make it robust).
+    pub init: Vec<GainSet>,
 }
 
 /// Result of `tune`: the gain set (with its `[tuning]` record) and the history.
@@ -314,7 +316,8 @@ pub fn tune(
     let obj = ArmObjective::new(req.controller, req.objective.clone(), req.options);
     let started = std::time::Instant::now();
     let mut interrupted = false;
-    let outcome = crate::mvpa::minimize(&obj, &b, req.settings, |r| {
+    let initial: Vec<Vec<f64>> = req.init.iter().map(GainSet::flat).collect();
+    let outcome = crate::mvpa::minimize_from(&obj, &b, req.settings, &initial, |r| {
         let go = on_fixture(r);
         interrupted |= !go && r.fixture < req.settings.fixtures;
         go
@@ -338,6 +341,10 @@ pub fn tune(
         (outcome.fixtures as i64).into(),
     );
     t.insert("bounds".into(), req.bounds.clone().into());
+    if !req.init.is_empty() {
+        let list: Vec<toml::Value> = req.init.iter().map(|g| g.origin.clone().into()).collect();
+        t.insert("init".into(), toml::Value::Array(list));
+    }
     t.insert(
         "box_lo".into(),
         toml::Value::Array(b.lo.iter().map(|v| (*v).into()).collect()),
@@ -352,8 +359,15 @@ pub fn tune(
     t.insert(
         "command".into(),
         format!(
-            "fofpidctl tune --controller {} --players {} --teams {} --fixtures {} --seed {} --bounds {} --objective {}",
-            req.controller, s.players, s.teams, s.fixtures, s.seed, req.bounds, req.objective.describe()
+            "fofpidctl tune --controller {} --players {} --teams {} --fixtures {} --seed {} --bounds {} --objective {}{}",
+            req.controller,
+            s.players,
+            s.teams,
+            s.fixtures,
+            s.seed,
+            req.bounds,
+            req.objective.describe(),
+            req.init.iter().map(|g| format!(" --init {}", g.origin.trim_start_matches("builtin:").split('/').next().unwrap_or(""))).collect::<String>()
         )
         .into(),
     );
