@@ -12,7 +12,9 @@ ctl=target/release/fofpidctl
 what=${1:-all}
 if [[ $what == tuned || $what == all ]]; then
   for c in fofpd-fopid iofpd-iopid tb-fofpid tb-iofpid ob-fofpid ob-iofpid fofpd-i iofpd-i; do
-    $ctl tune --controller "$c" --players 40 --teams 5 --fixtures 100 --seed 1 --bounds signs \
+    # fofpd-fopid gets a larger budget (200 fixtures): at 100 it stops at 2.907e-6, above the paper.
+    fixtures=100; [[ $c == fofpd-fopid ]] && fixtures=200
+    $ctl tune --controller "$c" --players 40 --teams 5 --fixtures "$fixtures" --seed 1 --bounds signs \
       --objective tracking --out "daemon/gains/tuned/$c.toml" --history "daemon/gains/tuned/$c.history.csv" --quiet
   done
 fi
