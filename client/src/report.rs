@@ -387,7 +387,10 @@ pub fn write(
     written.push(js);
     for sid in ScenarioId::ALL {
         // Integer-order twins first, so the fractional-order lines are drawn on top.
-        let order = ControllerId::ALL.iter().filter(|c| !c.is_fractional()).chain(ControllerId::ALL.iter().filter(|c| c.is_fractional()));
+        let order = ControllerId::ALL
+            .iter()
+            .filter(|c| !c.is_fractional())
+            .chain(ControllerId::ALL.iter().filter(|c| c.is_fractional()));
         let series: Vec<Series> = order
             .map(|c| {
                 let r = find(runs, *c, sid);

@@ -56,6 +56,7 @@ const BUILTIN: &[&[(&str, &str, &str)]] = &[
         "fofpd-fopid",
         "iofpd-iopid"
     ),
+    builtin!("robust", "fofpd-i", "ob-fofpid", "tb-fofpid", "fofpd-fopid"),
 ];
 
 fn builtin() -> impl Iterator<Item = &'static (&'static str, &'static str, &'static str)> {
@@ -78,17 +79,20 @@ macro_rules! history {
 }
 
 /// `(SET/controller, history CSV)` of the tuned built-in sets.
-const BUILTIN_HISTORY: &[&[(&str, &str)]] = &[history!(
-    "tuned",
-    "fofpd-i",
-    "iofpd-i",
-    "ob-fofpid",
-    "ob-iofpid",
-    "tb-fofpid",
-    "tb-iofpid",
-    "fofpd-fopid",
-    "iofpd-iopid"
-)];
+const BUILTIN_HISTORY: &[&[(&str, &str)]] = &[
+    history!(
+        "tuned",
+        "fofpd-i",
+        "iofpd-i",
+        "ob-fofpid",
+        "ob-iofpid",
+        "tb-fofpid",
+        "tb-iofpid",
+        "fofpd-fopid",
+        "iofpd-iopid"
+    ),
+    history!("robust", "fofpd-i", "ob-fofpid", "tb-fofpid", "fofpd-fopid"),
+];
 
 /// Names of the built-in gain sets.
 pub fn builtin_sets() -> Vec<&'static str> {
