@@ -19,6 +19,10 @@ use crate::structures::ControllerId;
 
 /// Control period, ns.
 pub const PERIOD_NS: u64 = 1_000_000;
+/// State trigger: start spinning this long before the next state is expected, ns.
+const ARRIVAL_LEAD_NS: u64 = 60_000;
+/// State trigger: keep spinning this long after the expected arrival, ns.
+const ARRIVAL_WINDOW_NS: u64 = 150_000;
 /// How often an idle daemon looks for commands, ns.
 pub const IDLE_POLL_NS: u64 = 5_000_000;
 
@@ -268,6 +272,9 @@ impl Daemon {
                     // State trigger (and the first state of a timer-triggered run).
                     let run_id = self.cycle.as_ref().map_or(0, Cycle::run_id);
                     let spin_until = monotonic_ns() + self.config.spin_ns;
+                    // States come once a period (paced plant): spin in a short window around
+                    // the expected arrival instead of sleep-polling through it.
+                    let expected = self.last_state.map(|s| s.publish_ns + PERIOD_NS);
                     loop {
                         if let Some(s) = self.latest_state(run_id)? {
                             let now = monotonic_ns();
@@ -282,11 +289,21 @@ impl Daemon {
                         if now >= until {
                             return Ok(());
                         }
-                        if now < spin_until {
+                        let window = expected.is_some_and(|e| {
+                            now + ARRIVAL_LEAD_NS >= e && now <= e + ARRIVAL_WINDOW_NS
+                        });
+                        if now < spin_until || window {
                             std::hint::spin_loop();
                         } else {
                             // Bounded spinning: a SCHED_FIFO thread must not spin unbounded.
-                            sleep_until_ns(now + 20_000);
+                            // Sleep to the window's start if it is near, else poll every 20 µs.
+                            let next = match expected {
+                                Some(e) if e > now + ARRIVAL_LEAD_NS => {
+                                    (e - ARRIVAL_LEAD_NS).min(now + 250_000)
+                                }
+                                _ => now + 20_000,
+                            };
+                            sleep_until_ns(next);
                         }
                     }
                     if monotonic_ns() >= until {
