@@ -3,7 +3,39 @@
 use anyhow::{bail, Result};
 use clap::Args;
 use fofpidd::operators::FractionalMethod;
-use fofpidd::ControlOptions;
+use fofpidd::{ControlOptions, ControllerId, GainSet};
+use plant_sim::ScenarioId;
+
+/// Which controller, scenario and gain set a command runs.
+#[derive(Args, Clone, Debug)]
+pub struct TargetArgs {
+    /// Controller id, e.g. fofpd-fopid.
+    #[arg(long)]
+    pub controller: String,
+    /// Scenario id, e.g. tracking.
+    #[arg(long, default_value = "tracking")]
+    pub scenario: String,
+    /// `paper` (Table III), `tuned`, `robust`, or a gain-set TOML file.
+    #[arg(long, default_value = "paper")]
+    pub gains: String,
+}
+
+impl TargetArgs {
+    pub fn resolve(&self) -> Result<(ControllerId, ScenarioId, GainSet)> {
+        resolve_target(&self.controller, &self.scenario, &self.gains)
+    }
+}
+
+/// Parses the ids and loads the gain set, with errors that list what is valid.
+pub fn resolve_target(
+    controller: &str,
+    scenario: &str,
+    gains: &str,
+) -> Result<(ControllerId, ScenarioId, GainSet)> {
+    let id: ControllerId = controller.parse()?;
+    let sid: ScenarioId = scenario.parse()?;
+    Ok((id, sid, GainSet::resolve(gains, id)?))
+}
 
 /// How the controller is realised beyond SPEC's defaults.
 #[derive(Args, Clone, Debug)]

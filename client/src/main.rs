@@ -3,7 +3,7 @@ use std::process::ExitCode;
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
-use fofpidctl::cli::{parse_list, ControlArgs};
+use fofpidctl::cli::{parse_list, resolve_target, ControlArgs, TargetArgs};
 use fofpidctl::ipc::{self, Connection, RunSettings};
 use fofpidctl::{demo, inspect, results};
 use fofpidd::closed_loop;
@@ -67,12 +67,8 @@ enum Command {
     /// Run one scenario over iceoryx2 against a running fofpidd and plant-sim, collect every
     /// telemetry sample, and print ITSE, the per-joint metrics and the timing table.
     Run {
-        #[arg(long)]
-        controller: String,
-        #[arg(long, default_value = "tracking")]
-        scenario: String,
-        #[arg(long, default_value = "paper")]
-        gains: String,
+        #[command(flatten)]
+        target: TargetArgs,
         #[command(flatten)]
         ipc: IpcArgs,
         /// Print one JSON object (the `simulate` keys plus `timing` and `valid`).
@@ -190,15 +186,8 @@ enum Command {
     /// Run one scenario in this process (plant and controller in one loop) and print ITSE and
     /// the per-joint rise time, settling time and overshoot.
     Simulate {
-        /// Controller id, e.g. fofpd-fopid.
-        #[arg(long)]
-        controller: String,
-        /// Scenario id, e.g. tracking.
-        #[arg(long, default_value = "tracking")]
-        scenario: String,
-        /// `paper` (Table III) or a gain-set TOML file.
-        #[arg(long, default_value = "paper")]
-        gains: String,
+        #[command(flatten)]
+        target: TargetArgs,
         /// Print one JSON object instead of the table.
         #[arg(long)]
         json: bool,
@@ -253,17 +242,6 @@ fn main() -> ExitCode {
     }
 }
 
-/// The controller, scenario and gain set a command names.
-fn target(
-    controller: &str,
-    scenario: &str,
-    gains: &str,
-) -> Result<(ControllerId, ScenarioId, GainSet)> {
-    let id: ControllerId = controller.parse()?;
-    let sid: ScenarioId = scenario.parse()?;
-    Ok((id, sid, GainSet::resolve(gains, id)?))
-}
-
 fn parse_pace(pace: &str) -> Result<Pace> {
     match pace {
         "realtime" => Ok(Pace::Realtime),
@@ -308,15 +286,13 @@ fn print_run(run: &ipc::IpcRun, id: ControllerId, sid: ScenarioId, gains: &GainS
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Run {
-            controller,
-            scenario,
-            gains,
+            target,
             ipc: ipc_args,
             json,
             csv,
             control,
         } => {
-            let (id, sid, gains) = target(&controller, &scenario, &gains)?;
+            let (id, sid, gains) = target.resolve()?;
             let settings = ipc_args.settings(&control)?;
             let stop = stop_flag()?;
             let conn = Connection::open(&ipc_args.namespace)?;
@@ -414,8 +390,8 @@ fn run(cli: Cli) -> Result<()> {
                 })
             })?;
             bar.finish();
-            fofpidctl::tune::write_atomically(&out, &result.gains.to_toml())?;
-            fofpidctl::tune::write_atomically(
+            fofpidctl::results::write_atomically(&out, &result.gains.to_toml())?;
+            fofpidctl::results::write_atomically(
                 &history,
                 &fofpidctl::tune::history_csv(&result.outcome),
             )?;
@@ -499,21 +475,19 @@ fn run(cli: Cli) -> Result<()> {
             gains,
             pace,
         } => {
-            let (id, sid, gains) = target(&controller, &scenario, &gains)?;
+            let (id, sid, gains) = resolve_target(&controller, &scenario, &gains)?;
             let pace = parse_pace(&pace)?;
             let stop = stop_flag()?;
             let out = demo::demo(&gains, sid, pace, &stop)?;
             print_run(&out, id, sid, &gains);
         }
         Command::Simulate {
-            controller,
-            scenario,
-            gains,
+            target,
             json,
             csv,
             control,
         } => {
-            let (id, sid, gains) = target(&controller, &scenario, &gains)?;
+            let (id, sid, gains) = target.resolve()?;
             let scen = sid.scenario();
             let out = closed_loop::simulate(&gains, &scen, control.options()?, csv.is_some());
             if let Some(path) = &csv {

@@ -377,10 +377,10 @@ pub fn write(
         written.push(p);
     }
     let md = dir.join("report.md");
-    crate::tune::write_atomically(&md, &markdown(runs, gains, gains_label, via, ipc_matches))?;
+    crate::results::write_atomically(&md, &markdown(runs, gains, gains_label, via, ipc_matches))?;
     written.push(md);
     let js = dir.join("results.json");
-    crate::tune::write_atomically(
+    crate::results::write_atomically(
         &js,
         &serde_json::to_string_pretty(&results_json(runs, gains_label, via))?,
     )?;

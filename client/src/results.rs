@@ -129,3 +129,12 @@ pub fn run_timing_table(t: &crate::ipc::RunTiming) -> String {
     };
     s
 }
+
+/// Writes `text` to `path` through a temporary file, so an interrupted write never leaves a
+/// truncated file where a good one was.
+pub fn write_atomically(path: &std::path::Path, text: &str) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}

@@ -394,15 +394,6 @@ pub fn tune(
     })
 }
 
-/// Writes `text` to `path` through a temporary file, so an interrupted write never leaves a
-/// truncated file where a good one was.
-pub fn write_atomically(path: &std::path::Path, text: &str) -> Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
-    Ok(())
-}
-
 pub fn history_csv(outcome: &crate::mvpa::Outcome) -> String {
     let mut s = String::from("fixture,best,mean\n");
     for (i, (b, m)) in outcome.history.iter().enumerate() {

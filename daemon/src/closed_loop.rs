@@ -32,21 +32,17 @@ pub struct RunOutcome {
     pub trajectory: Vec<Sample>,
 }
 
-/// Runs `scenario` with `gains` and returns the metrics; `record` keeps the trajectory.
-pub fn simulate(
+/// The loop itself, once for every user: `visit` sees each sample and the metrics after it,
+/// and returns false to stop early. Returns the metrics at the stop.
+fn drive(
     gains: &GainSet,
     scenario: &Scenario,
     options: ControlOptions,
-    record: bool,
-) -> RunOutcome {
+    mut visit: impl FnMut(&Sample, Verdict, &MetricsAccumulator) -> bool,
+) -> MetricsAccumulator {
     let mut plant = scenario.plant();
     let mut ctrl = Controller::new(gains, TS, options);
     let mut metrics = MetricsAccumulator::new(TS);
-    let mut trajectory = Vec::with_capacity(if record {
-        scenario.ticks as usize + 1
-    } else {
-        0
-    });
     for k in 0..=scenario.ticks {
         let s = plant.state();
         let t = k as f64 * TS;
@@ -59,22 +55,41 @@ pub fn simulate(
             ctrl.step(&e, &s.q, &s.dq, &reference::ddtheta(t))
         };
         let verdict = metrics.push(&e, &s.q, &s.dq, (!last).then_some(&tau));
-        if record {
-            trajectory.push(Sample {
-                k,
-                t,
-                theta_r,
-                q: s.q,
-                dq: s.dq,
-                e,
-                tau,
-            });
-        }
-        if verdict == Verdict::Diverged || last {
+        let sample = Sample {
+            k,
+            t,
+            theta_r,
+            q: s.q,
+            dq: s.dq,
+            e,
+            tau,
+        };
+        if !visit(&sample, verdict, &metrics) || verdict == Verdict::Diverged || last {
             break;
         }
         plant.step(&tau);
     }
+    metrics
+}
+
+/// Runs `scenario` with `gains` and returns the metrics; `record` keeps the trajectory.
+pub fn simulate(
+    gains: &GainSet,
+    scenario: &Scenario,
+    options: ControlOptions,
+    record: bool,
+) -> RunOutcome {
+    let mut trajectory = Vec::with_capacity(if record {
+        scenario.ticks as usize + 1
+    } else {
+        0
+    });
+    let metrics = drive(gains, scenario, options, |s, _, _| {
+        if record {
+            trajectory.push(*s);
+        }
+        true
+    });
     RunOutcome {
         metrics: metrics.finish(),
         trajectory,
@@ -97,37 +112,22 @@ pub enum Score {
 }
 
 /// The ITSE of a run, stopping early once it exceeds `cutoff` (ITSE only grows, so such a run
-/// can never come in under it). Same loop as [`simulate`], without recording.
+/// can never come in under it).
 pub fn score(gains: &GainSet, scenario: &Scenario, options: ControlOptions, cutoff: f64) -> Score {
-    let mut plant = scenario.plant();
-    let mut ctrl = Controller::new(gains, TS, options);
-    let mut metrics = MetricsAccumulator::new(TS);
-    for k in 0..=scenario.ticks {
-        let s = plant.state();
-        let t = k as f64 * TS;
-        let e = s.q - reference::theta(t);
-        let last = k == scenario.ticks;
-        let tau = if last {
-            Vector3::repeat(f64::NAN)
-        } else {
-            ctrl.step(&e, &s.q, &s.dq, &reference::ddtheta(t))
-        };
-        if metrics.push(&e, &s.q, &s.dq, (!last).then_some(&tau)) == Verdict::Diverged {
-            return Score::Divergent { stop_s: t };
+    let mut stop = None;
+    let metrics = drive(gains, scenario, options, |s, verdict, m| {
+        if verdict == Verdict::Diverged {
+            stop = Some(Score::Divergent { stop_s: s.t });
+        } else if m.partial_itse() > cutoff {
+            stop = Some(Score::Exceeded {
+                partial_itse: m.partial_itse(),
+            });
         }
-        if metrics.partial_itse() > cutoff {
-            return Score::Exceeded {
-                partial_itse: metrics.partial_itse(),
-            };
-        }
-        if last {
-            break;
-        }
-        plant.step(&tau);
-    }
-    Score::Stable {
+        stop.is_none()
+    });
+    stop.unwrap_or(Score::Stable {
         itse: metrics.partial_itse(),
-    }
+    })
 }
 
 #[cfg(test)]

@@ -86,8 +86,7 @@ impl System {
 impl Drop for System {
     fn drop(&mut self) {
         for (_, child) in &mut self.children {
-            // SAFETY: plain kill(2) on our own child's pid.
-            unsafe { libc_kill(child.id() as i32, 15) };
+            signal(child, 15);
         }
         let deadline = Instant::now() + Duration::from_secs(5);
         for (name, child) in &mut self.children {
@@ -109,7 +108,11 @@ impl Drop for System {
     }
 }
 
-extern "C" {
-    #[link_name = "kill"]
-    fn libc_kill(pid: i32, sig: i32) -> i32;
+/// Sends signal `sig` (15 = SIGTERM, 2 = SIGINT) to a child process.
+pub fn signal(child: &Child, sig: i32) {
+    extern "C" {
+        fn kill(pid: i32, sig: i32) -> i32;
+    }
+    // SAFETY: plain kill(2) on our own child's pid.
+    unsafe { kill(child.id() as i32, sig) };
 }

@@ -110,8 +110,7 @@ fn interrupted_tuning_keeps_the_best_so_far() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_secs(3));
-    // SAFETY: kill(2) on our own child.
-    unsafe { kill(child.id() as i32, 2) };
+    e2e_tests::signal(&child, 2);
     let deadline = Instant::now() + Duration::from_secs(60);
     let status = loop {
         if let Some(s) = child.try_wait().unwrap() {
@@ -131,8 +130,4 @@ fn interrupted_tuning_keeps_the_best_so_far() {
     assert!(done >= 1 && done < 1000, "{done}");
     assert!(text.contains("interrupted early"));
     std::fs::remove_dir_all(&dir).ok();
-}
-
-extern "C" {
-    fn kill(pid: i32, sig: i32) -> i32;
 }
