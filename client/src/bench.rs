@@ -8,13 +8,14 @@
 use std::process::Command;
 use std::sync::atomic::AtomicBool;
 
-use anyhow::{bail, Context, Result};
-use fofpidd::{ControlOptions, ControllerId, GainSet};
-use plant_sim::ScenarioId;
+use arm::ScenarioId;
+use control::{ControlOptions, ControllerId, GainSet};
 use shm_schema::{Pace, SyncMode};
 
-use crate::demo::Children;
-use crate::ipc::{self, Percentiles, RunSettings};
+use crate::collect::Percentiles;
+use crate::ipc::{self, RunSettings};
+use crate::launch::{System, SystemOptions};
+use crate::{ClientError, Result};
 
 /// Figures of one benchmark invocation.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -34,10 +35,14 @@ pub struct LatencyReport {
 /// a stall of the machine cannot make the benchmark's arm diverge.
 fn hold_still() -> Result<GainSet> {
     let j = [0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.5, 0.5];
-    Ok(GainSet::from_values(
-        ControllerId::FofpdFopid,
-        [&j, &j, &j],
-    )?)
+    Ok(GainSet::from_flat(ControllerId::FofpdFopid, &j.repeat(3))?)
+}
+
+fn bench_error(message: String) -> ClientError {
+    ClientError::Tool {
+        tool: "bench-latency",
+        message,
+    }
 }
 
 pub fn run(
@@ -46,11 +51,12 @@ pub fn run(
     priority: i32,
     stop: &AtomicBool,
 ) -> Result<LatencyReport> {
-    if cycles < 1000 {
-        bail!("--cycles must be at least 1000 (the issue's figure needs >= 60000)");
-    }
     // The daemon on its own CPU; plant-sim and this client share the other.
-    let (conn, kids) = Children::start_system(&["--cpu", "1"])?;
+    let sys = System::start(SystemOptions {
+        daemon_args: vec!["--cpu".into(), "1".into()],
+        ..SystemOptions::default()
+    })?;
+    let conn = sys.connection();
     let paper = GainSet::resolve("paper", ControllerId::FofpdFopid)?;
     let mut scenario = ScenarioId::Tracking.scenario();
     scenario.ticks = cycles;
@@ -61,22 +67,22 @@ pub fn run(
         pace: Pace::Asap,
         control: ControlOptions::default(),
     };
-    let lock = ipc::run(&conn, &paper, &scenario, settings, false, stop)?;
+    let lock = ipc::run(conn, &paper.gains, &scenario, settings, false, stop)?;
     if !lock.timing.valid {
-        bail!(
+        return Err(bench_error(format!(
             "lockstep benchmark run invalid: {}",
             lock.problems.join("; ")
-        );
+        )));
     }
     let round_trip = lock
         .timing
         .round_trip
-        .context("lockstep run has no round trip")?;
+        .ok_or_else(|| bench_error("lockstep run has no round trip".into()))?;
     if round_trip.count + 1 < cycles {
-        bail!(
+        return Err(bench_error(format!(
             "lockstep run ended after {} of {cycles} cycles (diverged?)",
             round_trip.count + 1
-        );
+        )));
     }
 
     eprintln!(
@@ -88,11 +94,14 @@ pub fn run(
         pace: Pace::Realtime,
         control: ControlOptions::default(),
     };
-    let free = ipc::run(&conn, &hold_still()?, &scenario, settings, false, stop)?;
+    let free = ipc::run(conn, &hold_still()?.gains, &scenario, settings, false, stop)?;
     if !free.timing.valid {
-        bail!("timer benchmark run invalid: {}", free.problems.join("; "));
+        return Err(bench_error(format!(
+            "timer benchmark run invalid: {}",
+            free.problems.join("; ")
+        )));
     }
-    drop(kids);
+    drop(sys);
 
     let ct = if cyclictest {
         eprintln!("3/3 cyclictest, {cycles} cycles at 1 kHz, SCHED_FIFO {priority} ...");
@@ -115,14 +124,29 @@ pub fn run(
 /// Runs cyclictest with a µs histogram and reads its percentiles.
 fn run_cyclictest(cycles: u64, priority: i32) -> Result<Percentiles> {
     let out = Command::new("cyclictest")
-        .args(["-t1", &format!("-p{priority}"), "-i1000", &format!("-l{cycles}"), "-m", "-q", "-h", "100000", "--clock=0"])
+        .args([
+            "-t1",
+            &format!("-p{priority}"),
+            "-i1000",
+            &format!("-l{cycles}"),
+            "-m",
+            "-q",
+            "-h",
+            "100000",
+            "--clock=0",
+        ])
         .output()
-        .context("running cyclictest (install it with `apt-get install rt-tests`, or pass --no-cyclictest)")?;
+        .map_err(|e| ClientError::Tool {
+            tool: "cyclictest",
+            message: format!(
+                "{e} (install it with `apt-get install rt-tests`, or pass --no-cyclictest)"
+            ),
+        })?;
     if !out.status.success() {
-        bail!(
-            "cyclictest failed: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        return Err(ClientError::Tool {
+            tool: "cyclictest",
+            message: format!("failed: {}", String::from_utf8_lossy(&out.stderr)),
+        });
     }
     parse_cyclictest_histogram(&String::from_utf8_lossy(&out.stdout))
 }
@@ -156,10 +180,14 @@ pub fn parse_cyclictest_histogram(text: &str) -> Result<Percentiles> {
         }
     }
     let total: u64 = buckets.iter().map(|b| b.1).sum::<u64>() + overflows;
+    let none = |what: &str| ClientError::Tool {
+        tool: "cyclictest",
+        message: format!("printed no {what}"),
+    };
     if total == 0 {
-        bail!("cyclictest printed no histogram");
+        return Err(none("histogram"));
     }
-    let max = max.context("cyclictest printed no max latency")?;
+    let max = max.ok_or_else(|| none("max latency"))?;
     let at = |q: f64| -> f64 {
         let want = (q * total as f64).ceil() as u64;
         let mut seen = 0;

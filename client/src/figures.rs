@@ -3,10 +3,12 @@
 
 use std::path::Path;
 
-use anyhow::{anyhow, Result};
-use fofpidd::closed_loop::Sample;
+use control::closed_loop::Sample;
 use plotters::coord::Shift;
 use plotters::prelude::*;
+
+use crate::files::write_via;
+use crate::{ClientError, Result};
 
 static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 
@@ -19,7 +21,10 @@ pub fn init_font() -> Result<()> {
     if ok {
         Ok(())
     } else {
-        Err(anyhow!("the embedded font could not be loaded"))
+        Err(ClientError::invalid(
+            "figures",
+            "the embedded font could not be loaded",
+        ))
     }
 }
 
@@ -240,17 +245,11 @@ fn scenario_figure<DB: DrawingBackend>(
         )?;
     }
     let tnames = ["(d) torque τ1", "(e) torque τ2", "(f) torque τ3"];
-    for j in 0..3 {
-        let panel = if j == 0 {
-            &panels[1]
-        } else if j == 1 {
-            &panels[3]
-        } else {
-            &panels[5]
-        };
+    for (j, name) in tnames.iter().enumerate() {
+        // The right-hand column, beside each joint's angle.
         time_panel(
-            panel,
-            tnames[j],
+            &panels[2 * j + 1],
+            name,
             &format!("τ{} (N·m)", j + 1),
             series,
             move |s: &Sample| s.tau[j],
@@ -289,21 +288,31 @@ pub fn write_scenario(
     init_font()?;
     let png = dir.join(format!("{stem}.png"));
     let svg = dir.join(format!("{stem}.svg"));
-    scenario_figure(
-        BitMapBackend::new(&png, (1600, 2000)).into_drawing_area(),
-        title,
-        series,
-        desired,
-    )
-    .map_err(|e| anyhow!("drawing {}: {e:?}", png.display()))?;
-    scenario_figure(
-        SVGBackend::new(&svg, (1600, 2000)).into_drawing_area(),
-        title,
-        series,
-        desired,
-    )
-    .map_err(|e| anyhow!("drawing {}: {e:?}", svg.display()))?;
-    Ok(())
+    write_via(&png, |tmp| {
+        scenario_figure(
+            BitMapBackend::new(tmp, (1600, 2000)).into_drawing_area(),
+            title,
+            series,
+            desired,
+        )
+        .map_err(|e| figure_error(&png, e))
+    })?;
+    write_via(&svg, |tmp| {
+        scenario_figure(
+            SVGBackend::new(tmp, (1600, 2000)).into_drawing_area(),
+            title,
+            series,
+            desired,
+        )
+        .map_err(|e| figure_error(&svg, e))
+    })
+}
+
+fn figure_error(path: &Path, e: impl std::fmt::Debug) -> ClientError {
+    ClientError::Figure {
+        path: path.to_path_buf(),
+        message: format!("{e:?}"),
+    }
 }
 
 fn convergence_figure<DB: DrawingBackend>(
@@ -367,15 +376,18 @@ pub fn write_convergence(dir: &Path, histories: &[(String, Vec<f64>)]) -> Result
     init_font()?;
     let png = dir.join("convergence.png");
     let svg = dir.join("convergence.svg");
-    convergence_figure(
-        BitMapBackend::new(&png, (1200, 700)).into_drawing_area(),
-        histories,
-    )
-    .map_err(|e| anyhow!("{e:?}"))?;
-    convergence_figure(
-        SVGBackend::new(&svg, (1200, 700)).into_drawing_area(),
-        histories,
-    )
-    .map_err(|e| anyhow!("{e:?}"))?;
-    Ok(())
+    write_via(&png, |tmp| {
+        convergence_figure(
+            BitMapBackend::new(tmp, (1200, 700)).into_drawing_area(),
+            histories,
+        )
+        .map_err(|e| figure_error(&png, e))
+    })?;
+    write_via(&svg, |tmp| {
+        convergence_figure(
+            SVGBackend::new(tmp, (1200, 700)).into_drawing_area(),
+            histories,
+        )
+        .map_err(|e| figure_error(&svg, e))
+    })
 }

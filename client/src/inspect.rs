@@ -1,8 +1,8 @@
 //! Inspection commands, as MATLAB users know them: the fuzzy map (`evalfis`), its surface
 //! (`gensurf`) and the Oustaloup filter's zeros, poles and Bode figures (`zpk`, `bode`).
 
-use fofpidd::fuzzy::FuzzyPd;
-use fofpidd::oustaloup::{bode, OustaloupDesign};
+use control::fuzzy::FuzzyPd;
+use control::oustaloup::{bode, OustaloupDesign};
 use serde_json::{json, Value};
 
 /// Default frequencies for `oustaloup` (rad/s): one per decade over the fitted band.

@@ -1,14 +1,96 @@
-//! `fofpidctl`: the client. Offline simulation, inspection commands, and (over iceoryx2) scenario
-//! runs against the daemon and the plant.
+//! `fofpidctl`'s library: everything the client does, as functions the subcommands (in the
+//! binary, `src/commands/`) call and tests can use.
+//!
+//! - Over iceoryx2: [`connection`] (commands with a one-second answer limit), [`collect`] (the
+//!   pure collector that turns telemetry and states into a run's result), [`ipc`] (a scenario
+//!   run: set-up, the polling loop around the collector), [`launch`] (starting `plant-sim` and
+//!   `fofpidd` as child processes, for `demo`, the benchmark, `report --via ipc` and tests).
+//! - Offline: [`tune`] with [`mvpa`], [`report`] with [`figures`] and [`paper`] (the paper's
+//!   tables), [`inspect`].
+//! - Output: [`results`] (tables, JSON, CSV) and [`files`] (atomic writes).
 
 pub mod bench;
-pub mod cli;
-pub mod demo;
+pub mod collect;
+pub mod connection;
 pub mod figures;
+pub mod files;
 pub mod inspect;
 pub mod ipc;
+pub mod launch;
 pub mod mvpa;
 pub mod paper;
 pub mod report;
 pub mod results;
+pub mod suite;
 pub mod tune;
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in the client's library; the binary reports it.
+#[derive(Debug, thiserror::Error)]
+pub enum ClientError {
+    #[error(transparent)]
+    Transport(#[from] shm_schema::TransportError),
+    #[error(transparent)]
+    Wire(#[from] shm_schema::WireError),
+    #[error(transparent)]
+    Control(#[from] control::ControlError),
+    #[error("{who} is not running in namespace `{namespace}` (nothing serves `{service}`); start it first, e.g. `{who} --namespace {namespace}`, or use `fofpidctl demo`")]
+    NotRunning {
+        who: &'static str,
+        namespace: String,
+        service: String,
+    },
+    #[error("{who} in namespace `{namespace}` did not answer within {timeout_s} s")]
+    NoAnswer {
+        who: &'static str,
+        namespace: String,
+        timeout_s: u64,
+    },
+    #[error("{who} refused {what}: {message}")]
+    Refused {
+        who: &'static str,
+        what: &'static str,
+        message: String,
+    },
+    #[error(
+        "{who} speaks protocol v{version}, this fofpidctl v{}: run matching versions",
+        shm_schema::PROTOCOL_VERSION
+    )]
+    Protocol { who: &'static str, version: u32 },
+    #[error("{action} {}: {source}", path.display())]
+    Io {
+        action: &'static str,
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("cannot start {what}: {message}")]
+    Launch { what: String, message: String },
+    #[error("{tool}: {message}")]
+    Tool { tool: &'static str, message: String },
+    #[error("drawing {}: {message}", path.display())]
+    Figure { path: PathBuf, message: String },
+    #[error("{what}: {message}")]
+    Invalid { what: String, message: String },
+    #[error("interrupted: {0}")]
+    Interrupted(String),
+}
+
+impl ClientError {
+    pub fn io(action: &'static str, path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        ClientError::Io {
+            action,
+            path: path.into(),
+            source,
+        }
+    }
+
+    pub fn invalid(what: impl Into<String>, message: impl Into<String>) -> Self {
+        ClientError::Invalid {
+            what: what.into(),
+            message: message.into(),
+        }
+    }
+}
+
+pub type Result<T, E = ClientError> = std::result::Result<T, E>;

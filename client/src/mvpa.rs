@@ -9,6 +9,8 @@
 //! pure, so a seed gives the same result whatever the number of threads evaluating.
 
 use rand::{RngExt, SeedableRng};
+
+use crate::{ClientError, Result};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
@@ -33,20 +35,23 @@ pub struct Bounds {
 }
 
 impl Bounds {
-    pub fn new(lo: Vec<f64>, hi: Vec<f64>) -> Result<Self, String> {
+    pub fn new(lo: Vec<f64>, hi: Vec<f64>) -> Result<Self> {
         if lo.len() != hi.len() || lo.is_empty() {
-            return Err(format!(
-                "bounds need equal, non-zero lengths (got {} and {})",
-                lo.len(),
-                hi.len()
+            return Err(ClientError::invalid(
+                "bounds",
+                format!(
+                    "need equal, non-zero lengths (got {} and {})",
+                    lo.len(),
+                    hi.len()
+                ),
             ));
         }
         if let Some(i) =
             (0..lo.len()).find(|&i| !(lo[i].is_finite() && hi[i].is_finite() && lo[i] <= hi[i]))
         {
-            return Err(format!(
-                "bound {i}: [{}, {}] is not a finite interval",
-                lo[i], hi[i]
+            return Err(ClientError::invalid(
+                "bounds",
+                format!("bound {i}: [{}, {}] is not a finite interval", lo[i], hi[i]),
             ));
         }
         Ok(Bounds { lo, hi })
@@ -97,17 +102,23 @@ impl Default for Settings {
 }
 
 impl Settings {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<()> {
         if self.teams < 2 {
-            return Err(format!(
-                "teams must be at least 2 (team competition needs an opponent), got {}",
-                self.teams
+            return Err(ClientError::invalid(
+                "--teams",
+                format!(
+                    "must be at least 2 (team competition needs an opponent), got {}",
+                    self.teams
+                ),
             ));
         }
-        if self.players < self.teams || self.players % self.teams != 0 {
-            return Err(format!(
-                "players ({}) must be a multiple of teams ({})",
-                self.players, self.teams
+        if self.players < self.teams || !self.players.is_multiple_of(self.teams) {
+            return Err(ClientError::invalid(
+                "--players",
+                format!(
+                    "{} must be a multiple of --teams ({})",
+                    self.players, self.teams
+                ),
             ));
         }
         Ok(())
@@ -206,7 +217,7 @@ pub fn minimize<O: Objective>(
     bounds: &Bounds,
     settings: Settings,
     progress: impl FnMut(&FixtureReport) -> bool,
-) -> Result<Outcome, String> {
+) -> Result<Outcome> {
     minimize_from(obj, bounds, settings, &[], progress)
 }
 
@@ -219,7 +230,7 @@ pub fn minimize_from<O: Objective>(
     settings: Settings,
     initial: &[Vec<f64>],
     mut progress: impl FnMut(&FixtureReport) -> bool,
-) -> Result<Outcome, String> {
+) -> Result<Outcome> {
     settings.validate()?;
     let n = settings.players;
     let dim = bounds.dim();
@@ -228,13 +239,16 @@ pub fn minimize_from<O: Objective>(
     // 1. Initialise, and partition into teams once.
     let mut x: Vec<Vec<f64>> = (0..n).map(|_| bounds.draw(&mut rng)).collect();
     if initial.len() > n {
-        return Err(format!("{} initial points for {n} players", initial.len()));
+        return Err(ClientError::invalid(
+            "--init",
+            format!("{} initial points for {n} players", initial.len()),
+        ));
     }
     for (slot, p) in x.iter_mut().zip(initial) {
         if p.len() != dim {
-            return Err(format!(
-                "an initial point has {} values, the box {dim}",
-                p.len()
+            return Err(ClientError::invalid(
+                "--init",
+                format!("an initial point has {} values, the box {dim}", p.len()),
             ));
         }
         *slot = p.clone();
@@ -522,7 +536,7 @@ mod tests {
                 fixtures: 3,
                 ..Settings::default()
             },
-            &[start.clone()],
+            std::slice::from_ref(&start),
             |_| true,
         )
         .unwrap();

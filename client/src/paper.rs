@@ -1,7 +1,7 @@
 //! The paper's published results (Tables IV–VIII), compiled in for comparison.
 
-use fofpidd::ControllerId;
-use plant_sim::ScenarioId;
+use arm::ScenarioId;
+use control::ControllerId;
 
 const TEXT: &str = include_str!("../data/paper-results.toml");
 

@@ -7,26 +7,30 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
-use anyhow::{bail, Context, Result};
-use fofpidd::closed_loop::{self, Sample};
-use fofpidd::metrics::RunMetrics;
-use fofpidd::{ControlOptions, ControllerId, GainSet};
-use indicatif::{ProgressBar, ProgressStyle};
-use plant_sim::{kinematics, reference, ScenarioId};
+use arm::{kinematics, reference, ScenarioId};
+use control::closed_loop::{self, Sample};
+use control::metrics::RunMetrics;
+use control::{ControlOptions, ControllerId, GainSet};
 use serde_json::{json, Value};
 use shm_schema::{Pace, SyncMode};
 
 use crate::figures::{self, Series};
 use crate::ipc::{self, RunSettings};
-use crate::{paper, results};
+use crate::launch::{System, SystemOptions};
+use crate::{paper, results, ClientError, Result};
 
 /// How the runs are made.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Via {
+    /// In this process, the closed loop of `simulate`.
     Offline,
-    /// Lockstep over iceoryx2 against a plant-sim and fofpidd started for the report.
+    /// Lockstep over iceoryx2 against a plant-sim and fofpidd started for the report (and a
+    /// check that the numbers equal the offline ones).
     Ipc,
 }
+
+/// Gain sets by controller.
+pub type GainSets = BTreeMap<ControllerId, GainSet>;
 
 /// One run of the report.
 pub struct Run {
@@ -38,61 +42,50 @@ pub struct Run {
 
 /// Resolves `--gains` values in order: a built-in set name fills every controller it has, a
 /// file sets the controller it names.
-pub fn resolve_gains(specs: &[String]) -> Result<(BTreeMap<u32, GainSet>, String)> {
+pub fn resolve_gains(specs: &[String]) -> Result<(GainSets, String)> {
     let mut out = BTreeMap::new();
     for spec in specs {
-        if fofpidd::gains::builtin_sets().contains(&spec.as_str()) {
-            for id in ControllerId::ALL {
-                if let Ok(g) = GainSet::resolve(spec, id) {
-                    out.insert(id.code(), g);
-                }
+        if control::gains::builtin_sets().contains(&spec.as_str()) {
+            for id in control::gains::builtin_controllers(spec) {
+                out.insert(id, GainSet::resolve(spec, id)?);
             }
         } else {
             let g = GainSet::load(Path::new(spec), None)?;
-            out.insert(g.controller.code(), g);
+            out.insert(g.controller(), g);
         }
     }
     let missing: Vec<&str> = ControllerId::ALL
         .iter()
-        .filter(|c| !out.contains_key(&c.code()))
+        .filter(|c| !out.contains_key(c))
         .map(|c| c.as_str())
         .collect();
     if !missing.is_empty() {
-        bail!("--gains {} has no gain set for {}; add a built-in set or files for them (e.g. --gains tuned --gains paper)", specs.join(" "), missing.join(", "));
+        return Err(ClientError::invalid(
+            format!("--gains {}", specs.join(" ")),
+            format!("has no gain set for {}; add a built-in set or files for them (e.g. --gains tuned --gains paper)", missing.join(", ")),
+        ));
     }
     Ok((out, specs.join(" + ")))
 }
 
 /// Runs all 40, with a progress bar.
-pub fn run_all(
-    gains: &BTreeMap<u32, GainSet>,
-    via: Via,
-    stop: &AtomicBool,
-    quiet: bool,
-) -> Result<Vec<Run>> {
+pub fn run_all(gains: &GainSets, via: Via, stop: &AtomicBool, quiet: bool) -> Result<Vec<Run>> {
     let total = (ControllerId::ALL.len() * ScenarioId::ALL.len()) as u64;
-    let bar = if quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(total)
-    };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} runs  {msg}  [{elapsed_precise}, ETA {eta}]",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = crate::suite::runs_bar(total, quiet);
     let system = match via {
-        Via::Ipc => Some(crate::demo::Children::start_system(&[])?),
+        Via::Ipc => Some(System::start(SystemOptions::default())?),
         Via::Offline => None,
     };
     let mut runs = Vec::new();
     for id in ControllerId::ALL {
-        let g = &gains[&id.code()];
+        let g = &gains[&id].gains;
         for sid in ScenarioId::ALL {
             bar.set_message(format!("{id} / {sid}"));
             if stop.load(std::sync::atomic::Ordering::Relaxed) {
-                bail!("interrupted after {} of {total} runs", runs.len());
+                return Err(ClientError::Interrupted(format!(
+                    "after {} of {total} runs",
+                    runs.len()
+                )));
             }
             let (metrics, trajectory) = match &system {
                 None => {
@@ -100,18 +93,18 @@ pub fn run_all(
                         closed_loop::simulate(g, &sid.scenario(), ControlOptions::default(), true);
                     (o.metrics, o.trajectory)
                 }
-                Some((conn, _)) => {
+                Some(sys) => {
                     let settings = RunSettings {
                         sync: SyncMode::Lockstep,
                         pace: Pace::Asap,
                         control: ControlOptions::default(),
                     };
-                    let r = ipc::run(conn, g, &sid.scenario(), settings, true, stop)?;
+                    let r = ipc::run(sys.connection(), g, &sid.scenario(), settings, true, stop)?;
                     if !r.timing.valid {
-                        bail!(
-                            "{id} / {sid} over IPC is invalid: {}",
-                            r.problems.join("; ")
-                        );
+                        return Err(ClientError::invalid(
+                            format!("{id} / {sid} over IPC"),
+                            format!("the run is invalid: {}", r.problems.join("; ")),
+                        ));
                     }
                     (r.metrics, r.trajectory)
                 }
@@ -159,7 +152,7 @@ fn rank_key(m: &RunMetrics) -> (u8, f64) {
     }
 }
 
-fn find<'a>(runs: &'a [Run], c: ControllerId, s: ScenarioId) -> &'a Run {
+fn find(runs: &[Run], c: ControllerId, s: ScenarioId) -> &Run {
     runs.iter()
         .find(|r| r.controller == c && r.scenario == s)
         .expect("every run present")
@@ -168,7 +161,7 @@ fn find<'a>(runs: &'a [Run], c: ControllerId, s: ScenarioId) -> &'a Run {
 /// The `report.md` text.
 pub fn markdown(
     runs: &[Run],
-    gains: &BTreeMap<u32, GainSet>,
+    gains: &GainSets,
     gains_label: &str,
     via: Via,
     ipc_matches: Option<bool>,
@@ -199,7 +192,7 @@ pub fn markdown(
     // Table III.
     let _ = writeln!(s, "## Table III: gains (ours / paper)\n");
     for id in ControllerId::ALL {
-        let ours = &gains[&id.code()];
+        let ours = &gains[&id];
         let theirs = GainSet::resolve("paper", id).ok();
         let names = id.param_names();
         let _ = writeln!(
@@ -213,9 +206,9 @@ pub fn markdown(
         for j in 0..3 {
             let cells: Vec<String> = (0..names.len())
                 .map(|p| {
-                    let o = ours.joint(j)[p];
-                    match &theirs {
-                        Some(t) => format!("{o:.4} / {:.4}", t.joint(j)[p]),
+                    let o = ours.gains.value(j, names[p]).unwrap_or(f64::NAN);
+                    match theirs.as_ref().and_then(|t| t.gains.value(j, names[p])) {
+                        Some(t) => format!("{o:.4} / {t:.4}"),
                         None => format!("{o:.4}"),
                     }
                 })
@@ -363,13 +356,14 @@ fn csv_name(r: &Run) -> String {
 pub fn write(
     dir: &Path,
     runs: &[Run],
-    gains: &BTreeMap<u32, GainSet>,
+    gains: &GainSets,
     gains_label: &str,
     via: Via,
     ipc_matches: Option<bool>,
 ) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir.join("runs"))
-        .with_context(|| format!("creating {}", dir.display()))?;
+    let runs_dir = dir.join("runs");
+    std::fs::create_dir_all(&runs_dir)
+        .map_err(|e| ClientError::io("cannot create", runs_dir, e))?;
     let mut written = Vec::new();
     for r in runs {
         let p = dir.join(csv_name(r));
@@ -377,13 +371,15 @@ pub fn write(
         written.push(p);
     }
     let md = dir.join("report.md");
-    crate::results::write_atomically(&md, &markdown(runs, gains, gains_label, via, ipc_matches))?;
+    crate::files::write_atomically(
+        &md,
+        markdown(runs, gains, gains_label, via, ipc_matches).as_bytes(),
+    )?;
     written.push(md);
     let js = dir.join("results.json");
-    crate::results::write_atomically(
-        &js,
-        &serde_json::to_string_pretty(&results_json(runs, gains_label, via))?,
-    )?;
+    let text = serde_json::to_string_pretty(&results_json(runs, gains_label, via))
+        .map_err(|e| ClientError::invalid("results.json", e.to_string()))?;
+    crate::files::write_atomically(&js, text.as_bytes())?;
     written.push(js);
     for sid in ScenarioId::ALL {
         // Integer-order twins first, so the fractional-order lines are drawn on top.
@@ -410,7 +406,7 @@ pub fn write(
         let desired: Vec<(f64, f64)> = (0..=1000)
             .map(|k| {
                 kinematics::end_effector(
-                    &plant_sim::ArmParams::NOMINAL,
+                    &arm::ArmParams::NOMINAL,
                     &reference::theta(k as f64 * 0.01),
                 )
             })
@@ -430,7 +426,7 @@ pub fn write(
         .filter_map(|g| {
             let path = Path::new(&g.origin);
             let text = if let Some(name) = g.origin.strip_prefix("builtin:") {
-                fofpidd::gains::builtin_history(name)?.to_string()
+                control::gains::builtin_history(name)?.to_string()
             } else {
                 std::fs::read_to_string(path.with_extension("history.csv")).ok()?
             };
@@ -439,7 +435,7 @@ pub fn write(
                 .skip(1)
                 .filter_map(|l| l.split(',').nth(1)?.parse().ok())
                 .collect();
-            (!best.is_empty()).then(|| (g.controller.paper_name().to_string(), best))
+            (!best.is_empty()).then(|| (g.controller().paper_name().to_string(), best))
         })
         .collect();
     if !histories.is_empty() {

@@ -1,14 +1,16 @@
 //! Presenting a run's result: the human table, the JSON object and the trajectory CSV.
 //! `simulate` and `run` share these, so their outputs have the same shape.
 
-use std::io::Write;
+use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::{Context, Result};
-use fofpidd::closed_loop::Sample;
-use fofpidd::metrics::RunMetrics;
-use plant_sim::{kinematics, ArmParams};
+use arm::{kinematics, ArmParams};
+use control::closed_loop::Sample;
+use control::metrics::RunMetrics;
 use serde_json::{json, Value};
+
+use crate::collect::{Percentiles, RunTiming};
+use crate::Result;
 
 /// The JSON object of a run: `itse`, `divergent`, `stop_s`, `joints` (3 objects).
 pub fn metrics_json(m: &RunMetrics) -> Value {
@@ -51,20 +53,13 @@ pub fn metrics_table(title: &str, m: &RunMetrics) -> String {
     s
 }
 
-/// Writes the per-sample trajectory: t, θr, θ, e, τ per joint, and the end effector x, y.
-/// Written to a temporary file and renamed, so a failure never leaves a truncated CSV behind.
-pub fn write_trajectory_csv(path: &Path, samples: &[Sample], params: &ArmParams) -> Result<()> {
-    let tmp = path.with_extension("csv.tmp");
-    let file =
-        std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
-    let mut w = std::io::BufWriter::new(file);
-    writeln!(
-        w,
-        "t,theta_r1,theta_r2,theta_r3,theta1,theta2,theta3,e1,e2,e3,tau1,tau2,tau3,x,y"
-    )?;
+/// The per-sample trajectory as CSV: t, θr, θ, e, τ per joint, and the end effector x, y.
+pub fn trajectory_csv(samples: &[Sample], params: &ArmParams) -> String {
+    let mut w = String::with_capacity(300 * (samples.len() + 1));
+    w.push_str("t,theta_r1,theta_r2,theta_r3,theta1,theta2,theta3,e1,e2,e3,tau1,tau2,tau3,x,y\n");
     for s in samples {
         let (x, y) = kinematics::end_effector(params, &s.q);
-        write!(w, "{}", s.t)?;
+        let _ = write!(w, "{}", s.t);
         for v in s
             .theta_r
             .iter()
@@ -72,18 +67,21 @@ pub fn write_trajectory_csv(path: &Path, samples: &[Sample], params: &ArmParams)
             .chain(s.e.iter())
             .chain(s.tau.iter())
         {
-            write!(w, ",{v}")?;
+            let _ = write!(w, ",{v}");
         }
-        writeln!(w, ",{x},{y}")?;
+        let _ = writeln!(w, ",{x},{y}");
     }
-    w.flush()?;
-    drop(w);
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(())
+    w
+}
+
+/// Writes the trajectory CSV atomically (a failure never leaves a truncated file behind, and
+/// keeps the samples elsewhere, saying where).
+pub fn write_trajectory_csv(path: &Path, samples: &[Sample], params: &ArmParams) -> Result<()> {
+    crate::files::write_or_rescue(path, trajectory_csv(samples, params).as_bytes())
 }
 
 /// The timing table `run` and `status` print: p50 / p99 / p99.9 / max in µs.
-pub fn timing_table(rows: &[(&str, Option<crate::ipc::Percentiles>)]) -> String {
+pub fn timing_table(rows: &[(&str, Option<Percentiles>)]) -> String {
     let mut s = format!(
         "  {:<16} {:>9} {:>9} {:>9} {:>9} {:>8}\n",
         "timing (µs)", "p50", "p99", "p99.9", "max", "count"
@@ -103,7 +101,7 @@ pub fn timing_table(rows: &[(&str, Option<crate::ipc::Percentiles>)]) -> String 
 }
 
 /// The timing section of a `run`.
-pub fn run_timing_table(t: &crate::ipc::RunTiming) -> String {
+pub fn run_timing_table(t: &RunTiming) -> String {
     let mut s = format!(
         "  coupling {} / pace {} / trigger {} / SCHED_FIFO {}; wall time {:.2} s\n",
         t.sync,
@@ -128,13 +126,4 @@ pub fn run_timing_table(t: &crate::ipc::RunTiming) -> String {
         "  run INVALID: it does not count\n"
     };
     s
-}
-
-/// Writes `text` to `path` through a temporary file, so an interrupted write never leaves a
-/// truncated file where a good one was.
-pub fn write_atomically(path: &std::path::Path, text: &str) -> Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
-    Ok(())
 }

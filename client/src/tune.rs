@@ -2,12 +2,12 @@
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use anyhow::{bail, Context, Result};
-use fofpidd::closed_loop::{score, Score};
-use fofpidd::{ControlOptions, ControllerId, GainSet};
-use plant_sim::{Scenario, ScenarioId};
+use arm::{Scenario, ScenarioId};
+use control::closed_loop::{score, Score};
+use control::{ControlOptions, ControllerId, GainSet};
 
 use crate::mvpa::{Bounds, Objective};
+use crate::{ClientError, Result};
 
 /// Score of a divergent run: `1e6 · (2 − stop_s/10)`, worse than any stable run, better the
 /// longer it survived.
@@ -26,25 +26,33 @@ pub enum ObjectiveKind {
     WorstRatio(Vec<ScenarioId>),
 }
 
-impl ObjectiveKind {
-    pub fn parse(s: &str) -> Result<Self> {
+impl std::str::FromStr for ObjectiveKind {
+    type Err = ClientError;
+    fn from_str(s: &str) -> Result<Self> {
+        let bad = |why: String| ClientError::invalid(format!("--objective `{s}`"), why);
         let (kind, list) = s.split_once(':').unwrap_or((s, "all"));
         let scenarios = || -> Result<Vec<ScenarioId>> {
             if list == "all" {
                 return Ok(ScenarioId::ALL.to_vec());
             }
             list.split(',')
-                .map(|x| Ok(x.trim().parse::<ScenarioId>()?))
+                .map(|x| {
+                    x.trim()
+                        .parse::<ScenarioId>()
+                        .map_err(|e| bad(e.to_string()))
+                })
                 .collect()
         };
         Ok(match kind {
             "tracking" => ObjectiveKind::Tracking,
             "sum" => ObjectiveKind::Sum(scenarios()?),
             "worst-ratio" => ObjectiveKind::WorstRatio(scenarios()?),
-            _ => bail!("--objective `{s}` unknown; valid: tracking, sum[:SCENARIOS], worst-ratio[:SCENARIOS] (SCENARIOS: all or a comma list)"),
+            _ => return Err(bad("valid: tracking, sum[:SCENARIOS], worst-ratio[:SCENARIOS] (SCENARIOS: all or a comma list)".into())),
         })
     }
+}
 
+impl ObjectiveKind {
     pub fn describe(&self) -> String {
         let list = |v: &[ScenarioId]| v.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(",");
         match self {
@@ -86,19 +94,7 @@ impl ArmObjective {
     }
 
     pub fn gains(&self, x: &[f64]) -> Result<GainSet> {
-        let n = self.controller.param_names().len();
-        if x.len() != 3 * n {
-            bail!(
-                "{} needs {} parameters, got {}",
-                self.controller,
-                3 * n,
-                x.len()
-            );
-        }
-        Ok(GainSet::from_values(
-            self.controller,
-            [&x[..n], &x[n..2 * n], &x[2 * n..]],
-        )?)
+        Ok(GainSet::from_flat(self.controller, x)?)
     }
 }
 
@@ -121,9 +117,9 @@ impl Objective for ArmObjective {
             } else {
                 cutoff - total
             };
-            match score(&gains, s, self.options, left) {
+            match score(&gains.gains, s, self.options, left) {
                 Score::Stable { itse } => {
-                    survived += s.ticks as f64 * plant_sim::TS;
+                    survived += s.ticks as f64 * arm::TS;
                     total = if ratio {
                         total.max(itse / reference)
                     } else {
@@ -138,7 +134,7 @@ impl Objective for ArmObjective {
                         total + partial_itse
                     };
                 }
-                Score::Exceeded { .. } => survived += s.ticks as f64 * plant_sim::TS,
+                Score::Exceeded { .. } => survived += s.ticks as f64 * arm::TS,
                 Score::Divergent { stop_s } => {
                     divergent = true;
                     survived += stop_s;
@@ -173,16 +169,19 @@ pub fn bounds(controller: ControllerId, spec: &str) -> Result<(Bounds, String)> 
             .collect(),
         path => {
             let text = std::fs::read_to_string(path)
-                .with_context(|| format!("reading bounds file {path}"))?;
+                .map_err(|e| ClientError::io("cannot read bounds file", path, e))?;
             let table: toml::Table = text
                 .parse()
-                .with_context(|| format!("{path}: not valid TOML"))?;
+                .map_err(|e: toml::de::Error| ClientError::invalid(path, e.to_string()))?;
             for k in table.keys() {
                 if !names.contains(&k.as_str()) {
-                    bail!(
-                        "{path}: unknown parameter `{k}`; {controller} has {}",
-                        names.join(", ")
-                    );
+                    return Err(ClientError::invalid(
+                        path,
+                        format!(
+                            "unknown parameter `{k}`; {controller} has {}",
+                            names.join(", ")
+                        ),
+                    ));
                 }
             }
             names
@@ -194,7 +193,7 @@ pub fn bounds(controller: ControllerId, spec: &str) -> Result<(Bounds, String)> 
                         let num = |x: &toml::Value| x.as_float().or(x.as_integer().map(|i| i as f64));
                         match a.and_then(|a| Some((num(&a[0])?, num(&a[1])?))) {
                             Some((lo, hi)) if lo <= hi && (!ControllerId::is_order(n) || (lo > 0.0 && hi < 1.0)) => Ok((lo, hi)),
-                            _ => bail!("{path}: `{n}` must be [lo, hi] with lo <= hi (orders strictly inside (0, 1))"),
+                            _ => Err(ClientError::invalid(path, format!("`{n}` must be [lo, hi] with lo <= hi (orders strictly inside (0, 1))"))),
                         }
                     }
                 })
@@ -203,16 +202,13 @@ pub fn bounds(controller: ControllerId, spec: &str) -> Result<(Bounds, String)> 
     };
     let lo: Vec<f64> = (0..3).flat_map(|_| per_name.iter().map(|b| b.0)).collect();
     let hi: Vec<f64> = (0..3).flat_map(|_| per_name.iter().map(|b| b.1)).collect();
-    Ok((
-        Bounds::new(lo, hi).map_err(anyhow::Error::msg)?,
-        spec.to_string(),
-    ))
+    Ok((Bounds::new(lo, hi)?, spec.to_string()))
 }
 
 /// Negative-feedback sign of a scaling gain: inputs of the fuzzy map ≥ 0, what leaves it
 /// (and Ki) ≤ 0 (SPEC §10).
 fn signs(controller: ControllerId, name: &str) -> Option<(f64, f64)> {
-    use fofpidd::structures::Structure::*;
+    use control::structures::Structure::*;
     let input = match (controller.structure(), name) {
         (_, "Kp" | "Kd" | "Kp1" | "Kd1") => true,
         (TwoBlock, "Kp2" | "Kd2") => true,
@@ -229,20 +225,21 @@ mod tests {
 
     #[test]
     fn objective_parsing() {
+        let parse = |s: &str| s.parse::<ObjectiveKind>();
+        assert_eq!(parse("tracking").unwrap(), ObjectiveKind::Tracking);
         assert_eq!(
-            ObjectiveKind::parse("tracking").unwrap(),
-            ObjectiveKind::Tracking
-        );
-        assert_eq!(
-            ObjectiveKind::parse("sum").unwrap(),
+            parse("sum").unwrap(),
             ObjectiveKind::Sum(ScenarioId::ALL.to_vec())
         );
         assert_eq!(
-            ObjectiveKind::parse("worst-ratio:tracking,combined").unwrap(),
+            parse("worst-ratio:tracking,combined").unwrap(),
             ObjectiveKind::WorstRatio(vec![ScenarioId::Tracking, ScenarioId::Combined])
         );
-        assert!(ObjectiveKind::parse("best").is_err());
-        assert!(ObjectiveKind::parse("sum:nowhere").is_err());
+        assert!(parse("best").is_err());
+        assert!(parse("sum:nowhere")
+            .unwrap_err()
+            .to_string()
+            .contains("combined"));
     }
 
     #[test]
@@ -256,6 +253,29 @@ mod tests {
         let (b, _) = bounds(ControllerId::TbIofpid, "signs").unwrap();
         assert_eq!((b.lo[1], b.hi[1]), (0.0, 120.0));
         assert_eq!(b.dim(), 18);
+    }
+
+    /// Every shipped `tuned` and `robust` set, re-scored now on its recorded objective, gives
+    /// its recorded score to the last bit.
+    #[test]
+    fn shipped_sets_reproduce_their_recorded_scores() {
+        for set in ["tuned", "robust"] {
+            let ids = control::gains::builtin_controllers(set);
+            assert!(ids.len() >= 4, "{set}");
+            for id in ids {
+                let g = GainSet::resolve(set, id).unwrap();
+                let t = g.tuning.as_ref().expect("a [tuning] record");
+                let objective: ObjectiveKind = t["objective"].as_str().unwrap().parse().unwrap();
+                let recorded = t["score"].as_float().unwrap();
+                let obj = ArmObjective::new(id, objective, ControlOptions::default());
+                let now = obj.eval(&g.flat(), f64::INFINITY);
+                assert_eq!(
+                    now.to_bits(),
+                    recorded.to_bits(),
+                    "{set}/{id}: now {now:e}, recorded {recorded:e}"
+                );
+            }
+        }
     }
 
     /// Divergent candidates score worse than any stable one, and better the longer they last.
@@ -321,8 +341,7 @@ pub fn tune(
         let go = on_fixture(r);
         interrupted |= !go && r.fixture < req.settings.fixtures;
         go
-    })
-    .map_err(anyhow::Error::msg)?;
+    })?;
     let wall_s = started.elapsed().as_secs_f64();
     let mut gains = obj.gains(&outcome.best_x)?;
     let stable = obj.stable.load(Ordering::Relaxed);

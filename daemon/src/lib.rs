@@ -1,23 +1,24 @@
-//! Control core of the fractional-order fuzzy PID controllers for the three-link arm: the
-//! Mamdani fuzzy PD, Oustaloup and Grünwald–Letnikov fractional operators, the eight
-//! controller structures, feedback linearisation, gain sets, metrics and the offline closed
-//! loop. Pure code: no IPC, no clock, no logging, so the same code runs in the daemon's 1 kHz
-//! cycle, the offline simulator and the tuner.
+//! `fofpidd`, the controller daemon: the process around the control core. Its 1 kHz cycle is
+//! wait → read → update → write:
+//!
+//! - [`trigger`]: the wait, as policy (timer deadlines, bounded spinning for states);
+//! - [`cycle`]: the pure update, controller and feedback linearisation with timing, on a clock
+//!   passed in;
+//! - [`service`]: the ports, the lifecycle (unconfigured → idle → running → idle, or fault) and
+//!   the command server;
+//! - [`rt`]: real-time set-up (SCHED_FIFO, mlockall, affinity).
+//!
+//! To put a real arm behind it, nothing here changes: the arm's driver publishes
+//! `NS/joint_state` and subscribes to `NS/torque` as `plant-sim` does (see `shm-schema`).
 
-pub mod closed_loop;
-pub mod controller;
 pub mod cycle;
-pub mod fuzzy;
-pub mod gains;
-pub mod linearisation;
-pub mod metrics;
-pub mod operators;
-pub mod oustaloup;
 pub mod rt;
 pub mod service;
-pub mod structures;
-pub mod timing;
+pub mod trigger;
 
-pub use controller::{ControlOptions, Controller};
-pub use gains::{GainError, GainSet};
-pub use structures::ControllerId;
+/// What can stop the daemon.
+#[derive(Debug, thiserror::Error)]
+pub enum DaemonError {
+    #[error(transparent)]
+    Transport(#[from] shm_schema::TransportError),
+}

@@ -2,9 +2,10 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
+use anyhow::Context;
 use clap::Parser;
 use fofpidd::rt::{self, RtRequest};
-use fofpidd::service::{Daemon, DaemonConfig};
+use fofpidd::service::{Daemon, DaemonConfig, MAX_GL_MEMORY};
 use shm_schema::{Names, Trigger, DEFAULT_NAMESPACE};
 
 /// fofpidd: the fractional-order fuzzy PID controller daemon.
@@ -19,24 +20,23 @@ struct Args {
     /// Prefix of every service name, so several systems share one machine.
     #[arg(long, default_value = DEFAULT_NAMESPACE)]
     namespace: String,
-    /// What starts a cycle in free coupling: `timer` (absolute 1 ms deadlines,
-    /// clock_nanosleep TIMER_ABSTIME on CLOCK_MONOTONIC) or `state` (each new joint state).
-    #[arg(long, default_value = "timer", value_name = "timer|state")]
-    trigger: String,
+    /// What starts a cycle in free coupling.
+    #[arg(long, value_enum, default_value_t = Trigger::Timer)]
+    trigger: Trigger,
     /// SCHED_FIFO priority (1-99); 0 keeps the default scheduler.
-    #[arg(long, default_value_t = 80)]
+    #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(i32).range(0..=99))]
     priority: i32,
     /// Do not lock memory (mlockall).
     #[arg(long)]
     no_mlock: bool,
-    /// Pin the cycle to this CPU.
-    #[arg(long)]
-    cpu: Option<usize>,
-    /// Timer trigger: how long after the plant publishes a state the cycle wakes, µs.
-    #[arg(long, default_value_t = 500)]
+    /// Pin the cycle to this CPU (0-1023).
+    #[arg(long, value_parser = clap::value_parser!(u16).range(0..1024))]
+    cpu: Option<u16>,
+    /// Timer trigger: how long after the plant publishes a state the cycle wakes, µs (0-999).
+    #[arg(long, default_value_t = 500, value_parser = clap::value_parser!(u64).range(0..1000))]
     phase_us: u64,
-    /// State trigger: busy-poll this long before sleeping between polls, µs.
-    #[arg(long, default_value_t = 300)]
+    /// Waiting for a state: busy-poll this long after a cycle before sleeping, µs (0-1000).
+    #[arg(long, default_value_t = 300, value_parser = clap::value_parser!(u64).range(0..=1000))]
     spin_us: u64,
 }
 
@@ -45,59 +45,41 @@ fn main() -> ExitCode {
         .with_writer(std::io::stderr)
         .with_target(false)
         .init();
-    let args = Args::parse();
-    match run(args) {
+    match run(Args::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            tracing::error!("{e}");
+            tracing::error!("{e:#}");
             ExitCode::FAILURE
         }
     }
 }
 
-fn run(args: Args) -> Result<(), String> {
-    let trigger = match args.trigger.as_str() {
-        "timer" => Trigger::Timer,
-        "state" => Trigger::State,
-        t => return Err(format!("--trigger `{t}` unknown; valid: timer, state")),
-    };
-    if !(0..=99).contains(&args.priority) {
-        return Err(format!(
-            "--priority {} out of range; allowed 0 (off) or 1-99",
-            args.priority
-        ));
-    }
-    if args.phase_us >= 1000 {
-        return Err(format!(
-            "--phase-us {} must be below the 1000 µs period",
-            args.phase_us
-        ));
-    }
+fn run(args: Args) -> anyhow::Result<()> {
     let names = Names::new(&args.namespace)?;
     let stop = Arc::new(AtomicBool::new(false));
     let s = stop.clone();
-    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed))
-        .map_err(|e| format!("signal handler: {e}"))?;
+    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed)).context("signal handler")?;
 
     let (status, warnings) = rt::apply(RtRequest {
         priority: args.priority,
         lock_memory: !args.no_mlock,
-        cpu: args.cpu,
+        cpu: args.cpu.map(usize::from),
     });
     for w in &warnings {
         tracing::warn!("real-time set-up: {w}");
     }
     let config = DaemonConfig {
-        trigger,
+        trigger: args.trigger,
         phase_ns: args.phase_us * 1000,
         spin_ns: args.spin_us * 1000,
         realtime: status.fifo,
+        max_gl_memory: MAX_GL_MEMORY,
     };
     let mut daemon = Daemon::new(&names, config)?;
     tracing::info!(
         "fofpidd serving namespace `{}`: trigger {}, SCHED_FIFO {}, mlockall {}, pinned {}",
         names.namespace,
-        trigger.as_str(),
+        args.trigger,
         status.fifo,
         status.memory_locked,
         status.pinned

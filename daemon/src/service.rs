@@ -1,30 +1,27 @@
-//! The daemon's task wrapper: iceoryx2 ports, the trigger (timer or state), the lifecycle
-//! (unconfigured → idle → running → idle, or fault) and the command server. The control math
-//! lives in [`crate::cycle`]; this module does the I/O around it.
+//! The daemon's task wrapper: iceoryx2 ports, the lifecycle (unconfigured → idle → running →
+//! idle, or fault) and the command server around the cycle. Each cycle is wait → read →
+//! update → write: the trigger policy ([`crate::trigger`]) decides the wait, [`Cycle::update`]
+//! is the pure update, and this module does the I/O.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use arm::PERIOD_NS;
+use control::{ControlOptions, Controller, ControllerId};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::server::Server;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use shm_schema::clock::{monotonic_ns, sleep_until_ns};
 use shm_schema::*;
+use timing::{sleep_until_ns, Clock, Monotonic};
 
-use crate::controller::{ControlOptions, Controller};
-use crate::cycle::{Cycle, CycleClock};
-use crate::gains::GainSet;
-use crate::operators::FractionalMethod;
-use crate::structures::ControllerId;
+use crate::cycle::{Cycle, Wake};
+use crate::trigger::{StatePoller, TimerTrigger, Wait};
+use crate::DaemonError;
 
-/// Control period, ns.
-pub const PERIOD_NS: u64 = 1_000_000;
-/// State trigger: start spinning this long before the next state is expected, ns.
-const ARRIVAL_LEAD_NS: u64 = 60_000;
-/// State trigger: keep spinning this long after the expected arrival, ns.
-const ARRIVAL_WINDOW_NS: u64 = 150_000;
 /// How often an idle daemon looks for commands, ns.
 pub const IDLE_POLL_NS: u64 = 5_000_000;
+/// Largest Grünwald–Letnikov memory a `load` may ask for, samples.
+pub const MAX_GL_MEMORY: u32 = control::operators::MAX_GL_MEMORY as u32;
 
 /// Settings fixed at start-up.
 #[derive(Clone, Copy, Debug)]
@@ -33,31 +30,14 @@ pub struct DaemonConfig {
     pub trigger: Trigger,
     /// Timer trigger: delay of the daemon's deadline after the plant's state publish, ns.
     pub phase_ns: u64,
-    /// State trigger: busy-poll this long before sleeping between polls, ns.
+    /// Waiting for a state: busy-poll this long after a cycle before sleeping, ns.
     pub spin_ns: u64,
     pub realtime: bool,
+    pub max_gl_memory: u32,
 }
 
-pub struct Daemon {
-    node: Node<ipc::Service>,
-    state_sub: Subscriber<ipc::Service, JointState, ()>,
-    torque_pub: Publisher<ipc::Service, TorqueCommand, ()>,
-    telemetry_pub: Publisher<ipc::Service, Telemetry, ()>,
-    server: Server<ipc::Service, DaemonRequest, (), DaemonReply, ()>,
-    config: DaemonConfig,
-    state: DaemonState,
-    cycle: Option<Cycle>,
-    sync: SyncMode,
-    next_deadline: Option<u64>,
-    /// The state the last cycle used (timer trigger re-uses it when no new one came).
-    last_state: Option<JointState>,
-    /// Cycles run since the process started (the `Cycle` restarts its own count on `LOAD`).
-    cycles_before: u64,
-    shutdown: bool,
-    /// The last state change, formatted only when a status reply is built (never in the cycle).
-    event: Event,
-}
-
+/// The last state change, kept as data and formatted only when a status reply is built
+/// (never in the cycle).
 #[derive(Clone, Copy, Debug)]
 enum Event {
     Started,
@@ -85,20 +65,41 @@ impl Event {
     }
 }
 
+pub struct Daemon {
+    node: Node<ipc::Service>,
+    state_sub: Subscriber<ipc::Service, JointState, ()>,
+    torque_pub: Publisher<ipc::Service, TorqueCommand, ()>,
+    telemetry_pub: Publisher<ipc::Service, Telemetry, ()>,
+    server: Server<ipc::Service, DaemonRequest, (), DaemonReply, ()>,
+    config: DaemonConfig,
+    poller: StatePoller,
+    state: DaemonState,
+    cycle: Option<Cycle>,
+    /// The current run's timer (free coupling with the timer trigger), else `None`.
+    timer: Option<TimerTrigger>,
+    /// The state the last cycle used (the timer trigger re-uses it when no new one came).
+    last_state: Option<JointState>,
+    /// Cycles run since the process started (the `Cycle` restarts its own count on `load`).
+    cycles_before: u64,
+    shutdown: bool,
+    event: Event,
+}
+
 impl Daemon {
-    pub fn new(names: &Names, config: DaemonConfig) -> Result<Self, String> {
+    pub fn new(names: &Names, config: DaemonConfig) -> Result<Self, DaemonError> {
         let node = node(&format!("fofpidd-{}", names.namespace))?;
         Ok(Daemon {
+            // The server first: a second daemon in the namespace is refused here.
+            server: daemon_server(&node, names)?,
             state_sub: joint_state_subscriber(&node, names)?,
             torque_pub: torque_publisher(&node, names)?,
             telemetry_pub: telemetry_publisher(&node, names)?,
-            server: daemon_server(&node, names)?,
             node,
+            poller: StatePoller::new(config.spin_ns),
             config,
             state: DaemonState::Unconfigured,
             cycle: None,
-            sync: SyncMode::Lockstep,
-            next_deadline: None,
+            timer: None,
             last_state: None,
             cycles_before: 0,
             shutdown: false,
@@ -110,28 +111,33 @@ impl Daemon {
         &self.node
     }
 
-    /// Serves until `stop` is set or a `SHUTDOWN` command arrives.
-    pub fn serve(&mut self, stop: &AtomicBool) -> Result<(), String> {
+    /// Serves until `stop` is set or a `shutdown` command arrives.
+    pub fn serve(&mut self, stop: &AtomicBool) -> Result<(), DaemonError> {
         while !stop.load(Ordering::Relaxed) && !self.shutdown {
             self.poll_commands()?;
             if self.state == DaemonState::Running {
                 self.run_for(PERIOD_NS, stop)?;
             } else {
-                sleep_until_ns(monotonic_ns() + IDLE_POLL_NS);
+                sleep_until_ns(Monotonic.now_ns() + IDLE_POLL_NS);
             }
         }
         Ok(())
     }
 
-    fn poll_commands(&mut self) -> Result<(), String> {
+    fn poll_commands(&mut self) -> Result<(), DaemonError> {
         while let Some(req) = self
             .server
             .receive()
-            .map_err(|e| format!("command server: {e:?}"))?
+            .map_err(|error| TransportError::Receive {
+                what: "command",
+                error,
+            })?
         {
             let reply = self.handle(req.payload());
-            req.send_copy(reply)
-                .map_err(|e| format!("command reply: {e:?}"))?;
+            req.send_copy(reply).map_err(|error| TransportError::Send {
+                what: "command reply",
+                error,
+            })?;
         }
         Ok(())
     }
@@ -139,15 +145,15 @@ impl Daemon {
     fn reply(&self, ok: bool, msg: &str) -> DaemonReply {
         let mut r = DaemonReply {
             ok: ok as u32,
-            state: self.state as u32,
-            trigger: self.config.trigger as u32,
+            state: self.state.to_wire(),
+            trigger: self.config.trigger.to_wire(),
             realtime: self.config.realtime as u32,
             ..Default::default()
         };
         if let Some(c) = &self.cycle {
-            r.controller = c.controller().id().code();
+            r.controller = c.controller().id().to_wire();
             r.run_id = c.run_id();
-            r.cycles = self.cycles_before + c.cycles;
+            r.cycles = self.cycles_before + c.cycles();
             r.overruns = c.overruns();
             r.timing = c.summaries();
         }
@@ -170,27 +176,28 @@ impl Daemon {
                 ),
             );
         }
-        match req.kind {
-            daemon_cmd::STATUS => self.reply(true, ""),
-            daemon_cmd::LOAD => {
+        let kind = match req.kind() {
+            Ok(k) => k,
+            Err(e) => return self.reply(false, &e.to_string()),
+        };
+        match kind {
+            DaemonCommand::Status => self.reply(true, ""),
+            DaemonCommand::Load => {
                 if self.state == DaemonState::Running {
-                    return self.reply(false, "a run is in progress: stop it before loading another controller");
+                    return self.reply(
+                        false,
+                        "a run is in progress: stop it (`fofpidctl stop`) before loading another controller",
+                    );
                 }
-                match load(req) {
-                    Ok(ctrl) => {
-                        let id = ctrl.id();
-                        self.cycles_before += self.cycle.as_ref().map_or(0, |c| c.cycles);
-                        self.cycle = Some(Cycle::new(ctrl));
-                        self.state = DaemonState::Idle;
-                        self.event = Event::Loaded(id);
-                        self.reply(true, "")
-                    }
-                    Err(e) => self.reply(false, &e),
+                match req.decode_load(self.config.max_gl_memory) {
+                    Ok((gains, options)) => self.load(&gains.gains, options),
+                    Err(e) => self.reply(false, &e.to_string()),
                 }
             }
-            daemon_cmd::START => {
-                let Some(sync) = SyncMode::from_u32(req.sync) else {
-                    return self.reply(false, "sync must be 0 (lockstep) or 1 (free)");
+            DaemonCommand::Start => {
+                let sync = match req.sync() {
+                    Ok(s) => s,
+                    Err(e) => return self.reply(false, &e.to_string()),
                 };
                 match (self.state, self.cycle.as_mut()) {
                     (DaemonState::Running, _) => self.reply(false, "a run is already in progress"),
@@ -199,8 +206,8 @@ impl Daemon {
                         c.start(req.run_id);
                         // Drop states of earlier runs still in the buffer.
                         while let Ok(Some(_)) = self.state_sub.receive() {}
-                        self.sync = sync;
-                        self.next_deadline = None;
+                        let timer = sync == SyncMode::Free && self.config.trigger == Trigger::Timer;
+                        self.timer = timer.then(|| TimerTrigger::new(self.config.phase_ns));
                         self.last_state = None;
                         self.state = DaemonState::Running;
                         self.event = Event::Running { run_id: req.run_id };
@@ -208,29 +215,46 @@ impl Daemon {
                     }
                 }
             }
-            daemon_cmd::STOP => {
+            DaemonCommand::Stop => {
                 if self.cycle.is_some() {
                     self.state = DaemonState::Idle;
                 }
                 self.event = Event::Stopped;
                 self.reply(true, "")
             }
-            daemon_cmd::SHUTDOWN => {
+            DaemonCommand::Shutdown => {
                 self.shutdown = true;
                 self.reply(true, "shutting down")
             }
-            other => self.reply(false, &format!("unknown command kind {other}; valid: 0 status, 1 load, 2 start, 3 stop, 4 shutdown")),
         }
+    }
+
+    fn load(&mut self, gains: &control::Gains, options: ControlOptions) -> DaemonReply {
+        let ctrl = Controller::new(gains, arm::TS, options);
+        let id = ctrl.id();
+        self.cycles_before += self.cycle.as_ref().map_or(0, Cycle::cycles);
+        self.cycle = Some(Cycle::new(ctrl));
+        self.state = DaemonState::Idle;
+        self.event = Event::Loaded(id);
+        self.reply(true, "")
+    }
+
+    fn run_id(&self) -> u64 {
+        self.cycle.as_ref().map_or(0, Cycle::run_id)
     }
 
     /// Newest state of the current run in the buffer, if any.
     #[inline]
-    fn latest_state(&self, run_id: u64) -> Result<Option<JointState>, String> {
+    fn latest_state(&self) -> Result<Option<JointState>, DaemonError> {
+        let run_id = self.run_id();
         let mut latest = None;
         while let Some(s) = self
             .state_sub
             .receive()
-            .map_err(|e| format!("joint state: {e:?}"))?
+            .map_err(|error| TransportError::Receive {
+                what: "joint state",
+                error,
+            })?
         {
             if s.run_id == run_id {
                 latest = Some(*s.payload());
@@ -239,77 +263,72 @@ impl Daemon {
         Ok(latest)
     }
 
+    /// Waits for a new state of the run, spinning only within the poller's bounds; `None`
+    /// when `until` passes first.
+    fn wait_for_state(&self, until: u64) -> Result<Option<(JointState, Wake)>, DaemonError> {
+        let clock = Monotonic;
+        let spin_until = clock.now_ns() + self.config.spin_ns;
+        // States come once a period: expect the next one a period after the last.
+        let expected = self.last_state.map(|s| s.publish_ns + PERIOD_NS);
+        loop {
+            if let Some(s) = self.latest_state()? {
+                let now = clock.now_ns();
+                let wake = Wake {
+                    read_ns: now,
+                    latency_ns: now as i64 - s.publish_ns as i64,
+                };
+                return Ok(Some((s, wake)));
+            }
+            let now = clock.now_ns();
+            if now >= until {
+                return Ok(None);
+            }
+            match self.poller.wait(now, spin_until, expected) {
+                Wait::Spin => std::hint::spin_loop(),
+                Wait::SleepUntil(t) => sleep_until_ns(t),
+            }
+        }
+    }
+
     /// Runs cycles for about `budget_ns`, then returns so commands are served.
-    fn run_for(&mut self, budget_ns: u64, stop: &AtomicBool) -> Result<(), String> {
-        let until = monotonic_ns() + budget_ns;
-        let timer = self.sync == SyncMode::Free && self.config.trigger == Trigger::Timer;
+    fn run_for(&mut self, budget_ns: u64, stop: &AtomicBool) -> Result<(), DaemonError> {
+        let clock = Monotonic;
+        let until = clock.now_ns() + budget_ns;
         while self.state == DaemonState::Running && !stop.load(Ordering::Relaxed) {
-            match (timer, self.next_deadline) {
-                (true, Some(deadline)) => {
+            // Wait, and read.
+            let got = match self.timer.and_then(|t| t.deadline()) {
+                Some(deadline) => {
                     sleep_until_ns(deadline);
-                    let woke = monotonic_ns();
-                    let run_id = self.cycle.as_ref().map_or(0, Cycle::run_id);
-                    let mut next = deadline + PERIOD_NS;
+                    let woke = clock.now_ns();
                     // No new state since the last cycle: a stale cycle on the last one.
-                    if let Some(s) = self.latest_state(run_id)?.or(self.last_state) {
-                        self.cycle_once(&s, woke, woke as i64 - deadline as i64)?;
-                    }
-                    let now = monotonic_ns();
-                    if now > next {
-                        // Late: skip the missed ticks instead of bursting to catch up.
-                        let missed = (now - next) / PERIOD_NS + 1;
-                        next += missed * PERIOD_NS;
-                        if let Some(c) = self.cycle.as_mut() {
-                            c.add_overruns(missed);
-                        }
-                    }
-                    self.next_deadline = Some(next);
-                    if now >= until {
-                        return Ok(());
+                    self.latest_state()?.or(self.last_state).map(|s| {
+                        let wake = Wake {
+                            read_ns: woke,
+                            latency_ns: woke as i64 - deadline as i64,
+                        };
+                        (s, wake)
+                    })
+                }
+                None => self.wait_for_state(until)?,
+            };
+            let Some((s, wake)) = got else {
+                return Ok(());
+            };
+            // Update, and write.
+            self.cycle_once(&s, wake, &clock)?;
+            let now = clock.now_ns();
+            if let Some(timer) = self.timer.as_mut() {
+                if timer.deadline().is_none() {
+                    timer.arm(s.publish_ns);
+                } else {
+                    let missed = timer.advance(now);
+                    if let Some(c) = self.cycle.as_mut() {
+                        c.add_overruns(missed);
                     }
                 }
-                _ => {
-                    // State trigger (and the first state of a timer-triggered run).
-                    let run_id = self.cycle.as_ref().map_or(0, Cycle::run_id);
-                    let spin_until = monotonic_ns() + self.config.spin_ns;
-                    // States come once a period (paced plant): spin in a short window around
-                    // the expected arrival instead of sleep-polling through it.
-                    let expected = self.last_state.map(|s| s.publish_ns + PERIOD_NS);
-                    loop {
-                        if let Some(s) = self.latest_state(run_id)? {
-                            let now = monotonic_ns();
-                            self.cycle_once(&s, now, now as i64 - s.publish_ns as i64)?;
-                            if timer {
-                                self.next_deadline =
-                                    Some(s.publish_ns + self.config.phase_ns + PERIOD_NS);
-                            }
-                            break;
-                        }
-                        let now = monotonic_ns();
-                        if now >= until {
-                            return Ok(());
-                        }
-                        let window = expected.is_some_and(|e| {
-                            now + ARRIVAL_LEAD_NS >= e && now <= e + ARRIVAL_WINDOW_NS
-                        });
-                        if now < spin_until || window {
-                            std::hint::spin_loop();
-                        } else {
-                            // Bounded spinning: a SCHED_FIFO thread must not spin unbounded.
-                            // Sleep to the window's start if it is near, else poll every 20 µs.
-                            let next = match expected {
-                                Some(e) if e > now + ARRIVAL_LEAD_NS => {
-                                    (e - ARRIVAL_LEAD_NS).min(now + 250_000)
-                                }
-                                _ => now + 20_000,
-                            };
-                            sleep_until_ns(next);
-                        }
-                    }
-                    if monotonic_ns() >= until {
-                        return Ok(());
-                    }
-                }
+            }
+            if now >= until {
+                return Ok(());
             }
         }
         Ok(())
@@ -319,29 +338,29 @@ impl Daemon {
     fn cycle_once(
         &mut self,
         s: &JointState,
-        read_ns: u64,
-        wake_latency_ns: i64,
-    ) -> Result<(), String> {
+        wake: Wake,
+        clock: &impl Clock,
+    ) -> Result<(), DaemonError> {
         let Some(cycle) = self.cycle.as_mut() else {
             return Ok(());
         };
         self.last_state = Some(*s);
-        let out = cycle.update(
-            s,
-            CycleClock {
-                read_ns,
-                wake_latency_ns,
-            },
-        );
+        let out = cycle.update(s, wake, clock);
         if let Some(mut cmd) = out.torque {
-            cmd.publish_ns = monotonic_ns();
+            cmd.publish_ns = clock.now_ns();
             self.torque_pub
                 .send_copy(cmd)
-                .map_err(|e| format!("torque publish: {e:?}"))?;
+                .map_err(|error| TransportError::Send {
+                    what: "torque",
+                    error,
+                })?;
         }
         self.telemetry_pub
             .send_copy(out.telemetry)
-            .map_err(|e| format!("telemetry publish: {e:?}"))?;
+            .map_err(|error| TransportError::Send {
+                what: "telemetry",
+                error,
+            })?;
         if out.bad_state {
             self.state = DaemonState::Fault;
             self.event = Event::Fault { seq: s.seq };
@@ -351,41 +370,4 @@ impl Daemon {
         }
         Ok(())
     }
-}
-
-/// Builds the controller a `LOAD` asks for, validating every field.
-fn load(req: &DaemonRequest) -> Result<Controller, String> {
-    let id = ControllerId::from_code(req.controller).ok_or_else(|| {
-        format!(
-            "controller code {} unknown; valid 0..{}",
-            req.controller,
-            ControllerId::ALL.len() - 1
-        )
-    })?;
-    let n = id.param_names().len();
-    let gains = GainSet::from_values(
-        id,
-        [&req.gains[0][..n], &req.gains[1][..n], &req.gains[2][..n]],
-    )
-    .map_err(|e| e.to_string())?;
-    let method = match req.method {
-        method::OUSTALOUP => FractionalMethod::Oustaloup,
-        method::GRUNWALD_LETNIKOV if req.gl_memory >= 1 => FractionalMethod::GrunwaldLetnikov {
-            memory: req.gl_memory as usize,
-        },
-        method::GRUNWALD_LETNIKOV => return Err("Grünwald–Letnikov needs gl_memory >= 1".into()),
-        m => {
-            return Err(format!(
-                "method {m} unknown; valid: 0 oustaloup, 1 grunwald-letnikov"
-            ))
-        }
-    };
-    Ok(Controller::new(
-        &gains,
-        plant_sim::TS,
-        ControlOptions {
-            method,
-            feedforward: req.feedforward != 0,
-        },
-    ))
 }

@@ -7,13 +7,12 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use fofpidd::controller::{ControlOptions, Controller};
-use fofpidd::cycle::{Cycle, CycleClock};
-use fofpidd::operators::FractionalMethod;
-use fofpidd::{ControllerId, GainSet};
+use arm::{ScenarioId, TS};
+use control::{ControlOptions, Controller, ControllerId, FractionalMethod, GainSet};
+use fofpidd::cycle::{Cycle, Wake};
 use nalgebra::Vector3;
-use plant_sim::{ScenarioId, TS};
 use shm_schema::JointState;
+use timing::Monotonic;
 
 struct Counting;
 
@@ -48,7 +47,7 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 fn allocations_in_cycles(id: ControllerId, method: FractionalMethod, cycles: u64) -> u64 {
-    let gains = GainSet::resolve("paper", id).expect("paper gains");
+    let gains = GainSet::resolve("paper", id).expect("paper gains").gains;
     let mut cycle = Cycle::new(Controller::new(
         &gains,
         TS,
@@ -70,10 +69,11 @@ fn allocations_in_cycles(id: ControllerId, method: FractionalMethod, cycles: u64
         state.publish_ns = k;
         let out = cycle.update(
             &state,
-            CycleClock {
+            Wake {
                 read_ns: k + 1,
-                wake_latency_ns: 1000,
+                latency_ns: 1000,
             },
+            &Monotonic,
         );
         let tau = out.torque.map_or([0.0; 3], |c| c.tau);
         std::hint::black_box(out.telemetry);

@@ -1,9 +1,9 @@
 use std::process::ExitCode;
 
 use anyhow::{bail, Result};
+use arm::{ArmParams, Dynamics};
 use clap::{Parser, Subcommand};
 use nalgebra::Vector3;
-use plant_sim::{ArmParams, Dynamics};
 
 /// plant-sim: the three-link arm's stand-in hardware process.
 #[derive(Parser, Debug)]
@@ -43,9 +43,10 @@ enum Command {
             default_value = "0,0,0"
         )]
         tau: String,
-        /// Mass of link 3 in kg (nominal 0.1).
+        /// Mass of link 3 in kg (nominal 0.1; 1e-6 to 1000).
         #[arg(long, default_value_t = 0.1)]
         m3: f64,
+        /// Print `{"ddq": [..]}` instead of three numbers.
         #[arg(long)]
         json: bool,
     },
@@ -86,8 +87,8 @@ fn run(cli: Cli) -> Result<()> {
             m3,
             json,
         }) => {
-            if !(m3 > 0.0 && m3.is_finite()) {
-                bail!("--m3 must be a positive mass in kg, got {m3}");
+            if !(1e-6..=1000.0).contains(&m3) {
+                bail!("--m3 must be a mass in kg from 1e-6 to 1000, got {m3}");
             }
             let (q, dq, t) = (
                 vec3("--theta", &theta)?,
@@ -108,13 +109,13 @@ fn run(cli: Cli) -> Result<()> {
 fn serve(namespace: &str) -> Result<()> {
     use std::sync::atomic::{AtomicBool, Ordering};
     use std::sync::Arc;
-    let names = shm_schema::Names::new(namespace).map_err(anyhow::Error::msg)?;
+    let names = shm_schema::Names::new(namespace)?;
     let stop = Arc::new(AtomicBool::new(false));
     let s = stop.clone();
     ctrlc::set_handler(move || s.store(true, Ordering::Relaxed))?;
-    let mut service = plant_sim::service::PlantService::new(&names).map_err(anyhow::Error::msg)?;
+    let mut service = plant_sim::service::PlantService::new(&names)?;
     eprintln!("plant-sim serving namespace `{}`", names.namespace);
-    service.serve(&stop).map_err(anyhow::Error::msg)?;
+    service.serve(&stop)?;
     eprintln!("plant-sim stopped");
     Ok(())
 }

@@ -4,41 +4,29 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use arm::{Plant, PERIOD_NS, TS};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::server::Server;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use nalgebra::Vector3;
-use shm_schema::clock::{monotonic_ns, sleep_until_ns};
+use shm_schema::wire::RunSetup;
 use shm_schema::*;
+use timing::{monotonic_ns, sleep_until_ns};
 
-use crate::{ArmParams, Disturbance, Plant, TS};
+use crate::PlantError;
 
-const PERIOD_NS: u64 = 1_000_000;
 /// Lockstep: give up on a torque that has not come after this long.
 const TORQUE_TIMEOUT_NS: u64 = 2_000_000_000;
 /// Busy-poll for a torque this long before sleeping between polls.
 const SPIN_NS: u64 = 300_000;
-
-/// One run's set-up, as `SETUP` delivers it.
-#[derive(Clone, Copy, Debug)]
-struct RunSetup {
-    run_id: u64,
-    sync: SyncMode,
-    pace: Pace,
-    plant: ArmParams,
-    disturbance: Disturbance,
-    q0: [f64; 3],
-    dq0: [f64; 3],
-    ticks: u64,
-}
 
 pub struct PlantService {
     _node: Node<ipc::Service>,
     state_pub: Publisher<ipc::Service, JointState, ()>,
     torque_sub: Subscriber<ipc::Service, TorqueCommand, ()>,
     server: Server<ipc::Service, PlantRequest, (), PlantReply, ()>,
-    state: u32,
+    state: PlantState,
     setup: Option<RunSetup>,
     tick: u64,
     late: u64,
@@ -48,14 +36,15 @@ pub struct PlantService {
 }
 
 impl PlantService {
-    pub fn new(names: &Names) -> Result<Self, String> {
+    pub fn new(names: &Names) -> Result<Self, PlantError> {
         let node = node(&format!("plant-sim-{}", names.namespace))?;
         Ok(PlantService {
+            // The server first: a second plant in the namespace is refused here.
+            server: plant_server(&node, names)?,
             state_pub: joint_state_publisher(&node, names)?,
             torque_sub: torque_subscriber(&node, names)?,
-            server: plant_server(&node, names)?,
             _node: node,
-            state: plant_state::IDLE,
+            state: PlantState::Idle,
             setup: None,
             tick: 0,
             late: 0,
@@ -65,7 +54,7 @@ impl PlantService {
         })
     }
 
-    pub fn serve(&mut self, stop: &AtomicBool) -> Result<(), String> {
+    pub fn serve(&mut self, stop: &AtomicBool) -> Result<(), PlantError> {
         while !stop.load(Ordering::Relaxed) && !self.shutdown {
             let start = self.poll_commands()?;
             if start {
@@ -79,17 +68,22 @@ impl PlantService {
     }
 
     /// Serves pending commands; true when a `START` arrived.
-    fn poll_commands(&mut self) -> Result<bool, String> {
+    fn poll_commands(&mut self) -> Result<bool, PlantError> {
         let mut start = false;
         while let Some(req) = self
             .server
             .receive()
-            .map_err(|e| format!("command server: {e:?}"))?
+            .map_err(|error| TransportError::Receive {
+                what: "command",
+                error,
+            })?
         {
             let (reply, s) = self.handle(req.payload());
             start |= s;
-            req.send_copy(reply)
-                .map_err(|e| format!("command reply: {e:?}"))?;
+            req.send_copy(reply).map_err(|error| TransportError::Send {
+                what: "command reply",
+                error,
+            })?;
         }
         Ok(start)
     }
@@ -97,7 +91,7 @@ impl PlantService {
     fn reply(&self, ok: bool, msg: &str) -> PlantReply {
         let mut r = PlantReply {
             ok: ok as u32,
-            state: self.state,
+            state: self.state.to_wire(),
             run_id: self.setup.map_or(0, |s| s.run_id),
             tick: self.tick,
             late: self.late,
@@ -119,39 +113,45 @@ impl PlantService {
             );
             return (self.reply(false, &m), false);
         }
-        match req.kind {
-            plant_cmd::STATUS => (self.reply(true, ""), false),
-            plant_cmd::SETUP => match validate(req) {
+        let kind = match req.kind() {
+            Ok(k) => k,
+            Err(e) => return (self.reply(false, &e.to_string()), false),
+        };
+        match kind {
+            PlantCommand::Status => (self.reply(true, ""), false),
+            PlantCommand::Setup => match req.decode_setup() {
                 Ok(setup) => {
                     self.setup = Some(setup);
-                    self.state = plant_state::READY;
+                    self.state = PlantState::Ready;
                     self.tick = 0;
                     self.late = 0;
                     self.missing = 0;
                     self.message = format!("ready for run {}", setup.run_id);
                     (self.reply(true, ""), false)
                 }
-                Err(e) => (self.reply(false, &e), false),
+                Err(e) => (self.reply(false, &e.to_string()), false),
             },
-            plant_cmd::START => {
-                if self.state != plant_state::READY {
-                    return (self.reply(false, "not set up: send SETUP before START"), false);
+            PlantCommand::Start => {
+                if self.state != PlantState::Ready {
+                    return (
+                        self.reply(false, "not set up: send SETUP before START"),
+                        false,
+                    );
                 }
-                self.state = plant_state::RUNNING;
+                self.state = PlantState::Running;
                 (self.reply(true, "running"), true)
             }
-            plant_cmd::STOP => {
-                if self.state == plant_state::RUNNING {
-                    self.state = plant_state::DONE;
+            PlantCommand::Stop => {
+                if self.state == PlantState::Running {
+                    self.state = PlantState::Done;
                 }
                 self.message = "stopped".into();
                 (self.reply(true, "stopped"), false)
             }
-            plant_cmd::SHUTDOWN => {
+            PlantCommand::Shutdown => {
                 self.shutdown = true;
                 (self.reply(true, "shutting down"), false)
             }
-            k => (self.reply(false, &format!("unknown command kind {k}; valid: 0 status, 1 setup, 2 start, 3 stop, 4 shutdown")), false),
         }
     }
 
@@ -161,7 +161,7 @@ impl PlantService {
         plant: &Plant,
         k: u64,
         round_trip_ns: u64,
-    ) -> Result<u64, String> {
+    ) -> Result<u64, PlantError> {
         let s = plant.state();
         let now = monotonic_ns();
         let msg = JointState {
@@ -172,22 +172,32 @@ impl PlantService {
             dq: s.dq.into(),
             publish_ns: now,
             prev_round_trip_ns: round_trip_ns,
-            flags: if k == setup.ticks { STATE_FINAL } else { 0 },
+            flags: if k == setup.scenario.ticks {
+                STATE_FINAL
+            } else {
+                0
+            },
             _reserved: 0,
         };
         self.state_pub
             .send_copy(msg)
-            .map_err(|e| format!("joint state publish: {e:?}"))?;
+            .map_err(|error| TransportError::Send {
+                what: "joint state",
+                error,
+            })?;
         Ok(now)
     }
 
     /// Newest torque of this run in the buffer.
-    fn latest_torque(&self, run_id: u64) -> Result<Option<TorqueCommand>, String> {
+    fn latest_torque(&self, run_id: u64) -> Result<Option<TorqueCommand>, PlantError> {
         let mut latest = None;
         while let Some(c) = self
             .torque_sub
             .receive()
-            .map_err(|e| format!("torque: {e:?}"))?
+            .map_err(|error| TransportError::Receive {
+                what: "torque",
+                error,
+            })?
         {
             if c.run_id == run_id {
                 latest = Some(*c.payload());
@@ -196,27 +206,22 @@ impl PlantService {
         Ok(latest)
     }
 
-    fn run(&mut self, stop: &AtomicBool) -> Result<(), String> {
+    fn run(&mut self, stop: &AtomicBool) -> Result<(), PlantError> {
         let Some(setup) = self.setup else {
             return Ok(());
         };
-        let mut plant = Plant::new(setup.plant, setup.disturbance);
-        plant.reset(Vector3::from(setup.q0), Vector3::from(setup.dq0));
-        while self
-            .torque_sub
-            .receive()
-            .map_err(|e| format!("torque: {e:?}"))?
-            .is_some()
-        {}
+        let mut plant: Plant = setup.scenario.plant();
+        // Drop torques of earlier runs still in the buffer.
+        while let Ok(Some(_)) = self.torque_sub.receive() {}
         let mut round_trip = 0;
         let mut held = Vector3::zeros();
         let mut have_torque = false;
         let mut deadline = monotonic_ns();
         let mut last_command_poll = deadline;
-        for k in 0..=setup.ticks {
+        for k in 0..=setup.scenario.ticks {
             self.tick = k;
             let published = self.publish(&setup, &plant, k, round_trip)?;
-            if k == setup.ticks {
+            if k == setup.scenario.ticks {
                 break;
             }
             match setup.sync {
@@ -233,7 +238,7 @@ impl PlantService {
                         if now - last_command_poll > PERIOD_NS {
                             last_command_poll = now;
                             self.poll_commands()?;
-                            if self.state != plant_state::RUNNING
+                            if self.state != PlantState::Running
                                 || stop.load(Ordering::Relaxed)
                                 || self.shutdown
                             {
@@ -245,7 +250,7 @@ impl PlantService {
                                 "no torque answered state {k} within 2 s: run {} aborted",
                                 setup.run_id
                             );
-                            self.state = plant_state::DONE;
+                            self.state = PlantState::Done;
                             break None;
                         }
                         if now < spin_until {
@@ -280,7 +285,7 @@ impl PlantService {
                     if now - last_command_poll > 10 * PERIOD_NS {
                         last_command_poll = now;
                         self.poll_commands()?;
-                        if self.state != plant_state::RUNNING
+                        if self.state != PlantState::Running
                             || stop.load(Ordering::Relaxed)
                             || self.shutdown
                         {
@@ -290,50 +295,11 @@ impl PlantService {
                 }
             }
         }
-        self.state = plant_state::DONE;
-        self.message = format!("run {} complete: {} ticks", setup.run_id, setup.ticks);
+        self.state = PlantState::Done;
+        self.message = format!(
+            "run {} complete: {} ticks",
+            setup.run_id, setup.scenario.ticks
+        );
         Ok(())
     }
-}
-
-fn validate(req: &PlantRequest) -> Result<RunSetup, String> {
-    let sync = SyncMode::from_u32(req.sync).ok_or("sync must be 0 (lockstep) or 1 (free)")?;
-    let pace = Pace::from_u32(req.pace).ok_or("pace must be 0 (realtime) or 1 (asap)")?;
-    let finite = |name: &str, v: &[f64]| {
-        if v.iter().all(|x| x.is_finite()) {
-            Ok(())
-        } else {
-            Err(format!("{name} must be finite, got {v:?}"))
-        }
-    };
-    finite("q0", &req.q0)?;
-    finite("dq0", &req.dq0)?;
-    if !(req.m3 > 0.0 && req.m3.is_finite()) {
-        return Err(format!("m3 must be a positive mass in kg, got {}", req.m3));
-    }
-    finite(
-        "disturbance",
-        &[req.disturbance_amplitude, req.disturbance_omega],
-    )?;
-    if req.ticks == 0 || req.ticks > 100_000_000 {
-        return Err(format!("ticks must be 1..=100000000, got {}", req.ticks));
-    }
-    let disturbance = if req.disturbance_amplitude == 0.0 {
-        Disturbance::None
-    } else {
-        Disturbance::Sine {
-            amplitude: req.disturbance_amplitude,
-            omega: req.disturbance_omega,
-        }
-    };
-    Ok(RunSetup {
-        run_id: req.run_id,
-        sync,
-        pace,
-        plant: ArmParams::with_m3(req.m3),
-        disturbance,
-        q0: req.q0,
-        dq0: req.dq0,
-        ticks: req.ticks,
-    })
 }

@@ -1,4 +1,4 @@
-//! Shared-memory payloads and service names of the fofpid system.
+//! Shared-memory payloads and service names of the fofpid system: the wire, and only the wire.
 //!
 //! Three processes talk only through these iceoryx2 services, all under one namespace prefix
 //! (`--namespace`, default `fofpid`) so that several systems share a machine:
@@ -12,23 +12,221 @@
 //! | `NS/plant/control` | request-response | fofpidctl → plant-sim | [`PlantRequest`] / [`PlantReply`] |
 //!
 //! Type names carry the protocol version, so a peer built from another version fails to open
-//! a service (`IncompatibleTypes`), which [`open_error`] turns into a clear message; every
-//! command and reply also carries [`PROTOCOL_VERSION`].
+//! a service ([`TransportError::IncompatiblePeer`]); every command and reply also carries
+//! [`PROTOCOL_VERSION`]. Enumerations travel as `u32` with one encoding, [`WireEnum`]; gains,
+//! scenarios and options are converted to and from their wire form in [`wire`], and nowhere else.
+
+use core::fmt;
+use core::str::FromStr;
 
 use iceoryx2::prelude::*;
 
-pub mod clock;
 pub mod services;
+pub mod wire;
 pub use services::*;
 
 /// Version of every payload below. Bump it with any change of layout or meaning.
 pub const PROTOCOL_VERSION: u32 = 1;
 /// Default namespace prefix of the service names.
 pub const DEFAULT_NAMESPACE: &str = "fofpid";
-/// Parameters per joint in a gain vector (the largest structures have 8).
+/// Parameter slots per joint in a gain vector (the largest structures have 8).
 pub const MAX_PARAMS: usize = 8;
 /// Length of the fixed text field in replies.
 pub const MESSAGE_LEN: usize = 240;
+
+/// An enumeration as it travels: a `u32` code, decoded with a check.
+pub trait WireEnum: Sized + Copy + 'static {
+    /// What the value is, for messages (`sync`, `controller`, …).
+    const WHAT: &'static str;
+    fn all() -> &'static [Self];
+    fn to_wire(self) -> u32;
+    fn label(self) -> &'static str;
+
+    fn from_wire(code: u32) -> Option<Self> {
+        Self::all().iter().copied().find(|v| v.to_wire() == code)
+    }
+
+    /// Decodes `code`, or says which codes are valid.
+    fn decode(code: u32) -> Result<Self, WireError> {
+        Self::from_wire(code).ok_or_else(|| WireError::UnknownCode {
+            what: Self::WHAT,
+            code,
+            valid: Self::all()
+                .iter()
+                .map(|v| format!("{} {}", v.to_wire(), v.label()))
+                .collect::<Vec<_>>()
+                .join(", "),
+        })
+    }
+}
+
+/// A payload field that does not decode.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WireError {
+    #[error("{what} code {code} unknown; valid: {valid}")]
+    UnknownCode {
+        what: &'static str,
+        code: u32,
+        valid: String,
+    },
+    #[error("`{name}` unknown; valid: {valid}")]
+    UnknownName { name: String, valid: String },
+    #[error("{field} = {value} is not allowed; allowed: {allowed}")]
+    Field {
+        field: &'static str,
+        value: String,
+        allowed: String,
+    },
+    #[error("gains: {0}")]
+    Gains(#[from] control::ControlError),
+}
+
+/// Defines a `#[repr(u32)]` enum with its wire codes and command-line names.
+macro_rules! wire_enum {
+    ($(#[$meta:meta])* pub enum $name:ident as $what:literal {
+        $($(#[$vmeta:meta])* $variant:ident = $code:literal => $text:literal),+ $(,)?
+    }) => {
+        $(#[$meta])*
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+        #[repr(u32)]
+        pub enum $name {
+            $($(#[$vmeta])* $variant = $code),+
+        }
+
+        impl $name {
+            pub const ALL: &'static [$name] = &[$($name::$variant),+];
+            pub fn as_str(self) -> &'static str {
+                match self {
+                    $($name::$variant => $text),+
+                }
+            }
+        }
+
+        impl WireEnum for $name {
+            const WHAT: &'static str = $what;
+            fn all() -> &'static [Self] {
+                $name::ALL
+            }
+            fn to_wire(self) -> u32 {
+                self as u32
+            }
+            fn label(self) -> &'static str {
+                self.as_str()
+            }
+        }
+
+        impl fmt::Display for $name {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str(self.as_str())
+            }
+        }
+
+        impl FromStr for $name {
+            type Err = WireError;
+            fn from_str(s: &str) -> Result<Self, Self::Err> {
+                $name::ALL
+                    .iter()
+                    .copied()
+                    .find(|v| v.as_str() == s)
+                    .ok_or_else(|| WireError::UnknownName {
+                        name: s.to_string(),
+                        valid: $name::ALL.iter().map(|v| v.as_str()).collect::<Vec<_>>().join(", "),
+                    })
+            }
+        }
+    };
+}
+
+wire_enum! {
+    /// How the plant and the daemon are coupled.
+    pub enum SyncMode as "sync" {
+        /// State k is published, the plant waits for the torque answering k, then integrates
+        /// (deterministic; equals the offline simulation bit for bit).
+        Lockstep = 0 => "lockstep",
+        /// The plant runs on its own 1 kHz clock and holds the last torque, like real drives.
+        Free = 1 => "free",
+    }
+}
+
+wire_enum! {
+    /// How the plant paces itself in lockstep.
+    pub enum Pace as "pace" {
+        /// One period per millisecond of wall time.
+        Realtime = 0 => "realtime",
+        /// As fast as the two processes go.
+        Asap = 1 => "asap",
+    }
+}
+
+wire_enum! {
+    /// What starts a daemon cycle in free coupling (lockstep cycles are driven by each state).
+    pub enum Trigger as "trigger" {
+        /// Absolute 1 ms deadlines on CLOCK_MONOTONIC.
+        Timer = 0 => "timer",
+        /// Each new joint state.
+        State = 1 => "state",
+    }
+}
+
+wire_enum! {
+    /// Daemon states (ros2_control-like lifecycle).
+    pub enum DaemonState as "daemon state" {
+        /// No controller loaded.
+        Unconfigured = 0 => "unconfigured",
+        /// A controller is loaded; no run.
+        Idle = 1 => "idle",
+        Running = 2 => "running",
+        /// A run was stopped by a safety check; `stop` or `load` clears it.
+        Fault = 3 => "fault",
+    }
+}
+
+wire_enum! {
+    /// Plant states.
+    pub enum PlantState as "plant state" {
+        Idle = 0 => "idle",
+        /// Set up for a run, waiting for `start`.
+        Ready = 1 => "ready",
+        Running = 2 => "running",
+        Done = 3 => "done",
+    }
+}
+
+wire_enum! {
+    /// Commands for the daemon.
+    pub enum DaemonCommand as "daemon command" {
+        Status = 0 => "status",
+        /// Load `controller` with `gains` and options; resets timing statistics.
+        Load = 1 => "load",
+        /// Reset the controller to rest and start answering states of `run_id`.
+        Start = 2 => "start",
+        Stop = 3 => "stop",
+        Shutdown = 4 => "shutdown",
+    }
+}
+
+wire_enum! {
+    /// Commands for the plant.
+    pub enum PlantCommand as "plant command" {
+        Status = 0 => "status",
+        /// Set up a scenario (initial state, disturbance, m3, ticks, coupling) for `run_id`.
+        Setup = 1 => "setup",
+        Start = 2 => "start",
+        Stop = 3 => "stop",
+        Shutdown = 4 => "shutdown",
+    }
+}
+
+wire_enum! {
+    /// Realisation of the fractional operators.
+    pub enum Method as "method" {
+        /// Oustaloup, N = 5 over [1e-3, 1e3] rad/s (SPEC §6).
+        Oustaloup = 0 => "oustaloup",
+        /// Grünwald–Letnikov, eq. (19), with a memory of `gl_memory` samples.
+        GrunwaldLetnikov = 1 => "gl",
+    }
+}
 
 /// Joint state, published by the plant at every tick `seq`.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
@@ -117,164 +315,53 @@ pub const TELEMETRY_BAD_STATE: u32 = 2;
 /// The cycle re-used a state it had already answered (free coupling).
 pub const TELEMETRY_STALE: u32 = 4;
 
-/// How the plant and the daemon are coupled.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u32)]
-pub enum SyncMode {
-    /// State `k` is published, the plant waits for the torque answering `k`, then integrates.
-    Lockstep = 0,
-    /// The plant runs on its own clock and holds the last torque it received.
-    Free = 1,
-}
-
-/// How the plant paces itself in lockstep.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u32)]
-pub enum Pace {
-    Realtime = 0,
-    Asap = 1,
-}
-
-/// What starts a daemon cycle.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u32)]
-pub enum Trigger {
-    /// Absolute 1 ms deadlines on CLOCK_MONOTONIC.
-    Timer = 0,
-    /// Each new joint state.
-    State = 1,
-}
-
-impl SyncMode {
-    pub fn from_u32(v: u32) -> Option<Self> {
-        [SyncMode::Lockstep, SyncMode::Free]
-            .into_iter()
-            .find(|m| *m as u32 == v)
-    }
-    pub fn as_str(self) -> &'static str {
-        match self {
-            SyncMode::Lockstep => "lockstep",
-            SyncMode::Free => "free",
-        }
-    }
-}
-
-impl Pace {
-    pub fn from_u32(v: u32) -> Option<Self> {
-        [Pace::Realtime, Pace::Asap]
-            .into_iter()
-            .find(|m| *m as u32 == v)
-    }
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Pace::Realtime => "realtime",
-            Pace::Asap => "asap",
-        }
-    }
-}
-
-impl Trigger {
-    pub fn from_u32(v: u32) -> Option<Self> {
-        [Trigger::Timer, Trigger::State]
-            .into_iter()
-            .find(|m| *m as u32 == v)
-    }
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Trigger::Timer => "timer",
-            Trigger::State => "state",
-        }
-    }
-}
-
-/// Daemon states (ros2_control-like lifecycle).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u32)]
-pub enum DaemonState {
-    /// No controller loaded.
-    Unconfigured = 0,
-    /// A controller is loaded; no run.
-    Idle = 1,
-    Running = 2,
-    /// A run was stopped by a safety check; `Stop` or `Load` clears it.
-    Fault = 3,
-}
-
-impl DaemonState {
-    pub fn from_u32(v: u32) -> Option<Self> {
-        [
-            DaemonState::Unconfigured,
-            DaemonState::Idle,
-            DaemonState::Running,
-            DaemonState::Fault,
-        ]
-        .into_iter()
-        .find(|m| *m as u32 == v)
-    }
-    pub fn as_str(self) -> &'static str {
-        match self {
-            DaemonState::Unconfigured => "unconfigured",
-            DaemonState::Idle => "idle",
-            DaemonState::Running => "running",
-            DaemonState::Fault => "fault",
-        }
-    }
-}
-
-/// Command kinds for the daemon.
-pub mod daemon_cmd {
-    pub const STATUS: u32 = 0;
-    /// Load `controller` with `gains` and options; resets timing statistics.
-    pub const LOAD: u32 = 1;
-    /// Reset the controller to rest and start answering states of `run_id`.
-    pub const START: u32 = 2;
-    pub const STOP: u32 = 3;
-    pub const SHUTDOWN: u32 = 4;
-}
-
-/// Command kinds for the plant.
-pub mod plant_cmd {
-    pub const STATUS: u32 = 0;
-    /// Set up a scenario (initial state, disturbance, m3, ticks, coupling) for `run_id`.
-    pub const SETUP: u32 = 1;
-    pub const START: u32 = 2;
-    pub const STOP: u32 = 3;
-    pub const SHUTDOWN: u32 = 4;
-}
-
-/// Fractional-operator realisation on the wire.
-pub mod method {
-    pub const OUSTALOUP: u32 = 0;
-    pub const GRUNWALD_LETNIKOV: u32 = 1;
-}
-
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
 #[type_name("fofpid.DaemonRequest.v1")]
 pub struct DaemonRequest {
     pub protocol: u32,
+    /// [`DaemonCommand`].
     pub kind: u32,
     pub run_id: u64,
-    /// Controller code (index in the documented controller list).
+    /// Controller code ([`WireEnum`] of `ControllerId`).
     pub controller: u32,
+    /// [`Method`].
     pub method: u32,
     pub gl_memory: u32,
     pub feedforward: u32,
-    /// Per joint, the parameters in the structure's Table III order.
+    /// Per joint, the parameters in the structure's Table III order ([`wire`]).
     pub gains: [[f64; MAX_PARAMS]; 3],
-    /// `SyncMode` of the run.
+    /// [`SyncMode`] of the run.
     pub sync: u32,
     pub _reserved: u32,
+}
+
+impl DaemonRequest {
+    /// A request of `kind` with everything else at its default.
+    pub fn command(kind: DaemonCommand) -> Self {
+        DaemonRequest {
+            kind: kind.to_wire(),
+            ..Default::default()
+        }
+    }
+
+    pub fn kind(&self) -> Result<DaemonCommand, WireError> {
+        DaemonCommand::decode(self.kind)
+    }
+
+    pub fn sync(&self) -> Result<SyncMode, WireError> {
+        SyncMode::decode(self.sync)
+    }
 }
 
 impl Default for DaemonRequest {
     fn default() -> Self {
         DaemonRequest {
             protocol: PROTOCOL_VERSION,
-            kind: daemon_cmd::STATUS,
+            kind: DaemonCommand::Status as u32,
             run_id: 0,
             controller: 0,
-            method: method::OUSTALOUP,
+            method: Method::Oustaloup as u32,
             gl_memory: 0,
             feedforward: 0,
             gains: [[0.0; MAX_PARAMS]; 3],
@@ -296,8 +383,8 @@ pub struct TimingSummary {
     pub count: u64,
 }
 
-/// Index of each figure in `DaemonReply::timing`.
-pub mod timing {
+/// Index of each timing figure in `DaemonReply::timing`.
+pub mod figure {
     pub const WAKE_LATENCY: usize = 0;
     pub const COMPUTE: usize = 1;
     pub const STATE_AGE: usize = 2;
@@ -312,6 +399,7 @@ pub struct DaemonReply {
     pub protocol: u32,
     /// 1 when the command was carried out.
     pub ok: u32,
+    /// [`DaemonState`].
     pub state: u32,
     /// Loaded controller code, `u32::MAX` when none.
     pub controller: u32,
@@ -319,12 +407,24 @@ pub struct DaemonReply {
     /// Cycles since start of the process.
     pub cycles: u64,
     pub overruns: u64,
-    /// Trigger the daemon runs with (`Trigger`).
+    /// Trigger the daemon runs with ([`Trigger`]).
     pub trigger: u32,
     /// 1 when real-time scheduling is in force.
     pub realtime: u32,
     pub timing: [TimingSummary; 4],
     pub message: [u8; MESSAGE_LEN],
+}
+
+impl DaemonReply {
+    pub fn state(&self) -> Result<DaemonState, WireError> {
+        DaemonState::decode(self.state)
+    }
+    pub fn trigger(&self) -> Result<Trigger, WireError> {
+        Trigger::decode(self.trigger)
+    }
+    pub fn message(&self) -> String {
+        message(&self.message)
+    }
 }
 
 impl Default for DaemonReply {
@@ -350,11 +450,14 @@ impl Default for DaemonReply {
 #[type_name("fofpid.PlantRequest.v1")]
 pub struct PlantRequest {
     pub protocol: u32,
+    /// [`PlantCommand`].
     pub kind: u32,
     pub run_id: u64,
-    /// Scenario code, for reports.
+    /// Scenario code ([`WireEnum`] of `ScenarioId`), for reports.
     pub scenario: u32,
+    /// [`SyncMode`].
     pub sync: u32,
+    /// [`Pace`].
     pub pace: u32,
     pub _reserved: u32,
     pub q0: [f64; 3],
@@ -368,11 +471,25 @@ pub struct PlantRequest {
     pub ticks: u64,
 }
 
+impl PlantRequest {
+    /// A request of `kind` with everything else at its default.
+    pub fn command(kind: PlantCommand) -> Self {
+        PlantRequest {
+            kind: kind.to_wire(),
+            ..Default::default()
+        }
+    }
+
+    pub fn kind(&self) -> Result<PlantCommand, WireError> {
+        PlantCommand::decode(self.kind)
+    }
+}
+
 impl Default for PlantRequest {
     fn default() -> Self {
         PlantRequest {
             protocol: PROTOCOL_VERSION,
-            kind: plant_cmd::STATUS,
+            kind: PlantCommand::Status as u32,
             run_id: 0,
             scenario: 0,
             sync: 0,
@@ -388,29 +505,13 @@ impl Default for PlantRequest {
     }
 }
 
-/// Plant states.
-pub mod plant_state {
-    pub const IDLE: u32 = 0;
-    pub const READY: u32 = 1;
-    pub const RUNNING: u32 = 2;
-    pub const DONE: u32 = 3;
-    pub fn name(v: u32) -> &'static str {
-        match v {
-            IDLE => "idle",
-            READY => "ready",
-            RUNNING => "running",
-            DONE => "done",
-            _ => "unknown",
-        }
-    }
-}
-
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
 #[type_name("fofpid.PlantReply.v1")]
 pub struct PlantReply {
     pub protocol: u32,
     pub ok: u32,
+    /// [`PlantState`].
     pub state: u32,
     pub _reserved: u32,
     pub run_id: u64,
@@ -421,6 +522,15 @@ pub struct PlantReply {
     /// Free coupling: periods with no torque received at all yet.
     pub missing: u64,
     pub message: [u8; MESSAGE_LEN],
+}
+
+impl PlantReply {
+    pub fn state(&self) -> Result<PlantState, WireError> {
+        PlantState::decode(self.state)
+    }
+    pub fn message(&self) -> String {
+        message(&self.message)
+    }
 }
 
 impl Default for PlantReply {
@@ -471,11 +581,23 @@ mod tests {
     }
 
     #[test]
-    fn enums_round_trip() {
-        for m in [SyncMode::Lockstep, SyncMode::Free] {
-            assert_eq!(SyncMode::from_u32(m as u32), Some(m));
+    fn enums_round_trip_and_refuse_unknown_codes() {
+        for m in SyncMode::ALL {
+            assert_eq!(SyncMode::decode(m.to_wire()), Ok(*m));
+            assert_eq!(m.as_str().parse::<SyncMode>(), Ok(*m));
         }
-        assert_eq!(Trigger::from_u32(7), None);
-        assert_eq!(DaemonState::from_u32(3), Some(DaemonState::Fault));
+        assert_eq!(Trigger::from_wire(7), None);
+        let e = Trigger::decode(7).unwrap_err().to_string();
+        assert!(
+            e.contains("trigger code 7") && e.contains("0 timer, 1 state"),
+            "{e}"
+        );
+        assert_eq!(DaemonState::decode(3), Ok(DaemonState::Fault));
+        assert!("fast"
+            .parse::<Pace>()
+            .unwrap_err()
+            .to_string()
+            .contains("realtime, asap"));
+        assert_eq!(Method::GrunwaldLetnikov.as_str(), "gl");
     }
 }

@@ -1,14 +1,26 @@
-//! Service names and the one place each service's settings are fixed, so every process opens
-//! it with the same attributes.
+//! Service names, the one place each service's settings are fixed (so every process opens it
+//! with the same attributes), and [`TransportError`], which names what went wrong by matching
+//! iceoryx2's error variants.
 
 use core::time::Duration;
 
-use iceoryx2::node::Node;
+use iceoryx2::node::{Node, NodeCreationFailure};
 use iceoryx2::port::client::Client;
 use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::publisher::PublisherCreateError;
 use iceoryx2::port::server::Server;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::subscriber::SubscriberCreateError;
+use iceoryx2::port::{LoanError, ReceiveError, SendError};
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeCreateError, PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
+use iceoryx2::service::builder::request_response::{
+    RequestResponseCreateError, RequestResponseOpenError, RequestResponseOpenOrCreateError,
+};
+use iceoryx2::service::port_factory::client::ClientCreateError;
+use iceoryx2::service::port_factory::server::ServerCreateError;
 
 use crate::*;
 
@@ -20,6 +32,136 @@ pub const TELEMETRY_BUFFER: usize = 65_536;
 pub const STATE_BUFFER: usize = 16_384;
 /// Torque buffer.
 pub const TORQUE_BUFFER: usize = 16;
+/// How long a client waits for a reply before saying the peer is not answering.
+pub const REPLY_TIMEOUT: Duration = Duration::from_secs(1);
+
+/// What went wrong with the transport, by iceoryx2 error variant, never by its text.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TransportError {
+    #[error("namespace `{0}` is not allowed: use 1-64 characters from A-Z a-z 0-9 - _")]
+    Namespace(String),
+    #[error("node name `{0}` is not valid for iceoryx2")]
+    NodeName(String),
+    #[error("cannot create iceoryx2 node `{node}`: this user may not use iceoryx2's shared files ({kind:?}); run as the services' user or group")]
+    Permission {
+        node: String,
+        kind: NodeCreationFailure,
+    },
+    #[error("cannot create iceoryx2 node `{node}`: {kind:?}")]
+    Node {
+        node: String,
+        kind: NodeCreationFailure,
+    },
+    #[error("service `{service}`: a peer uses an incompatible protocol ({what}); this program speaks protocol v{PROTOCOL_VERSION}: run matching versions of fofpidd, plant-sim and fofpidctl")]
+    IncompatiblePeer { service: String, what: &'static str },
+    #[error("service `{service}`: permission denied; run as the services' user or group")]
+    ServicePermission { service: String },
+    #[error("service `{service}` is already served by another process (another instance is running in this namespace)")]
+    AlreadyServed { service: String },
+    #[error("service `{service}`: too many {what} are connected")]
+    Full { service: String, what: &'static str },
+    #[error("service `{service}` could not be opened or created: {detail}")]
+    Service { service: String, detail: String },
+    #[error("{what}: send failed ({error:?})")]
+    Send {
+        what: &'static str,
+        error: SendError,
+    },
+    #[error("{what}: loan failed ({error:?})")]
+    Loan {
+        what: &'static str,
+        error: LoanError,
+    },
+    #[error("{what}: receive failed ({error:?})")]
+    Receive {
+        what: &'static str,
+        error: ReceiveError,
+    },
+}
+
+impl TransportError {
+    /// Whether this error means the service is already served in this namespace.
+    pub fn is_already_served(&self) -> bool {
+        matches!(self, TransportError::AlreadyServed { .. })
+    }
+}
+
+fn pubsub_error(service: &str, e: PublishSubscribeOpenOrCreateError) -> TransportError {
+    use PublishSubscribeCreateError as C;
+    use PublishSubscribeOpenError as O;
+    use PublishSubscribeOpenOrCreateError as E;
+    let service = service.to_string();
+    match e {
+        E::PublishSubscribeOpenError(O::IncompatibleTypes) => TransportError::IncompatiblePeer {
+            service,
+            what: "payload type",
+        },
+        E::PublishSubscribeOpenError(
+            O::IncompatibleAttributes
+            | O::IncompatibleMessagingPattern
+            | O::IncompatibleOverflowBehavior
+            | O::DoesNotSupportRequestedMinBufferSize
+            | O::DoesNotSupportRequestedAmountOfPublishers
+            | O::DoesNotSupportRequestedAmountOfSubscribers
+            | O::DoesNotSupportRequestedAmountOfNodes,
+        ) => TransportError::IncompatiblePeer {
+            service,
+            what: "service settings",
+        },
+        E::PublishSubscribeOpenError(O::InsufficientPermissions)
+        | E::PublishSubscribeCreateError(C::InsufficientPermissions) => {
+            TransportError::ServicePermission { service }
+        }
+        E::PublishSubscribeOpenError(O::ExceedsMaxNumberOfNodes) => TransportError::Full {
+            service,
+            what: "nodes",
+        },
+        other => TransportError::Service {
+            service,
+            detail: format!("{other:?}"),
+        },
+    }
+}
+
+fn reqres_error(service: &str, e: RequestResponseOpenOrCreateError) -> TransportError {
+    use RequestResponseCreateError as C;
+    use RequestResponseOpenError as O;
+    use RequestResponseOpenOrCreateError as E;
+    let service = service.to_string();
+    match e {
+        E::RequestResponseOpenError(O::IncompatibleRequestOrResponseType) => {
+            TransportError::IncompatiblePeer {
+                service,
+                what: "request or response type",
+            }
+        }
+        E::RequestResponseOpenError(
+            O::IncompatibleAttributes
+            | O::IncompatibleMessagingPattern
+            | O::IncompatibleOverflowBehaviorForRequests
+            | O::IncompatibleOverflowBehaviorForResponses
+            | O::IncompatibleBehaviorForFireAndForgetRequests
+            | O::DoesNotSupportRequestedAmountOfServers
+            | O::DoesNotSupportRequestedAmountOfClients
+            | O::DoesNotSupportRequestedAmountOfNodes,
+        ) => TransportError::IncompatiblePeer {
+            service,
+            what: "service settings",
+        },
+        E::RequestResponseOpenError(O::InsufficientPermissions)
+        | E::RequestResponseCreateError(C::InsufficientPermissions) => {
+            TransportError::ServicePermission { service }
+        }
+        E::RequestResponseOpenError(O::ExceedsMaxNumberOfNodes) => TransportError::Full {
+            service,
+            what: "nodes",
+        },
+        other => TransportError::Service {
+            service,
+            detail: format!("{other:?}"),
+        },
+    }
+}
 
 /// Service names under one namespace prefix.
 #[derive(Debug, Clone)]
@@ -28,16 +170,14 @@ pub struct Names {
 }
 
 impl Names {
-    pub fn new(namespace: &str) -> Result<Self, String> {
+    pub fn new(namespace: &str) -> Result<Self, TransportError> {
         let ok = !namespace.is_empty()
             && namespace.len() <= 64
             && namespace
                 .chars()
                 .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
         if !ok {
-            return Err(format!(
-                "namespace `{namespace}` is not allowed: use 1-64 characters from A-Z a-z 0-9 - _"
-            ));
+            return Err(TransportError::Namespace(namespace.to_string()));
         }
         Ok(Names {
             namespace: namespace.to_string(),
@@ -63,37 +203,65 @@ impl Names {
     }
 }
 
-/// A readable error for a failure to open or create a service; `IncompatibleTypes` means a
-/// peer built from another protocol version.
-pub fn open_error(service: &str, e: impl core::fmt::Debug) -> String {
-    let text = format!("{e:?}");
-    if text.contains("IncompatibleTypes") || text.contains("IncompatibleAttributes") {
-        format!(
-            "service `{service}`: a peer uses an incompatible protocol ({text}); this program speaks protocol v{PROTOCOL_VERSION}: run matching versions of fofpidd, plant-sim and fofpidctl"
-        )
-    } else {
-        format!("service `{service}`: {text}")
-    }
-}
-
 /// Creates a node with iceoryx2's signal handling off (the programs install their own) and
 /// its log noise reduced to errors.
-pub fn node(name: &str) -> Result<Node<ipc::Service>, String> {
+pub fn node(name: &str) -> Result<Node<ipc::Service>, TransportError> {
     set_log_level_from_env_or(LogLevel::Error);
-    let node_name = NodeName::new(name).map_err(|e| format!("node name `{name}`: {e:?}"))?;
+    let node_name = NodeName::new(name).map_err(|_| TransportError::NodeName(name.to_string()))?;
     NodeBuilder::new()
         .name(&node_name)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
-        .map_err(|e| format!("cannot create iceoryx2 node `{name}`: {e:?}"))
+        .map_err(|kind| match kind {
+            // iceoryx2 0.10 reports another user's files as an internal error.
+            NodeCreationFailure::InsufficientPermissions | NodeCreationFailure::InternalError => {
+                TransportError::Permission {
+                    node: name.to_string(),
+                    kind,
+                }
+            }
+            kind => TransportError::Node {
+                node: name.to_string(),
+                kind,
+            },
+        })
 }
 
-fn service_name(s: &str) -> Result<ServiceName, String> {
-    ServiceName::new(s).map_err(|e| format!("service name `{s}`: {e:?}"))
+fn service_name(s: &str) -> Result<ServiceName, TransportError> {
+    ServiceName::new(s).map_err(|_| TransportError::Service {
+        service: s.to_string(),
+        detail: "not a valid service name".into(),
+    })
 }
 
 type PubSub<T> =
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>;
+
+fn publisher_error(service: &str, e: PublisherCreateError) -> TransportError {
+    match e {
+        PublisherCreateError::ExceedsMaxSupportedPublishers => TransportError::Full {
+            service: service.into(),
+            what: "publishers",
+        },
+        other => TransportError::Service {
+            service: service.into(),
+            detail: format!("{other:?}"),
+        },
+    }
+}
+
+fn subscriber_error(service: &str, e: SubscriberCreateError) -> TransportError {
+    match e {
+        SubscriberCreateError::ExceedsMaxSupportedSubscribers => TransportError::Full {
+            service: service.into(),
+            what: "subscribers",
+        },
+        other => TransportError::Service {
+            service: service.into(),
+            detail: format!("{other:?}"),
+        },
+    }
+}
 
 macro_rules! pubsub {
     ($open:ident, $fn_pub:ident, $fn_sub:ident, $ty:ty, $name:ident, $max_buffer:expr, $sub_buffer:expr, $max_subs:expr) => {
@@ -101,7 +269,7 @@ macro_rules! pubsub {
         fn $open(
             node: &Node<ipc::Service>,
             names: &Names,
-        ) -> Result<(PubSub<$ty>, String), String> {
+        ) -> Result<(PubSub<$ty>, String), TransportError> {
             let n = names.$name();
             let svc = node
                 .service_builder(&service_name(&n)?)
@@ -113,28 +281,28 @@ macro_rules! pubsub {
                 .max_nodes(16)
                 .enable_safe_overflow(true)
                 .open_or_create()
-                .map_err(|e| open_error(&n, e))?;
+                .map_err(|e| pubsub_error(&n, e))?;
             Ok((svc, n))
         }
         pub fn $fn_pub(
             node: &Node<ipc::Service>,
             names: &Names,
-        ) -> Result<Publisher<ipc::Service, $ty, ()>, String> {
+        ) -> Result<Publisher<ipc::Service, $ty, ()>, TransportError> {
             let (svc, n) = $open(node, names)?;
             svc.publisher_builder()
                 .create()
-                .map_err(|e| open_error(&n, e))
+                .map_err(|e| publisher_error(&n, e))
         }
         /// A subscriber with the default buffer for its role.
         pub fn $fn_sub(
             node: &Node<ipc::Service>,
             names: &Names,
-        ) -> Result<Subscriber<ipc::Service, $ty, ()>, String> {
+        ) -> Result<Subscriber<ipc::Service, $ty, ()>, TransportError> {
             let (svc, n) = $open(node, names)?;
             svc.subscriber_builder()
                 .buffer_size($sub_buffer)
                 .create()
-                .map_err(|e| open_error(&n, e))
+                .map_err(|e| subscriber_error(&n, e))
         }
     };
 }
@@ -174,12 +342,12 @@ pubsub!(
 pub fn joint_state_observer(
     node: &Node<ipc::Service>,
     names: &Names,
-) -> Result<Subscriber<ipc::Service, JointState, ()>, String> {
+) -> Result<Subscriber<ipc::Service, JointState, ()>, TransportError> {
     let (svc, n) = open_joint_state(node, names)?;
     svc.subscriber_builder()
         .buffer_size(STATE_BUFFER)
         .create()
-        .map_err(|e| open_error(&n, e))
+        .map_err(|e| subscriber_error(&n, e))
 }
 
 type ReqRes<Req, Rep> =
@@ -191,7 +359,7 @@ macro_rules! reqres {
         fn $open(
             node: &Node<ipc::Service>,
             names: &Names,
-        ) -> Result<(ReqRes<$req, $rep>, String), String> {
+        ) -> Result<(ReqRes<$req, $rep>, String), TransportError> {
             let n = names.$name();
             let svc = node
                 .service_builder(&service_name(&n)?)
@@ -200,22 +368,40 @@ macro_rules! reqres {
                 .max_clients(8)
                 .max_nodes(16)
                 .open_or_create()
-                .map_err(|e| open_error(&n, e))?;
+                .map_err(|e| reqres_error(&n, e))?;
             Ok((svc, n))
         }
+        /// The one server of the service; a second one means another instance is running.
         pub fn $fn_server(
             node: &Node<ipc::Service>,
             names: &Names,
-        ) -> Result<Server<ipc::Service, $req, (), $rep, ()>, String> {
+        ) -> Result<Server<ipc::Service, $req, (), $rep, ()>, TransportError> {
             let (svc, n) = $open(node, names)?;
-            svc.server_builder().create().map_err(|e| open_error(&n, e))
+            svc.server_builder().create().map_err(|e| match e {
+                ServerCreateError::ExceedsMaxSupportedServers => {
+                    TransportError::AlreadyServed { service: n }
+                }
+                other => TransportError::Service {
+                    service: n,
+                    detail: format!("{other:?}"),
+                },
+            })
         }
         pub fn $fn_client(
             node: &Node<ipc::Service>,
             names: &Names,
-        ) -> Result<Client<ipc::Service, $req, (), $rep, ()>, String> {
+        ) -> Result<Client<ipc::Service, $req, (), $rep, ()>, TransportError> {
             let (svc, n) = $open(node, names)?;
-            svc.client_builder().create().map_err(|e| open_error(&n, e))
+            svc.client_builder().create().map_err(|e| match e {
+                ClientCreateError::ExceedsMaxSupportedClients => TransportError::Full {
+                    service: n,
+                    what: "clients",
+                },
+                other => TransportError::Service {
+                    service: n,
+                    detail: format!("{other:?}"),
+                },
+            })
         }
     };
 }
@@ -236,6 +422,3 @@ reqres!(
     PlantReply,
     plant_control
 );
-
-/// How long a client waits for a reply before saying the peer is not answering.
-pub const REPLY_TIMEOUT: Duration = Duration::from_secs(1);

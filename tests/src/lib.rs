@@ -1,21 +1,29 @@
 //! Helpers for the end-to-end tests in `tests/tests/`: they run the real binaries
-//! (`fofpidd`, `plant-sim`, `fofpidctl`) as separate processes.
+//! (`fofpidd`, `plant-sim`, `fofpidctl`) as separate processes, started by the same launcher
+//! `fofpidctl demo` uses.
 
 use std::path::PathBuf;
-use std::process::Command;
+use std::process::{Child, Command};
+use std::time::Duration;
 
-/// Path of a workspace binary built in the same profile as the running test. Each binary's
-/// own package has an integration test, which makes cargo build the binary first.
-pub fn bin_path(name: &str) -> PathBuf {
+pub use fofpidctl::launch::{Logs, System, SystemOptions, DAEMON, PLANT};
+
+/// The directory of the workspace binaries built in the same profile as the running test.
+/// Each binary's own package has an integration test, which makes cargo build it first.
+pub fn bin_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("current_exe");
-    let dir = exe
-        .parent()
+    exe.parent()
         .and_then(|d| d.parent())
-        .expect("target/<profile>");
-    let p = dir.join(name);
+        .expect("target/<profile>")
+        .to_path_buf()
+}
+
+/// Path of a workspace binary.
+pub fn bin_path(name: &str) -> PathBuf {
+    let p = bin_dir().join(name);
     assert!(
         p.exists(),
-        "{} not built; run the tests with `cargo test --workspace` (or nextest)",
+        "{} not built; run the tests with `cargo test --workspace --release`",
         p.display()
     );
     p
@@ -25,94 +33,34 @@ pub fn bin(name: &str) -> Command {
     Command::new(bin_path(name))
 }
 
-use std::process::{Child, Stdio};
-use std::time::{Duration, Instant};
-
-/// A `plant-sim` and an `fofpidd` started as separate processes in a private namespace, with
-/// their default settings; both are stopped (SIGTERM, then SIGKILL) when dropped.
-pub struct System {
-    pub namespace: String,
-    children: Vec<(&'static str, Child)>,
+/// Starts `plant-sim` and `fofpidd` in the namespace `t-TAG-PID`, logging to this stderr.
+pub fn start(tag: &str) -> System {
+    start_with(tag, SystemOptions::default())
 }
 
-impl System {
-    /// Starts both and waits until `fofpidctl status` sees them.
-    pub fn start(tag: &str) -> System {
-        let namespace = format!("t-{tag}-{}", std::process::id());
-        let mut sys = System {
-            namespace: namespace.clone(),
-            children: Vec::new(),
-        };
-        for name in ["plant-sim", "fofpidd"] {
-            let child = bin(name)
-                .args(["--namespace", &namespace])
-                .stdin(Stdio::null())
-                .stdout(Stdio::null())
-                .stderr(Stdio::inherit())
-                .spawn()
-                .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
-            sys.children.push((name, child));
-        }
-        let deadline = Instant::now() + Duration::from_secs(20);
-        loop {
-            let out = bin("fofpidctl")
-                .args(["status", "--json", "--namespace", &namespace])
-                .output()
-                .expect("fofpidctl");
-            let text = String::from_utf8_lossy(&out.stdout);
-            if out.status.success() && text.contains("\"plant\":{") {
-                break;
-            }
-            assert!(
-                Instant::now() < deadline,
-                "services did not come up: {}",
-                String::from_utf8_lossy(&out.stderr)
-            );
-            std::thread::sleep(Duration::from_millis(100));
-        }
-        sys
-    }
-
-    /// `fofpidctl ARGS --namespace NS`.
-    pub fn ctl(&self, args: &[&str]) -> std::process::Output {
-        bin("fofpidctl")
-            .args(args)
-            .args(["--namespace", &self.namespace])
-            .output()
-            .expect("fofpidctl")
-    }
+/// As [`start`], with more options (daemon or plant arguments).
+pub fn start_with(tag: &str, opts: SystemOptions) -> System {
+    System::start(SystemOptions {
+        namespace: Some(format!("t-{tag}-{}", std::process::id())),
+        bin_dir: Some(bin_dir()),
+        logs: Logs::Inherit,
+        ready_timeout: Duration::from_secs(20),
+        ..opts
+    })
+    .unwrap_or_else(|e| panic!("cannot start the system: {e}"))
 }
 
-impl Drop for System {
-    fn drop(&mut self) {
-        for (_, child) in &mut self.children {
-            signal(child, 15);
-        }
-        let deadline = Instant::now() + Duration::from_secs(5);
-        for (name, child) in &mut self.children {
-            loop {
-                match child.try_wait() {
-                    Ok(Some(_)) => break,
-                    Ok(None) if Instant::now() < deadline => {
-                        std::thread::sleep(Duration::from_millis(20))
-                    }
-                    _ => {
-                        eprintln!("{name} ignored SIGTERM; killing it");
-                        let _ = child.kill();
-                        let _ = child.wait();
-                        break;
-                    }
-                }
-            }
-        }
-    }
+/// `fofpidctl ARGS --namespace NS` against a started system.
+pub fn ctl(sys: &System, args: &[&str]) -> std::process::Output {
+    bin("fofpidctl")
+        .args(args)
+        .args(["--namespace", &sys.namespace])
+        .output()
+        .expect("fofpidctl")
 }
 
-/// Sends signal `sig` (15 = SIGTERM, 2 = SIGINT) to a child process.
+/// Sends signal `sig` (e.g. `libc::SIGINT`) to a child process.
 pub fn signal(child: &Child, sig: i32) {
-    extern "C" {
-        fn kill(pid: i32, sig: i32) -> i32;
-    }
     // SAFETY: plain kill(2) on our own child's pid.
-    unsafe { kill(child.id() as i32, sig) };
+    unsafe { libc::kill(child.id() as i32, sig) };
 }

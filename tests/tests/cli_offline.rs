@@ -47,6 +47,8 @@ fn simulate_all_forty_with_paper_gains() {
                 c,
                 "--scenario",
                 s,
+                "--gains",
+                "paper",
                 "--json",
             ]));
             let divergent = v["divergent"].as_bool().expect("divergent");
@@ -82,6 +84,8 @@ fn null_metrics_where_spec_says_na() {
         "fofpd-fopid",
         "--scenario",
         "disturbance",
+        "--gains",
+        "paper",
         "--json",
     ]));
     // disturbance starts at θr(0) = (0, −0.7071, −1) from q0 = (0, −0.7, −1): joints 1 and 3 are on it.

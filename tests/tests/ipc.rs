@@ -2,7 +2,7 @@
 
 use std::time::{Duration, Instant};
 
-use e2e_tests::{bin, System};
+use e2e_tests::{bin, ctl, start};
 use serde_json::Value;
 
 fn json_of(out: &std::process::Output) -> Value {
@@ -23,6 +23,8 @@ fn simulate(controller: &str, scenario: &str) -> Value {
             controller,
             "--scenario",
             scenario,
+            "--gains",
+            "paper",
             "--json",
         ])
         .output()
@@ -36,7 +38,7 @@ fn simulate(controller: &str, scenario: &str) -> Value {
 /// set stops at the same sample.
 #[test]
 fn lockstep_equals_offline_bit_for_bit() {
-    let sys = System::start("lockstep");
+    let sys = start("lockstep");
     let cases = [
         ("fofpd-fopid", "tracking"),
         ("ob-fofpid", "combined"),
@@ -46,18 +48,23 @@ fn lockstep_equals_offline_bit_for_bit() {
         ("tb-fofpid", "tracking"),
     ];
     for (c, s) in cases {
-        let out = sys.ctl(&[
-            "run",
-            "--controller",
-            c,
-            "--scenario",
-            s,
-            "--sync",
-            "lockstep",
-            "--pace",
-            "asap",
-            "--json",
-        ]);
+        let out = ctl(
+            &sys,
+            &[
+                "run",
+                "--controller",
+                c,
+                "--scenario",
+                s,
+                "--gains",
+                "paper",
+                "--sync",
+                "lockstep",
+                "--pace",
+                "asap",
+                "--json",
+            ],
+        );
         assert!(
             out.status.success(),
             "{c}/{s}: {}",
@@ -81,7 +88,7 @@ fn lockstep_equals_offline_bit_for_bit() {
         assert_eq!(ipc["joints"], off["joints"], "{c}/{s}");
     }
     // The daemon took every cycle of every run.
-    let st = json_of(&sys.ctl(&["status", "--json"]));
+    let st = json_of(&ctl(&sys, &["status", "--json"]));
     assert_eq!(st["state"], "idle", "{st}");
     assert!(st["cycles"].as_u64().unwrap() > 40_000, "{st}");
 }
@@ -91,19 +98,24 @@ fn lockstep_equals_offline_bit_for_bit() {
 /// set saturates the torque and diverges after a few held periods when this VM stalls.
 #[test]
 fn free_realtime_run_is_valid_with_plausible_timing() {
-    let sys = System::start("free");
+    let sys = start("free");
     let csv = std::env::temp_dir().join(format!("free-{}.csv", std::process::id()));
     let started = Instant::now();
-    let out = sys.ctl(&[
-        "run",
-        "--controller",
-        "fofpd-i",
-        "--sync",
-        "free",
-        "--json",
-        "--csv",
-        csv.to_str().unwrap(),
-    ]);
+    let out = ctl(
+        &sys,
+        &[
+            "run",
+            "--controller",
+            "fofpd-i",
+            "--gains",
+            "paper",
+            "--sync",
+            "free",
+            "--json",
+            "--csv",
+            csv.to_str().unwrap(),
+        ],
+    );
     let wall = started.elapsed();
     assert!(
         out.status.success(),
@@ -204,7 +216,7 @@ impl Drop for KillOnDrop {
 /// Bad input to the daemon is refused with the field named, and the daemon keeps serving.
 #[test]
 fn daemon_rejects_bad_gains_and_keeps_serving() {
-    let sys = System::start("badgains");
+    let sys = start("badgains");
     let dir = std::env::temp_dir().join(format!("badgains-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("g.toml");
@@ -213,19 +225,25 @@ fn daemon_rejects_bad_gains_and_keeps_serving() {
         "controller = \"fofpd-i\"\n[L1]\nKp=1\nKd=1\nKi=1\nKo=1\nmu=0.5\n[L2]\n[L3]\n",
     )
     .unwrap();
-    let out = sys.ctl(&[
-        "run",
-        "--controller",
-        "fofpd-i",
-        "--gains",
-        path.to_str().unwrap(),
-    ]);
+    let out = ctl(
+        &sys,
+        &[
+            "run",
+            "--controller",
+            "fofpd-i",
+            "--gains",
+            path.to_str().unwrap(),
+        ],
+    );
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         !out.status.success() && err.contains("[L1]") && err.contains("lambda"),
         "{err}"
     );
-    let out = sys.ctl(&["run", "--controller", "fofpd-i", "--pace", "asap", "--json"]);
+    let out = ctl(
+        &sys,
+        &["run", "--controller", "fofpd-i", "--pace", "asap", "--json"],
+    );
     assert!(
         out.status.success(),
         "{}",

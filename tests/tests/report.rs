@@ -139,7 +139,7 @@ fn report_structure_figures_and_numbers() {
         let csv = std::fs::read_to_string(dir.join(r["csv"].as_str().unwrap())).unwrap();
         let rows = csv.lines().count() - 1;
         if r["divergent"].as_bool().unwrap() {
-            assert!(rows >= 1 && rows < 10_001);
+            assert!((1..10_001).contains(&rows));
         } else {
             assert_eq!(rows, 10_001, "{}", r["csv"]);
         }

@@ -4,7 +4,6 @@
 
 use std::time::{Duration, Instant};
 
-use e2e_tests::System;
 use shm_schema::*;
 
 fn ask(
@@ -30,7 +29,7 @@ fn ask(
 
 #[test]
 fn protocol_mismatch_and_nan_state() {
-    let sys = System::start("safety");
+    let sys = e2e_tests::start("safety");
     let names = Names::new(&sys.namespace).unwrap();
     let node = node("safety-test").unwrap();
     let client = daemon_client(&node, &names).unwrap();
@@ -50,32 +49,18 @@ fn protocol_mismatch_and_nan_state() {
     );
 
     // Load fofpd-i with small valid gains and start a run, then feed it states ourselves.
-    let mut gains = [[0.0; MAX_PARAMS]; 3];
-    for g in &mut gains {
-        g[..6].copy_from_slice(&[1.0, 0.1, -1.0, -1.0, 0.5, 0.5]);
-    }
-    let r = ask(
-        &client,
-        DaemonRequest {
-            kind: daemon_cmd::LOAD,
-            controller: 0,
-            gains,
-            ..Default::default()
-        },
-    );
+    let gains = control::GainSet::from_flat(
+        control::ControllerId::FofpdI,
+        &[1.0, 0.1, -1.0, -1.0, 0.5, 0.5].repeat(3),
+    )
+    .unwrap();
+    let load = DaemonRequest::load(&gains.gains, control::ControlOptions::default());
+    let r = ask(&client, load);
     assert_eq!(r.ok, 1, "{}", message(&r.message));
     // An out-of-range order is refused with the joint and field named.
-    let mut bad = gains;
-    bad[1][4] = 1.5;
-    let r = ask(
-        &client,
-        DaemonRequest {
-            kind: daemon_cmd::LOAD,
-            controller: 0,
-            gains: bad,
-            ..Default::default()
-        },
-    );
+    let mut bad = load;
+    bad.gains[1][4] = 1.5;
+    let r = ask(&client, bad);
     let m = message(&r.message);
     assert!(r.ok == 0 && m.contains("[L2]") && m.contains("mu"), "{m}");
 
@@ -83,10 +68,9 @@ fn protocol_mismatch_and_nan_state() {
     let r = ask(
         &client,
         DaemonRequest {
-            kind: daemon_cmd::START,
             run_id,
             sync: SyncMode::Lockstep as u32,
-            ..Default::default()
+            ..DaemonRequest::command(DaemonCommand::Start)
         },
     );
     assert_eq!(r.ok, 1, "{}", message(&r.message));
@@ -98,7 +82,7 @@ fn protocol_mismatch_and_nan_state() {
         seq: 0,
         t: 0.0,
         q: [0.1, -0.6, -0.9],
-        publish_ns: clock::monotonic_ns(),
+        publish_ns: timing::monotonic_ns(),
         ..Default::default()
     };
     states.send_copy(good).unwrap();
@@ -109,7 +93,7 @@ fn protocol_mismatch_and_nan_state() {
         seq: 1,
         t: 0.001,
         q: [f64::NAN, -0.6, -0.9],
-        publish_ns: clock::monotonic_ns(),
+        publish_ns: timing::monotonic_ns(),
         ..good
     };
     states.send_copy(nan).unwrap();
@@ -117,24 +101,15 @@ fn protocol_mismatch_and_nan_state() {
     assert_eq!(answer.tau, [0.0; 3], "a bad state gets a zero torque");
     assert_eq!(answer.status, STATUS_BAD_STATE);
     let r = ask(&client, DaemonRequest::default());
-    assert_eq!(DaemonState::from_u32(r.state), Some(DaemonState::Fault));
+    assert_eq!(r.state(), Ok(DaemonState::Fault));
     let m = message(&r.message);
     assert!(
         m.contains("not finite") && m.contains("joint state 1"),
         "{m}"
     );
     // Still serving: STOP clears the fault.
-    let r = ask(
-        &client,
-        DaemonRequest {
-            kind: daemon_cmd::STOP,
-            ..Default::default()
-        },
-    );
-    assert_eq!(
-        (r.ok, DaemonState::from_u32(r.state)),
-        (1, Some(DaemonState::Idle))
-    );
+    let r = ask(&client, DaemonRequest::command(DaemonCommand::Stop));
+    assert_eq!((r.ok, r.state()), (1, Ok(DaemonState::Idle)));
 }
 
 fn wait_torque(

@@ -127,7 +127,7 @@ fn interrupted_tuning_keeps_the_best_so_far() {
         .unwrap()
         .parse()
         .unwrap();
-    assert!(done >= 1 && done < 1000, "{done}");
+    assert!((1..1000).contains(&done), "{done}");
     assert!(text.contains("interrupted early"));
     std::fs::remove_dir_all(&dir).ok();
 }

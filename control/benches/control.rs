@@ -1,19 +1,19 @@
-//! `cargo bench -p fofpidd --bench control`: one controller step for three joints including
+//! `cargo bench -p fofpid-control --bench control`: one controller step for three joints including
 //! feedback linearisation, for each of the eight structures; a whole 10 s `tracking` run; and
 //! the plant's one-period RK4 integration on its own.
 
 use std::hint::black_box;
 
+use arm::{ScenarioId, TS};
+use control::closed_loop::simulate;
+use control::{ControlOptions, Controller, ControllerId, GainSet};
 use criterion::{criterion_group, criterion_main, Criterion};
-use fofpidd::closed_loop::simulate;
-use fofpidd::{ControlOptions, Controller, ControllerId, GainSet};
 use nalgebra::Vector3;
-use plant_sim::{ScenarioId, TS};
 
 fn controller_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("controller_step");
     for id in ControllerId::ALL {
-        let gains = GainSet::resolve("paper", id).expect("built-in gains");
+        let gains = GainSet::resolve("paper", id).expect("built-in gains").gains;
         let mut ctrl = Controller::new(&gains, TS, ControlOptions::default());
         let q = Vector3::new(0.1, -0.6, -0.9);
         let dq = Vector3::new(0.2, -0.1, 0.3);
@@ -32,7 +32,9 @@ fn controller_step(c: &mut Criterion) {
 }
 
 fn whole_run(c: &mut Criterion) {
-    let gains = GainSet::resolve("paper", ControllerId::FofpdFopid).expect("built-in gains");
+    let gains = GainSet::resolve("paper", ControllerId::FofpdFopid)
+        .expect("built-in gains")
+        .gains;
     let scenario = ScenarioId::Tracking.scenario();
     let mut group = c.benchmark_group("run_10s");
     group.sample_size(20);

@@ -200,6 +200,8 @@ impl Dynamics {
 /// on the critical path (nalgebra's generic decomposition was half of the plant's run time).
 /// A matrix that is not positive definite gives non-finite values or NaN.
 #[inline]
+// `!(x > 0.0)` on purpose: it is true for NaN too, which must take the error path.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 pub fn cholesky_solve(a: &Matrix3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
     let d1 = a[(0, 0)];
     if !(d1 > 0.0) {

@@ -30,7 +30,8 @@ impl Disturbance {
 }
 
 /// Scenario identifiers, as the command line spells them.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum ScenarioId {
     Tracking,
@@ -68,15 +69,6 @@ impl ScenarioId {
             ScenarioId::MassVariation => "VII",
             ScenarioId::Combined => "VIII",
         }
-    }
-
-    /// Stable small integer for the wire format.
-    pub fn code(self) -> u32 {
-        ScenarioId::ALL.iter().position(|s| *s == self).unwrap_or(0) as u32
-    }
-
-    pub fn from_code(code: u32) -> Option<ScenarioId> {
-        ScenarioId::ALL.get(code as usize).copied()
     }
 
     pub fn scenario(self) -> Scenario {
@@ -177,7 +169,6 @@ mod tests {
     fn ids_round_trip_and_unknown_lists_valid() {
         for id in ScenarioId::ALL {
             assert_eq!(id.as_str().parse::<ScenarioId>().unwrap(), id);
-            assert_eq!(ScenarioId::from_code(id.code()), Some(id));
         }
         let err = "track".parse::<ScenarioId>().unwrap_err().to_string();
         assert!(

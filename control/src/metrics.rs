@@ -12,8 +12,7 @@ use serde::Serialize;
 
 /// Below this initial error (rad) a joint's rise, settling and overshoot are n/a.
 pub const MIN_E0: f64 = 0.01;
-/// Divergence bound on any joint angle, rad.
-pub const MAX_ANGLE: f64 = 10.0;
+pub use arm::MAX_ANGLE;
 
 /// Per-joint figures; `None` where SPEC §9 says n/a.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]

@@ -5,6 +5,10 @@
 
 use crate::oustaloup::OustaloupFilter;
 
+/// Largest Grünwald–Letnikov memory, samples (10 s at 1 kHz): every sample is kept and
+/// summed by each fractional operator in every cycle, so the cycle's cost grows with it.
+pub const MAX_GL_MEMORY: usize = 10_000;
+
 /// How fractional orders are realised. Oustaloup is the default (SPEC §6).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum FractionalMethod {
@@ -119,6 +123,8 @@ impl GrunwaldLetnikov {
 }
 
 /// `D^μ` for the FO structures, or `d/dt` for the IO twins.
+// Kept inline, not boxed: the filter state is read every cycle, and a box is a pointer chase.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 pub enum Derivative {
     Oustaloup(OustaloupFilter),
@@ -160,6 +166,8 @@ impl Derivative {
 }
 
 /// `I^λ` for the FO structures, or `∫dt` for the IO twins.
+// Inline for the same reason as `Derivative`.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 pub enum Integral {
     /// `s^−λ = (1/s)·s^(1−λ)`: the Oustaloup filter of order `1−λ`, then the trapezoid

@@ -4,7 +4,7 @@
 use nalgebra::Vector3;
 
 use crate::fuzzy::FuzzyPd;
-use crate::gains::GainSet;
+use crate::gains::Gains;
 use crate::linearisation::FeedbackLinearisation;
 use crate::operators::FractionalMethod;
 use crate::structures::{ControllerId, JointController};
@@ -27,11 +27,10 @@ pub struct Controller {
 }
 
 impl Controller {
-    pub fn new(gains: &GainSet, ts: f64, options: ControlOptions) -> Self {
-        let joint =
-            |j: usize| JointController::new(gains.controller, gains.joint(j), ts, options.method);
+    pub fn new(gains: &Gains, ts: f64, options: ControlOptions) -> Self {
+        let joint = |j: usize| JointController::new(gains, j, ts, options.method);
         Controller {
-            id: gains.controller,
+            id: gains.controller(),
             fuzzy: FuzzyPd::new(),
             joints: [joint(0), joint(1), joint(2)],
             fl: FeedbackLinearisation::default(),

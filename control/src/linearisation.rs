@@ -2,8 +2,8 @@
 //! `τ_cmd = clamp(D̂(q) v + P̂ + R̂ + Ĝ(q), −200, 200)`, where `v` are the controllers' outputs
 //! taken as joint accelerations. The model is Table I's, never the plant's varied one.
 
+use arm::{ArmParams, Dynamics, TORQUE_LIMIT};
 use nalgebra::Vector3;
-use plant_sim::{ArmParams, Dynamics, TORQUE_LIMIT};
 
 #[derive(Clone, Copy, Debug)]
 pub struct FeedbackLinearisation {

@@ -15,7 +15,9 @@ use std::str::FromStr;
 use serde::{Deserialize, Serialize};
 
 use crate::fuzzy::FuzzyPd;
+use crate::gains::{Gains, JointGains, PdPidFo, PdPidIo, PdiFo, PdiIo, TwoBlockFo, TwoBlockIo};
 use crate::operators::{Derivative, FractionalMethod, Integral};
+use crate::ControlError;
 
 /// The four block structures.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -27,7 +29,8 @@ pub enum Structure {
 }
 
 /// The eight controllers, as the command line spells them.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum ControllerId {
     #[serde(rename = "fofpd-i")]
     FofpdI,
@@ -46,9 +49,6 @@ pub enum ControllerId {
     #[serde(rename = "iofpd-iopid")]
     IofpdIopid,
 }
-
-/// Maximum number of parameters per joint (the two-block and PD-PID structures have 8).
-pub const MAX_PARAMS: usize = 8;
 
 impl ControllerId {
     pub const ALL: [ControllerId; 8] = [
@@ -110,47 +110,29 @@ impl ControllerId {
 
     /// The integer-order twin of a fractional controller, and vice versa.
     pub fn twin(self) -> ControllerId {
-        let i = ControllerId::ALL
-            .iter()
-            .position(|c| *c == self)
-            .unwrap_or(0);
-        ControllerId::ALL[i ^ 1]
-    }
-
-    /// Stable small integer for the wire format.
-    pub fn code(self) -> u32 {
-        ControllerId::ALL
-            .iter()
-            .position(|c| *c == self)
-            .unwrap_or(0) as u32
-    }
-
-    pub fn from_code(code: u32) -> Option<ControllerId> {
-        ControllerId::ALL.get(code as usize).copied()
-    }
-
-    /// Per-joint parameter names, in Table III's column order. IO twins have no orders.
-    pub fn param_names(self) -> &'static [&'static str] {
-        const PDI_FO: &[&str] = &["Kp", "Kd", "Ki", "Ko", "mu", "lambda"];
-        const TB_FO: &[&str] = &["Kp1", "Kp2", "Kd1", "Kd2", "Ki", "Ko", "mu", "lambda"];
-        const PID_FO: &[&str] = &["Kp1", "Kp2", "Kd1", "Kd2", "Ki", "mu1", "mu2", "lambda"];
-        let all = match self.structure() {
-            Structure::PdPlusI | Structure::OneBlock => PDI_FO,
-            Structure::TwoBlock => TB_FO,
-            Structure::PdPid => PID_FO,
-        };
-        if self.is_fractional() {
-            all
-        } else {
-            &all[..all.len() - self.order_count()]
+        use ControllerId::*;
+        match self {
+            FofpdI => IofpdI,
+            IofpdI => FofpdI,
+            ObFofpid => ObIofpid,
+            ObIofpid => ObFofpid,
+            TbFofpid => TbIofpid,
+            TbIofpid => TbFofpid,
+            FofpdFopid => IofpdIopid,
+            IofpdIopid => FofpdFopid,
         }
     }
 
-    /// How many fractional orders each joint of the FO structure has (they come last).
-    fn order_count(self) -> usize {
-        match self.structure() {
-            Structure::PdPid => 3,
-            _ => 2,
+    /// Per-joint parameter names, in Table III's column order (those of its gain struct).
+    pub fn param_names(self) -> &'static [&'static str] {
+        use ControllerId::*;
+        match self {
+            FofpdI | ObFofpid => PdiFo::NAMES,
+            IofpdI | ObIofpid => PdiIo::NAMES,
+            TbFofpid => TwoBlockFo::NAMES,
+            TbIofpid => TwoBlockIo::NAMES,
+            FofpdFopid => PdPidFo::NAMES,
+            IofpdIopid => PdPidIo::NAMES,
         }
     }
 
@@ -166,23 +148,26 @@ impl fmt::Display for ControllerId {
     }
 }
 
-#[derive(Debug, thiserror::Error)]
-#[error("unknown controller `{given}`; valid controllers: {}", ControllerId::ALL.iter().map(|c| c.as_str()).collect::<Vec<_>>().join(", "))]
-pub struct UnknownController {
-    pub given: String,
-}
-
 impl FromStr for ControllerId {
-    type Err = UnknownController;
+    type Err = ControlError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         ControllerId::ALL
             .iter()
             .copied()
             .find(|c| c.as_str() == s)
-            .ok_or_else(|| UnknownController {
+            .ok_or_else(|| ControlError::UnknownController {
                 given: s.to_string(),
             })
     }
+}
+
+/// `fofpd-i iofpd-i …`: the valid controller ids, for messages.
+pub fn valid_controllers() -> String {
+    ControllerId::ALL
+        .iter()
+        .map(|c| c.as_str())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// One joint's controller: structure, gains and operator states.
@@ -191,6 +176,8 @@ pub struct JointController {
     law: Law,
 }
 
+// Inline operator states (see `operators::Derivative`).
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 enum Law {
     PdPlusI {
@@ -232,61 +219,111 @@ enum Law {
 }
 
 impl JointController {
-    /// `p` holds the joint's parameters in `id.param_names()` order (already validated).
-    pub fn new(id: ControllerId, p: &[f64], ts: f64, method: FractionalMethod) -> Self {
-        let fo = id.is_fractional();
-        let der = |order: f64| {
-            if fo {
-                Derivative::fractional(order, ts, method)
-            } else {
-                Derivative::integer(ts)
+    /// The controller of joint `joint` (0-based) with its gains, every operator at rest.
+    pub fn new(gains: &Gains, joint: usize, ts: f64, method: FractionalMethod) -> Self {
+        let fd = |order: f64| Derivative::fractional(order, ts, method);
+        let fi = |order: f64| Integral::fractional(order, ts, method);
+        let id = || Derivative::integer(ts);
+        let ii = || Integral::integer(ts);
+        let pdi_fo = |g: &PdiFo| (g.kp, g.kd, g.ki, g.ko, fd(g.mu), fi(g.lambda));
+        let pdi_io = |g: &PdiIo| (g.kp, g.kd, g.ki, g.ko, id(), ii());
+        let law = match gains {
+            Gains::FofpdI(g) => {
+                let (kp, kd, ki, ko, d, i) = pdi_fo(&g[joint]);
+                Law::PdPlusI {
+                    kp,
+                    kd,
+                    ki,
+                    ko,
+                    d,
+                    i,
+                }
             }
-        };
-        let int = |order: f64| {
-            if fo {
-                Integral::fractional(order, ts, method)
-            } else {
-                Integral::integer(ts)
+            Gains::IofpdI(g) => {
+                let (kp, kd, ki, ko, d, i) = pdi_io(&g[joint]);
+                Law::PdPlusI {
+                    kp,
+                    kd,
+                    ki,
+                    ko,
+                    d,
+                    i,
+                }
             }
-        };
-        let at = |i: usize| p.get(i).copied().unwrap_or(1.0);
-        let law = match id.structure() {
-            Structure::PdPlusI => Law::PdPlusI {
-                kp: at(0),
-                kd: at(1),
-                ki: at(2),
-                ko: at(3),
-                d: der(at(4)),
-                i: int(at(5)),
-            },
-            Structure::OneBlock => Law::OneBlock {
-                kp: at(0),
-                kd: at(1),
-                ki: at(2),
-                ko: at(3),
-                d: der(at(4)),
-                i: int(at(5)),
-            },
-            Structure::TwoBlock => Law::TwoBlock {
-                kp1: at(0),
-                kp2: at(1),
-                kd1: at(2),
-                kd2: at(3),
-                ki: at(4),
-                ko: at(5),
-                d: der(at(6)),
-                i: int(at(7)),
-            },
-            Structure::PdPid => Law::PdPid {
-                kp1: at(0),
-                kp2: at(1),
-                kd1: at(2),
-                kd2: at(3),
-                ki: at(4),
-                d1: der(at(5)),
-                d2: der(at(6)),
-                i: int(at(7)),
-            },
+            Gains::ObFofpid(g) => {
+                let (kp, kd, ki, ko, d, i) = pdi_fo(&g[joint]);
+                Law::OneBlock {
+                    kp,
+                    kd,
+                    ki,
+                    ko,
+                    d,
+                    i,
+                }
+            }
+            Gains::ObIofpid(g) => {
+                let (kp, kd, ki, ko, d, i) = pdi_io(&g[joint]);
+                Law::OneBlock {
+                    kp,
+                    kd,
+                    ki,
+                    ko,
+                    d,
+                    i,
+                }
+            }
+            Gains::TbFofpid(g) => {
+                let g = &g[joint];
+                Law::TwoBlock {
+                    kp1: g.kp1,
+                    kp2: g.kp2,
+                    kd1: g.kd1,
+                    kd2: g.kd2,
+                    ki: g.ki,
+                    ko: g.ko,
+                    d: fd(g.mu),
+                    i: fi(g.lambda),
+                }
+            }
+            Gains::TbIofpid(g) => {
+                let g = &g[joint];
+                Law::TwoBlock {
+                    kp1: g.kp1,
+                    kp2: g.kp2,
+                    kd1: g.kd1,
+                    kd2: g.kd2,
+                    ki: g.ki,
+                    ko: g.ko,
+                    d: id(),
+                    i: ii(),
+                }
+            }
+            Gains::FofpdFopid(g) => {
+                let g = &g[joint];
+                Law::PdPid {
+                    kp1: g.kp1,
+                    kp2: g.kp2,
+                    kd1: g.kd1,
+                    kd2: g.kd2,
+                    ki: g.ki,
+                    d1: fd(g.mu1),
+                    d2: fd(g.mu2),
+                    i: fi(g.lambda),
+                }
+            }
+            Gains::IofpdIopid(g) => {
+                let g = &g[joint];
+                Law::PdPid {
+                    kp1: g.kp1,
+                    kp2: g.kp2,
+                    kd1: g.kd1,
+                    kd2: g.kd2,
+                    ki: g.ki,
+                    d1: id(),
+                    d2: id(),
+                    i: ii(),
+                }
+            }
         };
         JointController { law }
     }
@@ -374,7 +411,6 @@ mod tests {
             assert_eq!(id.twin().twin(), id);
             assert_ne!(id.is_fractional(), id.twin().is_fractional());
             assert_eq!(id.structure(), id.twin().structure());
-            assert_eq!(ControllerId::from_code(id.code()), Some(id));
         }
         let err = "pid".parse::<ControllerId>().unwrap_err().to_string();
         assert!(
@@ -397,19 +433,17 @@ mod tests {
     fn structures_are_odd() {
         let f = FuzzyPd::new();
         for id in ControllerId::ALL {
-            let p: Vec<f64> = id
-                .param_names()
-                .iter()
-                .enumerate()
-                .map(|(k, n)| {
-                    if ControllerId::is_order(n) {
-                        0.3 + 0.1 * k as f64
-                    } else {
-                        1.5 - k as f64
-                    }
+            let names = id.param_names();
+            let gains = Gains::from_lookup(id, |_, n| {
+                let k = names.iter().position(|m| *m == n).unwrap_or(0);
+                Ok::<_, ()>(if ControllerId::is_order(n) {
+                    0.3 + 0.1 * k as f64
+                } else {
+                    1.5 - k as f64
                 })
-                .collect();
-            let mut a = JointController::new(id, &p, 1e-3, FractionalMethod::Oustaloup);
+            })
+            .unwrap();
+            let mut a = JointController::new(&gains, 1, 1e-3, FractionalMethod::Oustaloup);
             let mut b = a.clone();
             for k in 0..500 {
                 let e = (k as f64 * 0.01).sin() * 0.3 + 0.05;
@@ -422,9 +456,15 @@ mod tests {
     #[test]
     fn io_one_block_reduces_to_fuzzy_pd() {
         let f = FuzzyPd::new();
+        let j = PdiIo {
+            kp: 2.0,
+            kd: 0.01,
+            ki: 0.0,
+            ko: 1.0,
+        };
         let mut c = JointController::new(
-            ControllerId::ObIofpid,
-            &[2.0, 0.01, 0.0, 1.0],
+            &Gains::ObIofpid([j; 3]),
+            0,
             1e-3,
             FractionalMethod::Oustaloup,
         );

@@ -1,5 +1,7 @@
 //! CLOCK_MONOTONIC, the time base all three processes share, and absolute-deadline sleeps.
 
+use std::cell::Cell;
+
 /// CLOCK_MONOTONIC now, in ns.
 #[inline]
 pub fn monotonic_ns() -> u64 {
@@ -36,6 +38,59 @@ pub fn sleep_until_ns(deadline_ns: u64) {
     }
 }
 
+/// Where cycle code reads the time: passed in, never read inside (copper-rs style), so the
+/// same code runs on CLOCK_MONOTONIC in a process and on a [`FakeClock`] in a test.
+pub trait Clock {
+    fn now_ns(&self) -> u64;
+}
+
+/// CLOCK_MONOTONIC.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Monotonic;
+
+impl Clock for Monotonic {
+    #[inline]
+    fn now_ns(&self) -> u64 {
+        monotonic_ns()
+    }
+}
+
+/// A clock that moves only when told to: each reading returns the current time and then
+/// advances it by `step_ns`.
+#[derive(Debug, Default)]
+pub struct FakeClock {
+    now: Cell<u64>,
+    step: Cell<u64>,
+}
+
+impl FakeClock {
+    pub fn new(start_ns: u64) -> Self {
+        FakeClock {
+            now: Cell::new(start_ns),
+            step: Cell::new(0),
+        }
+    }
+    /// Every later reading advances the clock by `step_ns` after returning.
+    pub fn with_step(self, step_ns: u64) -> Self {
+        self.step.set(step_ns);
+        self
+    }
+    pub fn set(&self, ns: u64) {
+        self.now.set(ns);
+    }
+    pub fn advance(&self, ns: u64) {
+        self.now.set(self.now.get() + ns);
+    }
+}
+
+impl Clock for FakeClock {
+    fn now_ns(&self) -> u64 {
+        let t = self.now.get();
+        self.now.set(t + self.step.get());
+        t
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -48,5 +103,14 @@ mod tests {
         assert!(monotonic_ns() >= deadline);
         // A deadline in the past returns at once.
         sleep_until_ns(start);
+    }
+
+    #[test]
+    fn fake_clock_steps() {
+        let c = FakeClock::new(10).with_step(5);
+        assert_eq!((c.now_ns(), c.now_ns()), (10, 15));
+        c.set(100);
+        c.advance(1);
+        assert_eq!(c.now_ns(), 101);
     }
 }

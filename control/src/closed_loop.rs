@@ -5,11 +5,11 @@
 //! The IPC system runs exactly these operations, split across processes, so a lockstep run
 //! reproduces `simulate` bit for bit.
 
+use arm::{reference, Scenario, TS};
 use nalgebra::Vector3;
-use plant_sim::{reference, Scenario, TS};
 
 use crate::controller::{ControlOptions, Controller};
-use crate::gains::GainSet;
+use crate::gains::Gains;
 use crate::metrics::{MetricsAccumulator, RunMetrics, Verdict};
 
 /// One sample of a run.
@@ -35,7 +35,7 @@ pub struct RunOutcome {
 /// The loop itself, once for every user: `visit` sees each sample and the metrics after it,
 /// and returns false to stop early. Returns the metrics at the stop.
 fn drive(
-    gains: &GainSet,
+    gains: &Gains,
     scenario: &Scenario,
     options: ControlOptions,
     mut visit: impl FnMut(&Sample, Verdict, &MetricsAccumulator) -> bool,
@@ -74,7 +74,7 @@ fn drive(
 
 /// Runs `scenario` with `gains` and returns the metrics; `record` keeps the trajectory.
 pub fn simulate(
-    gains: &GainSet,
+    gains: &Gains,
     scenario: &Scenario,
     options: ControlOptions,
     record: bool,
@@ -113,7 +113,7 @@ pub enum Score {
 
 /// The ITSE of a run, stopping early once it exceeds `cutoff` (ITSE only grows, so such a run
 /// can never come in under it).
-pub fn score(gains: &GainSet, scenario: &Scenario, options: ControlOptions, cutoff: f64) -> Score {
+pub fn score(gains: &Gains, scenario: &Scenario, options: ControlOptions, cutoff: f64) -> Score {
     let mut stop = None;
     let metrics = drive(gains, scenario, options, |s, verdict, m| {
         if verdict == Verdict::Diverged {
@@ -134,11 +134,14 @@ pub fn score(gains: &GainSet, scenario: &Scenario, options: ControlOptions, cuto
 mod tests {
     use super::*;
     use crate::structures::ControllerId;
-    use plant_sim::ScenarioId;
+    use crate::GainSet;
+    use arm::ScenarioId;
 
     #[test]
     fn paper_fofpd_fopid_tracks() {
-        let g = GainSet::resolve("paper", ControllerId::FofpdFopid).unwrap();
+        let g = GainSet::resolve("paper", ControllerId::FofpdFopid)
+            .unwrap()
+            .gains;
         let out = simulate(
             &g,
             &ScenarioId::Tracking.scenario(),
@@ -157,7 +160,7 @@ mod tests {
     fn spec_divergent_paper_sets_diverge() {
         // SPEC §7: under this page tb-fofpid and iofpd-iopid's Table III sets diverge.
         for id in [ControllerId::TbFofpid, ControllerId::IofpdIopid] {
-            let g = GainSet::resolve("paper", id).unwrap();
+            let g = GainSet::resolve("paper", id).unwrap().gains;
             let m = simulate(
                 &g,
                 &ScenarioId::Tracking.scenario(),
@@ -174,7 +177,9 @@ mod tests {
 
     #[test]
     fn score_agrees_with_simulate_and_cuts_off() {
-        let g = GainSet::resolve("paper", ControllerId::FofpdI).unwrap();
+        let g = GainSet::resolve("paper", ControllerId::FofpdI)
+            .unwrap()
+            .gains;
         let s = ScenarioId::Tracking.scenario();
         let full = simulate(&g, &s, ControlOptions::default(), false)
             .metrics
@@ -190,7 +195,9 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
-        let d = GainSet::resolve("paper", ControllerId::IofpdIopid).unwrap();
+        let d = GainSet::resolve("paper", ControllerId::IofpdIopid)
+            .unwrap()
+            .gains;
         let stop = simulate(&d, &s, ControlOptions::default(), false)
             .metrics
             .stop_s
@@ -203,7 +210,9 @@ mod tests {
 
     #[test]
     fn runs_are_deterministic() {
-        let g = GainSet::resolve("paper", ControllerId::ObFofpid).unwrap();
+        let g = GainSet::resolve("paper", ControllerId::ObFofpid)
+            .unwrap()
+            .gains;
         let s = ScenarioId::Combined.scenario();
         let a = simulate(&g, &s, ControlOptions::default(), false).metrics;
         let b = simulate(&g, &s, ControlOptions::default(), false).metrics;

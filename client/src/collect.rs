@@ -1,0 +1,539 @@
+//! The result of a run over IPC from what the client receives, as a pure collector: telemetry
+//! samples and joint states in, metrics, timing figures, the trajectory and every integrity
+//! problem out. No I/O and no clock, so gaps, stale cycles and missed states are unit-tested
+//! with made-up samples; [`crate::ipc`] is the polling loop around it.
+//!
+//! In lockstep the daemon's telemetry is the run (one sample per plant tick). In free
+//! coupling the plant's own joint states are the run (it integrates every tick whatever the
+//! daemon manages), and the telemetry adds the torque the daemon computed for each state.
+
+use arm::reference;
+use control::closed_loop::Sample;
+use control::metrics::{MetricsAccumulator, RunMetrics, Verdict};
+use nalgebra::Vector3;
+use shm_schema::{
+    figure, JointState, Pace, SyncMode, Telemetry, TimingSummary, STATE_FINAL, TELEMETRY_FINAL,
+};
+use timing::TimingHistogram;
+
+/// p50 / p99 / p99.9 / max of one timing figure, in µs.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Percentiles {
+    pub p50_us: f64,
+    pub p99_us: f64,
+    pub p999_us: f64,
+    pub max_us: f64,
+    pub count: u64,
+}
+
+impl From<timing::Summary> for Percentiles {
+    fn from(s: timing::Summary) -> Self {
+        let us = |ns: u64| ns as f64 / 1000.0;
+        Percentiles {
+            p50_us: us(s.p50_ns),
+            p99_us: us(s.p99_ns),
+            p999_us: us(s.p999_ns),
+            max_us: us(s.max_ns),
+            count: s.count,
+        }
+    }
+}
+
+impl From<TimingSummary> for Percentiles {
+    fn from(s: TimingSummary) -> Self {
+        timing::Summary::from(s).into()
+    }
+}
+
+/// Timing figures and data-integrity counters of one IPC run.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RunTiming {
+    pub sync: &'static str,
+    pub pace: &'static str,
+    pub trigger: &'static str,
+    pub realtime: bool,
+    pub wake_latency: Percentiles,
+    pub compute: Percentiles,
+    pub state_age: Percentiles,
+    /// Lockstep only.
+    pub round_trip: Option<Percentiles>,
+    pub overruns: u64,
+    /// Telemetry (and, in free coupling, joint-state) sequence gaps: must be 0 for the run
+    /// to count.
+    pub missing_samples: u64,
+    /// Plant states the daemon never answered (free coupling).
+    pub missed_states: u64,
+    /// Cycles that re-used an already answered state (free coupling, timer trigger).
+    pub stale_cycles: u64,
+    /// Plant periods integrated with an older torque, or none (free coupling).
+    pub late_commands: u64,
+    pub missing_commands: u64,
+    pub valid: bool,
+    pub wall_s: f64,
+}
+
+/// The result of one run over IPC.
+#[derive(Clone, Debug)]
+pub struct IpcRun {
+    pub metrics: RunMetrics,
+    pub timing: RunTiming,
+    pub trajectory: Vec<Sample>,
+    /// Why the run is invalid, if it is.
+    pub problems: Vec<String>,
+}
+
+/// Whether the run goes on after a sample.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Progress {
+    Continue,
+    /// The run's final sample has come (free coupling: the plant's final state; wait a
+    /// moment for the daemon's last telemetry before finishing).
+    Finished,
+    /// The arm diverged at this sample (SPEC §9); the run stops.
+    Diverged,
+}
+
+/// How collecting ended, besides a finished or divergent run.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Cut {
+    /// The run ended as it should (finished or diverged).
+    None,
+    /// The user stopped it.
+    Interrupted,
+    /// Nothing arrived for too long; the text says what the peers reported.
+    Stalled(String),
+}
+
+/// What the client learns from the peers outside the sample streams.
+#[derive(Clone, Copy, Debug)]
+pub struct PeerFigures {
+    pub sync: SyncMode,
+    pub pace: Pace,
+    /// The daemon's trigger in free coupling.
+    pub trigger: &'static str,
+    pub realtime: bool,
+    /// The plant's late and missing torque counts at the end.
+    pub late_commands: u64,
+    pub missing_commands: u64,
+    pub wall_s: f64,
+}
+
+/// Collects one run.
+pub struct Collector {
+    run_id: u64,
+    free: bool,
+    record: bool,
+    metrics: MetricsAccumulator,
+    hist: [TimingHistogram; 4],
+    trajectory: Vec<Sample>,
+    /// Free coupling: the plant's states, and the torque the daemon computed for each.
+    states: Vec<JointState>,
+    tau_of_state: Vec<[f64; 3]>,
+    next_seq: u64,
+    last_state: Option<u64>,
+    gaps: u64,
+    missed: u64,
+    stale: u64,
+    overruns: u64,
+    next_state: u64,
+    state_gaps: u64,
+    accepted: u64,
+    finished: bool,
+    diverged: bool,
+}
+
+impl Collector {
+    /// A collector for run `run_id` of `ticks` ticks; `record` keeps every sample.
+    pub fn new(run_id: u64, sync: SyncMode, ticks: u64, record: bool) -> Self {
+        let cap = if record { ticks as usize + 1 } else { 0 };
+        Collector {
+            run_id,
+            free: sync == SyncMode::Free,
+            record,
+            metrics: MetricsAccumulator::new(arm::TS),
+            hist: std::array::from_fn(|_| TimingHistogram::new()),
+            trajectory: Vec::with_capacity(cap),
+            states: Vec::with_capacity(cap),
+            tau_of_state: Vec::with_capacity(cap),
+            next_seq: 0,
+            last_state: None,
+            gaps: 0,
+            missed: 0,
+            stale: 0,
+            overruns: 0,
+            next_state: 0,
+            state_gaps: 0,
+            accepted: 0,
+            finished: false,
+            diverged: false,
+        }
+    }
+
+    /// Samples of this run taken so far (telemetry and states); others are ignored.
+    pub fn accepted(&self) -> u64 {
+        self.accepted
+    }
+
+    /// Telemetry samples of this run received so far.
+    pub fn telemetry_count(&self) -> u64 {
+        self.next_seq
+    }
+
+    /// One telemetry sample.
+    pub fn telemetry(&mut self, t: &Telemetry) -> Progress {
+        if t.run_id != self.run_id || self.diverged {
+            return Progress::Continue;
+        }
+        self.accepted += 1;
+        if t.seq != self.next_seq {
+            self.gaps += t.seq.saturating_sub(self.next_seq);
+        }
+        self.next_seq = t.seq + 1;
+        self.overruns = t.overruns;
+        self.hist[figure::WAKE_LATENCY].record(t.wake_latency_ns);
+        self.hist[figure::COMPUTE].record(t.compute_ns as i64);
+        self.hist[figure::STATE_AGE].record(t.state_age_ns);
+        if t.round_trip_ns > 0 {
+            self.hist[figure::ROUND_TRIP].record(t.round_trip_ns as i64);
+        }
+        if self.last_state == Some(t.state_seq) {
+            self.stale += 1;
+            return Progress::Continue;
+        }
+        let expected = self.last_state.map_or(0, |s| s + 1);
+        if t.state_seq != expected {
+            self.missed += t.state_seq.saturating_sub(expected);
+        }
+        self.last_state = Some(t.state_seq);
+        if self.free {
+            let k = t.state_seq as usize;
+            if self.record {
+                if self.tau_of_state.len() <= k {
+                    self.tau_of_state.resize(k + 1, [f64::NAN; 3]);
+                }
+                self.tau_of_state[k] = t.tau;
+            }
+            return Progress::Continue;
+        }
+        let fin = t.flags & TELEMETRY_FINAL != 0;
+        let (e, q, dq, tau) = (
+            Vector3::from(t.e),
+            Vector3::from(t.q),
+            Vector3::from(t.dq),
+            Vector3::from(t.tau),
+        );
+        if self.record {
+            self.trajectory.push(Sample {
+                k: t.state_seq,
+                t: t.t,
+                theta_r: Vector3::from(t.theta_r),
+                q,
+                dq,
+                e,
+                tau,
+            });
+        }
+        self.push(&e, &q, &dq, (!fin).then_some(&tau), fin)
+    }
+
+    /// One joint state, as the plant published it (free coupling; ignored in lockstep).
+    pub fn state(&mut self, s: &JointState) -> Progress {
+        if !self.free || s.run_id != self.run_id || self.finished || self.diverged {
+            return Progress::Continue;
+        }
+        self.accepted += 1;
+        if s.seq != self.next_state {
+            self.state_gaps += s.seq.saturating_sub(self.next_state);
+        }
+        self.next_state = s.seq + 1;
+        let q = Vector3::from(s.q);
+        let dq = Vector3::from(s.dq);
+        let e = q - reference::theta(s.t);
+        if self.record {
+            self.states.push(*s);
+        }
+        self.push(&e, &q, &dq, None, s.flags & STATE_FINAL != 0)
+    }
+
+    fn push(
+        &mut self,
+        e: &Vector3<f64>,
+        q: &Vector3<f64>,
+        dq: &Vector3<f64>,
+        tau: Option<&Vector3<f64>>,
+        fin: bool,
+    ) -> Progress {
+        if self.metrics.push(e, q, dq, tau) == Verdict::Diverged {
+            self.diverged = true;
+            return Progress::Diverged;
+        }
+        if fin {
+            self.finished = true;
+            return Progress::Finished;
+        }
+        Progress::Continue
+    }
+
+    /// Whether the run's final sample came.
+    pub fn completed(&self) -> bool {
+        self.finished
+    }
+
+    /// Whether the run reached its end (finished or diverged).
+    pub fn ended(&self) -> bool {
+        self.finished || self.diverged
+    }
+
+    /// The run's result; `cut` says how collecting stopped if the run did not end.
+    pub fn finish(self, cut: Cut, peers: PeerFigures) -> IpcRun {
+        let mut problems = Vec::new();
+        match &cut {
+            Cut::None => {}
+            Cut::Interrupted => problems.push("interrupted before the end of the run".to_string()),
+            Cut::Stalled(why) => problems.push(why.clone()),
+        }
+        if !self.ended() && cut == Cut::None {
+            problems.push("the run did not reach its final sample".to_string());
+        }
+        if self.gaps > 0 {
+            problems.push(format!(
+                "{} telemetry samples missing (sequence gaps)",
+                self.gaps
+            ));
+        }
+        if self.state_gaps > 0 {
+            problems.push(format!(
+                "{} joint states missing (sequence gaps)",
+                self.state_gaps
+            ));
+        }
+        if !self.free && self.missed > 0 {
+            problems.push(format!(
+                "{} plant states never answered by the daemon in lockstep",
+                self.missed
+            ));
+        }
+        if !self.free && self.stale > 0 {
+            problems.push(format!("{} stale cycles in lockstep", self.stale));
+        }
+        let valid = self.ended() && problems.is_empty();
+        let mut trajectory = self.trajectory;
+        if self.free && self.record {
+            trajectory = self
+                .states
+                .iter()
+                .map(|st| {
+                    let q = Vector3::from(st.q);
+                    let theta_r = reference::theta(st.t);
+                    let tau = self
+                        .tau_of_state
+                        .get(st.seq as usize)
+                        .copied()
+                        .unwrap_or([f64::NAN; 3]);
+                    Sample {
+                        k: st.seq,
+                        t: st.t,
+                        theta_r,
+                        q,
+                        dq: Vector3::from(st.dq),
+                        e: q - theta_r,
+                        tau: Vector3::from(tau),
+                    }
+                })
+                .collect();
+        }
+        let timing = RunTiming {
+            sync: peers.sync.as_str(),
+            pace: peers.pace.as_str(),
+            trigger: if self.free { peers.trigger } else { "state" },
+            realtime: peers.realtime,
+            wake_latency: self.hist[figure::WAKE_LATENCY].summary().into(),
+            compute: self.hist[figure::COMPUTE].summary().into(),
+            state_age: self.hist[figure::STATE_AGE].summary().into(),
+            round_trip: (!self.free).then(|| self.hist[figure::ROUND_TRIP].summary().into()),
+            overruns: self.overruns,
+            missing_samples: self.gaps + self.state_gaps,
+            missed_states: self.missed,
+            stale_cycles: self.stale,
+            late_commands: peers.late_commands,
+            missing_commands: peers.missing_commands,
+            valid,
+            wall_s: peers.wall_s,
+        };
+        IpcRun {
+            metrics: self.metrics.finish(),
+            timing,
+            trajectory,
+            problems,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const RUN: u64 = 9;
+
+    fn peers(sync: SyncMode) -> PeerFigures {
+        PeerFigures {
+            sync,
+            pace: Pace::Asap,
+            trigger: "timer",
+            realtime: false,
+            late_commands: 0,
+            missing_commands: 0,
+            wall_s: 0.1,
+        }
+    }
+
+    /// Telemetry of cycle `seq` answering state `state_seq`, on the reference (e = 0).
+    fn tel(seq: u64, state_seq: u64, ticks: u64) -> Telemetry {
+        let t = state_seq as f64 * arm::TS;
+        let r = reference::theta(t);
+        Telemetry {
+            run_id: RUN,
+            seq,
+            state_seq,
+            t,
+            theta_r: r.into(),
+            q: r.into(),
+            e: [0.0; 3],
+            wake_latency_ns: 1_000,
+            compute_ns: 2_000,
+            state_age_ns: 3_000,
+            round_trip_ns: 4_000,
+            flags: if state_seq == ticks {
+                TELEMETRY_FINAL
+            } else {
+                0
+            },
+            ..Default::default()
+        }
+    }
+
+    fn state(seq: u64, ticks: u64) -> JointState {
+        let t = seq as f64 * arm::TS;
+        JointState {
+            run_id: RUN,
+            seq,
+            t,
+            q: reference::theta(t).into(),
+            flags: if seq == ticks { STATE_FINAL } else { 0 },
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_complete_lockstep_run_is_valid() {
+        let mut c = Collector::new(RUN, SyncMode::Lockstep, 10, true);
+        for k in 0..10 {
+            assert_eq!(c.telemetry(&tel(k, k, 10)), Progress::Continue);
+        }
+        // Another run's sample is ignored.
+        let mut other = tel(0, 0, 10);
+        other.run_id = RUN + 1;
+        assert_eq!(c.telemetry(&other), Progress::Continue);
+        assert_eq!(c.telemetry(&tel(10, 10, 10)), Progress::Finished);
+        let run = c.finish(Cut::None, peers(SyncMode::Lockstep));
+        assert!(run.timing.valid, "{:?}", run.problems);
+        assert_eq!(run.trajectory.len(), 11);
+        assert_eq!(run.metrics.itse, Some(0.0));
+        assert_eq!(run.timing.compute.count, 11);
+        assert_eq!(run.timing.round_trip.unwrap().count, 11);
+    }
+
+    #[test]
+    fn telemetry_gaps_and_unanswered_states_make_a_run_invalid() {
+        let mut c = Collector::new(RUN, SyncMode::Lockstep, 10, false);
+        for k in [0, 1, 2, 5, 6, 7, 8, 9, 10] {
+            c.telemetry(&tel(k, k, 10));
+        }
+        let run = c.finish(Cut::None, peers(SyncMode::Lockstep));
+        assert!(!run.timing.valid);
+        assert_eq!(run.timing.missing_samples, 2);
+        assert_eq!(run.timing.missed_states, 2);
+        assert!(run
+            .problems
+            .iter()
+            .any(|p| p.contains("2 telemetry samples missing")));
+        assert!(run.problems.iter().any(|p| p.contains("never answered")));
+    }
+
+    #[test]
+    fn stale_cycles_count_and_are_a_problem_only_in_lockstep() {
+        let feed = |sync| {
+            let mut c = Collector::new(RUN, sync, 3, false);
+            for (seq, s) in [0, 1, 1, 1, 2, 3].into_iter().enumerate() {
+                c.telemetry(&tel(seq as u64, s, 3));
+            }
+            if sync == SyncMode::Free {
+                for k in 0..=3 {
+                    c.state(&state(k, 3));
+                }
+            }
+            c.finish(Cut::None, peers(sync))
+        };
+        let lock = feed(SyncMode::Lockstep);
+        assert_eq!(lock.timing.stale_cycles, 2);
+        assert!(!lock.timing.valid);
+        let free = feed(SyncMode::Free);
+        assert_eq!(free.timing.stale_cycles, 2);
+        assert!(free.timing.valid, "{:?}", free.problems);
+        assert_eq!(free.timing.trigger, "timer");
+    }
+
+    #[test]
+    fn free_coupling_takes_the_run_from_the_plants_states() {
+        let mut c = Collector::new(RUN, SyncMode::Free, 5, true);
+        // The daemon answered states 0, 2, 3 (it missed 1 and 4: allowed in free coupling).
+        for (seq, s) in [(0, 0), (1, 2), (2, 3)] {
+            c.telemetry(&tel(seq, s, 5));
+        }
+        for k in [0, 1, 2, 4] {
+            assert_eq!(c.state(&state(k, 5)), Progress::Continue);
+        }
+        assert_eq!(c.state(&state(5, 5)), Progress::Finished);
+        // States after the end are ignored.
+        assert_eq!(c.state(&state(6, 5)), Progress::Continue);
+        let run = c.finish(Cut::None, peers(SyncMode::Free));
+        assert_eq!(run.timing.missing_samples, 1, "state 3 never arrived");
+        assert!(!run.timing.valid);
+        assert_eq!(run.trajectory.len(), 5);
+        assert!(
+            run.trajectory[1].tau[0].is_nan(),
+            "state 1 was never answered"
+        );
+        assert_eq!(run.timing.missed_states, 1);
+        assert!(run.timing.round_trip.is_none());
+    }
+
+    #[test]
+    fn divergence_ends_the_run_and_is_still_valid() {
+        let mut c = Collector::new(RUN, SyncMode::Lockstep, 10, false);
+        c.telemetry(&tel(0, 0, 10));
+        let mut bad = tel(1, 1, 10);
+        bad.q[1] = 11.0;
+        assert_eq!(c.telemetry(&bad), Progress::Diverged);
+        assert!(c.ended());
+        let run = c.finish(Cut::None, peers(SyncMode::Lockstep));
+        assert!(run.metrics.divergent && run.timing.valid);
+    }
+
+    #[test]
+    fn interrupted_or_stalled_runs_are_invalid_and_keep_their_samples() {
+        for cut in [
+            Cut::Interrupted,
+            Cut::Stalled("no telemetry for 3 s".into()),
+        ] {
+            let mut c = Collector::new(RUN, SyncMode::Lockstep, 10, true);
+            for k in 0..4 {
+                c.telemetry(&tel(k, k, 10));
+            }
+            let run = c.finish(cut.clone(), peers(SyncMode::Lockstep));
+            assert!(!run.timing.valid);
+            assert_eq!(run.trajectory.len(), 4);
+            assert_eq!(run.problems.len(), 1, "{:?}", run.problems);
+        }
+    }
+}

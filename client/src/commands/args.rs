@@ -1,0 +1,128 @@
+//! Arguments shared by several subcommands.
+
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+use anyhow::{Context, Result};
+use arm::ScenarioId;
+use clap::{Args, ValueEnum};
+use control::operators::MAX_GL_MEMORY;
+use control::{ControlOptions, ControllerId, FractionalMethod, GainSet};
+use shm_schema::{Pace, SyncMode, DEFAULT_NAMESPACE};
+
+/// Help text of every `--gains` flag.
+pub const GAINS_HELP: &str = "Gain set: `tuned` (MVPA on the paper's objective, all eight), `robust` (MVPA on all five scenarios, the four FO structures), `paper` (Table III as printed), or a TOML gain file";
+
+/// Which controller, scenario and gain set a command runs.
+#[derive(Args, Clone, Debug)]
+pub struct TargetArgs {
+    /// Controller.
+    #[arg(long, value_enum)]
+    pub controller: ControllerId,
+    /// Scenario (the paper's Tables IV–VIII).
+    #[arg(long, value_enum, default_value_t = ScenarioId::Tracking)]
+    pub scenario: ScenarioId,
+    #[arg(long, default_value = "tuned", help = GAINS_HELP)]
+    pub gains: String,
+}
+
+impl TargetArgs {
+    pub fn gain_set(&self) -> Result<GainSet> {
+        Ok(GainSet::resolve(&self.gains, self.controller)?)
+    }
+}
+
+/// Realisation of the fractional operators.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    /// Oustaloup, N = 5 over [1e-3, 1e3] rad/s, Tustin per factor (SPEC §6, the default).
+    Oustaloup,
+    /// Grünwald–Letnikov, eq. (19), with --gl-memory samples (not the paper's setting).
+    Gl,
+}
+
+/// How the controller is realised beyond SPEC's defaults.
+#[derive(Args, Clone, Debug)]
+pub struct ControlArgs {
+    /// Realisation of the fractional operators.
+    #[arg(long, value_enum, default_value_t = MethodArg::Oustaloup)]
+    pub method: MethodArg,
+    /// Memory of the Grünwald–Letnikov operator, samples (1-10000; short-memory principle).
+    #[arg(long, default_value_t = 1000, value_name = "N",
+          value_parser = clap::value_parser!(u64).range(1..=MAX_GL_MEMORY as u64))]
+    pub gl_memory: u64,
+    /// Add the reference acceleration ddθr to the controller output (not the paper's setting;
+    /// results with it are reported separately).
+    #[arg(long)]
+    pub feedforward: bool,
+}
+
+impl ControlArgs {
+    pub fn options(&self) -> ControlOptions {
+        ControlOptions {
+            method: match self.method {
+                MethodArg::Oustaloup => FractionalMethod::Oustaloup,
+                MethodArg::Gl => FractionalMethod::GrunwaldLetnikov {
+                    memory: self.gl_memory as usize,
+                },
+            },
+            feedforward: self.feedforward,
+        }
+    }
+}
+
+/// Where the running fofpidd and plant-sim are.
+#[derive(Args, Clone, Debug)]
+pub struct NamespaceArgs {
+    /// Namespace of the fofpidd and plant-sim to talk to (their --namespace).
+    #[arg(long, default_value = DEFAULT_NAMESPACE)]
+    pub namespace: String,
+}
+
+/// How a run over IPC is coupled and paced.
+#[derive(Args, Clone, Debug)]
+pub struct IpcArgs {
+    #[command(flatten)]
+    pub target: NamespaceArgs,
+    /// Coupling of plant and daemon.
+    #[arg(long, value_enum, default_value_t = SyncMode::Lockstep)]
+    pub sync: SyncMode,
+    /// Lockstep pacing (free coupling is always real time).
+    #[arg(long, value_enum, default_value_t = Pace::Realtime)]
+    pub pace: Pace,
+}
+
+impl IpcArgs {
+    pub fn settings(&self, control: &ControlArgs) -> Result<fofpidctl::ipc::RunSettings> {
+        if self.sync == SyncMode::Free && self.pace == Pace::Asap {
+            anyhow::bail!(
+                "--pace asap needs --sync lockstep: a free-running plant keeps its own 1 kHz clock"
+            );
+        }
+        Ok(fofpidctl::ipc::RunSettings {
+            sync: self.sync,
+            pace: self.pace,
+            control: control.options(),
+        })
+    }
+}
+
+/// A flag set by Ctrl-C (SIGINT) or SIGTERM.
+pub fn stop_flag() -> Result<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    ctrlc::set_handler(move || s.store(true, std::sync::atomic::Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
+    Ok(stop)
+}
+
+/// Parses a comma-separated list of numbers, naming the flag in errors.
+pub fn parse_list(flag: &str, s: &str) -> Result<Vec<f64>> {
+    s.split(',')
+        .map(|x| {
+            x.trim().parse::<f64>().map_err(|_| {
+                anyhow::anyhow!("{flag}: `{x}` is not a number (expected e.g. 0.1,0.2,0.3)")
+            })
+        })
+        .collect()
+}

@@ -1,0 +1,15 @@
+//! One module per subcommand: its arguments (`Args`, the `cli()` half) and `exec`, a thin
+//! layer over a library function; anyhow lives here, at the binary's edge.
+
+pub mod args;
+pub mod bench;
+pub mod completions;
+pub mod demo;
+pub mod inspect;
+pub mod report;
+pub mod run;
+pub mod simulate;
+pub mod status;
+pub mod stop;
+pub mod suite;
+pub mod tune;

@@ -1,0 +1,62 @@
+//! `fofpidctl report`.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args as ClapArgs;
+use fofpidctl::files;
+use fofpidctl::report::{self, Via};
+
+use super::args::stop_flag;
+
+/// Reproduce the paper: all 8 controllers × 5 scenarios, written into DIR as report.md
+/// (Tables III–VIII, ours beside the paper's, ITSE ratios, the paper's conclusions checked),
+/// figures (PNG and SVG) like its Figs. 8–13, results.json and one CSV per run.
+#[derive(ClapArgs, Debug)]
+pub struct Args {
+    /// Gain sets, applied in order: a built-in name (`tuned`, `robust`, `paper`) fills every
+    /// controller it has; a file sets the controller it names.
+    #[arg(long = "gains", default_value = "tuned", num_args = 1..)]
+    gains: Vec<String>,
+    /// How the runs are made.
+    #[arg(long, value_enum, default_value_t = Via::Offline)]
+    via: Via,
+    /// Output directory (created; checked before the runs start).
+    #[arg(long, default_value = "report")]
+    out: PathBuf,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+pub fn exec(args: Args) -> Result<()> {
+    let (sets, label) = report::resolve_gains(&args.gains)?;
+    files::check_dir_writable(&args.out)?;
+    let stop = stop_flag()?;
+    let runs = report::run_all(&sets, args.via, &stop, args.quiet)?;
+    let matches = match args.via {
+        Via::Ipc => Some(report::same_numbers(
+            &runs,
+            &report::run_all(&sets, Via::Offline, &stop, true)?,
+        )),
+        Via::Offline => None,
+    };
+    let files = report::write(&args.out, &runs, &sets, &label, args.via, matches)?;
+    print!("{}", report::summary(&runs));
+    if let Some(m) = matches {
+        println!(
+            "IPC lockstep numbers {} the offline ones",
+            if m {
+                "equal, to the last bit,"
+            } else {
+                "DIFFER from"
+            }
+        );
+    }
+    println!(
+        "wrote {} files into {} (report.md, results.json, figures, runs/)",
+        files.len(),
+        args.out.display()
+    );
+    Ok(())
+}

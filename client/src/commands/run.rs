@@ -1,0 +1,87 @@
+//! `fofpidctl run`: one scenario over IPC against a running system.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Result};
+use clap::Args as ClapArgs;
+use control::GainSet;
+use fofpidctl::collect::IpcRun;
+use fofpidctl::connection::Connection;
+use fofpidctl::{files, ipc, results};
+use serde_json::json;
+
+use super::args::{stop_flag, ControlArgs, IpcArgs, TargetArgs};
+
+/// Run one scenario over iceoryx2 against a running fofpidd and plant-sim, collect every
+/// telemetry sample, and print ITSE, the per-joint metrics and the timing table. Exits
+/// non-zero when the run is INVALID (samples lost, interrupted, a peer stalled).
+#[derive(ClapArgs, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    target: TargetArgs,
+    #[command(flatten)]
+    ipc: IpcArgs,
+    /// Print one JSON object (the `simulate` keys plus `valid`, `problems` and `timing`).
+    #[arg(long)]
+    json: bool,
+    /// Write every sample (t, θr, θ, e, τ per joint, x, y) to this CSV file; the path is
+    /// checked before the run starts.
+    #[arg(long, value_name = "FILE")]
+    csv: Option<PathBuf>,
+    #[command(flatten)]
+    control: ControlArgs,
+}
+
+pub fn exec(args: Args) -> Result<()> {
+    let gains = args.target.gain_set()?;
+    let settings = args.ipc.settings(&args.control)?;
+    if let Some(p) = &args.csv {
+        files::check_writable(p)?;
+    }
+    let stop = stop_flag()?;
+    let conn = Connection::open(&args.ipc.target.namespace)?;
+    let scen = args.target.scenario.scenario();
+    let out = ipc::run(
+        &conn,
+        &gains.gains,
+        &scen,
+        settings,
+        args.csv.is_some(),
+        &stop,
+    )?;
+    if let Some(path) = &args.csv {
+        results::write_trajectory_csv(path, &out.trajectory, &scen.plant)?;
+    }
+    if args.json {
+        println!("{}", run_json(&out, &args.target, &gains));
+    } else {
+        print_run(&out, &args.target, &gains);
+    }
+    if !out.timing.valid {
+        bail!("the run is invalid: {}", out.problems.join("; "));
+    }
+    Ok(())
+}
+
+pub fn run_json(run: &IpcRun, target: &TargetArgs, gains: &GainSet) -> serde_json::Value {
+    let mut v = results::metrics_json(&run.metrics);
+    v["controller"] = json!(target.controller.as_str());
+    v["scenario"] = json!(target.scenario.as_str());
+    v["gains"] = json!(gains.origin);
+    v["valid"] = json!(run.timing.valid);
+    v["problems"] = json!(run.problems);
+    v["timing"] = serde_json::to_value(&run.timing).unwrap_or_default();
+    v
+}
+
+pub fn print_run(run: &IpcRun, target: &TargetArgs, gains: &GainSet) {
+    let title = format!(
+        "{} on {} (gains {}), over IPC",
+        target.controller, target.scenario, gains.origin
+    );
+    print!("{}", results::metrics_table(&title, &run.metrics));
+    print!("{}", results::run_timing_table(&run.timing));
+    for p in &run.problems {
+        println!("  problem: {p}");
+    }
+}

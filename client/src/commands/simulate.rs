@@ -1,0 +1,59 @@
+//! `fofpidctl simulate`.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args as ClapArgs;
+use control::closed_loop;
+use fofpidctl::{files, results};
+use serde_json::json;
+
+use super::args::{ControlArgs, TargetArgs};
+
+/// Run one scenario in this process (plant and controller in one loop, SPEC §4) and print
+/// ITSE and the per-joint rise time, settling time and overshoot.
+#[derive(ClapArgs, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    target: TargetArgs,
+    /// Print one JSON object (`itse`, `divergent`, `stop_s`, `joints`, ...) instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Write every sample (t, θr, θ, e, τ per joint, x, y) to this CSV file.
+    #[arg(long, value_name = "FILE")]
+    csv: Option<PathBuf>,
+    #[command(flatten)]
+    control: ControlArgs,
+}
+
+pub fn exec(args: Args) -> Result<()> {
+    let gains = args.target.gain_set()?;
+    if let Some(p) = &args.csv {
+        files::check_writable(p)?;
+    }
+    let (id, sid) = (args.target.controller, args.target.scenario);
+    let scen = sid.scenario();
+    let out = closed_loop::simulate(
+        &gains.gains,
+        &scen,
+        args.control.options(),
+        args.csv.is_some(),
+    );
+    if let Some(path) = &args.csv {
+        results::write_trajectory_csv(path, &out.trajectory, &scen.plant)?;
+    }
+    if args.json {
+        let mut v = results::metrics_json(&out.metrics);
+        v["controller"] = json!(id.as_str());
+        v["scenario"] = json!(sid.as_str());
+        v["gains"] = json!(gains.origin);
+        println!("{v}");
+    } else {
+        let title = format!("{id} on {sid} (gains {}), offline", gains.origin);
+        print!("{}", results::metrics_table(&title, &out.metrics));
+        if let Some(p) = &args.csv {
+            println!("  trajectory: {}", p.display());
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,148 @@
+//! `fofpidctl tune`.
+
+use std::path::PathBuf;
+use std::sync::atomic::Ordering;
+
+use anyhow::Result;
+use clap::Args as ClapArgs;
+use control::{ControllerId, GainSet};
+use fofpidctl::files;
+use fofpidctl::mvpa::Settings;
+use fofpidctl::tune::{self, ObjectiveKind, TuneRequest};
+
+use super::args::{stop_flag, ControlArgs};
+
+/// Tune a controller's gains with the Most Valuable Player Algorithm (SPEC §10), scoring each
+/// candidate by an offline simulation, in parallel. Writes a gain set that simulate, run and
+/// the daemon accept, with the seed and settings recorded, and the convergence history as CSV.
+/// The same seed gives the same gains whatever the thread count. Ctrl-C stops and still
+/// writes the best gains found so far.
+#[derive(ClapArgs, Debug)]
+pub struct Args {
+    /// Controller to tune.
+    #[arg(long, value_enum)]
+    controller: ControllerId,
+    /// Players in the league (2-1000, a multiple of --teams; the paper: 40).
+    #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u64).range(2..=1000))]
+    players: u64,
+    /// Teams, fixed for the run (2-100; the paper: 5).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(2..=100))]
+    teams: u64,
+    /// Fixtures, i.e. iterations (1-100000; the paper: 100).
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    fixtures: u64,
+    /// Random seed (any unsigned 64-bit number); recorded in the gain file.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Worker threads (1-1024; default: all cores). The result does not depend on it.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+    threads: Option<u64>,
+    /// Search box: `spec` (gains ±120, orders [0.01, 0.99]), `signs` (the same, restricted to
+    /// negative feedback), or a TOML file of `NAME = [lo, hi]` per parameter name.
+    #[arg(long, default_value = "spec")]
+    bounds: String,
+    /// What to minimise: `tracking` (the paper's: ITSE of tracking), `sum[:SCENARIOS]` (sum
+    /// of ITSE) or `worst-ratio[:SCENARIOS]` (largest ITSE / paper's ITSE); SCENARIOS = all or
+    /// a comma list.
+    #[arg(long, default_value = "tracking", value_parser = parse_objective)]
+    objective: ObjectiveKind,
+    /// Put this gain set (`tuned`, `paper` or a file) into the initial league as one player;
+    /// elitism then never returns anything worse. Repeatable. Not the paper's setting.
+    #[arg(long)]
+    init: Vec<String>,
+    /// Gain file to write (default tuned-CONTROLLER.toml); checked before tuning starts.
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+    /// Convergence history CSV (default: the gain file with .history.csv).
+    #[arg(long, value_name = "FILE")]
+    history: Option<PathBuf>,
+    /// No progress bar (for logs).
+    #[arg(long)]
+    quiet: bool,
+    #[command(flatten)]
+    control: ControlArgs,
+}
+
+fn parse_objective(s: &str) -> Result<ObjectiveKind, String> {
+    s.parse().map_err(|e: fofpidctl::ClientError| e.to_string())
+}
+
+pub fn exec(args: Args) -> Result<()> {
+    let id = args.controller;
+    let init = args
+        .init
+        .iter()
+        .map(|g| GainSet::resolve(g, id))
+        .collect::<Result<Vec<_>, _>>()?;
+    let req = TuneRequest {
+        controller: id,
+        settings: Settings {
+            players: args.players as usize,
+            teams: args.teams as usize,
+            fixtures: args.fixtures as usize,
+            seed: args.seed,
+        },
+        objective: args.objective,
+        bounds: args.bounds,
+        options: args.control.options(),
+        init,
+    };
+    req.settings.validate()?;
+    tune::bounds(id, &req.bounds)?;
+    let out = args
+        .out
+        .unwrap_or_else(|| PathBuf::from(format!("tuned-{id}.toml")));
+    let history = args
+        .history
+        .unwrap_or_else(|| out.with_extension("history.csv"));
+    files::check_writable(&out)?;
+    files::check_writable(&history)?;
+    let stop = stop_flag()?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.unwrap_or(0) as usize)
+        .build()?;
+    let bar = if args.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(args.fixtures)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:30} fixture {pos}/{len}  best {msg}  [{elapsed_precise}, ETA {eta}]",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let result = pool.install(|| {
+        tune::tune(&req, |r| {
+            bar.set_position(r.fixture as u64);
+            bar.set_message(format!("{:.4e} ({} evaluations)", r.best, r.evaluations));
+            !stop.load(Ordering::Relaxed)
+        })
+    })?;
+    bar.finish();
+    files::write_or_rescue(&out, result.gains.to_toml().as_bytes())?;
+    files::write_or_rescue(&history, tune::history_csv(&result.outcome).as_bytes())?;
+    println!(
+        "{} {}: best score {:.6e} after {} fixtures, {} evaluations ({} stable), {:.1} s",
+        id,
+        if result.interrupted {
+            "interrupted"
+        } else {
+            "tuned"
+        },
+        result.outcome.best_f,
+        result.outcome.fixtures,
+        result.evaluations,
+        result.stable,
+        result.wall_s
+    );
+    if result.outcome.best_f >= tune::divergence_penalty(10.0) {
+        eprintln!("warning: the best gains found diverge (score {:.3e}); try --bounds signs, more fixtures or another seed", result.outcome.best_f);
+    }
+    println!(
+        "  gains: {}\n  history: {}",
+        out.display(),
+        history.display()
+    );
+    Ok(())
+}

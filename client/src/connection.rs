@@ -1,0 +1,160 @@
+//! Talking to a running `fofpidd` and `plant-sim` over iceoryx2: commands with a one-second
+//! answer limit, a clear message when nobody serves the namespace, and the protocol checked
+//! on every reply.
+
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::client::Client;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use shm_schema::*;
+
+use crate::{ClientError, Result};
+
+/// An open connection to one namespace's daemon and plant.
+pub struct Connection {
+    pub names: Names,
+    node: Node<ipc::Service>,
+    daemon: Client<ipc::Service, DaemonRequest, (), DaemonReply, ()>,
+    plant: Client<ipc::Service, PlantRequest, (), PlantReply, ()>,
+    pub(crate) telemetry: Subscriber<ipc::Service, Telemetry, ()>,
+}
+
+fn request<Req, Rep>(
+    client: &Client<ipc::Service, Req, (), Rep, ()>,
+    req: Req,
+    who: &'static str,
+    service: String,
+    namespace: &str,
+) -> Result<Rep>
+where
+    Req: core::fmt::Debug + ZeroCopySend + Copy,
+    Rep: core::fmt::Debug + ZeroCopySend + Copy,
+{
+    let pending = client.send_copy(req).map_err(|e| TransportError::Service {
+        service: service.clone(),
+        detail: format!("request not sent: {e:?}"),
+    })?;
+    if pending.number_of_server_connections() == 0 {
+        return Err(ClientError::NotRunning {
+            who,
+            namespace: namespace.to_string(),
+            service,
+        });
+    }
+    let deadline = Instant::now() + REPLY_TIMEOUT;
+    loop {
+        if let Some(r) = pending.receive().map_err(|error| TransportError::Receive {
+            what: "reply",
+            error,
+        })? {
+            return Ok(*r.payload());
+        }
+        if Instant::now() > deadline {
+            return Err(ClientError::NoAnswer {
+                who,
+                namespace: namespace.to_string(),
+                timeout_s: REPLY_TIMEOUT.as_secs(),
+            });
+        }
+        std::thread::sleep(Duration::from_micros(100));
+    }
+}
+
+fn check_protocol(version: u32, who: &'static str) -> Result<()> {
+    if version != PROTOCOL_VERSION {
+        return Err(ClientError::Protocol { who, version });
+    }
+    Ok(())
+}
+
+impl Connection {
+    pub fn open(namespace: &str) -> Result<Self> {
+        let names = Names::new(namespace)?;
+        let node = node(&format!("fofpidctl-{}", std::process::id()))?;
+        Ok(Connection {
+            daemon: daemon_client(&node, &names)?,
+            plant: plant_client(&node, &names)?,
+            telemetry: telemetry_subscriber(&node, &names)?,
+            node,
+            names,
+        })
+    }
+
+    pub fn node(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+
+    pub fn daemon(&self, req: DaemonRequest) -> Result<DaemonReply> {
+        let r = request(
+            &self.daemon,
+            req,
+            "fofpidd",
+            self.names.daemon_control(),
+            &self.names.namespace,
+        )?;
+        check_protocol(r.protocol, "fofpidd")?;
+        Ok(r)
+    }
+
+    pub fn plant(&self, req: PlantRequest) -> Result<PlantReply> {
+        let r = request(
+            &self.plant,
+            req,
+            "plant-sim",
+            self.names.plant_control(),
+            &self.names.namespace,
+        )?;
+        check_protocol(r.protocol, "plant-sim")?;
+        Ok(r)
+    }
+
+    /// A daemon command that must be carried out.
+    pub fn daemon_ok(&self, req: DaemonRequest, what: &'static str) -> Result<DaemonReply> {
+        let r = self.daemon(req)?;
+        if r.ok == 0 {
+            return Err(ClientError::Refused {
+                who: "fofpidd",
+                what,
+                message: r.message(),
+            });
+        }
+        Ok(r)
+    }
+
+    /// A plant command that must be carried out.
+    pub fn plant_ok(&self, req: PlantRequest, what: &'static str) -> Result<PlantReply> {
+        let r = self.plant(req)?;
+        if r.ok == 0 {
+            return Err(ClientError::Refused {
+                who: "plant-sim",
+                what,
+                message: r.message(),
+            });
+        }
+        Ok(r)
+    }
+
+    pub fn daemon_status(&self) -> Result<DaemonReply> {
+        self.daemon(DaemonRequest::command(DaemonCommand::Status))
+    }
+
+    pub fn plant_status(&self) -> Result<PlantReply> {
+        self.plant(PlantRequest::command(PlantCommand::Status))
+    }
+
+    /// Stops whatever run both are in (each answer, or why there is none).
+    pub fn stop_both(&self) -> (Result<DaemonReply>, Result<PlantReply>) {
+        (
+            self.daemon(DaemonRequest::command(DaemonCommand::Stop)),
+            self.plant(PlantRequest::command(PlantCommand::Stop)),
+        )
+    }
+
+    pub fn shutdown_both(&self) -> (Result<DaemonReply>, Result<PlantReply>) {
+        (
+            self.daemon(DaemonRequest::command(DaemonCommand::Shutdown)),
+            self.plant(PlantRequest::command(PlantCommand::Shutdown)),
+        )
+    }
+}

@@ -1,0 +1,141 @@
+//! Writing results without losing or corrupting them: every file is written to a temporary
+//! file beside its destination (created with O_EXCL under a random name) and renamed over
+//! it, so a reader sees the old file or the whole new one, never half; the rename replaces a
+//! symlink planted at the destination instead of following it. Output paths are checked
+//! before long work starts.
+
+use std::io::Write;
+use std::os::unix::fs::PermissionsExt;
+use std::path::{Path, PathBuf};
+
+use crate::{ClientError, Result};
+
+fn dir_of(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+fn temp_beside(path: &Path) -> Result<tempfile::NamedTempFile> {
+    let dir = dir_of(path);
+    let suffix = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    tempfile::Builder::new()
+        .prefix(".fofpid-")
+        .suffix(&suffix)
+        .tempfile_in(&dir)
+        .map_err(|e| ClientError::io("cannot create a file in", dir, e))
+}
+
+fn persist(tmp: tempfile::NamedTempFile, path: &Path) -> Result<()> {
+    // Readable like a file made by `>`; the temporary file itself was private (0600).
+    let _ = std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(0o644));
+    tmp.persist(path)
+        .map_err(|e| ClientError::io("cannot write", path, e.error))?;
+    Ok(())
+}
+
+/// Writes `bytes` to `path` atomically.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
+    let mut tmp = temp_beside(path)?;
+    tmp.write_all(bytes)
+        .and_then(|_| tmp.as_file().sync_all())
+        .map_err(|e| ClientError::io("cannot write", tmp.path().to_path_buf(), e))?;
+    persist(tmp, path)
+}
+
+/// Writes `bytes` to `path` atomically; if that fails, keeps them in a new private directory
+/// under the system temp directory and says where in the error, so finished work is not lost.
+pub fn write_or_rescue(path: &Path, bytes: &[u8]) -> Result<()> {
+    let Err(first) = write_atomically(path, bytes) else {
+        return Ok(());
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_os_string())
+        .unwrap_or_else(|| "result".into());
+    let kept = tempfile::Builder::new()
+        .prefix("fofpid-rescue-")
+        .tempdir()
+        .map(|d| d.keep().join(name))
+        .ok()
+        .filter(|p| write_atomically(p, bytes).is_ok());
+    Err(match kept {
+        Some(p) => ClientError::invalid(
+            first.to_string(),
+            format!("the result was kept in {}", p.display()),
+        ),
+        None => first,
+    })
+}
+
+/// Writes `path` atomically with `render`, which gets the temporary path to write (for
+/// writers that open the file themselves, such as the plotting backends). The temporary
+/// path has the destination's extension.
+pub fn write_via(path: &Path, render: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let tmp = temp_beside(path)?;
+    render(tmp.path())?;
+    persist(tmp, path)
+}
+
+/// Fails now, rather than after the work, if `path` cannot be written: its directory must
+/// exist and take a new file, and `path` must not be a directory.
+pub fn check_writable(path: &Path) -> Result<()> {
+    if path.is_dir() {
+        return Err(ClientError::invalid(
+            path.display().to_string(),
+            "is a directory; give a file name",
+        ));
+    }
+    drop(temp_beside(path)?);
+    Ok(())
+}
+
+/// Fails now if `dir` cannot be made and written into.
+pub fn check_dir_writable(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| ClientError::io("cannot create", dir, e))?;
+    check_writable(&dir.join("check.tmp"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn atomic_write_replaces_a_planted_symlink_instead_of_following_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let victim = dir.path().join("victim");
+        std::fs::write(&victim, "precious").unwrap();
+        let out = dir.path().join("out.csv");
+        std::os::unix::fs::symlink(&victim, &out).unwrap();
+        write_atomically(&out, b"result").unwrap();
+        assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious");
+        assert_eq!(std::fs::read_to_string(&out).unwrap(), "result");
+        assert!(!out.symlink_metadata().unwrap().file_type().is_symlink());
+        // Nothing left behind but the two files.
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
+    }
+
+    #[test]
+    fn a_failed_write_keeps_the_result_elsewhere() {
+        let dir = tempfile::tempdir().unwrap();
+        let bad = dir.path().join("gone/tuned.toml");
+        let e = write_or_rescue(&bad, b"gains").unwrap_err().to_string();
+        let kept = e.split("kept in ").nth(1).expect("says where").trim();
+        assert!(kept.ends_with("tuned.toml"), "{e}");
+        assert_eq!(std::fs::read_to_string(kept).unwrap(), "gains");
+        std::fs::remove_dir_all(Path::new(kept).parent().unwrap()).unwrap();
+    }
+
+    #[test]
+    fn unwritable_destinations_are_refused_up_front() {
+        let dir = tempfile::tempdir().unwrap();
+        assert!(check_writable(dir.path()).is_err(), "a directory");
+        assert!(check_writable(&dir.path().join("no/such/dir/x.csv")).is_err());
+        assert!(check_writable(&dir.path().join("x.csv")).is_ok());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+}

@@ -1,0 +1,668 @@
+//! Gain sets (Table III): one typed struct of named parameters per controller structure, one
+//! TOML table per joint (`[L1]`, `[L2]`, `[L3]`) with Table III's column names.
+//!
+//! ```toml
+//! controller = "fofpd-fopid"
+//! source = "paper, Table III"        # optional, free text
+//! description = "..."                # optional, free text
+//! [tuning]                           # optional: how the set was produced (free-form)
+//! seed = 1
+//! [L1]
+//! Kp1 = 15.7339
+//! # ... every parameter of the structure, nothing else
+//! ```
+//!
+//! A missing, extra or out-of-range parameter is an error naming the file, the joint and the
+//! field. Every [`GainSet`] is checked by [`Gains::validate`], the one place the ranges live,
+//! whichever way it was made (file, built-in, tuner, wire). Built-in sets are compiled in and
+//! named (`paper` is Table III).
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+use crate::structures::ControllerId;
+use crate::ControlError;
+
+/// Joint table names, as Table III's "Link NO" column.
+pub const JOINTS: [&str; 3] = ["L1", "L2", "L3"];
+/// Largest magnitude accepted for a scaling gain.
+pub const MAX_GAIN: f64 = 1e6;
+
+/// The parameters of one joint of one structure, by name.
+pub trait JointGains: Copy + PartialEq + Serialize + DeserializeOwned {
+    /// Table III's column names, in its order.
+    const NAMES: &'static [&'static str];
+    /// The value of parameter `name`, if the structure has it.
+    fn param(&self, name: &str) -> Option<f64>;
+    /// Builds the struct by asking for each parameter by name.
+    fn from_lookup<E>(f: impl FnMut(&'static str) -> Result<f64, E>) -> Result<Self, E>;
+}
+
+macro_rules! joint_gains {
+    ($(#[$meta:meta])* $name:ident { $($key:literal => $field:ident),+ $(,)? }) => {
+        $(#[$meta])*
+        #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+        #[serde(deny_unknown_fields)]
+        pub struct $name {
+            $(#[serde(rename = $key)] pub $field: f64,)+
+        }
+
+        impl JointGains for $name {
+            const NAMES: &'static [&'static str] = &[$($key),+];
+            fn param(&self, name: &str) -> Option<f64> {
+                match name {
+                    $($key => Some(self.$field),)+
+                    _ => None,
+                }
+            }
+            fn from_lookup<E>(mut f: impl FnMut(&'static str) -> Result<f64, E>) -> Result<Self, E> {
+                Ok($name { $($field: f($key)?,)+ })
+            }
+        }
+    };
+}
+
+joint_gains!(
+    /// FOFPD+I and the one-block FOFPID (Figs. 4, 5): `Kp e`, `Kd D^μ e` into the fuzzy map,
+    /// `Ko` on its output, `Ki` on the `I^λ` branch.
+    PdiFo { "Kp" => kp, "Kd" => kd, "Ki" => ki, "Ko" => ko, "mu" => mu, "lambda" => lambda }
+);
+joint_gains!(
+    /// IOFPD+I and the one-block IOFPID: [`PdiFo`] with integer orders.
+    PdiIo { "Kp" => kp, "Kd" => kd, "Ki" => ki, "Ko" => ko }
+);
+joint_gains!(
+    /// The two-block TBFOFPID (Fig. 6): fuzzy block 1 (`Kp1`, `Kd1`, output `Ko`) and block 2
+    /// (`Kp2`, `Kd2`) into `Ki I^λ`.
+    TwoBlockFo {
+        "Kp1" => kp1, "Kp2" => kp2, "Kd1" => kd1, "Kd2" => kd2,
+        "Ki" => ki, "Ko" => ko, "mu" => mu, "lambda" => lambda,
+    }
+);
+joint_gains!(
+    /// TBIOFPID: [`TwoBlockFo`] with integer orders.
+    TwoBlockIo { "Kp1" => kp1, "Kp2" => kp2, "Kd1" => kd1, "Kd2" => kd2, "Ki" => ki, "Ko" => ko }
+);
+joint_gains!(
+    /// FOFPD-FOPID (Fig. 7): fuzzy PD (`Kp1`, `Kd1 D^μ1`) followed by the FOPID
+    /// `Kp2 + Ki I^λ + Kd2 D^μ2`.
+    PdPidFo {
+        "Kp1" => kp1, "Kp2" => kp2, "Kd1" => kd1, "Kd2" => kd2,
+        "Ki" => ki, "mu1" => mu1, "mu2" => mu2, "lambda" => lambda,
+    }
+);
+joint_gains!(
+    /// IOFPD-IOPID: [`PdPidFo`] with integer orders.
+    PdPidIo { "Kp1" => kp1, "Kp2" => kp2, "Kd1" => kd1, "Kd2" => kd2, "Ki" => ki }
+);
+
+/// The gains of one controller, per joint: the variant is the controller, so gains and
+/// structure cannot disagree.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Gains {
+    FofpdI([PdiFo; 3]),
+    IofpdI([PdiIo; 3]),
+    ObFofpid([PdiFo; 3]),
+    ObIofpid([PdiIo; 3]),
+    TbFofpid([TwoBlockFo; 3]),
+    TbIofpid([TwoBlockIo; 3]),
+    FofpdFopid([PdPidFo; 3]),
+    IofpdIopid([PdPidIo; 3]),
+}
+
+/// Runs `$body` with `$joints` bound to the variant's `[T; 3]`, whatever the structure.
+macro_rules! with_joints {
+    ($gains:expr, $joints:ident => $body:expr) => {
+        match $gains {
+            Gains::FofpdI($joints) | Gains::ObFofpid($joints) => $body,
+            Gains::IofpdI($joints) | Gains::ObIofpid($joints) => $body,
+            Gains::TbFofpid($joints) => $body,
+            Gains::TbIofpid($joints) => $body,
+            Gains::FofpdFopid($joints) => $body,
+            Gains::IofpdIopid($joints) => $body,
+        }
+    };
+}
+
+fn three<T: JointGains, E>(
+    mut f: impl FnMut(usize, &'static str) -> Result<f64, E>,
+) -> Result<[T; 3], E> {
+    Ok([
+        T::from_lookup(|n| f(0, n))?,
+        T::from_lookup(|n| f(1, n))?,
+        T::from_lookup(|n| f(2, n))?,
+    ])
+}
+
+impl Gains {
+    /// Builds the gains of `controller` by asking for each joint's parameters by name.
+    pub fn from_lookup<E>(
+        controller: ControllerId,
+        f: impl FnMut(usize, &'static str) -> Result<f64, E>,
+    ) -> Result<Gains, E> {
+        Ok(match controller {
+            ControllerId::FofpdI => Gains::FofpdI(three(f)?),
+            ControllerId::IofpdI => Gains::IofpdI(three(f)?),
+            ControllerId::ObFofpid => Gains::ObFofpid(three(f)?),
+            ControllerId::ObIofpid => Gains::ObIofpid(three(f)?),
+            ControllerId::TbFofpid => Gains::TbFofpid(three(f)?),
+            ControllerId::TbIofpid => Gains::TbIofpid(three(f)?),
+            ControllerId::FofpdFopid => Gains::FofpdFopid(three(f)?),
+            ControllerId::IofpdIopid => Gains::IofpdIopid(three(f)?),
+        })
+    }
+
+    pub fn controller(&self) -> ControllerId {
+        match self {
+            Gains::FofpdI(_) => ControllerId::FofpdI,
+            Gains::IofpdI(_) => ControllerId::IofpdI,
+            Gains::ObFofpid(_) => ControllerId::ObFofpid,
+            Gains::ObIofpid(_) => ControllerId::ObIofpid,
+            Gains::TbFofpid(_) => ControllerId::TbFofpid,
+            Gains::TbIofpid(_) => ControllerId::TbIofpid,
+            Gains::FofpdFopid(_) => ControllerId::FofpdFopid,
+            Gains::IofpdIopid(_) => ControllerId::IofpdIopid,
+        }
+    }
+
+    /// Table III's column names for this structure.
+    pub fn names(&self) -> &'static [&'static str] {
+        self.controller().param_names()
+    }
+
+    /// The value of parameter `name` of joint `joint` (0-based).
+    pub fn value(&self, joint: usize, name: &str) -> Option<f64> {
+        with_joints!(self, j => j.get(joint)?.param(name))
+    }
+
+    /// `(name, value)` of every parameter of joint `joint`, in Table III's order.
+    pub fn joint(&self, joint: usize) -> Vec<(&'static str, f64)> {
+        self.names()
+            .iter()
+            .filter_map(|n| Some((*n, self.value(joint, n)?)))
+            .collect()
+    }
+
+    /// The ranges every gain set must satisfy: fractional orders strictly inside (0, 1)
+    /// (SPEC §9), scaling gains finite with |value| ≤ [`MAX_GAIN`].
+    pub fn validate(&self) -> Result<(), RangeError> {
+        (0..3).try_for_each(|j| check_joint(j, self.joint(j)))
+    }
+}
+
+/// The range check of one joint's parameters (see [`Gains::validate`]).
+fn check_joint(
+    joint: usize,
+    params: impl IntoIterator<Item = (&'static str, f64)>,
+) -> Result<(), RangeError> {
+    for (name, v) in params {
+        let allowed = if ControllerId::is_order(name) {
+            (!(v > 0.0 && v < 1.0)).then_some("a fractional order strictly inside (0, 1)")
+        } else {
+            (!(v.is_finite() && v.abs() <= MAX_GAIN)).then_some("a finite gain with |value| <= 1e6")
+        };
+        if let Some(allowed) = allowed {
+            return Err(RangeError {
+                joint: JOINTS[joint],
+                field: name,
+                value: v,
+                allowed,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// A parameter outside its range.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RangeError {
+    /// `L1`, `L2` or `L3`.
+    pub joint: &'static str,
+    pub field: &'static str,
+    pub value: f64,
+    pub allowed: &'static str,
+}
+
+/// A validated gain set and where it came from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GainSet {
+    pub gains: Gains,
+    /// Where it came from (file path, `builtin:SET/ID`, `values`, `wire`).
+    pub origin: String,
+    pub source: Option<String>,
+    pub description: Option<String>,
+    /// The tuner's record (seed, settings, bounds, score), kept verbatim.
+    pub tuning: Option<toml::Table>,
+}
+
+macro_rules! builtin {
+    ($set:literal, $($id:literal),*) => {
+        &[$(($set, $id, include_str!(concat!("../gains/", $set, "/", $id, ".toml")))),*]
+    };
+}
+
+/// `(set, controller, file contents)` of every compiled-in gain file.
+const BUILTIN: &[&[(&str, &str, &str)]] = &[
+    builtin!(
+        "paper",
+        "fofpd-i",
+        "iofpd-i",
+        "ob-fofpid",
+        "ob-iofpid",
+        "tb-fofpid",
+        "tb-iofpid",
+        "fofpd-fopid",
+        "iofpd-iopid"
+    ),
+    builtin!(
+        "tuned",
+        "fofpd-i",
+        "iofpd-i",
+        "ob-fofpid",
+        "ob-iofpid",
+        "tb-fofpid",
+        "tb-iofpid",
+        "fofpd-fopid",
+        "iofpd-iopid"
+    ),
+    builtin!("robust", "fofpd-i", "ob-fofpid", "tb-fofpid", "fofpd-fopid"),
+];
+
+fn builtin() -> impl Iterator<Item = &'static (&'static str, &'static str, &'static str)> {
+    BUILTIN.iter().flat_map(|set| set.iter())
+}
+
+macro_rules! history {
+    ($set:literal, $($id:literal),*) => {
+        &[$((concat!($set, "/", $id), include_str!(concat!("../gains/", $set, "/", $id, ".history.csv")))),*]
+    };
+}
+
+/// `(SET/controller, history CSV)` of the tuned built-in sets.
+const BUILTIN_HISTORY: &[&[(&str, &str)]] = &[
+    history!(
+        "tuned",
+        "fofpd-i",
+        "iofpd-i",
+        "ob-fofpid",
+        "ob-iofpid",
+        "tb-fofpid",
+        "tb-iofpid",
+        "fofpd-fopid",
+        "iofpd-iopid"
+    ),
+    history!("robust", "fofpd-i", "ob-fofpid", "tb-fofpid", "fofpd-fopid"),
+];
+
+/// The convergence history CSV shipped with a built-in set (`SET/controller`), if any.
+pub fn builtin_history(name: &str) -> Option<&'static str> {
+    BUILTIN_HISTORY
+        .iter()
+        .flat_map(|s| s.iter())
+        .find(|h| h.0 == name)
+        .map(|h| h.1)
+}
+
+/// Names of the built-in gain sets.
+pub fn builtin_sets() -> Vec<&'static str> {
+    let mut v: Vec<&str> = builtin().map(|b| b.0).collect();
+    v.dedup();
+    v
+}
+
+/// The controllers a built-in set has.
+pub fn builtin_controllers(set: &str) -> Vec<ControllerId> {
+    ControllerId::ALL
+        .into_iter()
+        .filter(|c| builtin().any(|b| b.0 == set && b.1 == c.as_str()))
+        .collect()
+}
+
+/// The top level of a gain file; each joint's table is read into its structure's type once
+/// the controller is known.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GainFile {
+    controller: String,
+    source: Option<String>,
+    description: Option<String>,
+    tuning: Option<toml::Table>,
+    #[serde(rename = "L1")]
+    l1: toml::Table,
+    #[serde(rename = "L2")]
+    l2: toml::Table,
+    #[serde(rename = "L3")]
+    l3: toml::Table,
+}
+
+/// Reads the three joint tables into `T` in order, each read and range-checked before the
+/// next, naming the joint in errors.
+fn joints_of<T: JointGains>(
+    file: &str,
+    controller: ControllerId,
+    tables: [&toml::Table; 3],
+) -> Result<[T; 3], ControlError> {
+    let one = |j: usize| -> Result<T, ControlError> {
+        let g = T::deserialize(toml::Value::Table(tables[j].clone())).map_err(|e| {
+            ControlError::Joint {
+                file: file.into(),
+                joint: JOINTS[j],
+                controller,
+                message: e.to_string(),
+            }
+        })?;
+        check_joint(j, T::NAMES.iter().filter_map(|n| Some((*n, g.param(n)?))))
+            .map_err(|e| ControlError::range(file, e))?;
+        Ok(g)
+    };
+    Ok([one(0)?, one(1)?, one(2)?])
+}
+
+impl GainSet {
+    /// A set from `gains`, checked once here whatever made it.
+    pub fn new(gains: Gains, origin: &str) -> Result<GainSet, ControlError> {
+        gains
+            .validate()
+            .map_err(|e| ControlError::range(origin, e))?;
+        Ok(GainSet {
+            gains,
+            origin: origin.to_string(),
+            source: None,
+            description: None,
+            tuning: None,
+        })
+    }
+
+    pub fn controller(&self) -> ControllerId {
+        self.gains.controller()
+    }
+
+    /// A set from the tuner's flat vector: joint 1's parameters in Table III's order, then
+    /// joint 2's, then joint 3's (the inverse of [`GainSet::flat`]).
+    pub fn from_flat(controller: ControllerId, x: &[f64]) -> Result<GainSet, ControlError> {
+        let names = controller.param_names();
+        if x.len() != 3 * names.len() {
+            return Err(ControlError::ParamCount {
+                controller,
+                expected: 3 * names.len(),
+                got: x.len(),
+            });
+        }
+        let gains = Gains::from_lookup(controller, |j, name| {
+            let p = names.iter().position(|n| *n == name).unwrap_or(0);
+            Ok::<f64, ControlError>(x[j * names.len() + p])
+        })?;
+        GainSet::new(gains, "values")
+    }
+
+    /// All parameters as one vector: joint 1's, then joint 2's, then joint 3's.
+    pub fn flat(&self) -> Vec<f64> {
+        (0..3)
+            .flat_map(|j| self.gains.joint(j).into_iter().map(|(_, v)| v))
+            .collect()
+    }
+
+    /// `paper`, another built-in name, or a path to a TOML file.
+    pub fn resolve(spec: &str, controller: ControllerId) -> Result<GainSet, ControlError> {
+        let sets = builtin_sets();
+        if sets.contains(&spec) || !looks_like_path(spec) {
+            return match builtin().find(|b| b.0 == spec && b.1 == controller.as_str()) {
+                Some((set, _, text)) => GainSet::parse(
+                    text,
+                    &format!("builtin:{set}/{controller}"),
+                    Some(controller),
+                ),
+                None => Err(ControlError::NoBuiltin {
+                    set: spec.into(),
+                    controller,
+                    available: sets.join(", "),
+                }),
+            };
+        }
+        GainSet::load(Path::new(spec), Some(controller))
+    }
+
+    /// Reads a gain file; if `expected` is given, the file's controller must match it.
+    pub fn load(path: &Path, expected: Option<ControllerId>) -> Result<GainSet, ControlError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ControlError::Io {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        GainSet::parse(&text, &file, expected)
+    }
+
+    pub fn parse(
+        text: &str,
+        file: &str,
+        expected: Option<ControllerId>,
+    ) -> Result<GainSet, ControlError> {
+        let top: GainFile = toml::from_str(text).map_err(|e| ControlError::Syntax {
+            file: file.into(),
+            message: e.to_string(),
+        })?;
+        let controller: ControllerId =
+            top.controller
+                .parse()
+                .map_err(|_| ControlError::UnknownControllerIn {
+                    file: file.into(),
+                    given: top.controller.clone(),
+                })?;
+        if let Some(exp) = expected {
+            if exp != controller {
+                return Err(ControlError::WrongController {
+                    file: file.into(),
+                    expected: exp,
+                    found: controller,
+                });
+            }
+        }
+        let t = [&top.l1, &top.l2, &top.l3];
+        let gains = match controller {
+            ControllerId::FofpdI => Gains::FofpdI(joints_of(file, controller, t)?),
+            ControllerId::IofpdI => Gains::IofpdI(joints_of(file, controller, t)?),
+            ControllerId::ObFofpid => Gains::ObFofpid(joints_of(file, controller, t)?),
+            ControllerId::ObIofpid => Gains::ObIofpid(joints_of(file, controller, t)?),
+            ControllerId::TbFofpid => Gains::TbFofpid(joints_of(file, controller, t)?),
+            ControllerId::TbIofpid => Gains::TbIofpid(joints_of(file, controller, t)?),
+            ControllerId::FofpdFopid => Gains::FofpdFopid(joints_of(file, controller, t)?),
+            ControllerId::IofpdIopid => Gains::IofpdIopid(joints_of(file, controller, t)?),
+        };
+        let mut set = GainSet::new(gains, file)?;
+        set.source = top.source;
+        set.description = top.description;
+        set.tuning = top.tuning;
+        Ok(set)
+    }
+
+    /// The TOML text of this set, in the format `parse` reads.
+    pub fn to_toml(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(s, "controller = \"{}\"", self.controller());
+        if let Some(src) = &self.source {
+            let _ = writeln!(s, "source = {}", toml::Value::String(src.clone()));
+        }
+        if let Some(d) = &self.description {
+            let _ = writeln!(s, "description = {}", toml::Value::String(d.clone()));
+        }
+        if let Some(t) = &self.tuning {
+            let mut wrapper = toml::Table::new();
+            wrapper.insert("tuning".into(), toml::Value::Table(t.clone()));
+            let _ = write!(s, "\n{}", toml::to_string(&wrapper).unwrap_or_default());
+        }
+        for (j, joint) in JOINTS.iter().enumerate() {
+            let _ = writeln!(s, "\n[{joint}]");
+            for (name, v) in self.gains.joint(j) {
+                // `{:?}` prints the shortest text that reads back to the same f64.
+                let _ = writeln!(s, "{name} = {v:?}");
+            }
+        }
+        s
+    }
+}
+
+fn looks_like_path(spec: &str) -> bool {
+    spec.contains('/') || spec.contains('.') || Path::new(spec).exists()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_sets_load_for_all_eight() {
+        for id in ControllerId::ALL {
+            let g = GainSet::resolve("paper", id).unwrap();
+            assert_eq!(g.controller(), id);
+            assert_eq!(g.flat().len(), 3 * id.param_names().len());
+        }
+        let g = GainSet::resolve("paper", ControllerId::FofpdFopid).unwrap();
+        assert_eq!(g.gains.value(0, "Kp1"), Some(15.7339));
+        assert_eq!(g.gains.value(2, "mu2"), Some(0.9375));
+        let Gains::FofpdFopid(j) = g.gains else {
+            panic!("{:?}", g.gains)
+        };
+        assert_eq!((j[0].kp1, j[2].mu2), (15.7339, 0.9375));
+        assert_eq!(
+            GainSet::resolve("paper", ControllerId::IofpdI)
+                .unwrap()
+                .gains
+                .value(2, "Ki"),
+            Some(-48.9998)
+        );
+    }
+
+    #[test]
+    fn round_trips_through_toml_and_flat() {
+        for id in ControllerId::ALL {
+            let g = GainSet::resolve("paper", id).unwrap();
+            let back = GainSet::parse(&g.to_toml(), "x", Some(id)).unwrap();
+            assert_eq!(back.gains, g.gains);
+            assert_eq!(back.source, g.source);
+            assert_eq!(GainSet::from_flat(id, &g.flat()).unwrap().gains, g.gains);
+        }
+        assert!(matches!(
+            GainSet::from_flat(ControllerId::FofpdI, &[1.0; 5]),
+            Err(ControlError::ParamCount { expected: 18, .. })
+        ));
+    }
+
+    fn paper_text(id: ControllerId) -> String {
+        GainSet::resolve("paper", id).unwrap().to_toml()
+    }
+
+    #[test]
+    fn missing_extra_and_out_of_range_name_file_joint_field() {
+        let base = paper_text(ControllerId::ObFofpid);
+        let missing = base.replace("Kd = -10.0103\n", "");
+        let e = GainSet::parse(&missing, "g.toml", None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("g.toml") && e.contains("[L2]") && e.contains("`Kd`"),
+            "{e}"
+        );
+
+        let extra = base.replacen("[L3]\n", "[L3]\nKp2 = 1.0\n", 1);
+        let e = GainSet::parse(&extra, "g.toml", None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("[L3]") && e.contains("`Kp2`") && e.contains("Kp, Kd, Ki, Ko, mu, lambda"),
+            "{e}"
+        );
+
+        let bad_order = base.replace("mu = 0.367\n", "mu = 1.0\n");
+        let e = GainSet::parse(&bad_order, "g.toml", None).unwrap_err();
+        assert!(
+            matches!(&e, ControlError::OutOfRange { joint, field, .. } if *joint == "L2" && *field == "mu"),
+            "{e}"
+        );
+
+        let nan = base.replace("Ko = 63.997\n", "Ko = nan\n");
+        let e = GainSet::parse(&nan, "g.toml", None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("[L3]") && e.contains("`Ko`") && e.contains("out of range"),
+            "{e}"
+        );
+
+        let text = base.replace("Kp = ", "Kp = \"x\" # ");
+        let e = GainSet::parse(&text, "g.toml", None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("[L1]") && e.contains("string"), "{e}");
+
+        let e = GainSet::parse(&base, "g.toml", Some(ControllerId::FofpdI))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("ob-fofpid") && e.contains("fofpd-i"), "{e}");
+
+        let e = GainSet::parse(&format!("gain = 1\n{base}"), "g.toml", None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`gain`"), "{e}");
+
+        let io_with_order =
+            paper_text(ControllerId::ObIofpid).replacen("[L1]\n", "[L1]\nmu = 0.5\n", 1);
+        let e = GainSet::parse(&io_with_order, "g.toml", None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`mu`") && e.contains("Kp, Kd, Ki, Ko"), "{e}");
+
+        let no_joint = base.split("\n[L3]").next().unwrap().to_string();
+        let e = GainSet::parse(&no_joint, "g.toml", None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("L3"), "{e}");
+    }
+
+    /// A misspelt controller is named as such, with the valid ones (not "missing key").
+    #[test]
+    fn unknown_controller_in_a_file_is_named() {
+        let base = paper_text(ControllerId::ObFofpid).replace("\"ob-fofpid\"", "\"fofpd-foo\"");
+        let e = GainSet::parse(&base, "g.toml", None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("g.toml") && e.contains("`fofpd-foo`") && e.contains("fofpd-fopid"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn every_maker_is_range_checked() {
+        let mut x = GainSet::resolve("paper", ControllerId::FofpdI)
+            .unwrap()
+            .flat();
+        x[5] = 1.0; // L1 lambda
+        let e = GainSet::from_flat(ControllerId::FofpdI, &x).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                ControlError::OutOfRange {
+                    joint: "L1",
+                    field: "lambda",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        x[5] = 0.5;
+        x[6] = f64::INFINITY; // L2 Kp
+        assert!(GainSet::from_flat(ControllerId::FofpdI, &x).is_err());
+    }
+
+    #[test]
+    fn unknown_builtin_lists_sets() {
+        let e = GainSet::resolve("best", ControllerId::FofpdI)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("best") && e.contains("paper"), "{e}");
+        assert_eq!(builtin_controllers("robust").len(), 4);
+    }
+}

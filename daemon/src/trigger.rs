@@ -1,0 +1,178 @@
+//! What starts a cycle, as policy apart from the loop: pure types that take the time as an
+//! argument and answer with a decision, so their behaviour is unit-tested on made-up times.
+//!
+//! - [`TimerTrigger`]: absolute deadlines, one period apart, phased after the plant's publish;
+//!   a late cycle skips the ticks it missed (counted as overruns) instead of bursting.
+//! - [`StatePoller`]: how to wait for the next joint state without spinning unbounded under
+//!   SCHED_FIFO: spin for a while after a cycle and in a short window around the expected
+//!   arrival, sleep otherwise.
+
+use arm::PERIOD_NS;
+
+/// How the loop waits while no new state has come.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Wait {
+    /// Busy-poll once more.
+    Spin,
+    /// Sleep until this CLOCK_MONOTONIC time, then poll.
+    SleepUntil(u64),
+}
+
+/// Absolute-deadline timer for free coupling.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TimerTrigger {
+    /// Delay of the deadline after the plant's publish of a state, ns.
+    phase_ns: u64,
+    next: Option<u64>,
+}
+
+impl TimerTrigger {
+    pub fn new(phase_ns: u64) -> Self {
+        TimerTrigger {
+            phase_ns,
+            next: None,
+        }
+    }
+
+    /// The next deadline; `None` until the first state of the run has armed the timer.
+    pub fn deadline(&self) -> Option<u64> {
+        self.next
+    }
+
+    /// Arms the timer from the first state of a run: the first deadline is one period after
+    /// that state's publish, plus the phase, when the plant's next state is well in.
+    pub fn arm(&mut self, state_publish_ns: u64) {
+        self.next = Some(state_publish_ns + self.phase_ns + PERIOD_NS);
+    }
+
+    /// After the cycle of the current deadline, finished at `now`: moves to the next deadline,
+    /// skipping every tick already missed. Returns the number of ticks skipped.
+    pub fn advance(&mut self, now: u64) -> u64 {
+        let Some(deadline) = self.next else {
+            return 0;
+        };
+        let mut next = deadline + PERIOD_NS;
+        let mut missed = 0;
+        if now > next {
+            missed = (now - next) / PERIOD_NS + 1;
+            next += missed * PERIOD_NS;
+        }
+        self.next = Some(next);
+        missed
+    }
+}
+
+/// Bounded spinning while waiting for a state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StatePoller {
+    /// Spin this long after each cycle (or after the wait began), ns.
+    pub spin_ns: u64,
+    /// Start spinning this long before the next state is expected, ns.
+    pub lead_ns: u64,
+    /// Keep spinning this long after the expected arrival, ns.
+    pub window_ns: u64,
+    /// Longest sleep towards the window, ns.
+    pub max_sleep_ns: u64,
+    /// Poll interval outside any window, ns.
+    pub poll_ns: u64,
+}
+
+impl StatePoller {
+    pub fn new(spin_ns: u64) -> Self {
+        StatePoller {
+            spin_ns,
+            lead_ns: 60_000,
+            window_ns: 150_000,
+            max_sleep_ns: 250_000,
+            poll_ns: 20_000,
+        }
+    }
+
+    /// How to wait at `now`, with the spin-after-cycle phase ending at `spin_until` and the
+    /// next state expected at `expected` (one period after the last one's publish) if known.
+    pub fn wait(&self, now: u64, spin_until: u64, expected: Option<u64>) -> Wait {
+        let in_window =
+            expected.is_some_and(|e| now + self.lead_ns >= e && now <= e + self.window_ns);
+        if now < spin_until || in_window {
+            return Wait::Spin;
+        }
+        match expected {
+            // Sleep to the window's start if it is near.
+            Some(e) if e > now + self.lead_ns => {
+                Wait::SleepUntil((e - self.lead_ns).min(now + self.max_sleep_ns))
+            }
+            _ => Wait::SleepUntil(now + self.poll_ns),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const P: u64 = PERIOD_NS;
+
+    #[test]
+    fn timer_is_armed_by_the_first_state_and_keeps_the_phase() {
+        let mut t = TimerTrigger::new(500_000);
+        assert_eq!(t.deadline(), None);
+        assert_eq!(t.advance(123), 0, "an unarmed timer does nothing");
+        t.arm(10 * P);
+        assert_eq!(t.deadline(), Some(11 * P + 500_000));
+        // On time: next deadline one period later, nothing skipped.
+        assert_eq!(t.advance(11 * P + 520_000), 0);
+        assert_eq!(t.deadline(), Some(12 * P + 500_000));
+    }
+
+    #[test]
+    fn a_late_cycle_skips_the_missed_ticks() {
+        let mut t = TimerTrigger::new(500_000);
+        t.arm(0);
+        let d = t.deadline().unwrap();
+        // Finished 2.3 periods after its deadline: ticks d+P and d+2P are gone.
+        assert_eq!(t.advance(d + 2 * P + 300_000), 2);
+        assert_eq!(t.deadline(), Some(d + 3 * P));
+        // Finished exactly at the next deadline: not late.
+        let d = t.deadline().unwrap();
+        assert_eq!(t.advance(d + P), 0);
+        assert_eq!(t.deadline(), Some(d + P));
+    }
+
+    #[test]
+    fn poller_spins_after_a_cycle_and_around_the_expected_state() {
+        let p = StatePoller::new(300_000);
+        let cycle_end = 1_000_000;
+        let expected = Some(cycle_end + P);
+        // Right after the cycle.
+        assert_eq!(
+            p.wait(cycle_end + 1, cycle_end + 300_000, expected),
+            Wait::Spin
+        );
+        // Between: sleep towards the window, at most 250 µs at a time.
+        assert_eq!(
+            p.wait(cycle_end + 400_000, cycle_end + 300_000, expected),
+            Wait::SleepUntil(cycle_end + 650_000)
+        );
+        assert_eq!(
+            p.wait(cycle_end + 800_000, cycle_end + 300_000, expected),
+            Wait::SleepUntil(cycle_end + P - 60_000)
+        );
+        // In the window: spin, from 60 µs before to 150 µs after the expected arrival.
+        for dt in [P - 60_000, P, P + 150_000] {
+            assert_eq!(
+                p.wait(cycle_end + dt, cycle_end + 300_000, expected),
+                Wait::Spin,
+                "{dt}"
+            );
+        }
+        // Past the window, the state is late: poll every 20 µs, never spin unbounded.
+        let now = cycle_end + P + 150_001;
+        assert_eq!(
+            p.wait(now, cycle_end + 300_000, expected),
+            Wait::SleepUntil(now + 20_000)
+        );
+        // Nothing expected yet (first state of a run): spin, then poll.
+        assert_eq!(p.wait(10, 300_000, None), Wait::Spin);
+        assert_eq!(p.wait(400_000, 300_000, None), Wait::SleepUntil(420_000));
+    }
+}

@@ -1,0 +1,13 @@
+//! Time and its measurement, shared by the daemon, the plant and the client:
+//!
+//! - [`clock`]: CLOCK_MONOTONIC, the time base of every timestamp on the wire; absolute-deadline
+//!   sleeps; and the [`Clock`] seam through which cycle code reads time, so tests can drive
+//!   it with a [`FakeClock`].
+//! - [`histogram`]: preallocated HDR histograms of timing figures in ns, recorded without
+//!   allocation, and their [`Summary`].
+
+pub mod clock;
+pub mod histogram;
+
+pub use clock::{monotonic_ns, sleep_until_ns, Clock, FakeClock, Monotonic};
+pub use histogram::{Summary, TimingHistogram};
