@@ -331,11 +331,11 @@ struct GainFile {
     description: Option<String>,
     tuning: Option<toml::Table>,
     #[serde(rename = "L1")]
-    l1: toml::Table,
+    l1: Option<toml::Table>,
     #[serde(rename = "L2")]
-    l2: toml::Table,
+    l2: Option<toml::Table>,
     #[serde(rename = "L3")]
-    l3: toml::Table,
+    l3: Option<toml::Table>,
 }
 
 /// Reads the three joint tables into `T` in order, each read and range-checked before the
@@ -460,7 +460,16 @@ impl GainSet {
                 });
             }
         }
-        let t = [&top.l1, &top.l2, &top.l3];
+        let missing = |j: usize| ControlError::MissingJoint {
+            file: file.into(),
+            joint: JOINTS[j],
+            controller,
+        };
+        let t = [
+            top.l1.as_ref().ok_or_else(|| missing(0))?,
+            top.l2.as_ref().ok_or_else(|| missing(1))?,
+            top.l3.as_ref().ok_or_else(|| missing(2))?,
+        ];
         let gains = match controller {
             ControllerId::FofpdI => Gains::FofpdI(joints_of(file, controller, t)?),
             ControllerId::IofpdI => Gains::IofpdI(joints_of(file, controller, t)?),
@@ -618,12 +627,17 @@ mod tests {
         let e = GainSet::parse(&no_joint, "g.toml", None)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("L3"), "{e}");
+        assert!(e.contains("missing table [L3]"), "{e}");
     }
 
-    /// A misspelt controller is named as such, with the valid ones (not "missing key").
+    /// A misspelt controller is named as such, with the valid ones (not "missing key"),
+    /// even before the joints are looked at.
     #[test]
     fn unknown_controller_in_a_file_is_named() {
+        let e = GainSet::parse("controller = \"fofpd-foo\"\n", "g.toml", None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown controller `fofpd-foo`"), "{e}");
         let base = paper_text(ControllerId::ObFofpid).replace("\"ob-fofpid\"", "\"fofpd-foo\"");
         let e = GainSet::parse(&base, "g.toml", None)
             .unwrap_err()

@@ -47,6 +47,12 @@ pub enum ControlError {
         expected: ControllerId,
         found: ControllerId,
     },
+    #[error("{file}: missing table [{joint}]; {controller} needs [L1], [L2] and [L3], each with {}", controller.param_names().join(", "))]
+    MissingJoint {
+        file: String,
+        joint: &'static str,
+        controller: ControllerId,
+    },
     #[error("{file}: [{joint}] {}; {controller} takes exactly {}", message.trim_end(), controller.param_names().join(", "))]
     Joint {
         file: String,

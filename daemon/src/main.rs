@@ -88,3 +88,25 @@ fn run(args: Args) -> anyhow::Result<()> {
     tracing::info!("fofpidd stopped");
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+
+    /// `--help` explains every option.
+    #[test]
+    fn every_option_has_help() {
+        let cmd = super::Args::command();
+        cmd.clone().debug_assert();
+        for arg in cmd.get_arguments() {
+            if ["help", "version"].contains(&arg.get_id().as_str()) {
+                continue;
+            }
+            assert!(
+                arg.get_help().is_some(),
+                "fofpidd --{} has no help",
+                arg.get_id()
+            );
+        }
+    }
+}

@@ -119,3 +119,29 @@ fn serve(namespace: &str) -> Result<()> {
     eprintln!("plant-sim stopped");
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+
+    /// `--help` explains every option of every subcommand.
+    #[test]
+    fn every_option_has_help() {
+        let cmd = super::Cli::command();
+        cmd.clone().debug_assert();
+        let subs = cmd.get_subcommands().collect::<Vec<_>>();
+        for c in std::iter::once(&cmd).chain(subs) {
+            for arg in c.get_arguments() {
+                if ["help", "version"].contains(&arg.get_id().as_str()) {
+                    continue;
+                }
+                assert!(
+                    arg.get_help().is_some(),
+                    "plant-sim {} --{} has no help",
+                    c.get_name(),
+                    arg.get_id()
+                );
+            }
+        }
+    }
+}
