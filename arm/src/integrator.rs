@@ -101,6 +101,16 @@ impl Plant {
     }
 }
 
+impl Plant {
+    /// One control period with the holding brakes engaged: every joint held where it is
+    /// (rates zero), time moving on.
+    pub fn hold(&mut self) -> PlantState {
+        self.state.dq = Vector3::zeros();
+        self.k += 1;
+        self.state
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -141,6 +151,18 @@ mod tests {
             let e = dy.energy(&s.q, &s.dq);
             assert!(((e - e0) / scale).abs() < 1e-8, "energy {e} vs {e0}");
         }
+    }
+
+    #[test]
+    fn brakes_hold_the_joints() {
+        let mut p = Plant::new(ArmParams::NOMINAL, Disturbance::None);
+        p.reset(Vector3::new(0.1, -0.6, -0.9), Vector3::new(1.0, 0.0, 0.0));
+        let held = p.hold();
+        assert_eq!(held.q, Vector3::new(0.1, -0.6, -0.9));
+        assert_eq!(held.dq, Vector3::zeros());
+        assert_eq!(p.tick(), 1);
+        // Released, gravity acts again.
+        assert_ne!(p.step(&Vector3::zeros()).q, held.q);
     }
 
     #[test]

@@ -12,7 +12,8 @@ use control::closed_loop::Sample;
 use control::metrics::{MetricsAccumulator, RunMetrics, Verdict};
 use nalgebra::Vector3;
 use shm_schema::{
-    figure, JointState, Pace, SyncMode, Telemetry, TimingSummary, STATE_FINAL, TELEMETRY_FINAL,
+    figure, Cause, JointState, Pace, SyncMode, Telemetry, TimingSummary, WireEnum, STATE_ABORTED,
+    STATE_FINAL, STATE_SAFE, TELEMETRY_ABORTED, TELEMETRY_FAULT, TELEMETRY_FINAL,
 };
 use timing::TimingHistogram;
 
@@ -80,6 +81,8 @@ pub struct IpcRun {
     pub trajectory: Vec<Sample>,
     /// Why the run is invalid, if it is.
     pub problems: Vec<String>,
+    /// How it ended early, if it did (a peer's fault or safe action, a stall, an interrupt).
+    pub cut: Cut,
 }
 
 /// Whether the run goes on after a sample.
@@ -91,6 +94,8 @@ pub enum Progress {
     Finished,
     /// The arm diverged at this sample (SPEC §9); the run stops.
     Diverged,
+    /// A peer ended the run early (its fault, its safe action, an abort); see [`Collector::cut`].
+    Cut,
 }
 
 /// How collecting ended, besides a finished or divergent run.
@@ -100,8 +105,43 @@ pub enum Cut {
     None,
     /// The user stopped it.
     Interrupted,
-    /// Nothing arrived for too long; the text says what the peers reported.
+    /// Nothing arrived for too long, or a peer stopped answering; the text says what is known.
     Stalled(String),
+    /// A peer ended the run: `who` (fofpidd or plant-sim), why, and at which state or tick.
+    Peer {
+        who: &'static str,
+        cause: Cause,
+        at: u64,
+        /// The daemon faulted (rather than ended the run for a reason outside it).
+        fault: bool,
+    },
+}
+
+impl Cut {
+    /// One line for people.
+    pub fn describe(&self) -> Option<String> {
+        match self {
+            Cut::None => None,
+            Cut::Interrupted => Some("interrupted before the end of the run".into()),
+            Cut::Stalled(why) => Some(why.clone()),
+            Cut::Peer {
+                who,
+                cause,
+                at,
+                fault,
+            } => Some(format!(
+                "{who} {} at {} {at}: {}",
+                match (*who, fault) {
+                    ("fofpidd", true) => "faulted",
+                    ("fofpidd", false) => "ended the run",
+                    (_, true) => "engaged its safe action",
+                    _ => "aborted the run",
+                },
+                if *who == "fofpidd" { "state" } else { "tick" },
+                cause.describe()
+            )),
+        }
+    }
 }
 
 /// What the client learns from the peers outside the sample streams.
@@ -140,6 +180,7 @@ pub struct Collector {
     accepted: u64,
     finished: bool,
     diverged: bool,
+    cut: Cut,
 }
 
 impl Collector {
@@ -166,7 +207,25 @@ impl Collector {
             accepted: 0,
             finished: false,
             diverged: false,
+            cut: Cut::None,
         }
+    }
+
+    /// How a peer ended the run early, if one did.
+    pub fn cut(&self) -> &Cut {
+        &self.cut
+    }
+
+    fn peer_cut(&mut self, who: &'static str, cause: u32, at: u64, fault: bool) -> Progress {
+        if self.cut == Cut::None {
+            self.cut = Cut::Peer {
+                who,
+                cause: Cause::from_wire(cause).unwrap_or(Cause::None),
+                at,
+                fault,
+            };
+        }
+        Progress::Cut
     }
 
     /// Samples of this run taken so far (telemetry and states); others are ignored.
@@ -185,6 +244,19 @@ impl Collector {
             return Progress::Continue;
         }
         self.accepted += 1;
+        let cause = Cause::from_wire(t.cause).unwrap_or(Cause::None);
+        // A closing sample (no cycle of its own): the run ended at the daemon.
+        let closing = t.flags & TELEMETRY_ABORTED != 0
+            || (t.flags & TELEMETRY_FAULT != 0
+                && !matches!(cause, Cause::BadState | Cause::BadOutput));
+        if closing {
+            if t.seq != self.next_seq {
+                self.gaps += t.seq.saturating_sub(self.next_seq);
+            }
+            self.next_seq = t.seq + 1;
+            let fault = t.flags & TELEMETRY_FAULT != 0;
+            return self.peer_cut("fofpidd", t.cause, t.state_seq, fault);
+        }
         if t.seq != self.next_seq {
             self.gaps += t.seq.saturating_sub(self.next_seq);
         }
@@ -213,14 +285,26 @@ impl Collector {
                 }
                 self.tau_of_state[k] = t.tau;
             }
+            // A bad state shows in the plant's own states as divergence; a bad output does
+            // not (the plant brakes on the safe torque), so it ends the run here.
+            if t.flags & TELEMETRY_FAULT != 0 && cause == Cause::BadOutput {
+                return self.peer_cut("fofpidd", t.cause, t.state_seq, true);
+            }
             return Progress::Continue;
         }
         let fin = t.flags & TELEMETRY_FINAL != 0;
+        // The daemon replaced a non-finite output by its safe torque; the run is the one the
+        // offline loop sees, which diverges there.
+        let tau = if t.flags & TELEMETRY_FAULT != 0 && cause == Cause::BadOutput {
+            [f64::NAN; 3]
+        } else {
+            t.tau
+        };
         let (e, q, dq, tau) = (
             Vector3::from(t.e),
             Vector3::from(t.q),
             Vector3::from(t.dq),
-            Vector3::from(t.tau),
+            Vector3::from(tau),
         );
         if self.record {
             self.trajectory.push(Sample {
@@ -233,13 +317,28 @@ impl Collector {
                 tau,
             });
         }
-        self.push(&e, &q, &dq, (!fin).then_some(&tau), fin)
+        let p = self.push(&e, &q, &dq, (!fin).then_some(&tau), fin);
+        if p == Progress::Continue && t.flags & TELEMETRY_FAULT != 0 {
+            return self.peer_cut("fofpidd", t.cause, t.state_seq, true);
+        }
+        p
     }
 
-    /// One joint state, as the plant published it (free coupling; ignored in lockstep).
+    /// One joint state, as the plant published it. In free coupling the states are the run;
+    /// in lockstep only their flags count (the plant's safe action or abort).
     pub fn state(&mut self, s: &JointState) -> Progress {
-        if !self.free || s.run_id != self.run_id || self.finished || self.diverged {
+        if s.run_id != self.run_id || self.finished || self.diverged {
             return Progress::Continue;
+        }
+        if s.flags & STATE_ABORTED != 0 {
+            let safe = s.flags & STATE_SAFE != 0;
+            return self.peer_cut("plant-sim", s.cause, s.seq, safe);
+        }
+        if !self.free {
+            return Progress::Continue;
+        }
+        if s.flags & STATE_SAFE != 0 {
+            return self.peer_cut("plant-sim", s.cause, s.seq, true);
         }
         self.accepted += 1;
         if s.seq != self.next_state {
@@ -279,20 +378,25 @@ impl Collector {
         self.finished
     }
 
-    /// Whether the run reached its end (finished or diverged).
+    /// Whether the run reached its end (finished or diverged), or a peer ended it.
     pub fn ended(&self) -> bool {
-        self.finished || self.diverged
+        self.finished || self.diverged || self.cut != Cut::None
     }
 
     /// The run's result; `cut` says how collecting stopped if the run did not end.
     pub fn finish(self, cut: Cut, peers: PeerFigures) -> IpcRun {
         let mut problems = Vec::new();
-        match &cut {
-            Cut::None => {}
-            Cut::Interrupted => problems.push("interrupted before the end of the run".to_string()),
-            Cut::Stalled(why) => problems.push(why.clone()),
+        // A peer's own account comes first; the loop's (stall, interrupt) only if none.
+        let cut = if self.cut != Cut::None {
+            self.cut.clone()
+        } else {
+            cut
+        };
+        if let Some(why) = cut.describe() {
+            problems.push(why);
         }
-        if !self.ended() && cut == Cut::None {
+        let reached_end = self.finished || self.diverged;
+        if !reached_end && cut == Cut::None {
             problems.push("the run did not reach its final sample".to_string());
         }
         if self.gaps > 0 {
@@ -316,7 +420,7 @@ impl Collector {
         if !self.free && self.stale > 0 {
             problems.push(format!("{} stale cycles in lockstep", self.stale));
         }
-        let valid = self.ended() && problems.is_empty();
+        let valid = reached_end && problems.is_empty();
         let mut trajectory = self.trajectory;
         if self.free && self.record {
             trajectory = self
@@ -365,6 +469,7 @@ impl Collector {
             timing,
             trajectory,
             problems,
+            cut,
         }
     }
 }
@@ -518,6 +623,73 @@ mod tests {
         assert!(c.ended());
         let run = c.finish(Cut::None, peers(SyncMode::Lockstep));
         assert!(run.metrics.divergent && run.timing.valid);
+    }
+
+    #[test]
+    fn a_daemon_fault_or_plant_safe_action_cuts_the_run_with_its_cause() {
+        // The daemon lost the plant: its closing sample says why.
+        let mut c = Collector::new(RUN, SyncMode::Lockstep, 10, true);
+        for k in 0..3 {
+            c.telemetry(&tel(k, k, 10));
+        }
+        let mut close = tel(3, 2, 10);
+        close.flags = TELEMETRY_FAULT;
+        close.cause = Cause::StateTimeout.to_wire();
+        assert_eq!(c.telemetry(&close), Progress::Cut);
+        let run = c.finish(Cut::None, peers(SyncMode::Lockstep));
+        assert!(!run.timing.valid);
+        assert_eq!(run.trajectory.len(), 3, "the samples are kept");
+        assert!(
+            run.problems[0].contains("fofpidd faulted at state 2")
+                && run.problems[0].contains("no fresh joint state"),
+            "{:?}",
+            run.problems
+        );
+        // Free coupling: the plant brakes because torques stopped.
+        let mut c = Collector::new(RUN, SyncMode::Free, 10, false);
+        c.state(&state(0, 10));
+        let mut braked = state(1, 10);
+        braked.flags = STATE_SAFE;
+        braked.cause = Cause::TorqueTimeout.to_wire();
+        assert_eq!(c.state(&braked), Progress::Cut);
+        let run = c.finish(Cut::None, peers(SyncMode::Free));
+        assert!(!run.timing.valid);
+        assert!(
+            run.problems[0].contains("plant-sim engaged its safe action at tick 1"),
+            "{:?}",
+            run.problems
+        );
+        // A stall reported by the loop does not hide the peer's own account.
+        let mut c = Collector::new(RUN, SyncMode::Lockstep, 10, false);
+        let mut aborted = state(4, 10);
+        aborted.flags = STATE_ABORTED;
+        aborted.cause = Cause::Signal.to_wire();
+        assert_eq!(c.state(&aborted), Progress::Cut);
+        let run = c.finish(Cut::Stalled("silence".into()), peers(SyncMode::Lockstep));
+        assert!(
+            run.problems[0].contains("aborted the run") && run.problems[0].contains("signal"),
+            "{:?}",
+            run.problems
+        );
+    }
+
+    /// A bad state faults the daemon, but the run is divergent, not invalid: offline, the
+    /// same sample diverges.
+    #[test]
+    fn a_divergent_state_is_a_valid_divergent_run_even_with_the_daemons_fault() {
+        let mut c = Collector::new(RUN, SyncMode::Lockstep, 10, false);
+        c.telemetry(&tel(0, 0, 10));
+        let mut bad = tel(1, 1, 10);
+        bad.q[0] = 12.0;
+        bad.flags = TELEMETRY_FAULT | shm_schema::TELEMETRY_BAD_STATE;
+        bad.cause = Cause::BadState.to_wire();
+        assert_eq!(c.telemetry(&bad), Progress::Diverged);
+        let run = c.finish(Cut::None, peers(SyncMode::Lockstep));
+        assert!(
+            run.timing.valid && run.metrics.divergent,
+            "{:?}",
+            run.problems
+        );
     }
 
     #[test]

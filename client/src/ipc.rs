@@ -21,8 +21,12 @@ pub struct RunSettings {
     pub control: ControlOptions,
 }
 
-/// Nothing received for this long ends a run as stalled.
+/// Nothing received for this long ends a run as stalled, even if both peers say they run.
 const STALL: Duration = Duration::from_secs(3);
+/// Nothing received for this long: ask both peers whether they are still there.
+const SILENCE: Duration = Duration::from_millis(100);
+/// How often the run's leases at both peers are renewed (they expire after 1 s by default).
+const RENEW: Duration = Duration::from_millis(250);
 /// Free coupling: after the plant's final state, wait this long for the daemon's last cycles.
 const GRACE: Duration = Duration::from_millis(50);
 
@@ -46,11 +50,9 @@ pub fn run(
     )?;
     // Samples of earlier runs still buffered are not ours.
     while let Ok(Some(_)) = conn.telemetry.receive() {}
-    // Free coupling only: the plant's own states (lockstep telemetry already has them all).
-    let observer = match settings.sync {
-        SyncMode::Free => Some(joint_state_observer(conn.node(), &conn.names)?),
-        SyncMode::Lockstep => None,
-    };
+    // The plant's own states: in free coupling they are the run; in lockstep their flags
+    // tell of the plant's safe action or abort.
+    let observer = joint_state_observer(conn.node(), &conn.names)?;
     conn.daemon_ok(
         DaemonRequest {
             run_id,
@@ -70,6 +72,8 @@ pub fn run(
 
     let mut c = Collector::new(run_id, settings.sync, scenario.ticks, record);
     let mut last_rx = Instant::now();
+    let mut last_renewal = Instant::now();
+    let mut asked_after_silence = false;
     let mut grace_until: Option<Instant> = None;
     let cut = 'collect: loop {
         let before = c.accepted();
@@ -85,28 +89,53 @@ pub fn run(
                 break 'collect Cut::None;
             }
         }
-        if let Some(o) = &observer {
-            while let Some(sample) = o.receive().map_err(|error| TransportError::Receive {
+        while let Some(sample) = observer
+            .receive()
+            .map_err(|error| TransportError::Receive {
                 what: "joint state",
                 error,
-            })? {
-                match c.state(sample.payload()) {
-                    Progress::Continue => {}
-                    Progress::Diverged => break 'collect Cut::None,
-                    // Let the daemon's last telemetry arrive before stopping.
-                    Progress::Finished => grace_until = Some(Instant::now() + GRACE),
-                }
+            })?
+        {
+            match c.state(sample.payload()) {
+                Progress::Continue => {}
+                Progress::Diverged | Progress::Cut => break 'collect Cut::None,
+                // Let the daemon's last telemetry arrive before stopping.
+                Progress::Finished => grace_until = Some(Instant::now() + GRACE),
             }
         }
         if grace_until.is_some_and(|g| Instant::now() > g) {
             break Cut::None;
         }
+        if stop.load(Ordering::Relaxed) {
+            break Cut::Interrupted;
+        }
         if c.accepted() > before {
             last_rx = Instant::now();
-        } else if stop.load(Ordering::Relaxed) {
-            break Cut::Interrupted;
+            asked_after_silence = false;
         } else if last_rx.elapsed() > STALL {
             break Cut::Stalled(stall_message(conn, c.telemetry_count()));
+        }
+        // Renew the leases; a silence makes it ask at once. A peer that is gone, or says the
+        // run is over, ends the run now instead of after the stall limit.
+        let silent = last_rx.elapsed() > SILENCE && !asked_after_silence;
+        if silent || last_renewal.elapsed() > RENEW {
+            asked_after_silence |= silent;
+            last_renewal = Instant::now();
+            if let Some(why) = renew(conn, run_id) {
+                // What the peers published before they went away is still in the buffers.
+                std::thread::sleep(Duration::from_millis(5));
+                while let Ok(Some(sample)) = conn.telemetry.receive() {
+                    if c.telemetry(sample.payload()) != Progress::Continue {
+                        break 'collect Cut::None;
+                    }
+                }
+                while let Ok(Some(sample)) = observer.receive() {
+                    if c.state(sample.payload()) != Progress::Continue {
+                        break 'collect Cut::None;
+                    }
+                }
+                break Cut::Stalled(why);
+            }
         }
         // The buffers hold a whole run: draining once a millisecond loses nothing and keeps
         // the client from waking the machine thousands of times a second beside the loop.
@@ -114,10 +143,11 @@ pub fn run(
     };
     let wall_s = started.elapsed().as_secs_f64();
     if !c.completed() {
-        // Diverged, interrupted or stalled: bring both back to idle.
+        // Diverged, cut, interrupted or stalled: bring both back to idle.
         let _ = conn.stop_both();
     }
-    let plant = conn.plant_status()?;
+    // A peer that died is not there to ask: its counts are then unknown (0).
+    let plant = conn.plant_status().unwrap_or_default();
     Ok(c.finish(
         cut,
         PeerFigures {
@@ -130,6 +160,48 @@ pub fn run(
             wall_s,
         },
     ))
+}
+
+/// Renews run `run_id` at both peers; why the run cannot go on, if it cannot. A peer that has
+/// already completed the run normally is fine: its last samples are on their way.
+fn renew(conn: &Connection, run_id: u64) -> Option<String> {
+    let d = conn.daemon(DaemonRequest {
+        run_id,
+        ..DaemonRequest::command(DaemonCommand::Status)
+    });
+    let p = conn.plant(PlantRequest {
+        run_id,
+        ..PlantRequest::command(PlantCommand::Status)
+    });
+    let (d, p) = match (d, p) {
+        (Err(e), _) | (_, Err(e)) => return Some(format!("{e} (it stopped during the run)")),
+        (Ok(d), Ok(p)) => (d, p),
+    };
+    let daemon_ok = match d.state() {
+        Ok(DaemonState::Running) => d.run_id == run_id,
+        Ok(DaemonState::Idle) => d.run_id == run_id && d.fault.run_id != run_id,
+        _ => false,
+    };
+    if !daemon_ok {
+        return Some(format!(
+            "fofpidd is no longer running the run ({}: {})",
+            d.state().map_or("?", |s| s.as_str()),
+            d.message()
+        ));
+    }
+    let plant_ok = match p.state() {
+        Ok(PlantState::Running) => p.run_id == run_id,
+        Ok(PlantState::Done) => p.run_id == run_id && p.fault.run_id != run_id,
+        _ => false,
+    };
+    if !plant_ok {
+        return Some(format!(
+            "plant-sim is no longer running the run ({}: {})",
+            p.state().map_or("?", |s| s.as_str()),
+            p.message()
+        ));
+    }
+    None
 }
 
 fn stall_message(conn: &Connection, samples: u64) -> String {

@@ -31,7 +31,16 @@ pub struct SystemOptions {
     pub logs: Logs,
     /// How long both have to come up.
     pub ready_timeout: Duration,
+    /// Deadlines of both, ms (the daemon's fresh-state deadline in periods, the plant's torque
+    /// deadline); `None` keeps the services' defaults (3 periods, 3 ms).
+    pub deadline_ms: Option<u64>,
 }
+
+/// The deadline of the systems `fofpidctl` starts for itself (`demo`, `report --via ipc`,
+/// the benchmark): they show or measure the system on whatever machine they run, and a shared
+/// machine's scheduling stalls (several ms, for cyclictest too) would end their runs at the
+/// services' 3 ms default.
+pub const PRIVATE_DEADLINE_MS: u64 = 100;
 
 impl Default for SystemOptions {
     fn default() -> Self {
@@ -42,6 +51,7 @@ impl Default for SystemOptions {
             plant_args: Vec::new(),
             logs: Logs::Private,
             ready_timeout: Duration::from_secs(10),
+            deadline_ms: Some(PRIVATE_DEADLINE_MS),
         }
     }
 }
@@ -102,8 +112,13 @@ impl System {
             conn: None,
             failed: false,
         };
-        sys.spawn(PLANT, opts.plant_args.clone())?;
-        sys.spawn(DAEMON, opts.daemon_args.clone())?;
+        let (mut plant_args, mut daemon_args) = (opts.plant_args.clone(), opts.daemon_args.clone());
+        if let Some(ms) = opts.deadline_ms {
+            plant_args.extend(["--torque-deadline-ms".to_string(), ms.to_string()]);
+            daemon_args.extend(["--state-deadline".to_string(), ms.to_string()]);
+        }
+        sys.spawn(PLANT, plant_args)?;
+        sys.spawn(DAEMON, daemon_args)?;
         let conn = Connection::open(&sys.namespace)?;
         sys.wait_ready(&conn, opts.ready_timeout)?;
         sys.conn = Some(conn);

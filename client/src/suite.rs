@@ -22,10 +22,12 @@ pub fn demo(
     pace: Pace,
     stop: &AtomicBool,
 ) -> Result<IpcRun> {
-    let sys = System::start(SystemOptions::default())?;
+    let opts = SystemOptions::default();
+    let sys = System::start(opts.clone())?;
     eprintln!(
-        "plant-sim and fofpidd running in namespace `{}`",
-        sys.namespace
+        "plant-sim and fofpidd running in namespace `{}` (deadlines {} ms for this demo; the services default to 3)",
+        sys.namespace,
+        opts.deadline_ms.unwrap_or(3)
     );
     eprintln!(
         "demo: {} on {} with gains {} at 1 kHz ({}), lockstep",

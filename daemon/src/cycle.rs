@@ -1,17 +1,17 @@
-//! The daemon's 1 kHz cycle without its transport: read → update → write as a function of the
-//! joint state, the wake-up reading and a [`Clock`] passed in, so a test can run it for
-//! thousands of cycles under a counting allocator and on a fake clock. No allocation, no lock,
-//! no I/O, no log formatting.
+//! The daemon's 1 kHz cycle without its transport: the update as a function of the joint
+//! state, the wake-up reading and a [`Clock`] passed in, so a test can run it for thousands of
+//! cycles under a counting allocator and on a fake clock. No allocation, no lock, no I/O, no
+//! log formatting.
 
 use arm::reference;
 use control::metrics::MetricsAccumulator;
 use control::Controller;
 use nalgebra::Vector3;
 use shm_schema::{
-    figure, JointState, Telemetry, TimingSummary, TorqueCommand, STATE_FINAL, STATUS_BAD_STATE,
+    Cause, JointState, Telemetry, TorqueCommand, WireEnum, STATE_FINAL, STATUS_SAFE,
     TELEMETRY_BAD_STATE, TELEMETRY_FINAL, TELEMETRY_STALE,
 };
-use timing::{Clock, TimingHistogram};
+use timing::Clock;
 
 /// When and how the cycle woke, as the trigger measured it.
 #[derive(Clone, Copy, Debug, Default)]
@@ -22,17 +22,29 @@ pub struct Wake {
     pub latency_ns: i64,
 }
 
+/// The timing figures of one cycle, for the statistics kept off the cycle thread.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CycleRecord {
+    pub wake_latency_ns: i64,
+    pub compute_ns: u64,
+    pub state_age_ns: i64,
+    /// Lockstep round trip of the previous tick (0 = n/a).
+    pub round_trip_ns: u64,
+}
+
 /// What one cycle produced.
 #[derive(Clone, Copy, Debug)]
 pub struct CycleOutput {
     /// `None` for the final state of a run, which is only measured.
     pub torque: Option<TorqueCommand>,
     pub telemetry: Telemetry,
-    /// The state was rejected; the run must stop (the daemon goes to `fault`).
-    pub bad_state: bool,
+    pub record: CycleRecord,
+    /// Why the run must stop here with a fault ([`Cause::BadState`], [`Cause::BadOutput`]);
+    /// the torque is then the safe one.
+    pub fault: Option<Cause>,
 }
 
-/// One controller with its per-run counters and per-load timing histograms.
+/// One controller with its per-run counters.
 #[derive(Debug)]
 pub struct Cycle {
     controller: Controller,
@@ -42,7 +54,6 @@ pub struct Cycle {
     last_tau: [f64; 3],
     overruns: u64,
     cycles: u64,
-    hist: [TimingHistogram; 4],
 }
 
 impl Cycle {
@@ -55,7 +66,6 @@ impl Cycle {
             last_tau: [0.0; 3],
             overruns: 0,
             cycles: 0,
-            hist: std::array::from_fn(|_| TimingHistogram::new()),
         }
     }
 
@@ -91,10 +101,6 @@ impl Cycle {
         self.overruns
     }
 
-    pub fn summaries(&self) -> [TimingSummary; 4] {
-        std::array::from_fn(|i| self.hist[i].summary().into())
-    }
-
     /// One cycle on joint state `s`. A state already answered (free coupling, timer trigger)
     /// is not fed to the controller again: the last torque is repeated and flagged stale.
     /// `clock` times the computation; nothing else reads the time.
@@ -107,9 +113,10 @@ impl Cycle {
         let e = q - theta_r;
         let fin = s.flags & STATE_FINAL != 0;
         let stale = self.last_state_seq == Some(s.seq);
-        let bad = MetricsAccumulator::diverges(&q, &dq, None) || !s.t.is_finite();
+        let mut fault = (MetricsAccumulator::diverges(&q, &dq, None) || !s.t.is_finite())
+            .then_some(Cause::BadState);
         let mut flags = 0;
-        let tau: [f64; 3] = if bad {
+        let mut tau: [f64; 3] = if fault.is_some() {
             flags |= TELEMETRY_BAD_STATE;
             [0.0; 3]
         } else if fin {
@@ -121,22 +128,25 @@ impl Cycle {
             let tau = self.controller.step(&e, &q, &dq, &reference::ddtheta(s.t));
             tau.into()
         };
+        if !fin && fault.is_none() && tau.iter().any(|x| !x.is_finite()) {
+            fault = Some(Cause::BadOutput);
+            tau = [0.0; 3];
+        }
         if fin {
             flags |= TELEMETRY_FINAL;
         }
-        if !bad && !fin {
+        if fault.is_none() && !fin {
             self.last_tau = tau;
         }
         self.last_state_seq = Some(s.seq);
         let compute_ns = clock.now_ns().saturating_sub(t0);
         let state_age_ns = wake.read_ns as i64 - s.publish_ns as i64;
-
-        self.hist[figure::WAKE_LATENCY].record(wake.latency_ns);
-        self.hist[figure::COMPUTE].record(compute_ns as i64);
-        self.hist[figure::STATE_AGE].record(state_age_ns);
-        if s.prev_round_trip_ns > 0 {
-            self.hist[figure::ROUND_TRIP].record(s.prev_round_trip_ns as i64);
-        }
+        let record = CycleRecord {
+            wake_latency_ns: wake.latency_ns,
+            compute_ns,
+            state_age_ns,
+            round_trip_ns: s.prev_round_trip_ns,
+        };
 
         let telemetry = Telemetry {
             run_id: self.run_id,
@@ -154,7 +164,7 @@ impl Cycle {
             round_trip_ns: s.prev_round_trip_ns,
             overruns: self.overruns,
             flags,
-            _reserved: 0,
+            cause: fault.map_or(0, Cause::to_wire),
         };
         self.seq += 1;
         self.cycles += 1;
@@ -165,13 +175,50 @@ impl Cycle {
             state_publish_ns: s.publish_ns,
             read_ns: wake.read_ns,
             publish_ns: 0,
-            status: if bad { STATUS_BAD_STATE } else { 0 },
-            _reserved: 0,
+            status: if fault.is_some() { STATUS_SAFE } else { 0 },
+            cause: fault.map_or(0, Cause::to_wire),
         });
         CycleOutput {
             torque,
             telemetry,
-            bad_state: bad,
+            record,
+            fault,
+        }
+    }
+
+    /// The last telemetry sample of a run that ends at `s` without a cycle of its own (a
+    /// deadline missed, a stop): consecutive with the others, flagged with `flags` and `cause`.
+    pub fn closing_sample(&mut self, s: &JointState, flags: u32, cause: Cause) -> Telemetry {
+        let theta_r = reference::theta(s.t);
+        let q = Vector3::from(s.q);
+        let t = Telemetry {
+            run_id: self.run_id,
+            seq: self.seq,
+            state_seq: s.seq,
+            t: s.t,
+            theta_r: theta_r.into(),
+            q: s.q,
+            dq: s.dq,
+            e: (q - theta_r).into(),
+            tau: [0.0; 3],
+            overruns: self.overruns,
+            flags,
+            cause: cause.to_wire(),
+            ..Default::default()
+        };
+        self.seq += 1;
+        t
+    }
+
+    /// The safe command for the end of a run: zero torque, flagged, with its cause.
+    pub fn safe_torque(&self, answers_seq: u64, cause: Cause) -> TorqueCommand {
+        TorqueCommand {
+            run_id: self.run_id,
+            answers_seq,
+            tau: [0.0; 3],
+            status: STATUS_SAFE,
+            cause: cause.to_wire(),
+            ..Default::default()
         }
     }
 }
@@ -222,7 +269,7 @@ mod tests {
             (700, 250, 40)
         );
         assert_eq!(out.torque.unwrap().answers_seq, 0);
-        assert_eq!(c.summaries()[figure::COMPUTE].count, 1);
+        assert_eq!(out.record.compute_ns, 700);
     }
 
     #[test]
@@ -235,13 +282,30 @@ mod tests {
         assert_eq!(again.torque.unwrap().tau, first.torque.unwrap().tau);
         assert_eq!((again.telemetry.seq, again.telemetry.state_seq), (1, 0));
         let bad = c.update(&state(1, [f64::NAN, 0.0, 0.0]), Wake::default(), &clock);
-        assert!(bad.bad_state);
+        assert_eq!(bad.fault, Some(Cause::BadState));
         assert_eq!(bad.torque.unwrap().tau, [0.0; 3]);
-        assert_eq!(bad.torque.unwrap().status, STATUS_BAD_STATE);
+        assert_eq!(bad.torque.unwrap().status, STATUS_SAFE);
+        assert_eq!(bad.torque.unwrap().cause, Cause::BadState.to_wire());
         let mut fin = state(2, [0.1, -0.6, -0.9]);
         fin.flags = STATE_FINAL;
         let out = c.update(&fin, Wake::default(), &clock);
         assert!(out.torque.is_none() && out.telemetry.flags & TELEMETRY_FINAL != 0);
         assert_eq!(c.cycles(), 4);
+        let close = c.closing_sample(&fin, shm_schema::TELEMETRY_ABORTED, Cause::Stopped);
+        assert_eq!((close.seq, close.cause), (4, Cause::Stopped.to_wire()));
+    }
+
+    /// A controller whose output is not finite is caught: safe torque, fault BadOutput.
+    #[test]
+    fn non_finite_output_faults() {
+        let mut c = cycle();
+        let clock = FakeClock::new(0);
+        // Rates of f64::MAX are finite, so the state passes its check, but the centrifugal
+        // and Coriolis terms of the nominal model overflow to ±inf and their sum is NaN.
+        let mut s = state(0, [0.1, -0.6, -0.9]);
+        s.dq = [f64::MAX, f64::MAX, f64::MAX];
+        let out = c.update(&s, Wake::default(), &clock);
+        assert_eq!(out.fault, Some(Cause::BadOutput), "{:?}", out.torque);
+        assert_eq!(out.torque.unwrap().tau, [0.0; 3]);
     }
 }

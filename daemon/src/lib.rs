@@ -1,24 +1,137 @@
-//! `fofpidd`, the controller daemon: the process around the control core. Its 1 kHz cycle is
-//! wait → read → update → write:
+//! `fofpidd`, the controller daemon: the process around the control core. Two threads:
 //!
-//! - [`trigger`]: the wait, as policy (timer deadlines, bounded spinning for states);
-//! - [`cycle`]: the pure update, controller and feedback linearisation with timing, on a clock
-//!   passed in;
-//! - [`service`]: the ports, the lifecycle (unconfigured → idle → running → idle, or fault) and
-//!   the command server;
-//! - [`rt`]: real-time set-up (SCHED_FIFO, mlockall, affinity).
+//! - the cycle thread ([`engine`]), at SCHED_FIFO: its 1 kHz cycle is wait → read → update →
+//!   write, with the wait as policy in [`trigger`] (timer deadlines, bounded state polling, the
+//!   state deadline) and the update in [`cycle`] (pure: controller and feedback linearisation
+//!   on a clock passed in). It never allocates, locks, logs or blocks.
+//! - the [`supervisor`]: commands, leases, statistics, logging, systemd.
+//!
+//! They talk through wait-free rings ([`messages`]). [`config`] reads and checks the TOML
+//! configuration.
 //!
 //! To put a real arm behind it, nothing here changes: the arm's driver publishes
 //! `NS/joint_state` and subscribes to `NS/torque` as `plant-sim` does (see `shm-schema`).
 
+pub mod config;
 pub mod cycle;
-pub mod rt;
-pub mod service;
+pub mod engine;
+pub mod messages;
+pub mod supervisor;
 pub mod trigger;
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use shm_schema::{Names, TransportError};
+
+use crate::config::Config;
+use crate::engine::{Engine, EngineConfig, Links, Ports};
+use crate::messages::Shared;
+use crate::supervisor::{Supervisor, SupervisorConfig, SupervisorLinks};
 
 /// What can stop the daemon.
 #[derive(Debug, thiserror::Error)]
 pub enum DaemonError {
     #[error(transparent)]
-    Transport(#[from] shm_schema::TransportError),
+    Transport(#[from] TransportError),
+    #[error("fofpidd is already running in namespace `{namespace}`{}; stop it first (or use another --namespace)", pid.map(|p| format!(", pid {p}")).unwrap_or_default())]
+    AlreadyRunning { namespace: String, pid: Option<u32> },
+    #[error("{0}")]
+    Thread(String),
+    #[error(transparent)]
+    Config(#[from] svc::ConfigError),
+}
+
+/// The daemon, started: the cycle thread running, the supervisor ready to serve.
+pub struct Started {
+    pub supervisor: Supervisor,
+    /// What real-time set-up could not do (one line each).
+    pub warnings: Vec<String>,
+    pub fifo: bool,
+    pub pinned: bool,
+    /// Dead iceoryx2 nodes cleaned on start.
+    pub cleaned: usize,
+}
+
+/// Opens the services (refusing a second instance in the namespace), cleans what dead
+/// processes left, and starts the cycle thread at real-time priority.
+pub fn start(cfg: &Config) -> Result<Started, DaemonError> {
+    let names = Names::new(&cfg.namespace)?;
+    let node_name = format!("fofpidd-{}", names.namespace);
+    let node = shm_schema::node(&node_name)?;
+    let (cleaned, _) = svc::instance::cleanup_dead_nodes(&node);
+    let server = shm_schema::daemon_server(&node, &names).map_err(|e| {
+        if e.is_already_served() {
+            DaemonError::AlreadyRunning {
+                namespace: names.namespace.clone(),
+                pid: svc::instance::running_pid(&node_name).filter(|p| *p != std::process::id()),
+            }
+        } else {
+            e.into()
+        }
+    })?;
+    let (to_cycle, inbox) = rtrb::RingBuffer::new(16);
+    let (outbox, from_cycle) = rtrb::RingBuffer::new(64);
+    // A few seconds of records: the supervisor drains them every millisecond.
+    let (records_tx, records) = rtrb::RingBuffer::new(8192);
+    let shared = Arc::new(Shared::default());
+    let engine_cfg = EngineConfig {
+        trigger: cfg.trigger(),
+        phase_ns: cfg.phase_us * 1000,
+        spin_ns: cfg.spin_us * 1000,
+        state_deadline_periods: cfg.state_periods,
+        first_state_ns: cfg.first_state_ms * 1_000_000,
+    };
+    let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
+    let (priority, cpu) = (cfg.priority, cfg.cpu.map(usize::from));
+    let links = Links {
+        inbox,
+        outbox,
+        records: records_tx,
+        shared: shared.clone(),
+    };
+    let thread_names = names.clone();
+    let thread = std::thread::Builder::new()
+        .name("fofpidd-cycle".into())
+        .spawn(move || {
+            let (rt, warnings) = svc::rt::apply_to_thread(priority, cpu);
+            match Ports::open(&thread_names) {
+                Ok(ports) => {
+                    let _ = ready_tx.send(Ok((rt, warnings)));
+                    Engine::new(ports, links, engine_cfg).run();
+                }
+                Err(e) => {
+                    let _ = ready_tx.send(Err(e));
+                }
+            }
+        })
+        .map_err(|e| DaemonError::Thread(format!("cannot start the cycle thread: {e}")))?;
+    let (rt, warnings) = ready_rx
+        .recv_timeout(Duration::from_secs(10))
+        .map_err(|_| DaemonError::Thread("the cycle thread did not start within 10 s".into()))??;
+    let supervisor = Supervisor::new(
+        node,
+        server,
+        SupervisorLinks {
+            to_cycle,
+            from_cycle,
+            records,
+            shared,
+        },
+        SupervisorConfig {
+            trigger: cfg.trigger(),
+            realtime: rt.fifo,
+            max_gl_memory: cfg.max_gl_memory as u32,
+            client_timeout: Duration::from_millis(cfg.client_ms),
+            allow_inject: cfg.allow_inject,
+        },
+        thread,
+    );
+    Ok(Started {
+        supervisor,
+        warnings,
+        fifo: rt.fifo,
+        pinned: rt.pinned,
+        cleaned,
+    })
 }

@@ -1,51 +1,88 @@
+use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 use anyhow::Context;
 use clap::Parser;
-use fofpidd::rt::{self, RtRequest};
-use fofpidd::service::{Daemon, DaemonConfig, MAX_GL_MEMORY};
-use shm_schema::{Names, Trigger, DEFAULT_NAMESPACE};
+use fofpidd::config::{self, ConfigFile, Overrides};
+use shm_schema::Trigger;
+use svc::log::LogFormat;
 
 /// fofpidd: the fractional-order fuzzy PID controller daemon.
 ///
 /// Runs the 1 kHz cycle (read joint state → controller + feedback linearisation → write torque)
-/// over iceoryx2 shared memory, publishes one telemetry sample per cycle, and takes commands
-/// (load, start, stop, status, shutdown) from fofpidctl. Lockstep runs are driven by each joint
-/// state; free-coupled runs by the trigger below. Stop with Ctrl-C or SIGTERM.
+/// over iceoryx2 shared memory on a real-time thread, publishes one telemetry sample per
+/// cycle, and takes commands (load, start, stop, status, shutdown) from fofpidctl. Lockstep
+/// runs are driven by each joint state; free-coupled runs by the trigger. No fresh joint state
+/// for the deadline, a bad state or a non-finite output puts it in `fault` with a zero
+/// (safe) torque. Settings come from --config FILE, overridden by the flags below. SIGTERM or
+/// Ctrl-C stop it safely; a second one exits at once.
 #[derive(Parser, Debug)]
 #[command(name = "fofpidd", version, about, long_about)]
 struct Args {
-    /// Prefix of every service name, so several systems share one machine.
-    #[arg(long, default_value = DEFAULT_NAMESPACE)]
-    namespace: String,
-    /// What starts a cycle in free coupling.
-    #[arg(long, value_enum, default_value_t = Trigger::Timer)]
-    trigger: Trigger,
-    /// SCHED_FIFO priority (1-99); 0 keeps the default scheduler.
-    #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(i32).range(0..=99))]
-    priority: i32,
+    /// TOML configuration file (see the README's "Run it as a service"); flags override it.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Check the configuration, print it as TOML and exit without starting.
+    #[arg(long)]
+    check_config: bool,
+    /// Prefix of every service name, so several systems share one machine [default: fofpid].
+    #[arg(long)]
+    namespace: Option<String>,
+    /// What starts a cycle in free coupling [default: timer].
+    #[arg(long, value_enum)]
+    trigger: Option<Trigger>,
+    /// SCHED_FIFO priority of the cycle thread (1-99); 0 keeps the default scheduler [default: 80].
+    #[arg(long, value_parser = clap::value_parser!(i32).range(0..=99))]
+    priority: Option<i32>,
     /// Do not lock memory (mlockall).
     #[arg(long)]
     no_mlock: bool,
-    /// Pin the cycle to this CPU (0-1023).
+    /// Pin the cycle thread to this CPU (0-1023).
     #[arg(long, value_parser = clap::value_parser!(u16).range(0..1024))]
     cpu: Option<u16>,
-    /// Timer trigger: how long after the plant publishes a state the cycle wakes, µs (0-999).
-    #[arg(long, default_value_t = 500, value_parser = clap::value_parser!(u64).range(0..1000))]
-    phase_us: u64,
-    /// Waiting for a state: busy-poll this long after a cycle before sleeping, µs (0-1000).
-    #[arg(long, default_value_t = 300, value_parser = clap::value_parser!(u64).range(0..=1000))]
-    spin_us: u64,
+    /// Timer trigger: how long after the plant publishes a state the cycle wakes, µs (0-999) [default: 500].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(0..1000))]
+    phase_us: Option<u64>,
+    /// Waiting for a state: busy-poll this long after a cycle before sleeping, µs (0-1000) [default: 300].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(0..=1000))]
+    spin_us: Option<u64>,
+    /// No fresh joint state for this many periods during a run → fault (1-1000) [default: 3].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    state_deadline: Option<u64>,
+    /// Accept `inject` commands (cycle stalls, for watchdog tests); never in production.
+    #[arg(long)]
+    allow_inject: bool,
+    /// Log lines as text (timestamps; colour only on a terminal) or JSON [default: text].
+    #[arg(long, value_enum)]
+    log_format: Option<LogFormat>,
+    /// Log level: error, warn, info, debug or trace [default: info]; RUST_LOG overrides it.
+    #[arg(long)]
+    log_level: Option<String>,
 }
 
 fn main() -> ExitCode {
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_target(false)
-        .init();
-    match run(Args::parse()) {
+    let args = Args::parse();
+    let cfg = match configure(&args) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            return ExitCode::FAILURE;
+        }
+    };
+    if args.check_config {
+        match toml::to_string(&cfg) {
+            Ok(t) => {
+                print!("{t}");
+                return ExitCode::SUCCESS;
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::FAILURE;
+            }
+        }
+    }
+    svc::log::init(cfg.log_format, &cfg.log_level);
+    match run(&cfg) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             tracing::error!("{e:#}");
@@ -54,37 +91,70 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(args: Args) -> anyhow::Result<()> {
-    let names = Names::new(&args.namespace)?;
-    let stop = Arc::new(AtomicBool::new(false));
-    let s = stop.clone();
-    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed)).context("signal handler")?;
-
-    let (status, warnings) = rt::apply(RtRequest {
+fn configure(args: &Args) -> anyhow::Result<config::Config> {
+    let file = match &args.config {
+        Some(p) => Some((p.as_path(), ConfigFile::read(p)?)),
+        None => None,
+    };
+    let o = Overrides {
+        namespace: args.namespace.clone(),
+        trigger: args.trigger,
         priority: args.priority,
-        lock_memory: !args.no_mlock,
-        cpu: args.cpu.map(usize::from),
-    });
-    for w in &warnings {
+        cpu: args.cpu,
+        no_mlock: args.no_mlock,
+        phase_us: args.phase_us,
+        spin_us: args.spin_us,
+        allow_inject: args.allow_inject,
+        state_periods: args.state_deadline,
+        log_format: args.log_format,
+        log_level: args.log_level.clone(),
+    };
+    Ok(config::resolve(file, &o)?)
+}
+
+fn run(cfg: &config::Config) -> anyhow::Result<()> {
+    let stop = svc::signals::install().context("installing the signal handler")?;
+    let mut locked = false;
+    if cfg.lock_memory {
+        match svc::rt::lock_memory() {
+            Ok(()) => locked = true,
+            Err(w) => tracing::warn!("real-time set-up: {w}"),
+        }
+    }
+    let mut started = fofpidd::start(cfg)?;
+    for w in &started.warnings {
         tracing::warn!("real-time set-up: {w}");
     }
-    let config = DaemonConfig {
-        trigger: args.trigger,
-        phase_ns: args.phase_us * 1000,
-        spin_ns: args.spin_us * 1000,
-        realtime: status.fifo,
-        max_gl_memory: MAX_GL_MEMORY,
-    };
-    let mut daemon = Daemon::new(&names, config)?;
+    if started.cleaned > 0 {
+        tracing::info!(
+            "cleaned {} dead iceoryx2 node(s) left by killed processes",
+            started.cleaned
+        );
+    }
+    if let Some((controller, gains)) = &cfg.startup {
+        let id: control::ControllerId = controller.parse()?;
+        let set = control::GainSet::resolve(gains, id)?;
+        started
+            .supervisor
+            .load_at_start(&set)
+            .map_err(anyhow::Error::msg)
+            .with_context(|| format!("loading {controller} with {gains} at start"))?;
+    }
     tracing::info!(
-        "fofpidd serving namespace `{}`: trigger {}, SCHED_FIFO {}, mlockall {}, pinned {}",
-        names.namespace,
-        args.trigger,
-        status.fifo,
-        status.memory_locked,
-        status.pinned
+        "fofpidd serving namespace `{}`: trigger {}, SCHED_FIFO {}, mlockall {}, pinned {}, state deadline {} periods, watchdog {}",
+        cfg.namespace,
+        cfg.trigger,
+        started.fifo,
+        locked,
+        started.pinned,
+        cfg.state_periods,
+        started
+            .supervisor
+            .notifier()
+            .watchdog()
+            .map_or("off".to_string(), |d| format!("{} ms", d.as_millis()))
     );
-    daemon.serve(&stop)?;
+    started.supervisor.serve(&stop)?;
     tracing::info!("fofpidd stopped");
     Ok(())
 }

@@ -6,8 +6,10 @@
 //! - [`StatePoller`]: how to wait for the next joint state without spinning unbounded under
 //!   SCHED_FIFO: spin for a while after a cycle and in a short window around the expected
 //!   arrival, sleep otherwise.
+//! - [`StateWatch`]: the deadline on fresh joint states.
 
 use arm::PERIOD_NS;
+use shm_schema::Cause;
 
 /// How the loop waits while no new state has come.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -106,11 +108,144 @@ impl StatePoller {
     }
 }
 
+/// The deadline on fresh joint states: a run faults when no fresh state (its sequence number
+/// above the last one) came for `deadline_ns` of waiting, or the first one for
+/// `first_deadline_ns`.
+///
+/// Waiting is counted as the loop observed it, each observation adding at most `max_gap_ns`,
+/// so the daemon's own stalls (descheduling, VM pauses) do not count against the plant; with
+/// the timer trigger each tick without a fresh state adds one period.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StateWatch {
+    deadline_ns: u64,
+    first_deadline_ns: u64,
+    max_gap_ns: u64,
+    waited_ns: u64,
+    last_obs: Option<u64>,
+    last_seq: Option<u64>,
+    /// Publish time of the last fresh state.
+    last_fresh_ns: u64,
+}
+
+impl StateWatch {
+    pub fn new(deadline_ns: u64, first_deadline_ns: u64) -> Self {
+        StateWatch {
+            deadline_ns,
+            first_deadline_ns,
+            max_gap_ns: 500_000,
+            waited_ns: 0,
+            last_obs: None,
+            last_seq: None,
+            last_fresh_ns: 0,
+        }
+    }
+
+    /// Whether a state with sequence number `seq` is fresh (newer than the last fresh one).
+    pub fn is_fresh(&self, seq: u64) -> bool {
+        self.last_seq.is_none_or(|l| seq > l)
+    }
+
+    /// A fresh state came at `now`: the wait starts again.
+    pub fn fresh(&mut self, seq: u64, publish_ns: u64, now: u64) {
+        self.last_seq = Some(seq);
+        self.last_fresh_ns = publish_ns;
+        self.waited_ns = 0;
+        self.last_obs = Some(now);
+    }
+
+    /// The loop looked at `now` and found nothing fresh.
+    pub fn observe(&mut self, now: u64) {
+        if let Some(t) = self.last_obs {
+            self.waited_ns += now.saturating_sub(t).min(self.max_gap_ns);
+        }
+        self.last_obs = Some(now);
+    }
+
+    /// A timer tick found nothing fresh: one period of waiting.
+    pub fn stale_tick(&mut self, now: u64) {
+        self.waited_ns += PERIOD_NS;
+        self.last_obs = Some(now);
+    }
+
+    /// Waiting counted so far, ns.
+    pub fn waited_ns(&self) -> u64 {
+        self.waited_ns
+    }
+
+    pub fn last_fresh_ns(&self) -> u64 {
+        self.last_fresh_ns
+    }
+
+    pub fn last_seq(&self) -> Option<u64> {
+        self.last_seq
+    }
+
+    /// Whether the deadline has passed, and which one.
+    pub fn expired(&self) -> Option<Cause> {
+        match self.last_seq {
+            None => (self.waited_ns >= self.first_deadline_ns).then_some(Cause::FirstStateTimeout),
+            Some(_) => (self.waited_ns >= self.deadline_ns).then_some(Cause::StateTimeout),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     const P: u64 = PERIOD_NS;
+
+    #[test]
+    fn watch_expires_after_the_deadline_of_observed_waiting() {
+        let mut w = StateWatch::new(3 * P, 1_000 * P);
+        // Before the first state, the longer deadline applies.
+        w.observe(0);
+        w.observe(400_000);
+        assert_eq!(w.expired(), None);
+        w.fresh(0, 900_000, 1_000_000);
+        assert!(!w.is_fresh(0) && w.is_fresh(1));
+        // Polls every 100 µs for 2.9 ms: not yet.
+        for i in 1..=29 {
+            w.observe(1_000_000 + i * 100_000);
+        }
+        assert_eq!(w.expired(), None);
+        w.observe(1_000_000 + 3_000_000);
+        assert_eq!(w.expired(), Some(Cause::StateTimeout));
+        assert_eq!(w.waited_ns(), 3 * P);
+    }
+
+    #[test]
+    fn the_watchers_own_stall_does_not_count() {
+        let mut w = StateWatch::new(3 * P, 1_000 * P);
+        w.fresh(0, 0, 0);
+        // The daemon was descheduled for 100 ms: that look counts 0.5 ms only.
+        w.observe(100 * P);
+        assert_eq!(w.waited_ns(), 500_000);
+        assert_eq!(w.expired(), None);
+        // A fresh state resets the wait.
+        w.fresh(1, 100 * P, 100 * P);
+        assert_eq!(w.waited_ns(), 0);
+    }
+
+    #[test]
+    fn timer_ticks_without_a_fresh_state_count_one_period_each() {
+        let mut w = StateWatch::new(3 * P, 1_000 * P);
+        w.fresh(5, 0, 0);
+        w.stale_tick(P);
+        w.stale_tick(2 * P);
+        assert_eq!(w.expired(), None);
+        w.stale_tick(50 * P);
+        assert_eq!(w.expired(), Some(Cause::StateTimeout));
+    }
+
+    #[test]
+    fn no_first_state_is_its_own_cause() {
+        let mut w = StateWatch::new(3 * P, 10 * P);
+        for i in 0..=40 {
+            w.observe(i * 250_000);
+        }
+        assert_eq!(w.expired(), Some(Cause::FirstStateTimeout));
+    }
 
     #[test]
     fn timer_is_armed_by_the_first_state_and_keeps_the_phase() {

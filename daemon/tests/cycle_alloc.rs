@@ -1,7 +1,8 @@
 //! The daemon's 1 kHz cycle code allocates nothing after start-up: a counting global allocator
-//! watches thousands of cycles (controller, feedback linearisation, timing histograms,
-//! telemetry), with the plant's per-period integration in the same loop. The transport
-//! (iceoryx2 loan/send) is outside this seam; its own count is measured by
+//! watches thousands of cycles (controller, feedback linearisation, telemetry, the state
+//! deadline, the timing record sent to the supervisor through its ring, and the safe end of
+//! a run), with the plant's per-period integration in the same loop. The transport (iceoryx2
+//! loan/send) is outside this seam; its own count is measured by
 //! `cargo bench -p fofpidd --bench transport_alloc`.
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -9,9 +10,11 @@ use std::cell::Cell;
 
 use arm::{ScenarioId, TS};
 use control::{ControlOptions, Controller, ControllerId, FractionalMethod, GainSet};
-use fofpidd::cycle::{Cycle, Wake};
+use fofpidd::cycle::{Cycle, CycleRecord, Wake};
+use fofpidd::trigger::{StatePoller, StateWatch, TimerTrigger};
 use nalgebra::Vector3;
 use shm_schema::JointState;
+use shm_schema::{Cause, TELEMETRY_ABORTED};
 use timing::Monotonic;
 
 struct Counting;
@@ -48,6 +51,7 @@ static GLOBAL: Counting = Counting;
 
 fn allocations_in_cycles(id: ControllerId, method: FractionalMethod, cycles: u64) -> u64 {
     let gains = GainSet::resolve("paper", id).expect("paper gains").gains;
+    // The controller is built (and may allocate) on the supervisor's thread, before the cycle.
     let mut cycle = Cycle::new(Controller::new(
         &gains,
         TS,
@@ -60,21 +64,39 @@ fn allocations_in_cycles(id: ControllerId, method: FractionalMethod, cycles: u64
     let scenario = ScenarioId::Combined.scenario();
     let mut plant = scenario.plant();
     let mut state = JointState::default();
+    let (mut records, mut drain) = rtrb::RingBuffer::<CycleRecord>::new(64);
+    let mut watch = StateWatch::new(3_000_000, 1_000_000_000);
+    let mut timer = TimerTrigger::new(500_000);
+    let poller = StatePoller::new(300_000);
     let mut run = |k: u64, cycle: &mut Cycle| {
         let s = plant.state();
         state.seq = k;
         state.t = k as f64 * TS;
         state.q = s.q.into();
         state.dq = s.dq.into();
-        state.publish_ns = k;
+        state.publish_ns = k * 1_000_000;
+        let now = state.publish_ns + 1_000;
+        std::hint::black_box(poller.wait(now, now, Some(now + 1_000_000)));
+        watch.observe(now);
+        if watch.is_fresh(state.seq) {
+            watch.fresh(state.seq, state.publish_ns, now);
+        }
+        std::hint::black_box(watch.expired());
         let out = cycle.update(
             &state,
             Wake {
-                read_ns: k + 1,
+                read_ns: now,
                 latency_ns: 1000,
             },
             &Monotonic,
         );
+        let _ = records.push(out.record);
+        while drain.pop().is_ok() {}
+        if timer.deadline().is_none() {
+            timer.arm(state.publish_ns);
+        } else {
+            std::hint::black_box(timer.advance(now));
+        }
         let tau = out.torque.map_or([0.0; 3], |c| c.tau);
         std::hint::black_box(out.telemetry);
         plant.step(&Vector3::from(tau));
@@ -87,7 +109,12 @@ fn allocations_in_cycles(id: ControllerId, method: FractionalMethod, cycles: u64
     for k in 10..10 + cycles {
         run(k, &mut cycle);
     }
-    let _ = cycle.summaries();
+    std::hint::black_box(cycle.safe_torque(9, Cause::Stopped));
+    std::hint::black_box(cycle.closing_sample(
+        &JointState::default(),
+        TELEMETRY_ABORTED,
+        Cause::Stopped,
+    ));
     allocs() - before
 }
 

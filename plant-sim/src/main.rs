@@ -1,22 +1,56 @@
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use arm::{ArmParams, Dynamics};
 use clap::{Parser, Subcommand};
 use nalgebra::Vector3;
+use plant_sim::config::{self, ConfigFile, Overrides};
+use shm_schema::SafeAction;
+use svc::log::LogFormat;
 
 /// plant-sim: the three-link arm's stand-in hardware process.
+///
+/// Without a subcommand it serves: publishes the joint state every 1 ms period over iceoryx2
+/// and applies the torque fofpidd sends back, for the scenario that fofpidctl sets up. No
+/// torque for its deadline (or the daemon's safe command) engages its safe action: holding
+/// brakes (joints held) or zero torque. Settings come from --config FILE, overridden by the
+/// flags. SIGTERM or Ctrl-C stop it; a second one exits at once.
 #[derive(Parser, Debug)]
 #[command(name = "plant-sim", version, about, long_about)]
-///
-/// Without a subcommand it serves: publishes the joint state every 1 ms period over iceoryx2 and
-/// applies the torque fofpidd sends back, for the scenario that fofpidctl sets up.
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
-    /// Prefix of every service name, so several systems share one machine.
-    #[arg(long, default_value = shm_schema::DEFAULT_NAMESPACE, global = true)]
-    namespace: String,
+    /// TOML configuration file (see the README's "Run it as a service"); flags override it.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Check the configuration, print it as TOML and exit without starting.
+    #[arg(long)]
+    check_config: bool,
+    /// Prefix of every service name, so several systems share one machine [default: fofpid].
+    #[arg(long)]
+    namespace: Option<String>,
+    /// SCHED_FIFO priority of the plant's loop (1-99); 0 keeps the default scheduler [default: 0].
+    #[arg(long, value_parser = clap::value_parser!(i32).range(0..=99))]
+    priority: Option<i32>,
+    /// Pin the plant to this CPU (0-1023).
+    #[arg(long, value_parser = clap::value_parser!(u16).range(0..1024))]
+    cpu: Option<u16>,
+    /// Lock memory (mlockall).
+    #[arg(long)]
+    mlock: bool,
+    /// What to do when torques stop coming [default: brake].
+    #[arg(long, value_enum)]
+    safe_action: Option<SafeAction>,
+    /// No torque for this long engages the safe action, ms (1-1000) [default: 3].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    torque_deadline_ms: Option<u64>,
+    /// Log lines as text or JSON [default: text].
+    #[arg(long, value_enum)]
+    log_format: Option<LogFormat>,
+    /// Log level: error, warn, info, debug or trace [default: info]; RUST_LOG overrides it.
+    #[arg(long)]
+    log_level: Option<String>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -79,7 +113,28 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        None => serve(&cli.namespace),
+        None => {
+            let file = match &cli.config {
+                Some(p) => Some((p.as_path(), ConfigFile::read(p)?)),
+                None => None,
+            };
+            let o = Overrides {
+                namespace: cli.namespace.clone(),
+                priority: cli.priority,
+                cpu: cli.cpu,
+                lock_memory: cli.mlock,
+                safe_action: cli.safe_action,
+                torque_ms: cli.torque_deadline_ms,
+                log_format: cli.log_format,
+                log_level: cli.log_level.clone(),
+            };
+            let cfg = config::resolve(file, &o)?;
+            if cli.check_config {
+                print!("{}", toml::to_string(&cfg)?);
+                return Ok(());
+            }
+            serve(cfg)
+        }
         Some(Command::Accel {
             theta,
             dtheta,
@@ -106,17 +161,38 @@ fn run(cli: Cli) -> Result<()> {
     }
 }
 
-fn serve(namespace: &str) -> Result<()> {
-    use std::sync::atomic::{AtomicBool, Ordering};
-    use std::sync::Arc;
-    let names = shm_schema::Names::new(namespace)?;
-    let stop = Arc::new(AtomicBool::new(false));
-    let s = stop.clone();
-    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed))?;
-    let mut service = plant_sim::service::PlantService::new(&names)?;
-    eprintln!("plant-sim serving namespace `{}`", names.namespace);
+fn serve(cfg: config::Config) -> Result<()> {
+    svc::log::init(cfg.log_format, &cfg.log_level);
+    let names = shm_schema::Names::new(&cfg.namespace)?;
+    let stop = svc::signals::install().context("installing the signal handler")?;
+    let (rt, warnings) = svc::rt::apply(svc::rt::RtRequest {
+        priority: cfg.priority,
+        lock_memory: cfg.lock_memory,
+        cpu: cfg.cpu.map(usize::from),
+    });
+    for w in &warnings {
+        tracing::warn!("real-time set-up: {w}");
+    }
+    let mut service = match plant_sim::service::PlantService::new(&names, cfg.clone()) {
+        Ok(s) => s,
+        Err(e) => {
+            tracing::error!("{e}");
+            return Err(e.into());
+        }
+    };
+    tracing::info!(
+        "plant-sim serving namespace `{}`: safe action {}, torque deadline {} ms, SCHED_FIFO {}, watchdog {}",
+        names.namespace,
+        cfg.safe_action,
+        cfg.torque_ms,
+        rt.fifo,
+        service
+            .notifier()
+            .watchdog()
+            .map_or("off".to_string(), |d| format!("{} ms", d.as_millis()))
+    );
     service.serve(&stop)?;
-    eprintln!("plant-sim stopped");
+    tracing::info!("plant-sim stopped");
     Ok(())
 }
 

@@ -1,8 +1,16 @@
 //! The plant process's task wrapper: publishes the joint state every period and applies the
 //! latest torque, coupled to the daemon in `lockstep` (wait for the torque answering each
 //! state) or `free` (own 1 kHz clock, hold the last torque, count late and missing commands).
+//!
+//! Like real drives it does not trust its controller: no torque for its deadline (3 ms by
+//! default, counted in its own running time), or the daemon's safe command, engages its safe
+//! action (holding brakes by default, or zero torque) and flags every state it publishes while
+//! that lasts. In lockstep that aborts the run; in free coupling the run goes on braked until
+//! commands return. A run whose client stops renewing it, a `stop` or a signal ends it with
+//! a last state flagged aborted.
 
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 use arm::{Plant, PERIOD_NS, TS};
 use iceoryx2::port::publisher::Publisher;
@@ -12,59 +20,115 @@ use iceoryx2::prelude::*;
 use nalgebra::Vector3;
 use shm_schema::wire::RunSetup;
 use shm_schema::*;
+use svc::notify::Notifier;
 use timing::{monotonic_ns, sleep_until_ns};
 
+use crate::config::Config;
 use crate::PlantError;
 
-/// Lockstep: give up on a torque that has not come after this long.
-const TORQUE_TIMEOUT_NS: u64 = 2_000_000_000;
 /// Busy-poll for a torque this long before sleeping between polls.
 const SPIN_NS: u64 = 300_000;
+/// A look for a torque counts at most this much waiting: the plant's own stalls do not count.
+const MAX_GAP_NS: u64 = 500_000;
+/// How often an idle plant looks for commands.
+const IDLE_POLL_NS: u64 = 2 * PERIOD_NS;
 
 pub struct PlantService {
     _node: Node<ipc::Service>,
     state_pub: Publisher<ipc::Service, JointState, ()>,
     torque_sub: Subscriber<ipc::Service, TorqueCommand, ()>,
     server: Server<ipc::Service, PlantRequest, (), PlantReply, ()>,
+    cfg: Config,
     state: PlantState,
     setup: Option<RunSetup>,
     tick: u64,
     late: u64,
     missing: u64,
+    /// The safe action engaged now.
+    safe: Option<SafeAction>,
+    fault: FaultRecord,
+    /// When the run's client last renewed it.
+    lease: Option<Instant>,
     shutdown: bool,
     message: String,
+    notifier: Notifier,
+    loops: u64,
+    /// When commands were last looked at during a run.
+    last_poll_ns: u64,
+}
+
+/// How waiting for the torque answering a lockstep state ended.
+enum Answer {
+    Torque([f64; 3]),
+    /// The run must end here with this cause.
+    End(Cause),
 }
 
 impl PlantService {
-    pub fn new(names: &Names) -> Result<Self, PlantError> {
-        let node = node(&format!("plant-sim-{}", names.namespace))?;
+    pub fn new(names: &Names, cfg: Config) -> Result<Self, PlantError> {
+        let node_name = format!("plant-sim-{}", names.namespace);
+        let node = node(&node_name)?;
+        svc::instance::cleanup_dead_nodes(&node);
+        // The server first: a second plant in the namespace is refused here.
+        let server = plant_server(&node, names).map_err(|e| {
+            if e.is_already_served() {
+                PlantError::AlreadyRunning {
+                    namespace: names.namespace.clone(),
+                    pid: svc::instance::running_pid(&node_name)
+                        .filter(|p| *p != std::process::id()),
+                }
+            } else {
+                e.into()
+            }
+        })?;
         Ok(PlantService {
-            // The server first: a second plant in the namespace is refused here.
-            server: plant_server(&node, names)?,
+            server,
             state_pub: joint_state_publisher(&node, names)?,
             torque_sub: torque_subscriber(&node, names)?,
             _node: node,
+            cfg,
             state: PlantState::Idle,
             setup: None,
             tick: 0,
             late: 0,
             missing: 0,
+            safe: None,
+            fault: FaultRecord::default(),
+            lease: None,
             shutdown: false,
             message: String::new(),
+            notifier: Notifier::from_env(),
+            loops: 0,
+            last_poll_ns: 0,
         })
     }
 
+    pub fn notifier(&self) -> &Notifier {
+        &self.notifier
+    }
+
+    /// Serves until `stop` (a signal) or a `shutdown` command.
     pub fn serve(&mut self, stop: &AtomicBool) -> Result<(), PlantError> {
+        self.notifier.ready("idle");
         while !stop.load(Ordering::Relaxed) && !self.shutdown {
             let start = self.poll_commands()?;
+            self.beat();
             if start {
+                self.notifier.status("running");
                 self.run(stop)?;
+                self.notifier.status(&self.message);
             } else {
-                // Idle: look for commands every 5 ms.
-                sleep_until_ns(monotonic_ns() + 5 * PERIOD_NS);
+                sleep_until_ns(monotonic_ns() + IDLE_POLL_NS);
             }
         }
+        self.notifier.stopping();
         Ok(())
+    }
+
+    /// The loop made progress: the watchdog may be pinged.
+    fn beat(&mut self) {
+        self.loops += 1;
+        self.notifier.tick(self.loops);
     }
 
     /// Serves pending commands; true when a `START` arrived.
@@ -96,6 +160,9 @@ impl PlantService {
             tick: self.tick,
             late: self.late,
             missing: self.missing,
+            safe: self.safe.map_or(0, SafeAction::to_wire),
+            pid: std::process::id(),
+            fault: self.fault,
             ..Default::default()
         };
         set_message(
@@ -111,14 +178,25 @@ impl PlantService {
                 "protocol mismatch: request is v{}, plant-sim speaks v{PROTOCOL_VERSION}",
                 req.protocol
             );
+            tracing::warn!("refused a command: {m}");
             return (self.reply(false, &m), false);
         }
         let kind = match req.kind() {
             Ok(k) => k,
-            Err(e) => return (self.reply(false, &e.to_string()), false),
+            Err(e) => {
+                tracing::warn!("refused a command: {e}");
+                return (self.reply(false, &e.to_string()), false);
+            }
         };
         match kind {
-            PlantCommand::Status => (self.reply(true, ""), false),
+            PlantCommand::Status => {
+                if self.state == PlantState::Running
+                    && self.setup.is_some_and(|s| s.run_id == req.run_id)
+                {
+                    self.lease = Some(Instant::now());
+                }
+                (self.reply(true, ""), false)
+            }
             PlantCommand::Setup => match req.decode_setup() {
                 Ok(setup) => {
                     self.setup = Some(setup);
@@ -129,7 +207,10 @@ impl PlantService {
                     self.message = format!("ready for run {}", setup.run_id);
                     (self.reply(true, ""), false)
                 }
-                Err(e) => (self.reply(false, &e.to_string()), false),
+                Err(e) => {
+                    tracing::warn!("refused setup: {e}");
+                    (self.reply(false, &e.to_string()), false)
+                }
             },
             PlantCommand::Start => {
                 if self.state != PlantState::Ready {
@@ -161,9 +242,22 @@ impl PlantService {
         plant: &Plant,
         k: u64,
         round_trip_ns: u64,
+        extra: u32,
+        cause: Cause,
     ) -> Result<u64, PlantError> {
         let s = plant.state();
         let now = monotonic_ns();
+        let mut flags = extra;
+        if k == setup.scenario.ticks && extra & STATE_ABORTED == 0 {
+            flags |= STATE_FINAL;
+        }
+        let mut cause = cause;
+        if self.safe.is_some() {
+            flags |= STATE_SAFE;
+            if cause == Cause::None {
+                cause = self.fault.cause();
+            }
+        }
         let msg = JointState {
             run_id: setup.run_id,
             seq: k,
@@ -172,12 +266,8 @@ impl PlantService {
             dq: s.dq.into(),
             publish_ns: now,
             prev_round_trip_ns: round_trip_ns,
-            flags: if k == setup.scenario.ticks {
-                STATE_FINAL
-            } else {
-                0
-            },
-            _reserved: 0,
+            flags,
+            cause: cause.to_wire(),
         };
         self.state_pub
             .send_copy(msg)
@@ -206,6 +296,104 @@ impl PlantService {
         Ok(latest)
     }
 
+    /// Engages the safe action at tick `k` for `cause`, and records it.
+    fn engage(&mut self, run_id: u64, k: u64, cause: Cause, last_ok_ns: u64, waited_ns: u64) {
+        if self.safe.is_some() {
+            return;
+        }
+        let action = self.cfg.safe_action();
+        self.safe = Some(action);
+        self.fault = FaultRecord {
+            cause: cause.to_wire(),
+            run_id,
+            seq: k,
+            at_ns: monotonic_ns(),
+            last_ok_ns,
+            waited_ns,
+            ..Default::default()
+        };
+        tracing::warn!(
+            "run {run_id}, tick {k}: safe action `{action}` engaged: {} ({:.1} ms without a torque)",
+            cause.describe(),
+            waited_ns as f64 / 1e6
+        );
+    }
+
+    /// Looks at commands, the lease and the stop flag during a run; the cause if it must end.
+    fn interrupted(&mut self, stop: &AtomicBool) -> Result<Option<Cause>, PlantError> {
+        self.last_poll_ns = monotonic_ns();
+        self.poll_commands()?;
+        self.beat();
+        if stop.load(Ordering::Relaxed) {
+            return Ok(Some(Cause::Signal));
+        }
+        if self.shutdown {
+            return Ok(Some(Cause::Superseded));
+        }
+        if self.state != PlantState::Running {
+            return Ok(Some(Cause::Stopped));
+        }
+        if self
+            .lease
+            .is_some_and(|t| t.elapsed() > Duration::from_millis(self.cfg.client_ms))
+        {
+            return Ok(Some(Cause::ClientGone));
+        }
+        Ok(None)
+    }
+
+    /// Waits for the torque answering state `k` (lockstep).
+    fn await_torque(
+        &mut self,
+        setup: &RunSetup,
+        k: u64,
+        published: u64,
+        stop: &AtomicBool,
+    ) -> Result<Answer, PlantError> {
+        let deadline_ns = self.cfg.torque_ms * 1_000_000;
+        let spin_until = published + SPIN_NS;
+        let mut waited = 0u64;
+        let mut last_look = published;
+        loop {
+            if let Some(c) = self.latest_torque(setup.run_id)? {
+                if c.status & STATUS_SAFE != 0 {
+                    let cause = Cause::from_wire(c.cause).unwrap_or(Cause::DaemonSafe);
+                    self.engage(setup.run_id, k, Cause::DaemonSafe, published, waited);
+                    self.message = format!(
+                        "run {} aborted at tick {k}: the daemon commanded its safe torque ({})",
+                        setup.run_id,
+                        cause.describe()
+                    );
+                    return Ok(Answer::End(Cause::DaemonSafe));
+                }
+                if c.answers_seq == k {
+                    return Ok(Answer::Torque(c.tau));
+                }
+            }
+            let now = monotonic_ns();
+            waited += now.saturating_sub(last_look).min(MAX_GAP_NS);
+            last_look = now;
+            if waited >= deadline_ns {
+                self.engage(setup.run_id, k, Cause::TorqueTimeout, published, waited);
+                self.message = format!(
+                    "run {} aborted at tick {k}: no torque answered state {k} within {} ms",
+                    setup.run_id, self.cfg.torque_ms
+                );
+                return Ok(Answer::End(Cause::TorqueTimeout));
+            }
+            if now.saturating_sub(self.last_poll_ns) > PERIOD_NS {
+                if let Some(cause) = self.interrupted(stop)? {
+                    return Ok(Answer::End(cause));
+                }
+            }
+            if now < spin_until {
+                std::hint::spin_loop();
+            } else {
+                sleep_until_ns(now + 20_000);
+            }
+        }
+    }
+
     fn run(&mut self, stop: &AtomicBool) -> Result<(), PlantError> {
         let Some(setup) = self.setup else {
             return Ok(());
@@ -213,93 +401,135 @@ impl PlantService {
         let mut plant: Plant = setup.scenario.plant();
         // Drop torques of earlier runs still in the buffer.
         while let Ok(Some(_)) = self.torque_sub.receive() {}
+        self.safe = None;
+        self.lease = Some(Instant::now());
+        self.last_poll_ns = monotonic_ns();
+        let deadline_ns = self.cfg.torque_ms * 1_000_000;
         let mut round_trip = 0;
         let mut held = Vector3::zeros();
         let mut have_torque = false;
-        let mut deadline = monotonic_ns();
-        let mut last_command_poll = deadline;
-        for k in 0..=setup.scenario.ticks {
+        // Free coupling: ticks since the last fresh torque, as waiting time.
+        let mut waited = 0u64;
+        let mut last_fresh_ns = monotonic_ns();
+        let mut next_tick = monotonic_ns();
+        let mut end: Option<Cause> = None;
+        let ticks = setup.scenario.ticks;
+        let mut k = 0;
+        while k <= ticks {
             self.tick = k;
-            let published = self.publish(&setup, &plant, k, round_trip)?;
-            if k == setup.scenario.ticks {
+            let published = self.publish(&setup, &plant, k, round_trip, 0, Cause::None)?;
+            if k == ticks {
                 break;
             }
             match setup.sync {
-                SyncMode::Lockstep => {
-                    let spin_until = published + SPIN_NS;
-                    let tau = loop {
-                        if let Some(c) = self.latest_torque(setup.run_id)? {
-                            if c.answers_seq == k {
-                                round_trip = monotonic_ns() - published;
-                                break Some(c.tau);
+                SyncMode::Lockstep => match self.await_torque(&setup, k, published, stop)? {
+                    Answer::Torque(tau) => {
+                        round_trip = monotonic_ns() - published;
+                        plant.step(&Vector3::from(tau));
+                        if setup.pace == Pace::Realtime {
+                            next_tick += PERIOD_NS;
+                            sleep_until_ns(next_tick);
+                        }
+                        // Commands, lease and signals once a millisecond, between periods.
+                        if monotonic_ns().saturating_sub(self.last_poll_ns) > PERIOD_NS {
+                            if let Some(cause) = self.interrupted(stop)? {
+                                end = Some(cause);
+                                k += 1;
+                                break;
                             }
                         }
-                        let now = monotonic_ns();
-                        if now - last_command_poll > PERIOD_NS {
-                            last_command_poll = now;
-                            self.poll_commands()?;
-                            if self.state != PlantState::Running
-                                || stop.load(Ordering::Relaxed)
-                                || self.shutdown
-                            {
-                                break None;
-                            }
-                        }
-                        if now - published > TORQUE_TIMEOUT_NS {
-                            self.message = format!(
-                                "no torque answered state {k} within 2 s: run {} aborted",
-                                setup.run_id
-                            );
-                            self.state = PlantState::Done;
-                            break None;
-                        }
-                        if now < spin_until {
-                            std::hint::spin_loop();
-                        } else {
-                            sleep_until_ns(now + 20_000);
-                        }
-                    };
-                    let Some(tau) = tau else { return Ok(()) };
-                    plant.step(&Vector3::from(tau));
-                    if setup.pace == Pace::Realtime {
-                        deadline += PERIOD_NS;
-                        sleep_until_ns(deadline);
                     }
-                }
+                    Answer::End(cause) => {
+                        end = Some(cause);
+                        break;
+                    }
+                },
                 SyncMode::Free => {
-                    deadline += PERIOD_NS;
-                    sleep_until_ns(deadline);
+                    next_tick += PERIOD_NS;
+                    sleep_until_ns(next_tick);
                     match self.latest_torque(setup.run_id)? {
+                        Some(c) if c.status & STATUS_SAFE != 0 => {
+                            self.engage(setup.run_id, k, Cause::DaemonSafe, last_fresh_ns, waited);
+                        }
                         Some(c) => {
                             if c.answers_seq != k {
                                 self.late += 1;
                             }
                             held = Vector3::from(c.tau);
                             have_torque = true;
+                            waited = 0;
+                            last_fresh_ns = monotonic_ns();
+                            if self.safe.take().is_some() {
+                                tracing::info!(
+                                    "run {}, tick {k}: torques are back; safe action released",
+                                    setup.run_id
+                                );
+                            }
                         }
-                        None if have_torque => self.late += 1,
-                        None => self.missing += 1,
+                        None => {
+                            if have_torque {
+                                self.late += 1;
+                            } else {
+                                self.missing += 1;
+                            }
+                            waited += PERIOD_NS;
+                        }
                     }
-                    plant.step(&held);
-                    let now = monotonic_ns();
-                    if now - last_command_poll > 10 * PERIOD_NS {
-                        last_command_poll = now;
-                        self.poll_commands()?;
-                        if self.state != PlantState::Running
-                            || stop.load(Ordering::Relaxed)
-                            || self.shutdown
-                        {
-                            return Ok(());
+                    if waited >= deadline_ns {
+                        self.engage(setup.run_id, k, Cause::TorqueTimeout, last_fresh_ns, waited);
+                    }
+                    match self.safe {
+                        Some(SafeAction::Brake) => {
+                            plant.hold();
+                        }
+                        Some(SafeAction::ZeroTorque) => {
+                            plant.step(&Vector3::zeros());
+                        }
+                        None => {
+                            plant.step(&held);
+                        }
+                    }
+                    if k % 10 == 9 {
+                        if let Some(cause) = self.interrupted(stop)? {
+                            end = Some(cause);
+                            break;
                         }
                     }
                 }
             }
+            k += 1;
         }
-        self.state = PlantState::Done;
-        self.message = format!(
-            "run {} complete: {} ticks",
-            setup.run_id, setup.scenario.ticks
-        );
+        match end {
+            None => {
+                self.state = PlantState::Done;
+                self.message = format!("run {} complete: {ticks} ticks", setup.run_id);
+            }
+            Some(cause) => {
+                // The last state of the run, flagged: whoever still listens learns why.
+                let _ = self.publish(&setup, &plant, k + 1, 0, STATE_ABORTED, cause);
+                if !matches!(cause, Cause::TorqueTimeout | Cause::DaemonSafe) {
+                    self.message = format!(
+                        "run {} aborted at tick {k}: {}",
+                        setup.run_id,
+                        cause.describe()
+                    );
+                }
+                if self.fault.run_id != setup.run_id {
+                    self.fault = FaultRecord {
+                        cause: cause.to_wire(),
+                        run_id: setup.run_id,
+                        seq: k,
+                        at_ns: monotonic_ns(),
+                        ..Default::default()
+                    };
+                }
+                if self.state == PlantState::Running {
+                    self.state = PlantState::Done;
+                }
+                tracing::warn!("{}", self.message);
+            }
+        }
+        self.lease = None;
         Ok(())
     }
 }

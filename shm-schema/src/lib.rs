@@ -26,7 +26,8 @@ pub mod wire;
 pub use services::*;
 
 /// Version of every payload below. Bump it with any change of layout or meaning.
-pub const PROTOCOL_VERSION: u32 = 1;
+/// v2: fault causes, safe actions, leases and fault records.
+pub const PROTOCOL_VERSION: u32 = 2;
 /// Default namespace prefix of the service names.
 pub const DEFAULT_NAMESPACE: &str = "fofpid";
 /// Parameter slots per joint in a gain vector (the largest structures have 8).
@@ -203,6 +204,8 @@ wire_enum! {
         Start = 2 => "start",
         Stop = 3 => "stop",
         Shutdown = 4 => "shutdown",
+        /// Stall the cycle for `arg` ms (fault injection; needs `--allow-inject`).
+        Inject = 5 => "inject",
     }
 }
 
@@ -228,10 +231,74 @@ wire_enum! {
     }
 }
 
+wire_enum! {
+    /// Why a run ended early, a fault was raised or a safe action engaged.
+    pub enum Cause as "cause" {
+        None = 0 => "none",
+        /// The daemon saw no fresh joint state for its deadline (plant dead, stalled or
+        /// frozen).
+        StateTimeout = 1 => "state-timeout",
+        /// The first joint state of a run did not come in time.
+        FirstStateTimeout = 2 => "first-state-timeout",
+        /// A joint state was not finite or beyond ±10 rad.
+        BadState = 3 => "bad-state",
+        /// The controller's output was not finite.
+        BadOutput = 4 => "bad-output",
+        /// Stopped by a `stop` command.
+        Stopped = 5 => "stopped",
+        /// Stopped by SIGTERM or SIGINT.
+        Signal = 6 => "signal",
+        /// The client that started the run stopped renewing it (it died or hung).
+        ClientGone = 7 => "client-gone",
+        /// The plant aborted the run.
+        PlantAborted = 8 => "plant-aborted",
+        /// The plant received no torque for its deadline (daemon dead or stalled).
+        TorqueTimeout = 9 => "torque-timeout",
+        /// The daemon sent its safe torque (it is in fault or stopping).
+        DaemonSafe = 10 => "daemon-safe",
+        /// A `load`, `start` or `shutdown` ended the run.
+        Superseded = 11 => "superseded",
+    }
+}
+
+impl Cause {
+    /// One line for people.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Cause::None => "no fault",
+            Cause::StateTimeout => {
+                "no fresh joint state within the deadline (plant dead, stalled or frozen)"
+            }
+            Cause::FirstStateTimeout => "the first joint state of the run did not come in time",
+            Cause::BadState => "a joint state was not finite or beyond ±10 rad",
+            Cause::BadOutput => "the controller's output was not finite",
+            Cause::Stopped => "stopped by command",
+            Cause::Signal => "stopped by a signal (SIGTERM/SIGINT)",
+            Cause::ClientGone => "the client that started the run stopped renewing it",
+            Cause::PlantAborted => "the plant aborted the run",
+            Cause::TorqueTimeout => {
+                "no torque within the plant's deadline (daemon dead or stalled)"
+            }
+            Cause::DaemonSafe => "the daemon commanded its safe torque",
+            Cause::Superseded => "ended by a new command (load, start or shutdown)",
+        }
+    }
+}
+
+wire_enum! {
+    /// What the plant does when commands stop coming.
+    pub enum SafeAction as "safe action" {
+        /// Engage the (simulated) holding brakes: every joint held where it is.
+        Brake = 1 => "brake",
+        /// Apply zero torque (the arm moves under gravity and the disturbance).
+        ZeroTorque = 2 => "zero-torque",
+    }
+}
+
 /// Joint state, published by the plant at every tick `seq`.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.JointState.v1")]
+#[type_name("fofpid.JointState.v2")]
 pub struct JointState {
     pub run_id: u64,
     /// Tick index `k` of this state.
@@ -246,16 +313,21 @@ pub struct JointState {
     pub prev_round_trip_ns: u64,
     /// `STATE_*` flags.
     pub flags: u32,
-    pub _reserved: u32,
+    /// With `STATE_SAFE` or `STATE_ABORTED`: why ([`Cause`]).
+    pub cause: u32,
 }
 
 /// The last state of a run: measured for the metrics, no torque is applied after it.
 pub const STATE_FINAL: u32 = 1;
+/// The plant's safe action is engaged (brakes or zero torque); `cause` says why.
+pub const STATE_SAFE: u32 = 2;
+/// The plant aborted the run; this is its last state. `cause` says why.
+pub const STATE_ABORTED: u32 = 4;
 
 /// Torque command, published by the daemon in answer to one joint state.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.TorqueCommand.v1")]
+#[type_name("fofpid.TorqueCommand.v2")]
 pub struct TorqueCommand {
     pub run_id: u64,
     /// The `JointState::seq` this command answers.
@@ -270,16 +342,18 @@ pub struct TorqueCommand {
     pub publish_ns: u64,
     /// `STATUS_*` flags.
     pub status: u32,
-    pub _reserved: u32,
+    /// With `STATUS_SAFE`: why ([`Cause`]).
+    pub cause: u32,
 }
 
-/// The state was not finite or out of range: the command is a safe zero torque.
-pub const STATUS_BAD_STATE: u32 = 1;
+/// The daemon's safe command (zero torque): it is in fault or stopping; `cause` says why. A
+/// plant engages its safe action on it.
+pub const STATUS_SAFE: u32 = 1;
 
 /// One sample per daemon cycle.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.Telemetry.v1")]
+#[type_name("fofpid.Telemetry.v2")]
 pub struct Telemetry {
     pub run_id: u64,
     /// Cycle index within the run: consecutive, so a gap is a lost sample.
@@ -305,7 +379,8 @@ pub struct Telemetry {
     pub overruns: u64,
     /// `TELEMETRY_*` flags.
     pub flags: u32,
-    pub _reserved: u32,
+    /// With `TELEMETRY_FAULT` or `TELEMETRY_ABORTED`: why ([`Cause`]).
+    pub cause: u32,
 }
 
 /// The cycle answered the run's final state.
@@ -314,10 +389,15 @@ pub const TELEMETRY_FINAL: u32 = 1;
 pub const TELEMETRY_BAD_STATE: u32 = 2;
 /// The cycle re-used a state it had already answered (free coupling).
 pub const TELEMETRY_STALE: u32 = 4;
+/// The daemon entered `fault` here and commanded its safe torque; the run is over.
+pub const TELEMETRY_FAULT: u32 = 8;
+/// The run ended here without a fault of the daemon's (stop, signal, client gone, plant
+/// abort); the run is over.
+pub const TELEMETRY_ABORTED: u32 = 16;
 
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.DaemonRequest.v1")]
+#[type_name("fofpid.DaemonRequest.v2")]
 pub struct DaemonRequest {
     pub protocol: u32,
     /// [`DaemonCommand`].
@@ -334,6 +414,9 @@ pub struct DaemonRequest {
     /// [`SyncMode`] of the run.
     pub sync: u32,
     pub _reserved: u32,
+    /// `inject`: how long the cycle stalls, ms (test builds of a deployment only: the daemon
+    /// refuses it unless started with `--allow-inject`).
+    pub arg: u64,
 }
 
 impl DaemonRequest {
@@ -367,6 +450,7 @@ impl Default for DaemonRequest {
             gains: [[0.0; MAX_PARAMS]; 3],
             sync: SyncMode::Lockstep as u32,
             _reserved: 0,
+            arg: 0,
         }
     }
 }
@@ -374,7 +458,7 @@ impl Default for DaemonRequest {
 /// p50, p99, p99.9, max and count of one timing figure, in ns.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.TimingSummary.v1")]
+#[type_name("fofpid.TimingSummary.v2")]
 pub struct TimingSummary {
     pub p50_ns: u64,
     pub p99_ns: u64,
@@ -394,7 +478,7 @@ pub mod figure {
 
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.DaemonReply.v1")]
+#[type_name("fofpid.DaemonReply.v2")]
 pub struct DaemonReply {
     pub protocol: u32,
     /// 1 when the command was carried out.
@@ -412,7 +496,40 @@ pub struct DaemonReply {
     /// 1 when real-time scheduling is in force.
     pub realtime: u32,
     pub timing: [TimingSummary; 4],
+    /// The last fault (or early end) of a run, [`Cause::None`] if none since the last load.
+    pub fault: FaultRecord,
+    /// The cycle thread's loop count: it moves while the cycle makes progress.
+    pub heartbeat: u64,
+    /// The daemon's process id.
+    pub pid: u32,
+    pub _reserved: u32,
     pub message: [u8; MESSAGE_LEN],
+}
+
+/// When and why a run ended early, as the side that noticed measured it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("fofpid.FaultRecord.v2")]
+pub struct FaultRecord {
+    /// [`Cause`].
+    pub cause: u32,
+    pub _reserved: u32,
+    pub run_id: u64,
+    /// The state (plant: the tick) at which it was noticed.
+    pub seq: u64,
+    /// CLOCK_MONOTONIC ns when it was noticed.
+    pub at_ns: u64,
+    /// Publish time of the last fresh joint state (plant: receipt of the last fresh torque).
+    pub last_ok_ns: u64,
+    /// Time spent waiting for the late message, as the noticing side counted it: its own
+    /// stalls (descheduling, VM pauses) do not count, so this is what the deadline is on.
+    pub waited_ns: u64,
+}
+
+impl FaultRecord {
+    pub fn cause(&self) -> Cause {
+        Cause::from_wire(self.cause).unwrap_or(Cause::None)
+    }
 }
 
 impl DaemonReply {
@@ -440,6 +557,10 @@ impl Default for DaemonReply {
             trigger: 0,
             realtime: 0,
             timing: [TimingSummary::default(); 4],
+            fault: FaultRecord::default(),
+            heartbeat: 0,
+            pid: 0,
+            _reserved: 0,
             message: [0; MESSAGE_LEN],
         }
     }
@@ -447,7 +568,7 @@ impl Default for DaemonReply {
 
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.PlantRequest.v1")]
+#[type_name("fofpid.PlantRequest.v2")]
 pub struct PlantRequest {
     pub protocol: u32,
     /// [`PlantCommand`].
@@ -507,7 +628,7 @@ impl Default for PlantRequest {
 
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.PlantReply.v1")]
+#[type_name("fofpid.PlantReply.v2")]
 pub struct PlantReply {
     pub protocol: u32,
     pub ok: u32,
@@ -521,6 +642,12 @@ pub struct PlantReply {
     pub late: u64,
     /// Free coupling: periods with no torque received at all yet.
     pub missing: u64,
+    /// The safe action engaged now ([`SafeAction`]), 0 when none.
+    pub safe: u32,
+    /// The plant's process id.
+    pub pid: u32,
+    /// The last time the safe action engaged or a run was aborted.
+    pub fault: FaultRecord,
     pub message: [u8; MESSAGE_LEN],
 }
 
@@ -544,6 +671,9 @@ impl Default for PlantReply {
             tick: 0,
             late: 0,
             missing: 0,
+            safe: 0,
+            pid: 0,
+            fault: FaultRecord::default(),
             message: [0; MESSAGE_LEN],
         }
     }

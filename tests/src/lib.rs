@@ -2,6 +2,8 @@
 //! (`fofpidd`, `plant-sim`, `fofpidctl`) as separate processes, started by the same launcher
 //! `fofpidctl demo` uses.
 
+use std::fs::File;
+use std::os::fd::AsRawFd;
 use std::path::PathBuf;
 use std::process::{Child, Command};
 use std::time::Duration;
@@ -33,21 +35,71 @@ pub fn bin(name: &str) -> Command {
     Command::new(bin_path(name))
 }
 
-/// Starts `plant-sim` and `fofpidd` in the namespace `t-TAG-PID`, logging to this stderr.
-pub fn start(tag: &str) -> System {
+/// One test at a time runs real-time systems or heavy loads, across test processes (cargo and
+/// nextest alike): on a 2-core machine, parallel systems starve each other and their
+/// deadlines fire. Held until dropped.
+pub struct Exclusive(File);
+
+impl Drop for Exclusive {
+    fn drop(&mut self) {
+        // SAFETY: unlocking our own open file descriptor.
+        unsafe { libc::flock(self.0.as_raw_fd(), libc::LOCK_UN) };
+    }
+}
+
+/// Waits for the machine-wide test lock (a file in the build directory).
+pub fn exclusive() -> Exclusive {
+    let path = bin_dir().join("e2e-systems.lock");
+    let f = File::options()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    // SAFETY: flock on a descriptor we own; blocks until the other test is done.
+    let rc = unsafe { libc::flock(f.as_raw_fd(), libc::LOCK_EX) };
+    assert_eq!(rc, 0, "flock {}", path.display());
+    Exclusive(f)
+}
+
+/// A started system that holds the test lock while it runs.
+pub struct TestSystem {
+    pub sys: System,
+    _lock: Exclusive,
+}
+
+impl std::ops::Deref for TestSystem {
+    type Target = System;
+    fn deref(&self) -> &System {
+        &self.sys
+    }
+}
+
+impl std::ops::DerefMut for TestSystem {
+    fn deref_mut(&mut self) -> &mut System {
+        &mut self.sys
+    }
+}
+
+/// Starts `plant-sim` and `fofpidd` in the namespace `t-TAG-PID`, logging to this stderr, with
+/// the deadlines of the systems fofpidctl starts for itself (runs that must be VALID on a
+/// shared machine).
+pub fn start(tag: &str) -> TestSystem {
     start_with(tag, SystemOptions::default())
 }
 
-/// As [`start`], with more options (daemon or plant arguments).
-pub fn start_with(tag: &str, opts: SystemOptions) -> System {
-    System::start(SystemOptions {
+/// As [`start`], with more options (daemon or plant arguments, deadlines).
+pub fn start_with(tag: &str, opts: SystemOptions) -> TestSystem {
+    let lock = exclusive();
+    let sys = System::start(SystemOptions {
         namespace: Some(format!("t-{tag}-{}", std::process::id())),
         bin_dir: Some(bin_dir()),
         logs: Logs::Inherit,
         ready_timeout: Duration::from_secs(20),
         ..opts
     })
-    .unwrap_or_else(|e| panic!("cannot start the system: {e}"))
+    .unwrap_or_else(|e| panic!("cannot start the system: {e}"));
+    TestSystem { sys, _lock: lock }
 }
 
 /// `fofpidctl ARGS --namespace NS` against a started system.

@@ -169,6 +169,7 @@ fn free_realtime_run_is_valid_with_plausible_timing() {
 /// With no daemon or plant in the namespace, commands fail fast with a clear message.
 #[test]
 fn missing_peer_is_reported_within_a_second() {
+    let _one_at_a_time = e2e_tests::exclusive();
     let ns = format!("nobody-{}", std::process::id());
     for args in [
         vec!["status"],
@@ -255,6 +256,7 @@ fn daemon_rejects_bad_gains_and_keeps_serving() {
 /// `fofpidctl demo` starts both children, runs, prints, and leaves nothing behind.
 #[test]
 fn demo_runs_and_stops_its_children() {
+    let _one_at_a_time = e2e_tests::exclusive();
     let out = bin("fofpidctl")
         .args(["demo", "--pace", "asap"])
         .output()

@@ -162,6 +162,7 @@ fn name_to_id(name: &str) -> &'static str {
 
 #[test]
 fn report_via_ipc_equals_offline() {
+    let _one_at_a_time = e2e_tests::exclusive();
     let a = std::env::temp_dir().join(format!("report-ipc-{}", std::process::id()));
     let b = std::env::temp_dir().join(format!("report-off-{}", std::process::id()));
     let (md, ipc) = report(&a, "ipc");

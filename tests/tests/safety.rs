@@ -29,7 +29,14 @@ fn ask(
 
 #[test]
 fn protocol_mismatch_and_nan_state() {
-    let sys = e2e_tests::start("safety");
+    // This test feeds the states by hand, at its own pace: a long state deadline.
+    let sys = e2e_tests::start_with(
+        "safety",
+        e2e_tests::SystemOptions {
+            deadline_ms: Some(1000),
+            ..Default::default()
+        },
+    );
     let names = Names::new(&sys.namespace).unwrap();
     let node = node("safety-test").unwrap();
     let client = daemon_client(&node, &names).unwrap();
@@ -99,12 +106,13 @@ fn protocol_mismatch_and_nan_state() {
     states.send_copy(nan).unwrap();
     let answer = wait_torque(&torques, 1);
     assert_eq!(answer.tau, [0.0; 3], "a bad state gets a zero torque");
-    assert_eq!(answer.status, STATUS_BAD_STATE);
+    assert_eq!(answer.status, STATUS_SAFE);
+    assert_eq!(answer.cause, Cause::BadState.to_wire());
     let r = ask(&client, DaemonRequest::default());
     assert_eq!(r.state(), Ok(DaemonState::Fault));
     let m = message(&r.message);
     assert!(
-        m.contains("not finite") && m.contains("joint state 1"),
+        m.contains("not finite") && m.contains("state 1") && m.contains("fault"),
         "{m}"
     );
     // Still serving: STOP clears the fault.

@@ -44,6 +44,7 @@ fn tune(dir: &std::path::Path, name: &str, threads: &str) -> String {
 
 #[test]
 fn reduced_tuning_is_reproducible_and_usable() {
+    let _one_at_a_time = e2e_tests::exclusive();
     let dir = tmpdir("repro");
     let a = tune(&dir, "a", "1");
     let b = tune(&dir, "b", "2");
@@ -94,6 +95,7 @@ fn reduced_tuning_is_reproducible_and_usable() {
 /// Ctrl-C (SIGINT) stops a tuning run and still writes the best gains found so far.
 #[test]
 fn interrupted_tuning_keeps_the_best_so_far() {
+    let _one_at_a_time = e2e_tests::exclusive();
     let dir = tmpdir("int");
     let out = dir.join("int.toml");
     let mut child = bin("fofpidctl")

@@ -70,6 +70,7 @@ pub fn run_json(run: &IpcRun, target: &TargetArgs, gains: &GainSet) -> serde_jso
     v["gains"] = json!(gains.origin);
     v["valid"] = json!(run.timing.valid);
     v["problems"] = json!(run.problems);
+    v["samples"] = json!(run.metrics.samples);
     v["timing"] = serde_json::to_value(&run.timing).unwrap_or_default();
     v
 }

@@ -1,0 +1,445 @@
+//! The cycle thread: the 1 kHz loop with its ports, at real-time priority. Each cycle is
+//! wait → read → update → write: the trigger policy ([`crate::trigger`]) decides the wait,
+//! [`Cycle::update`] is the pure update, and this module reads and writes the ports, keeps the
+//! state deadline and takes the safe action (zero torque, flagged) when a run must end.
+//!
+//! It never allocates, locks, blocks on I/O or formats: commands come through a wait-free ring,
+//! and everything it has to say (acks, run ends, timing records) goes out through rings to the
+//! supervisor, which logs and answers.
+
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+
+use arm::PERIOD_NS;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use shm_schema::*;
+use timing::{sleep_until_ns, Clock, Monotonic};
+
+use crate::cycle::{Cycle, CycleRecord, Wake};
+use crate::messages::{FromCycle, Refusal, Shared, ToCycle};
+use crate::trigger::{StatePoller, StateWatch, TimerTrigger, Wait};
+use crate::DaemonError;
+
+/// How often the loop looks for commands when no run is in progress, ns.
+pub const IDLE_POLL_NS: u64 = 1_000_000;
+
+/// The loop's settings.
+#[derive(Clone, Copy, Debug)]
+pub struct EngineConfig {
+    pub trigger: Trigger,
+    pub phase_ns: u64,
+    pub spin_ns: u64,
+    /// No fresh state for this long (periods) during a run → fault.
+    pub state_deadline_periods: u64,
+    /// The first state of a run must come within this, ns.
+    pub first_state_ns: u64,
+}
+
+/// The ports, created on the cycle thread (iceoryx2 ports stay on the thread that made them).
+pub struct Ports {
+    _node: Node<ipc::Service>,
+    state_sub: Subscriber<ipc::Service, JointState, ()>,
+    torque_pub: Publisher<ipc::Service, TorqueCommand, ()>,
+    telemetry_pub: Publisher<ipc::Service, Telemetry, ()>,
+}
+
+impl Ports {
+    pub fn open(names: &Names) -> Result<Self, DaemonError> {
+        let node = node(&format!("fofpidd-{}-cycle", names.namespace))?;
+        Ok(Ports {
+            state_sub: joint_state_subscriber(&node, names)?,
+            torque_pub: torque_publisher(&node, names)?,
+            telemetry_pub: telemetry_publisher(&node, names)?,
+            _node: node,
+        })
+    }
+}
+
+/// The rings to and from the supervisor.
+pub struct Links {
+    pub inbox: rtrb::Consumer<ToCycle>,
+    pub outbox: rtrb::Producer<FromCycle>,
+    pub records: rtrb::Producer<CycleRecord>,
+    pub shared: Arc<Shared>,
+}
+
+struct Run {
+    id: u64,
+    timer: Option<TimerTrigger>,
+    watch: StateWatch,
+    /// The state the last cycle used (the timer trigger re-uses it when no new one came).
+    last_state: Option<JointState>,
+}
+
+/// Why a slice of cycles returned.
+enum Slice {
+    /// The time budget is used up; the run goes on.
+    Budget,
+    /// The run must end with this cause; `said` when its last cycle already sent the safe
+    /// torque and the closing sample (a completed run, or a fault the update caught).
+    End {
+        cause: Cause,
+        fault: bool,
+        said: bool,
+    },
+}
+
+pub struct Engine {
+    ports: Ports,
+    links: Links,
+    cfg: EngineConfig,
+    poller: StatePoller,
+    cycle: Option<Box<Cycle>>,
+    run: Option<Run>,
+    clock: Monotonic,
+}
+
+impl Engine {
+    pub fn new(ports: Ports, links: Links, cfg: EngineConfig) -> Self {
+        Engine {
+            poller: StatePoller::new(cfg.spin_ns),
+            ports,
+            links,
+            cfg,
+            cycle: None,
+            run: None,
+            clock: Monotonic,
+        }
+    }
+
+    fn tell(&mut self, m: FromCycle) {
+        // The ring is sized for every message a burst of commands can cause; a full ring
+        // means the supervisor is gone, and there is nobody left to tell.
+        let _ = self.links.outbox.push(m);
+    }
+
+    /// The loop: commands between cycles, cycles while a run is in progress.
+    pub fn run(mut self) {
+        loop {
+            self.links.shared.heartbeat.fetch_add(1, Ordering::Relaxed);
+            while let Ok(cmd) = self.links.inbox.pop() {
+                if let ToCycle::Shutdown { cause } = cmd {
+                    self.end_run(cause, false);
+                    self.tell(FromCycle::Stopped);
+                    return;
+                }
+                self.command(cmd);
+            }
+            if self.run.is_some() {
+                if self.run_for(PERIOD_NS).is_err() {
+                    // A port failed: the run cannot go on; the plant's own deadline takes
+                    // over if even the safe torque cannot be sent.
+                    self.end_run(Cause::DaemonSafe, true);
+                }
+            } else {
+                sleep_until_ns(self.clock.now_ns() + IDLE_POLL_NS);
+            }
+        }
+    }
+
+    fn command(&mut self, cmd: ToCycle) {
+        match cmd {
+            ToCycle::Load(new) => {
+                if self.run.is_some() {
+                    self.tell(FromCycle::Retired(new));
+                    self.tell(FromCycle::Done(Err(Refusal::RunInProgress)));
+                    return;
+                }
+                let id = new.controller().id();
+                if let Some(old) = self.cycle.replace(new) {
+                    self.tell(FromCycle::Retired(old));
+                }
+                let sh = &self.links.shared;
+                sh.controller.store(id.to_wire(), Ordering::Relaxed);
+                sh.set_state(DaemonState::Idle);
+                self.tell(FromCycle::Done(Ok(())));
+            }
+            ToCycle::Start { run_id, sync } => {
+                if self.run.is_some() {
+                    return self.tell(FromCycle::Done(Err(Refusal::RunInProgress)));
+                }
+                let Some(c) = self.cycle.as_mut() else {
+                    return self.tell(FromCycle::Done(Err(Refusal::NoController)));
+                };
+                c.start(run_id);
+                // Drop states of earlier runs still in the buffer.
+                while let Ok(Some(_)) = self.ports.state_sub.receive() {}
+                let timer = sync == SyncMode::Free && self.cfg.trigger == Trigger::Timer;
+                self.run = Some(Run {
+                    id: run_id,
+                    timer: timer.then(|| TimerTrigger::new(self.cfg.phase_ns)),
+                    watch: StateWatch::new(
+                        self.cfg.state_deadline_periods * PERIOD_NS,
+                        self.cfg.first_state_ns,
+                    ),
+                    last_state: None,
+                });
+                let sh = &self.links.shared;
+                sh.run_id.store(run_id, Ordering::Relaxed);
+                sh.overruns.store(0, Ordering::Relaxed);
+                sh.set_state(DaemonState::Running);
+                self.tell(FromCycle::Done(Ok(())));
+            }
+            ToCycle::Stop { cause } => {
+                self.end_run(cause, false);
+                if self.cycle.is_some() {
+                    self.links.shared.set_state(DaemonState::Idle);
+                }
+                self.tell(FromCycle::Done(Ok(())));
+            }
+            ToCycle::Stall { ms } => {
+                self.tell(FromCycle::Done(Ok(())));
+                sleep_until_ns(self.clock.now_ns() + ms * 1_000_000);
+            }
+            ToCycle::Shutdown { .. } => {}
+        }
+    }
+
+    /// Ends the run in progress with `cause`: the safe torque (zero, flagged) to the plant, a
+    /// closing telemetry sample, then [`Engine::close_run`].
+    fn end_run(&mut self, cause: Cause, fault: bool) {
+        let (Some(run), Some(cycle)) = (self.run.as_ref(), self.cycle.as_mut()) else {
+            self.run = None;
+            return;
+        };
+        let last = run.last_state.unwrap_or(JointState {
+            run_id: run.id,
+            ..Default::default()
+        });
+        let mut cmd = cycle.safe_torque(last.seq, cause);
+        cmd.publish_ns = self.clock.now_ns();
+        // Best effort: if even these cannot be sent, the plant's own deadline takes over.
+        let _ = self.ports.torque_pub.send_copy(cmd);
+        let flag = if fault {
+            TELEMETRY_FAULT
+        } else {
+            TELEMETRY_ABORTED
+        };
+        let _ = self
+            .ports
+            .telemetry_pub
+            .send_copy(cycle.closing_sample(&last, flag, cause));
+        self.close_run(cause, fault);
+    }
+
+    /// Records how the run ended, sets `fault` or `idle`, and tells the supervisor.
+    fn close_run(&mut self, cause: Cause, fault: bool) {
+        let Some(run) = self.run.take() else {
+            return;
+        };
+        let record = FaultRecord {
+            cause: cause.to_wire(),
+            run_id: run.id,
+            seq: run.last_state.map_or(0, |s| s.seq),
+            at_ns: self.clock.now_ns(),
+            last_ok_ns: run.watch.last_fresh_ns(),
+            waited_ns: run.watch.waited_ns(),
+            ..Default::default()
+        };
+        self.links.shared.set_state(if fault {
+            DaemonState::Fault
+        } else {
+            DaemonState::Idle
+        });
+        self.tell(FromCycle::RunEnded {
+            run_id: run.id,
+            fault,
+            record,
+        });
+    }
+
+    /// Newest state of the current run in the buffer, if any.
+    #[inline]
+    fn latest_state(&self, run_id: u64) -> Result<Option<JointState>, DaemonError> {
+        let mut latest = None;
+        while let Some(s) =
+            self.ports
+                .state_sub
+                .receive()
+                .map_err(|error| TransportError::Receive {
+                    what: "joint state",
+                    error,
+                })?
+        {
+            if s.run_id == run_id {
+                latest = Some(*s.payload());
+            }
+        }
+        Ok(latest)
+    }
+
+    /// Waits for a fresh state of the run, spinning only within the poller's bounds; `None`
+    /// when `until` passes first or the state deadline expires (then `watch` says so).
+    fn wait_for_state(
+        &self,
+        run: &mut Run,
+        until: u64,
+    ) -> Result<Option<(JointState, Wake)>, DaemonError> {
+        let clock = self.clock;
+        let spin_until = clock.now_ns() + self.cfg.spin_ns;
+        // States come once a period: expect the next one a period after the last.
+        let expected = run.last_state.map(|s| s.publish_ns + PERIOD_NS);
+        loop {
+            let now = clock.now_ns();
+            if let Some(s) = self.latest_state(run.id)? {
+                if run.watch.is_fresh(s.seq) {
+                    let wake = Wake {
+                        read_ns: now,
+                        latency_ns: now as i64 - s.publish_ns as i64,
+                    };
+                    return Ok(Some((s, wake)));
+                }
+            }
+            run.watch.observe(now);
+            if now >= until || run.watch.expired().is_some() {
+                return Ok(None);
+            }
+            match self.poller.wait(now, spin_until, expected) {
+                Wait::Spin => std::hint::spin_loop(),
+                Wait::SleepUntil(t) => sleep_until_ns(t),
+            }
+        }
+    }
+
+    /// Runs cycles for about `budget_ns`, then returns so commands are looked at.
+    fn run_for(&mut self, budget_ns: u64) -> Result<(), DaemonError> {
+        let until = self.clock.now_ns() + budget_ns;
+        let Some(mut run) = self.run.take() else {
+            return Ok(());
+        };
+        let slice = self.run_slice(&mut run, until);
+        self.run = Some(run);
+        match slice? {
+            Slice::Budget => {}
+            Slice::End { cause, fault, said } => {
+                if said {
+                    self.close_run(cause, fault);
+                } else {
+                    self.end_run(cause, fault);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn run_slice(&mut self, run: &mut Run, until: u64) -> Result<Slice, DaemonError> {
+        let clock = self.clock;
+        loop {
+            // Wait, and read.
+            let got = match run.timer.and_then(|t| t.deadline()) {
+                Some(deadline) => {
+                    sleep_until_ns(deadline);
+                    let woke = clock.now_ns();
+                    let wake = Wake {
+                        read_ns: woke,
+                        latency_ns: woke as i64 - deadline as i64,
+                    };
+                    match self.latest_state(run.id)? {
+                        Some(s) if run.watch.is_fresh(s.seq) => Some((s, wake)),
+                        // No fresh state since the last cycle: a stale cycle on the last one.
+                        _ => {
+                            run.watch.stale_tick(woke);
+                            run.last_state.map(|s| (s, wake))
+                        }
+                    }
+                }
+                None => self.wait_for_state(run, until)?,
+            };
+            if let Some(cause) = run.watch.expired() {
+                return Ok(Slice::End {
+                    cause,
+                    fault: true,
+                    said: false,
+                });
+            }
+            let Some((s, wake)) = got else {
+                return Ok(Slice::Budget);
+            };
+            if run.watch.is_fresh(s.seq) {
+                run.watch.fresh(s.seq, s.publish_ns, wake.read_ns);
+            }
+            run.last_state = Some(s);
+            if s.flags & STATE_ABORTED != 0 {
+                return Ok(Slice::End {
+                    cause: Cause::PlantAborted,
+                    fault: false,
+                    said: false,
+                });
+            }
+            // Update, and write.
+            let Some(cycle) = self.cycle.as_mut() else {
+                return Ok(Slice::Budget);
+            };
+            let mut out = cycle.update(&s, wake, &clock);
+            let overruns = cycle.overruns();
+            if out.fault.is_some() {
+                out.telemetry.flags |= TELEMETRY_FAULT;
+            }
+            if let Some(mut cmd) = out.torque {
+                cmd.publish_ns = clock.now_ns();
+                self.send_torque(cmd)?;
+            }
+            self.send_telemetry(out.telemetry)?;
+            let _ = self.links.records.push(out.record);
+            self.links.shared.cycles.fetch_add(1, Ordering::Relaxed);
+            if let Some(cause) = out.fault {
+                return Ok(Slice::End {
+                    cause,
+                    fault: true,
+                    said: true,
+                });
+            }
+            if out.telemetry.flags & TELEMETRY_FINAL != 0 {
+                return Ok(Slice::End {
+                    cause: Cause::None,
+                    fault: false,
+                    said: true,
+                });
+            }
+            let now = clock.now_ns();
+            if let Some(timer) = run.timer.as_mut() {
+                if timer.deadline().is_none() {
+                    timer.arm(s.publish_ns);
+                } else {
+                    let missed = timer.advance(now);
+                    if missed > 0 {
+                        if let Some(c) = self.cycle.as_mut() {
+                            c.add_overruns(missed);
+                        }
+                        self.links
+                            .shared
+                            .overruns
+                            .store(overruns + missed, Ordering::Relaxed);
+                    }
+                }
+            }
+            if now >= until {
+                return Ok(Slice::Budget);
+            }
+        }
+    }
+
+    fn send_torque(&self, cmd: TorqueCommand) -> Result<(), DaemonError> {
+        self.ports
+            .torque_pub
+            .send_copy(cmd)
+            .map_err(|error| TransportError::Send {
+                what: "torque",
+                error,
+            })?;
+        Ok(())
+    }
+
+    fn send_telemetry(&self, t: Telemetry) -> Result<(), DaemonError> {
+        self.ports
+            .telemetry_pub
+            .send_copy(t)
+            .map_err(|error| TransportError::Send {
+                what: "telemetry",
+                error,
+            })?;
+        Ok(())
+    }
+}

@@ -1,0 +1,93 @@
+//! What the supervisor and the cycle thread tell each other: fixed-size messages through
+//! wait-free single-producer rings (`rtrb`), and a few atomics for what status replies read.
+//! Nothing here blocks or takes a lock; the cycle thread never allocates to send (controllers
+//! arrive boxed, built on the supervisor's thread, and go back there to be dropped).
+
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+
+use shm_schema::{Cause, DaemonState, FaultRecord, SyncMode, WireEnum};
+
+use crate::cycle::Cycle;
+
+/// Supervisor → cycle thread.
+#[derive(Debug)]
+pub enum ToCycle {
+    /// Use this controller from now on (refused while a run is in progress).
+    Load(Box<Cycle>),
+    Start {
+        run_id: u64,
+        sync: SyncMode,
+    },
+    /// End the run in progress (if any) with this cause; a fault is cleared.
+    Stop {
+        cause: Cause,
+    },
+    /// Stall the loop for this long (fault injection for watchdog tests).
+    Stall {
+        ms: u64,
+    },
+    /// End the run with this cause and leave the loop.
+    Shutdown {
+        cause: Cause,
+    },
+}
+
+/// Why the cycle thread refused a command.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Refusal {
+    RunInProgress,
+    NoController,
+}
+
+/// Cycle thread → supervisor.
+#[derive(Debug)]
+pub enum FromCycle {
+    /// The last command was carried out, or refused.
+    Done(Result<(), Refusal>),
+    /// A controller replaced by `Load`, to be dropped off the cycle thread.
+    Retired(Box<Cycle>),
+    /// A run ended: completed (`cause` None), or early with a cause (fault or not).
+    RunEnded {
+        run_id: u64,
+        fault: bool,
+        record: FaultRecord,
+    },
+    /// The loop has left (after `Shutdown`).
+    Stopped,
+}
+
+/// What the status replies read, written by the cycle thread.
+#[derive(Debug)]
+pub struct Shared {
+    pub state: AtomicU32,
+    pub controller: AtomicU32,
+    pub run_id: AtomicU64,
+    /// Cycles since the process started.
+    pub cycles: AtomicU64,
+    /// Ticks skipped in the current run.
+    pub overruns: AtomicU64,
+    /// Loop iterations of the cycle thread: moves while it makes progress.
+    pub heartbeat: AtomicU64,
+}
+
+impl Default for Shared {
+    fn default() -> Self {
+        Shared {
+            state: AtomicU32::new(DaemonState::Unconfigured.to_wire()),
+            controller: AtomicU32::new(u32::MAX),
+            run_id: AtomicU64::new(0),
+            cycles: AtomicU64::new(0),
+            overruns: AtomicU64::new(0),
+            heartbeat: AtomicU64::new(0),
+        }
+    }
+}
+
+impl Shared {
+    pub fn state(&self) -> DaemonState {
+        DaemonState::from_wire(self.state.load(Ordering::Relaxed)).unwrap_or(DaemonState::Fault)
+    }
+    pub fn set_state(&self, s: DaemonState) {
+        self.state.store(s.to_wire(), Ordering::Relaxed);
+    }
+}

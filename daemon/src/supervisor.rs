@@ -1,0 +1,445 @@
+//! The supervisor: the daemon's non-real-time thread. It serves `NS/daemon/control`, checks
+//! and builds what a command asks for (gains are decoded and controllers allocated here, never
+//! on the cycle thread), keeps the timing statistics from the cycle's records, renews or
+//! expires the run's lease, logs, and speaks the systemd protocol.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use control::{Controller, ControllerId};
+use iceoryx2::port::server::Server;
+use iceoryx2::prelude::*;
+use shm_schema::*;
+use svc::notify::Notifier;
+use timing::TimingHistogram;
+
+use crate::cycle::{Cycle, CycleRecord};
+use crate::messages::{FromCycle, Refusal, Shared, ToCycle};
+use crate::DaemonError;
+
+/// How long the supervisor waits for the cycle thread to carry out a command.
+pub const ACK_TIMEOUT: Duration = Duration::from_millis(500);
+/// How often the supervisor looks at everything.
+const POLL: Duration = Duration::from_millis(1);
+
+/// What the supervisor needs to know of the configuration.
+#[derive(Clone, Debug)]
+pub struct SupervisorConfig {
+    pub trigger: Trigger,
+    pub realtime: bool,
+    pub max_gl_memory: u32,
+    pub client_timeout: Duration,
+    pub allow_inject: bool,
+}
+
+/// The last thing that happened, kept as data and formatted when asked.
+#[derive(Clone, Copy, Debug)]
+enum Event {
+    Started,
+    Loaded(ControllerId),
+    Running {
+        run_id: u64,
+    },
+    Ended {
+        run_id: u64,
+        fault: bool,
+        record: FaultRecord,
+    },
+    Stopped,
+}
+
+impl Event {
+    fn describe(&self) -> String {
+        match *self {
+            Event::Started => "started; no controller loaded".into(),
+            Event::Loaded(id) => format!("loaded {id}"),
+            Event::Running { run_id } => format!("running run {run_id}"),
+            Event::Ended {
+                run_id,
+                record,
+                fault,
+            } => match record.cause() {
+                Cause::None => format!("run {run_id} complete"),
+                c => {
+                    let waited = match c {
+                        Cause::StateTimeout | Cause::FirstStateTimeout => format!(
+                            " ({:.1} ms without a fresh state)",
+                            record.waited_ns as f64 / 1e6
+                        ),
+                        _ => String::new(),
+                    };
+                    format!(
+                        "{}run {run_id} ended at state {}: {}{waited}",
+                        if fault { "fault: " } else { "" },
+                        record.seq,
+                        c.describe(),
+                    )
+                }
+            },
+            Event::Stopped => "stopped".into(),
+        }
+    }
+}
+
+pub struct Supervisor {
+    _node: Node<ipc::Service>,
+    server: Server<ipc::Service, DaemonRequest, (), DaemonReply, ()>,
+    to_cycle: rtrb::Producer<ToCycle>,
+    from_cycle: rtrb::Consumer<FromCycle>,
+    records: rtrb::Consumer<CycleRecord>,
+    shared: Arc<Shared>,
+    cfg: SupervisorConfig,
+    hist: [TimingHistogram; 4],
+    event: Event,
+    fault: FaultRecord,
+    lease: Option<(u64, Instant)>,
+    notifier: Notifier,
+    thread: Option<JoinHandle<()>>,
+    shutdown: bool,
+}
+
+/// The supervisor's ends of the rings.
+pub struct SupervisorLinks {
+    pub to_cycle: rtrb::Producer<ToCycle>,
+    pub from_cycle: rtrb::Consumer<FromCycle>,
+    pub records: rtrb::Consumer<CycleRecord>,
+    pub shared: Arc<Shared>,
+}
+
+impl Supervisor {
+    pub fn new(
+        node: Node<ipc::Service>,
+        server: Server<ipc::Service, DaemonRequest, (), DaemonReply, ()>,
+        links: SupervisorLinks,
+        cfg: SupervisorConfig,
+        thread: JoinHandle<()>,
+    ) -> Self {
+        Supervisor {
+            _node: node,
+            server,
+            to_cycle: links.to_cycle,
+            from_cycle: links.from_cycle,
+            records: links.records,
+            shared: links.shared,
+            cfg,
+            hist: std::array::from_fn(|_| TimingHistogram::new()),
+            event: Event::Started,
+            fault: FaultRecord::default(),
+            lease: None,
+            notifier: Notifier::from_env(),
+            thread: Some(thread),
+            shutdown: false,
+        }
+    }
+
+    pub fn notifier(&self) -> &Notifier {
+        &self.notifier
+    }
+
+    fn status_line(&self) -> String {
+        format!("{}: {}", self.shared.state(), self.event.describe())
+    }
+
+    /// Loads a controller before serving (the configuration's `[startup]`).
+    pub fn load_at_start(&mut self, gains: &control::GainSet) -> Result<(), String> {
+        let ctrl = Controller::new(&gains.gains, arm::TS, control::ControlOptions::default());
+        self.load(ctrl).map_err(|m| m.to_string())
+    }
+
+    /// Serves until `stop` (a signal) or a `shutdown` command; then ends any run safely and
+    /// lets the cycle thread leave.
+    pub fn serve(&mut self, stop: &AtomicBool) -> Result<(), DaemonError> {
+        self.notifier.ready(&self.status_line());
+        let mut cause = Cause::Superseded;
+        while !self.shutdown {
+            if stop.load(Ordering::Relaxed) {
+                cause = Cause::Signal;
+                break;
+            }
+            self.drain();
+            self.poll_commands()?;
+            self.check_lease();
+            self.notifier
+                .tick(self.shared.heartbeat.load(Ordering::Relaxed));
+            if self.thread.as_ref().is_some_and(|t| t.is_finished()) {
+                return Err(DaemonError::Thread(
+                    "the cycle thread ended unexpectedly".into(),
+                ));
+            }
+            std::thread::sleep(POLL);
+        }
+        self.notifier.stopping();
+        self.finish(cause);
+        Ok(())
+    }
+
+    /// Tells the cycle thread to end the run (safe torque) and leave; waits briefly for it.
+    fn finish(&mut self, cause: Cause) {
+        let _ = self.to_cycle.push(ToCycle::Shutdown { cause });
+        let deadline = Instant::now() + Duration::from_millis(50);
+        while Instant::now() < deadline {
+            if let Ok(m) = self.from_cycle.pop() {
+                let stopped = matches!(m, FromCycle::Stopped);
+                self.apply(m);
+                if stopped {
+                    if let Some(t) = self.thread.take() {
+                        let _ = t.join();
+                    }
+                    return;
+                }
+            } else {
+                std::thread::sleep(Duration::from_micros(200));
+            }
+        }
+        tracing::warn!("the cycle thread did not stop within 50 ms; exiting without it");
+    }
+
+    fn drain(&mut self) {
+        while let Ok(r) = self.records.pop() {
+            self.hist[figure::WAKE_LATENCY].record(r.wake_latency_ns);
+            self.hist[figure::COMPUTE].record(r.compute_ns as i64);
+            self.hist[figure::STATE_AGE].record(r.state_age_ns);
+            if r.round_trip_ns > 0 {
+                self.hist[figure::ROUND_TRIP].record(r.round_trip_ns as i64);
+            }
+        }
+        while let Ok(m) = self.from_cycle.pop() {
+            self.apply(m);
+        }
+    }
+
+    /// Applies a message of the cycle thread; returns the ack it carried, if any.
+    fn apply(&mut self, m: FromCycle) -> Option<Result<(), Refusal>> {
+        match m {
+            FromCycle::Done(r) => return Some(r),
+            FromCycle::Retired(old) => drop(old),
+            FromCycle::RunEnded {
+                run_id,
+                fault,
+                record,
+            } => {
+                self.lease = None;
+                self.event = Event::Ended {
+                    run_id,
+                    fault,
+                    record,
+                };
+                if record.cause() != Cause::None {
+                    self.fault = record;
+                }
+                let line = self.event.describe();
+                if fault {
+                    tracing::error!("{line}");
+                } else if record.cause() == Cause::None {
+                    tracing::info!("{line}");
+                } else {
+                    tracing::warn!("{line}");
+                }
+                self.notifier.status(&self.status_line());
+            }
+            FromCycle::Stopped => {}
+        }
+        None
+    }
+
+    /// Sends `cmd` to the cycle thread and waits (bounded) for its answer.
+    fn ask(&mut self, cmd: ToCycle) -> Result<(), &'static str> {
+        if self.to_cycle.push(cmd).is_err() {
+            return Err("the cycle thread's command queue is full (is it stuck?)");
+        }
+        let deadline = Instant::now() + ACK_TIMEOUT;
+        loop {
+            if let Ok(m) = self.from_cycle.pop() {
+                if let Some(r) = self.apply(m) {
+                    return r.map_err(|e| match e {
+                        Refusal::RunInProgress => {
+                            "a run is in progress: stop it first (`fofpidctl stop`)"
+                        }
+                        Refusal::NoController => "no controller loaded: send LOAD first",
+                    });
+                }
+            } else if Instant::now() > deadline {
+                return Err("the cycle thread did not answer within 500 ms (is it stuck?)");
+            } else {
+                std::thread::sleep(Duration::from_micros(100));
+            }
+        }
+    }
+
+    fn load(&mut self, ctrl: Controller) -> Result<(), &'static str> {
+        let id = ctrl.id();
+        self.ask(ToCycle::Load(Box::new(Cycle::new(ctrl))))?;
+        // The new controller's statistics start empty; the records of the old one still in
+        // the ring go with it.
+        while self.records.pop().is_ok() {}
+        self.hist.iter_mut().for_each(TimingHistogram::reset);
+        self.fault = FaultRecord::default();
+        self.event = Event::Loaded(id);
+        tracing::info!("loaded {id}");
+        self.notifier.status(&self.status_line());
+        Ok(())
+    }
+
+    fn poll_commands(&mut self) -> Result<(), DaemonError> {
+        while let Some(req) = self
+            .server
+            .receive()
+            .map_err(|error| TransportError::Receive {
+                what: "command",
+                error,
+            })?
+        {
+            let reply = self.handle(req.payload());
+            req.send_copy(reply).map_err(|error| TransportError::Send {
+                what: "command reply",
+                error,
+            })?;
+        }
+        Ok(())
+    }
+
+    fn check_lease(&mut self) {
+        let Some((run_id, renewed)) = self.lease else {
+            return;
+        };
+        if self.shared.state() != DaemonState::Running {
+            self.lease = None;
+            return;
+        }
+        if renewed.elapsed() > self.cfg.client_timeout {
+            tracing::warn!(
+                "run {run_id}: its client stopped renewing it for {} ms; stopping the run",
+                self.cfg.client_timeout.as_millis()
+            );
+            self.lease = None;
+            if let Err(e) = self.ask(ToCycle::Stop {
+                cause: Cause::ClientGone,
+            }) {
+                tracing::error!("stopping the abandoned run: {e}");
+            }
+        }
+    }
+
+    fn reply(&mut self, ok: bool, msg: &str) -> DaemonReply {
+        self.drain();
+        let sh = &self.shared;
+        let mut r = DaemonReply {
+            ok: ok as u32,
+            state: sh.state.load(Ordering::Relaxed),
+            controller: sh.controller.load(Ordering::Relaxed),
+            run_id: sh.run_id.load(Ordering::Relaxed),
+            cycles: sh.cycles.load(Ordering::Relaxed),
+            overruns: sh.overruns.load(Ordering::Relaxed),
+            trigger: self.cfg.trigger.to_wire(),
+            realtime: self.cfg.realtime as u32,
+            timing: std::array::from_fn(|i| self.hist[i].summary().into()),
+            fault: self.fault,
+            heartbeat: sh.heartbeat.load(Ordering::Relaxed),
+            pid: std::process::id(),
+            ..Default::default()
+        };
+        let text = if msg.is_empty() {
+            self.event.describe()
+        } else {
+            msg.to_string()
+        };
+        set_message(&mut r.message, &text);
+        r
+    }
+
+    fn handle(&mut self, req: &DaemonRequest) -> DaemonReply {
+        if req.protocol != PROTOCOL_VERSION {
+            let m = format!(
+                "protocol mismatch: request is v{}, fofpidd speaks v{PROTOCOL_VERSION}",
+                req.protocol
+            );
+            tracing::warn!("refused a command: {m}");
+            return self.reply(false, &m);
+        }
+        let kind = match req.kind() {
+            Ok(k) => k,
+            Err(e) => {
+                tracing::warn!("refused a command: {e}");
+                return self.reply(false, &e.to_string());
+            }
+        };
+        let result: Result<(), String> = match kind {
+            DaemonCommand::Status => {
+                // The run's client renews its lease with every status request of that run.
+                if let Some((id, at)) = self.lease.as_mut() {
+                    if *id == req.run_id {
+                        *at = Instant::now();
+                    }
+                }
+                tracing::debug!("status for run {} (lease {:?})", req.run_id, self.lease);
+                Ok(())
+            }
+            DaemonCommand::Load => match req.decode_load(self.cfg.max_gl_memory) {
+                Err(e) => Err(e.to_string()),
+                Ok((gains, options)) => {
+                    let ctrl = Controller::new(&gains.gains, arm::TS, options);
+                    self.load(ctrl).map_err(str::to_string)
+                }
+            },
+            DaemonCommand::Start => match req.sync() {
+                Err(e) => Err(e.to_string()),
+                Ok(sync) => {
+                    let r = self.ask(ToCycle::Start {
+                        run_id: req.run_id,
+                        sync,
+                    });
+                    if r.is_ok() {
+                        self.lease = Some((req.run_id, Instant::now()));
+                        self.event = Event::Running { run_id: req.run_id };
+                        tracing::info!("running run {} ({sync})", req.run_id);
+                        self.notifier.status(&self.status_line());
+                    }
+                    r.map_err(str::to_string)
+                }
+            },
+            DaemonCommand::Stop => {
+                let r = self.ask(ToCycle::Stop {
+                    cause: Cause::Stopped,
+                });
+                if r.is_ok() {
+                    self.event = Event::Stopped;
+                    self.lease = None;
+                }
+                r.map_err(str::to_string)
+            }
+            DaemonCommand::Shutdown => {
+                self.shutdown = true;
+                tracing::info!("shutdown requested");
+                return self.reply(true, "shutting down");
+            }
+            DaemonCommand::Inject => {
+                if !self.cfg.allow_inject {
+                    Err("inject is refused: start fofpidd with --allow-inject to allow fault injection".into())
+                } else if !(1..=10_000).contains(&req.arg) {
+                    Err(format!(
+                        "inject: a stall of {} ms is not allowed; allowed: 1 to 10000",
+                        req.arg
+                    ))
+                } else {
+                    tracing::warn!(
+                        "fault injection: stalling the cycle thread for {} ms",
+                        req.arg
+                    );
+                    self.ask(ToCycle::Stall { ms: req.arg })
+                        .map_err(str::to_string)
+                }
+            }
+        };
+        match result {
+            Ok(()) => self.reply(true, ""),
+            Err(m) => {
+                if kind != DaemonCommand::Status {
+                    tracing::warn!("refused {kind}: {m}");
+                }
+                self.reply(false, &m)
+            }
+        }
+    }
+}
