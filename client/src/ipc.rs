@@ -143,8 +143,21 @@ pub fn run(
     };
     let wall_s = started.elapsed().as_secs_f64();
     if !c.completed() {
-        // Diverged, cut, interrupted or stalled: bring both back to idle.
-        let _ = conn.stop_both();
+        // Diverged, cut, interrupted or stalled: end the run where it is still going. A
+        // daemon in `fault` stays there for the operator to see (`status`); the next `load`
+        // or a `stop` clears it.
+        if conn
+            .daemon_status()
+            .is_ok_and(|d| d.state() == Ok(DaemonState::Running))
+        {
+            let _ = conn.daemon(DaemonRequest::command(DaemonCommand::Stop));
+        }
+        if conn
+            .plant_status()
+            .is_ok_and(|p| p.state() == Ok(PlantState::Running))
+        {
+            let _ = conn.plant(PlantRequest::command(PlantCommand::Stop));
+        }
     }
     // A peer that died is not there to ask: its counts are then unknown (0).
     let plant = conn.plant_status().unwrap_or_default();

@@ -64,7 +64,7 @@ pub fn start(cfg: &Config) -> Result<Started, DaemonError> {
         if e.is_already_served() {
             DaemonError::AlreadyRunning {
                 namespace: names.namespace.clone(),
-                pid: svc::instance::running_pid(&node_name).filter(|p| *p != std::process::id()),
+                pid: svc::instance::running_pid(&node_name),
             }
         } else {
             e.into()

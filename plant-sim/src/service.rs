@@ -74,8 +74,7 @@ impl PlantService {
             if e.is_already_served() {
                 PlantError::AlreadyRunning {
                     namespace: names.namespace.clone(),
-                    pid: svc::instance::running_pid(&node_name)
-                        .filter(|p| *p != std::process::id()),
+                    pid: svc::instance::running_pid(&node_name),
                 }
             } else {
                 e.into()

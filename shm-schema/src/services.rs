@@ -42,10 +42,13 @@ pub enum TransportError {
     Namespace(String),
     #[error("node name `{0}` is not valid for iceoryx2")]
     NodeName(String),
-    #[error("cannot create iceoryx2 node `{node}`: this user may not use iceoryx2's shared files ({kind:?}); run as the services' user or group")]
+    #[error("permission denied: the iceoryx2 files in {root} belong to user `{owner}`, and this user (`{me}`) may not use them; run fofpidctl as that user (e.g. `sudo -u {owner} fofpidctl ...`; see \"Run it as a service\" in the README) [{kind:?}]")]
     Permission {
         node: String,
         kind: NodeCreationFailure,
+        root: String,
+        owner: String,
+        me: String,
     },
     #[error("cannot create iceoryx2 node `{node}`: {kind:?}")]
     Node {
@@ -214,10 +217,16 @@ pub fn node(name: &str) -> Result<Node<ipc::Service>, TransportError> {
         .create::<ipc::Service>()
         .map_err(|kind| match kind {
             // iceoryx2 0.10 reports another user's files as an internal error.
-            NodeCreationFailure::InsufficientPermissions | NodeCreationFailure::InternalError => {
+            NodeCreationFailure::InsufficientPermissions | NodeCreationFailure::InternalError
+                if !root_is_ours() =>
+            {
+                let root = root_path();
                 TransportError::Permission {
                     node: name.to_string(),
                     kind,
+                    owner: owner_of(&root),
+                    me: user_name(unsafe { libc::geteuid() }),
+                    root,
                 }
             }
             kind => TransportError::Node {
@@ -225,6 +234,54 @@ pub fn node(name: &str) -> Result<Node<ipc::Service>, TransportError> {
                 kind,
             },
         })
+}
+
+/// Where iceoryx2 keeps its files (its config's root path).
+fn root_path() -> String {
+    iceoryx2::config::Config::global_config()
+        .global
+        .root_path()
+        .to_string()
+}
+
+/// Whether this user owns iceoryx2's root directory (or it does not exist yet, or we are root).
+fn root_is_ours() -> bool {
+    use std::os::unix::fs::MetadataExt;
+    // SAFETY: geteuid has no preconditions.
+    let me = unsafe { libc::geteuid() };
+    me == 0
+        || std::fs::metadata(root_path())
+            .map(|m| m.uid() == me)
+            .unwrap_or(true)
+}
+
+fn owner_of(path: &str) -> String {
+    use std::os::unix::fs::MetadataExt;
+    std::fs::metadata(path).map_or_else(|_| "?".into(), |m| user_name(m.uid()))
+}
+
+/// The user's name, or `#UID` (as sudo takes it) when it has none.
+fn user_name(uid: u32) -> String {
+    let mut buf = vec![0u8; 4096];
+    let mut pwd: libc::passwd = unsafe { std::mem::zeroed() };
+    let mut out: *mut libc::passwd = std::ptr::null_mut();
+    // SAFETY: getpwuid_r writes into `pwd` and `buf`, both valid and sized as passed.
+    let rc = unsafe {
+        libc::getpwuid_r(
+            uid,
+            &mut pwd,
+            buf.as_mut_ptr() as *mut libc::c_char,
+            buf.len(),
+            &mut out,
+        )
+    };
+    if rc == 0 && !out.is_null() {
+        // SAFETY: on success pw_name points into `buf`, NUL-terminated.
+        let name = unsafe { std::ffi::CStr::from_ptr(pwd.pw_name) };
+        name.to_string_lossy().into_owned()
+    } else {
+        format!("#{uid}")
+    }
 }
 
 fn service_name(s: &str) -> Result<ServiceName, TransportError> {

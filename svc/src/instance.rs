@@ -5,13 +5,14 @@ use iceoryx2::config::Config;
 use iceoryx2::node::{Node, NodeState, NodeView};
 use iceoryx2::prelude::*;
 
-/// The pid of a live process whose iceoryx2 node is named `name`, if there is one.
+/// The pid of another live process whose iceoryx2 node is named `name`, if there is one.
 pub fn running_pid(name: &str) -> Option<u32> {
+    let me = std::process::id();
     let mut found = None;
     let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
         if let NodeState::Alive(view) = &state {
             if let Some(d) = view.details() {
-                if d.name().as_str() == name {
+                if d.name().as_str() == name && d.process_id().value() as u32 != me {
                     found = Some(d.process_id().value() as u32);
                     return CallbackProgression::Stop;
                 }

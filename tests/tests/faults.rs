@@ -1,0 +1,358 @@
+//! Fault injection with the real processes: SIGKILL, SIGSTOP and SIGTERM of each program in
+//! the middle of runs, in both couplings. Each test asserts the safe state the others reach,
+//! how long it took by the noticing side's own account (the fault record in its status), that
+//! the client reports the run aborted with its cause and keeps its samples, and that the
+//! system serves the next run VALID without restarting anything else.
+//!
+//! Deadlines here are 10 periods / 10 ms rather than the services' 3: on this shared 2-core
+//! VM, scheduling stalls of several ms (cyclictest sees them too) would otherwise fault the
+//! runs that must stay VALID. The unit tests of `daemon/src/trigger.rs` check the 3-period
+//! default exactly; the mechanism is the same.
+
+use std::process::{Child, Stdio};
+use std::time::{Duration, Instant};
+
+use e2e_tests::{bin, start_with, SystemOptions, TestSystem, DAEMON, PLANT};
+use serde_json::Value;
+use shm_schema::{Cause, DaemonState, PlantState, SafeAction, WireEnum};
+
+const DEADLINE: u64 = 10;
+const PERIOD_NS: u64 = 1_000_000;
+
+fn system(tag: &str) -> TestSystem {
+    start_with(
+        tag,
+        SystemOptions {
+            deadline_ms: Some(DEADLINE),
+            ..Default::default()
+        },
+    )
+}
+
+/// `fofpidctl run` in the background, JSON on stdout, every sample into `csv`.
+fn run_in_background(sys: &TestSystem, sync: &str, csv: &std::path::Path) -> Child {
+    bin("fofpidctl")
+        .args([
+            "run",
+            "--controller",
+            "fofpd-i",
+            "--sync",
+            sync,
+            "--json",
+            "--csv",
+        ])
+        .arg(csv)
+        .args(["--namespace", &sys.namespace])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("fofpidctl run")
+}
+
+/// Waits until `f` holds, polling every 5 ms, for at most `limit`.
+fn wait_for(limit: Duration, mut f: impl FnMut() -> bool) -> bool {
+    let deadline = Instant::now() + limit;
+    while Instant::now() < deadline {
+        if f() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    false
+}
+
+fn daemon_state(sys: &TestSystem) -> Option<DaemonState> {
+    sys.connection().daemon_status().ok()?.state().ok()
+}
+
+/// Waits for the run to be under way: the daemon running and some cycles done.
+fn wait_running(sys: &TestSystem) {
+    let start = sys.connection().daemon_status().map_or(0, |r| r.cycles);
+    assert!(
+        wait_for(Duration::from_secs(10), || {
+            sys.connection()
+                .daemon_status()
+                .is_ok_and(|r| r.state() == Ok(DaemonState::Running) && r.cycles > start + 200)
+        }),
+        "the run did not start"
+    );
+}
+
+/// The client's result: exit status, its JSON, its stderr.
+fn client_result(mut child: Child) -> (std::process::ExitStatus, Value, String) {
+    let deadline = Instant::now() + Duration::from_secs(15);
+    loop {
+        if let Some(_status) = child.try_wait().expect("wait") {
+            break;
+        }
+        assert!(Instant::now() < deadline, "the client hung");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let out = child.wait_with_output().expect("output");
+    let v = serde_json::from_slice(&out.stdout).unwrap_or(Value::Null);
+    (
+        out.status,
+        v,
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn csv_rows(path: &std::path::Path) -> usize {
+    std::fs::read_to_string(path).map_or(0, |t| t.lines().count().saturating_sub(1))
+}
+
+/// A short lockstep run that must be VALID: the system serves again.
+fn assert_next_run_valid(sys: &TestSystem) {
+    let mut last = String::new();
+    // A stall of the machine beyond the deadline is a real fault, and does happen on a shared
+    // VM; it is reported, and the run is made again.
+    for attempt in 1..=3 {
+        let out = e2e_tests::ctl(
+            sys,
+            &[
+                "run",
+                "--controller",
+                "fofpd-fopid",
+                "--pace",
+                "asap",
+                "--json",
+            ],
+        );
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap_or(Value::Null);
+        if out.status.success() && v["valid"] == Value::Bool(true) {
+            return;
+        }
+        last = format!("{v} {}", String::from_utf8_lossy(&out.stderr));
+        eprintln!("next run, attempt {attempt}, not VALID: {last}");
+    }
+    panic!("the system does not serve a VALID run again: {last}");
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("faults-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+#[test]
+fn sigkill_of_the_plant_faults_the_daemon_within_its_deadline() {
+    for sync in ["lockstep", "free"] {
+        let mut sys = system(&format!("kplant-{sync}"));
+        let csv = tmp(&format!("kplant-{sync}.csv"));
+        let client = run_in_background(&sys, sync, &csv);
+        wait_running(&sys);
+        let killed_ns = timing::monotonic_ns();
+        assert!(sys.signal(PLANT, libc::SIGKILL));
+        assert!(
+            wait_for(Duration::from_secs(2), || {
+                sys.connection()
+                    .daemon_status()
+                    .is_ok_and(|r| r.fault.at_ns > killed_ns)
+            }),
+            "{sync}: the daemon did not fault"
+        );
+        let r = sys.connection().daemon_status().unwrap();
+        assert_eq!(r.state(), Ok(DaemonState::Fault), "{sync}: {}", r.message());
+        let f = r.fault;
+        assert_eq!(f.cause(), Cause::StateTimeout, "{sync}: {}", r.message());
+        assert!(f.at_ns > killed_ns, "{sync}: faulted before the kill");
+        // Within 3 periods of the deadline, by the daemon's own count of waiting.
+        assert!(
+            (DEADLINE * PERIOD_NS..=(DEADLINE + 3) * PERIOD_NS).contains(&f.waited_ns),
+            "{sync}: waited {} ns",
+            f.waited_ns
+        );
+        eprintln!(
+            "{sync}: plant killed → daemon fault after {:.1} ms wall, {:.1} ms of its waiting",
+            (f.at_ns - killed_ns) as f64 / 1e6,
+            f.waited_ns as f64 / 1e6
+        );
+        let (status, v, err) = client_result(client);
+        assert!(!status.success(), "{sync}: the client exited 0: {v}");
+        assert_eq!(v["valid"], Value::Bool(false), "{sync}: {v} {err}");
+        let problems = v["problems"].to_string();
+        assert!(problems.contains("fofpidd faulted"), "{sync}: {problems}");
+        assert!(csv_rows(&csv) > 100, "{sync}: samples not kept");
+        sys.restart(PLANT).unwrap();
+        assert!(wait_for(Duration::from_secs(10), || sys
+            .connection()
+            .plant_status()
+            .is_ok()));
+        assert_next_run_valid(&sys);
+    }
+}
+
+#[test]
+fn sigkill_of_the_daemon_engages_the_plants_safe_action_within_its_deadline() {
+    for sync in ["lockstep", "free"] {
+        let mut sys = system(&format!("kdaemon-{sync}"));
+        let csv = tmp(&format!("kdaemon-{sync}.csv"));
+        let client = run_in_background(&sys, sync, &csv);
+        wait_running(&sys);
+        let killed_ns = timing::monotonic_ns();
+        assert!(sys.signal(DAEMON, libc::SIGKILL));
+        assert!(
+            wait_for(Duration::from_secs(2), || {
+                sys.connection()
+                    .plant_status()
+                    .is_ok_and(|p| p.fault.at_ns > killed_ns)
+            }),
+            "{sync}: the plant took no safe action"
+        );
+        let p = sys.connection().plant_status().unwrap();
+        assert_eq!(
+            p.fault.cause(),
+            Cause::TorqueTimeout,
+            "{sync}: {}",
+            p.message()
+        );
+        // Within its deadline (plus one look) by its own count of waiting.
+        let w = p.fault.waited_ns;
+        assert!(
+            (DEADLINE * PERIOD_NS..=(DEADLINE + 1) * PERIOD_NS).contains(&w),
+            "{sync}: waited {w} ns"
+        );
+        eprintln!(
+            "{sync}: daemon killed → plant safe action after {:.1} ms wall",
+            (p.fault.at_ns - killed_ns) as f64 / 1e6
+        );
+        if sync == "free" {
+            // The run goes on braked until commands return (or the client stops it).
+            let safe = p.safe;
+            let state = p.state();
+            assert!(
+                safe == SafeAction::Brake.to_wire() || state == Ok(PlantState::Done),
+                "{sync}: safe {safe}, {state:?}"
+            );
+        }
+        let (status, v, err) = client_result(client);
+        assert!(!status.success(), "{sync}: the client exited 0: {v}");
+        assert_eq!(v["valid"], Value::Bool(false), "{sync}: {v} {err}");
+        let problems = v["problems"].to_string();
+        assert!(
+            problems.contains("plant-sim") || problems.contains("fofpidd"),
+            "{sync}: {problems}"
+        );
+        assert!(csv_rows(&csv) > 100, "{sync}: samples not kept");
+        sys.restart(DAEMON).unwrap();
+        assert!(wait_for(Duration::from_secs(10), || sys
+            .connection()
+            .daemon_status()
+            .is_ok()));
+        assert_next_run_valid(&sys);
+    }
+}
+
+#[test]
+fn sigkill_of_the_client_returns_the_daemon_to_idle_by_itself() {
+    let sys = system("kclient");
+    let csv = tmp("kclient.csv");
+    let mut client = run_in_background(&sys, "lockstep", &csv);
+    wait_running(&sys);
+    let killed = Instant::now();
+    e2e_tests::signal(&client, libc::SIGKILL);
+    let _ = client.wait();
+    assert!(
+        wait_for(Duration::from_secs(5), || daemon_state(&sys)
+            == Some(DaemonState::Idle)),
+        "the daemon did not return to idle"
+    );
+    // Whichever lease expires first ends the run: the daemon's own, or the plant's (which
+    // then aborts, and the daemon ends the run on the plant's word).
+    let r = sys.connection().daemon_status().unwrap();
+    let p = sys.connection().plant_status().unwrap();
+    assert!(
+        r.fault.cause() == Cause::ClientGone
+            || (r.fault.cause() == Cause::PlantAborted && p.fault.cause() == Cause::ClientGone),
+        "daemon: {}; plant: {}",
+        r.message(),
+        p.message()
+    );
+    eprintln!(
+        "client killed → daemon idle after {:.0} ms (lease 1000 ms)",
+        killed.elapsed().as_secs_f64() * 1e3
+    );
+    assert!(
+        wait_for(Duration::from_secs(3), || sys
+            .connection()
+            .plant_status()
+            .is_ok_and(|p| p.state() != Ok(PlantState::Running))),
+        "the plant kept running an abandoned run"
+    );
+    assert_next_run_valid(&sys);
+}
+
+#[test]
+fn sigstop_of_the_plant_in_a_free_run_faults_and_is_never_valid() {
+    let sys = system("stop-plant");
+    let csv = tmp("stop-plant.csv");
+    let client = run_in_background(&sys, "free", &csv);
+    wait_running(&sys);
+    assert!(sys.signal(PLANT, libc::SIGSTOP));
+    std::thread::sleep(Duration::from_secs(2));
+    let r = sys.connection().daemon_status().unwrap();
+    assert!(sys.signal(PLANT, libc::SIGCONT));
+    assert_eq!(r.state(), Ok(DaemonState::Fault), "{}", r.message());
+    assert_eq!(r.fault.cause(), Cause::StateTimeout);
+    let (status, v, _) = client_result(client);
+    assert!(!status.success());
+    assert_eq!(v["valid"], Value::Bool(false), "{v}");
+    assert_next_run_valid(&sys);
+}
+
+#[test]
+fn sigterm_stops_each_service_safely_within_100_ms_and_the_run_says_so() {
+    for (who, other) in [(DAEMON, PLANT), (PLANT, DAEMON)] {
+        let mut sys = system(&format!("term-{who}"));
+        let csv = tmp(&format!("term-{who}.csv"));
+        let client = run_in_background(&sys, "free", &csv);
+        wait_running(&sys);
+        let sent = Instant::now();
+        assert!(sys.signal(who, libc::SIGTERM));
+        let status = sys
+            .wait_exit(who, Duration::from_secs(2))
+            .unwrap_or_else(|| panic!("{who} did not exit after SIGTERM"));
+        let took = sent.elapsed();
+        assert!(status.success(), "{who}: {status}");
+        assert!(took < Duration::from_millis(100), "{who} took {took:?}");
+        eprintln!(
+            "SIGTERM → {who} exited 0 after {:.1} ms",
+            took.as_secs_f64() * 1e3
+        );
+        let (cstatus, v, err) = client_result(client);
+        assert!(!cstatus.success(), "{who}: the client exited 0");
+        assert_eq!(v["valid"], Value::Bool(false), "{v} {err}");
+        let problems = v["problems"].to_string();
+        assert!(
+            problems.contains("signal") || problems.contains(other),
+            "{who}: {problems}"
+        );
+        sys.restart(who).unwrap();
+        assert!(wait_for(Duration::from_secs(10), || {
+            let c = sys.connection();
+            c.daemon_status().is_ok() && c.plant_status().is_ok()
+        }));
+        assert_next_run_valid(&sys);
+    }
+}
+
+/// A second instance in the same namespace is refused with a plain message naming the
+/// running one; the first keeps serving.
+#[test]
+fn a_second_instance_is_refused_by_name() {
+    let sys = system("second");
+    for (name, prog) in [(DAEMON, "fofpidd"), (PLANT, "plant-sim")] {
+        let out = bin(prog)
+            .args(["--namespace", &sys.namespace])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{prog} started twice");
+        let pid = sys.pid(name).unwrap();
+        assert!(
+            err.contains("already running") && err.contains(&format!("pid {pid}")),
+            "{prog}: {err}"
+        );
+    }
+    assert_next_run_valid(&sys);
+}
