@@ -61,7 +61,7 @@ pub fn run(
     let mut scenario = ScenarioId::Tracking.scenario();
     scenario.ticks = cycles;
 
-    eprintln!("1/3 lockstep round trip, {cycles} cycles as fast as possible ...");
+    tracing::info!("1/3 lockstep round trip, {cycles} cycles as fast as possible ...");
     let settings = RunSettings {
         sync: SyncMode::Lockstep,
         pace: Pace::Asap,
@@ -85,7 +85,7 @@ pub fn run(
         )));
     }
 
-    eprintln!(
+    tracing::info!(
         "2/3 timer loop wake-up, {cycles} cycles at 1 kHz ({} s) ...",
         cycles / 1000
     );
@@ -104,7 +104,7 @@ pub fn run(
     drop(sys);
 
     let ct = if cyclictest {
-        eprintln!("3/3 cyclictest, {cycles} cycles at 1 kHz, SCHED_FIFO {priority} ...");
+        tracing::info!("3/3 cyclictest, {cycles} cycles at 1 kHz, SCHED_FIFO {priority} ...");
         Some(run_cyclictest(cycles, priority)?)
     } else {
         None

@@ -83,6 +83,8 @@ pub struct IpcRun {
     pub problems: Vec<String>,
     /// How it ended early, if it did (a peer's fault or safe action, a stall, an interrupt).
     pub cut: Cut,
+    /// The timing histograms behind `timing` (wake-up, compute, state age, round trip).
+    pub histograms: [TimingHistogram; 4],
 }
 
 /// Whether the run goes on after a sample.
@@ -470,6 +472,7 @@ impl Collector {
             trajectory,
             problems,
             cut,
+            histograms: self.hist,
         }
     }
 }

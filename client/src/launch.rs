@@ -288,7 +288,7 @@ impl Drop for System {
                     Ok(Some(status)) => {
                         if !status.success() {
                             bad = true;
-                            eprintln!("{} exited with {status}", kid.name);
+                            tracing::warn!("{} exited with {status}", kid.name);
                         }
                         break;
                     }
@@ -297,7 +297,7 @@ impl Drop for System {
                     }
                     _ => {
                         bad = true;
-                        eprintln!("{} did not stop in time; killing it", kid.name);
+                        tracing::warn!("{} did not stop in time; killing it", kid.name);
                         let _ = kid.child.kill();
                         let _ = kid.child.wait();
                         break;
@@ -307,7 +307,7 @@ impl Drop for System {
         }
         if bad {
             if let Some(dir) = self.logs.take() {
-                eprintln!(
+                tracing::warn!(
                     "logs of plant-sim and fofpidd kept in {}",
                     dir.keep().display()
                 );

@@ -21,6 +21,7 @@ pub mod mvpa;
 pub mod paper;
 pub mod report;
 pub mod results;
+pub mod soak;
 pub mod suite;
 pub mod tune;
 

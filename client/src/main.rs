@@ -18,6 +18,12 @@ use commands::*;
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Diagnostics on stderr as text (timestamps; colour only on a terminal) or JSON.
+    #[arg(long, value_enum, global = true, default_value_t = svc::log::LogFormat::Text)]
+    log_format: svc::log::LogFormat,
+    /// Diagnostics level: error, warn, info, debug or trace; RUST_LOG overrides it.
+    #[arg(long, global = true, default_value = "info", value_parser = ["error", "warn", "info", "debug", "trace"])]
+    log_level: String,
 }
 
 #[derive(Subcommand, Debug)]
@@ -31,6 +37,7 @@ enum Command {
     Report(report::Args),
     BenchLatency(bench::Args),
     Simulate(simulate::Args),
+    Soak(soak::Args),
     Fuzzy(inspect::FuzzyArgs),
     FuzzySurface(inspect::SurfaceArgs),
     Oustaloup(inspect::OustaloupArgs),
@@ -42,7 +49,9 @@ fn main() -> ExitCode {
     // ignores SIGPIPE by default, which turns a closed pipe into a panic.
     // SAFETY: setting a signal's disposition to its default at start-up, before any thread.
     unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
-    let result = match Cli::parse().command {
+    let cli = Cli::parse();
+    svc::log::init(cli.log_format, &cli.log_level);
+    let result = match cli.command {
         Command::Run(a) => run::exec(a),
         Command::Suite(a) => suite::exec(a),
         Command::Status(a) => status::exec(a),
@@ -52,6 +61,7 @@ fn main() -> ExitCode {
         Command::Report(a) => report::exec(a),
         Command::BenchLatency(a) => bench::exec(a),
         Command::Simulate(a) => simulate::exec(a),
+        Command::Soak(a) => soak::exec(a),
         Command::Fuzzy(a) => inspect::fuzzy(a),
         Command::FuzzySurface(a) => inspect::surface(a),
         Command::Oustaloup(a) => inspect::oustaloup(a),

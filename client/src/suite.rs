@@ -24,12 +24,12 @@ pub fn demo(
 ) -> Result<IpcRun> {
     let opts = SystemOptions::default();
     let sys = System::start(opts.clone())?;
-    eprintln!(
+    tracing::info!(
         "plant-sim and fofpidd running in namespace `{}` (deadlines {} ms for this demo; the services default to 3)",
         sys.namespace,
         opts.deadline_ms.unwrap_or(3)
     );
-    eprintln!(
+    tracing::info!(
         "demo: {} on {} with gains {} at 1 kHz ({}), lockstep",
         gains.controller(),
         scenario,

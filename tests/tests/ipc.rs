@@ -87,9 +87,12 @@ fn lockstep_equals_offline_bit_for_bit() {
         }
         assert_eq!(ipc["joints"], off["joints"], "{c}/{s}");
     }
-    // The daemon took every cycle of every run.
+    // The daemon took every cycle of every run. The last run diverged: the state beyond
+    // ±10 rad faulted the daemon (safe torque), and it stays in fault for the operator to see
+    // until the next load (as each run's load above cleared the one before) or a stop.
     let st = json_of(&ctl(&sys, &["status", "--json"]));
-    assert_eq!(st["state"], "idle", "{st}");
+    assert_eq!(st["state"], "fault", "{st}");
+    assert!(st["message"].as_str().unwrap().contains("beyond ±10 rad"), "{st}");
     assert!(st["cycles"].as_u64().unwrap() > 40_000, "{st}");
 }
 

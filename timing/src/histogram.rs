@@ -56,6 +56,11 @@ impl TimingHistogram {
         &self.h
     }
 
+    /// Adds every value of `other` (same bounds, so this cannot fail).
+    pub fn add(&mut self, other: &TimingHistogram) {
+        let _ = self.h.add(&other.h);
+    }
+
     pub fn summary(&self) -> Summary {
         if self.h.is_empty() {
             return Summary::default();

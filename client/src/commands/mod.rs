@@ -9,6 +9,7 @@ pub mod inspect;
 pub mod report;
 pub mod run;
 pub mod simulate;
+pub mod soak;
 pub mod status;
 pub mod stop;
 pub mod suite;

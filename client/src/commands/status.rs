@@ -27,7 +27,7 @@ pub fn exec(args: Args) -> Result<()> {
     let p = conn.plant_status();
     print_status(&d, p.as_ref().ok(), args.json);
     if let Err(e) = p {
-        eprintln!("note: {e}");
+        tracing::warn!("{e}");
     }
     Ok(())
 }

@@ -21,7 +21,7 @@ pub fn exec(args: Args) -> Result<()> {
     println!("fofpidd: {}", d.state().map_or("unknown", |s| s.as_str()));
     match p {
         Ok(p) => println!("plant-sim: {}", p.state().map_or("unknown", |s| s.as_str())),
-        Err(e) => eprintln!("note: {e}"),
+        Err(e) => tracing::warn!("{e}"),
     }
     Ok(())
 }

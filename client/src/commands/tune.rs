@@ -137,7 +137,7 @@ pub fn exec(args: Args) -> Result<()> {
         result.wall_s
     );
     if result.outcome.best_f >= tune::divergence_penalty(10.0) {
-        eprintln!("warning: the best gains found diverge (score {:.3e}); try --bounds signs, more fixtures or another seed", result.outcome.best_f);
+        tracing::warn!("the best gains found diverge (score {:.3e}); try --bounds signs, more fixtures or another seed", result.outcome.best_f);
     }
     println!(
         "  gains: {}\n  history: {}",
