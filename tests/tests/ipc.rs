@@ -92,7 +92,10 @@ fn lockstep_equals_offline_bit_for_bit() {
     // until the next load (as each run's load above cleared the one before) or a stop.
     let st = json_of(&ctl(&sys, &["status", "--json"]));
     assert_eq!(st["state"], "fault", "{st}");
-    assert!(st["message"].as_str().unwrap().contains("beyond ±10 rad"), "{st}");
+    assert!(
+        st["message"].as_str().unwrap().contains("beyond ±10 rad"),
+        "{st}"
+    );
     assert!(st["cycles"].as_u64().unwrap() > 40_000, "{st}");
 }
 
