@@ -4,6 +4,9 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::lanes::{Mask, Real};
+use crate::math;
+
 /// Table I: link masses (kg), link lengths (m) and gravity (m/s², along −y).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ArmParams {
@@ -30,27 +33,27 @@ impl ArmParams {
 
 /// Sines and cosines the model needs, computed once per evaluation.
 #[derive(Clone, Copy, Debug)]
-struct Trig {
-    c1: f64,
-    c12: f64,
-    c123: f64,
-    s2: f64,
-    c2: f64,
-    s3: f64,
-    c3: f64,
-    s23: f64,
-    c23: f64,
+struct Trig<R> {
+    c1: R,
+    c12: R,
+    c123: R,
+    s2: R,
+    c2: R,
+    s3: R,
+    c3: R,
+    s23: R,
+    c23: R,
 }
 
-impl Trig {
+impl<R: Real> Trig<R> {
     /// Three `sin_cos` calls and the angle-addition formulas, instead of nine trigonometric
     /// calls: the model is evaluated 40 times per control period, so this is the plant's
     /// hot spot. The results differ from direct evaluation by a few ulps.
-    #[inline]
-    fn new(q: &Vector3<f64>) -> Self {
-        let (s1, c1) = q[0].sin_cos();
-        let (s2, c2) = q[1].sin_cos();
-        let (s3, c3) = q[2].sin_cos();
+    #[inline(always)]
+    fn new(q: &Vector3<R>) -> Self {
+        let (s1, c1) = math::sin_cos(q[0]);
+        let (s2, c2) = math::sin_cos(q[1]);
+        let (s3, c3) = math::sin_cos(q[2]);
         let c12 = c1 * c2 - s1 * s2;
         let s12 = s1 * c2 + c1 * s2;
         Trig {
@@ -67,37 +70,41 @@ impl Trig {
     }
 }
 
-/// The arm model for one parameter set, with the parameter products precomputed.
+/// The arm model for one parameter set per lane (one for `f64`), with the parameter products
+/// precomputed.
 #[derive(Clone, Copy, Debug)]
-pub struct Dynamics {
+pub struct Dynamics<R: Real = f64> {
+    /// The parameters (of lane 0, in a batch).
     pub params: ArmParams,
-    c: Coefficients,
+    c: Coefficients<R>,
 }
 
 /// Products of masses, lengths and g that the printed terms use, named after the term.
 #[derive(Clone, Copy, Debug)]
-struct Coefficients {
-    d11: f64,
-    d12: f64,
-    d22: f64,
-    d33: f64,
-    m3l1l3: f64,
-    m23l1l2: f64,
-    m3l2l3: f64,
-    l1m3l3: f64,
-    l1m2l2: f64,
-    l1m3l2: f64,
-    g1: f64,
-    g2: f64,
-    g3: f64,
+struct Coefficients<R> {
+    d11: R,
+    d12: R,
+    d22: R,
+    d33: R,
+    m3l1l3: R,
+    m23l1l2: R,
+    m3l2l3: R,
+    two_m3l1l3: R,
+    two_m23l1l2: R,
+    two_m3l2l3: R,
+    l1m3l3: R,
+    l1m23l2: R,
+    g1: R,
+    g2: R,
+    g3: R,
 }
 
-impl Dynamics {
-    pub fn new(params: ArmParams) -> Self {
+impl Coefficients<f64> {
+    fn of(params: &ArmParams) -> Self {
         let [m1, m2, m3] = params.m;
         let [l1, l2, l3] = params.l;
         let g = params.g;
-        let c = Coefficients {
+        Coefficients {
             d11: (m1 + m2 + m3) * l1 * l1 + (m2 + m3) * l2 * l2 + m3 * l3 * l3,
             d12: (m2 + m3) * l2 * l2 + m3 * l3 * l3,
             d22: (m2 + m3) * l2 * l2 + m3 * l3 * l3,
@@ -105,92 +112,141 @@ impl Dynamics {
             m3l1l3: m3 * l1 * l3,
             m23l1l2: (m2 + m3) * l1 * l2,
             m3l2l3: m3 * l2 * l3,
+            two_m3l1l3: 2.0 * (m3 * l1 * l3),
+            two_m23l1l2: 2.0 * ((m2 + m3) * l1 * l2),
+            two_m3l2l3: 2.0 * (m3 * l2 * l3),
             l1m3l3: l1 * m3 * l3,
-            l1m2l2: l1 * m2 * l2,
-            l1m3l2: l1 * m3 * l2,
+            l1m23l2: l1 * (m2 + m3) * l2,
             g1: (m1 + m2 + m3) * g * l1,
             g2: (m2 + m3) * g * l2,
             g3: m3 * g * l3,
-        };
-        Dynamics { params, c }
+        }
+    }
+}
+
+impl Dynamics<f64> {
+    pub fn new(params: ArmParams) -> Self {
+        Dynamics {
+            params,
+            c: Coefficients::of(&params),
+        }
+    }
+}
+
+impl<R: Real> Dynamics<R> {
+    /// The model with lane `i`'s parameters from `params(i)`.
+    pub fn lanes(params: impl Fn(usize) -> ArmParams) -> Self {
+        let cs: Vec<Coefficients<f64>> = (0..R::LANES)
+            .map(|i| Coefficients::of(&params(i)))
+            .collect();
+        let f = |g: fn(&Coefficients<f64>) -> f64| R::from_lanes(|i| g(&cs[i]));
+        Dynamics {
+            params: params(0),
+            c: Coefficients {
+                d11: f(|c| c.d11),
+                d12: f(|c| c.d12),
+                d22: f(|c| c.d22),
+                d33: f(|c| c.d33),
+                m3l1l3: f(|c| c.m3l1l3),
+                m23l1l2: f(|c| c.m23l1l2),
+                m3l2l3: f(|c| c.m3l2l3),
+                two_m3l1l3: f(|c| c.two_m3l1l3),
+                two_m23l1l2: f(|c| c.two_m23l1l2),
+                two_m3l2l3: f(|c| c.two_m3l2l3),
+                l1m3l3: f(|c| c.l1m3l3),
+                l1m23l2: f(|c| c.l1m23l2),
+                g1: f(|c| c.g1),
+                g2: f(|c| c.g2),
+                g3: f(|c| c.g3),
+            },
+        }
     }
 
     /// Inertia matrix `D(q)`, symmetric positive definite.
-    pub fn inertia(&self, q: &Vector3<f64>) -> Matrix3<f64> {
+    pub fn inertia(&self, q: &Vector3<R>) -> Matrix3<R> {
         self.inertia_t(&Trig::new(q))
     }
 
-    #[inline]
-    fn inertia_t(&self, t: &Trig) -> Matrix3<f64> {
+    #[inline(always)]
+    fn inertia_t(&self, t: &Trig<R>) -> Matrix3<R> {
         let c = &self.c;
-        let d11 = c.d11 + 2.0 * c.m3l1l3 * t.c23 + 2.0 * c.m23l1l2 * t.c2 + 2.0 * c.m3l2l3 * t.c3;
-        let d12 = c.d12 + c.m3l1l3 * t.c23 + c.m23l1l2 * t.c2 + 2.0 * c.m3l2l3 * t.c3;
+        let d11 = c.d11 + c.two_m3l1l3 * t.c23 + c.two_m23l1l2 * t.c2 + c.two_m3l2l3 * t.c3;
+        let d12 = c.d12 + c.m3l1l3 * t.c23 + c.m23l1l2 * t.c2 + c.two_m3l2l3 * t.c3;
         let d13 = c.d33 + c.m3l1l3 * t.c23 + c.m3l2l3 * t.c3;
-        let d22 = c.d22 + 2.0 * c.m3l2l3 * t.c3;
+        let d22 = c.d22 + c.two_m3l2l3 * t.c3;
         let d23 = c.d33 + c.m3l2l3 * t.c3;
         Matrix3::new(d11, d12, d13, d12, d22, d23, d13, d23, c.d33)
     }
 
-    /// `P + R + G`: centrifugal, Coriolis and gravity terms, as printed.
-    pub fn bias(&self, q: &Vector3<f64>, dq: &Vector3<f64>) -> Vector3<f64> {
+    /// `P + R + G`: centrifugal, Coriolis and gravity terms.
+    pub fn bias(&self, q: &Vector3<R>, dq: &Vector3<R>) -> Vector3<R> {
         self.bias_t(&Trig::new(q), dq)
     }
 
-    #[inline]
-    fn bias_t(&self, t: &Trig, dq: &Vector3<f64>) -> Vector3<f64> {
+    /// The printed `P` and `R` share three coefficients, `a = l1 (m3 l3 s23 + (m2 + m3) l2 s2)`
+    /// (the paper writes `m2 l2 s2 + m3 l2 s2`), `b = m3 l3 (l1 s23 + l2 s3)` and
+    /// `e = m3 l2 l3 s3`:
+    ///
+    ///   P1 = −a w2² − b w3²,  R1 = −2a w1w2 − 2b w2w3 − 2b w1w3,
+    ///   P2 =  a w1² − e w3²,  R2 = −2e w1w3 − 2e w2w3,
+    ///   P3 =  b w1² + e w2²,  R3 =  2e w1w2,
+    ///
+    /// so with `u = w2² + 2 w1w2` and `v = w3² + 2 (w1w3 + w2w3)`:
+    /// `P1 + R1 = −a u − b v`, `P2 + R2 = a w1² − e v`, `P3 + R3 = b w1² + e u`.
+    /// Gravity is `G3 = g3 c123`, `G2 = g2 c12 + G3`, `G1 = g1 c1 + G2`.
+    #[inline(always)]
+    fn bias_t(&self, t: &Trig<R>, dq: &Vector3<R>) -> Vector3<R> {
         let c = &self.c;
+        let two = R::splat(2.0);
         let (w1, w2, w3) = (dq[0], dq[1], dq[2]);
-        // a = l1 (m3 l3 s23 + m2 l2 s2 + m3 l2 s2), b = m3 l3 (l1 s23 + l2 s3), e = m3 l2 l3 s3.
-        let a = c.l1m3l3 * t.s23 + c.l1m2l2 * t.s2 + c.l1m3l2 * t.s2;
+        let a = c.l1m3l3 * t.s23 + c.l1m23l2 * t.s2;
         let b = c.m3l1l3 * t.s23 + c.m3l2l3 * t.s3;
         let e = c.m3l2l3 * t.s3;
-        // Centrifugal terms P.
-        let p1 = -a * w2 * w2 - b * w3 * w3;
-        let p2 = a * w1 * w1 - e * w3 * w3;
-        let p3 = b * w1 * w1 + e * w2 * w2;
-        // Coriolis terms R; R1's first coefficient is l1 (m3 l3 s23 + (m2 + m3) l2 s2) = a.
-        let r1 = -2.0 * a * w1 * w2 - 2.0 * b * w2 * w3 - 2.0 * b * w1 * w3;
-        let r2 = -2.0 * e * w1 * w3 - 2.0 * e * w2 * w3;
-        let r3 = 2.0 * e * w1 * w2;
-        // Gravity terms G.
+        let w11 = w1 * w1;
+        let u = w2 * w2 + two * (w1 * w2);
+        let v = w3 * w3 + two * (w1 * w3 + w2 * w3);
         let g3 = c.g3 * t.c123;
         let g2 = c.g2 * t.c12 + g3;
         let g1 = c.g1 * t.c1 + g2;
-        Vector3::new(p1 + r1 + g1, p2 + r2 + g2, p3 + r3 + g3)
+        Vector3::new(
+            g1 - (a * u + b * v),
+            g2 + (a * w11 - e * v),
+            g3 + (b * w11 + e * u),
+        )
     }
 
     /// `D(q)`, and `P + R + G`, from one trigonometric evaluation.
-    pub fn terms(&self, q: &Vector3<f64>, dq: &Vector3<f64>) -> (Matrix3<f64>, Vector3<f64>) {
+    #[inline(always)]
+    pub fn terms(&self, q: &Vector3<R>, dq: &Vector3<R>) -> (Matrix3<R>, Vector3<R>) {
         let t = Trig::new(q);
         (self.inertia_t(&t), self.bias_t(&t, dq))
     }
 
     /// Forward dynamics: `ddq` from `D ddq = τ − P − R − G` by Cholesky (never an inverse).
     /// A `D` that is not positive definite (only possible for non-finite `q`) gives NaN.
-    pub fn acceleration(
-        &self,
-        q: &Vector3<f64>,
-        dq: &Vector3<f64>,
-        tau: &Vector3<f64>,
-    ) -> Vector3<f64> {
+    #[inline(always)]
+    pub fn acceleration(&self, q: &Vector3<R>, dq: &Vector3<R>, tau: &Vector3<R>) -> Vector3<R> {
         let (d, h) = self.terms(q, dq);
         cholesky_solve(&d, &(tau - h))
     }
 
     /// Inverse dynamics: `D(q) v + P + R + G` (the feedback-linearising torque, SPEC §8).
-    pub fn inverse(&self, q: &Vector3<f64>, dq: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    #[inline(always)]
+    pub fn inverse(&self, q: &Vector3<R>, dq: &Vector3<R>, v: &Vector3<R>) -> Vector3<R> {
         let (d, h) = self.terms(q, dq);
         d * v + h
     }
+}
 
+impl Dynamics<f64> {
     /// Total mechanical energy: `½ dqᵀ D dq + PE` (eq. 7–11).
     pub fn energy(&self, q: &Vector3<f64>, dq: &Vector3<f64>) -> f64 {
         let [m1, m2, m3] = self.params.m;
         let [l1, l2, l3] = self.params.l;
         let ke = 0.5 * dq.dot(&(self.inertia(q) * dq));
-        let y1 = l1 * q[0].sin();
-        let y2 = y1 + l2 * (q[0] + q[1]).sin();
-        let y3 = y2 + l3 * (q[0] + q[1] + q[2]).sin();
+        let y1 = l1 * math::sin(q[0]);
+        let y2 = y1 + l2 * math::sin(q[0] + q[1]);
+        let y3 = y2 + l3 * math::sin(q[0] + q[1] + q[2]);
         ke + self.params.g * (m1 * y1 + m2 * y2 + m3 * y3)
     }
 }
@@ -198,26 +254,20 @@ impl Dynamics {
 /// Solves `D x = b` for symmetric positive definite `D` by the square-root-free Cholesky
 /// factorisation `D = L diag(d) Lᵀ`, unrolled for 3 × 3: three reciprocals and no square root
 /// on the critical path (nalgebra's generic decomposition was half of the plant's run time).
-/// A matrix that is not positive definite gives non-finite values or NaN.
-#[inline]
-// `!(x > 0.0)` on purpose: it is true for NaN too, which must take the error path.
-#[allow(clippy::neg_cmp_op_on_partial_ord)]
-pub fn cholesky_solve(a: &Matrix3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
+/// A matrix that is not positive definite gives NaN (per lane).
+#[inline(always)]
+pub fn cholesky_solve<R: Real>(a: &Matrix3<R>, b: &Vector3<R>) -> Vector3<R> {
+    let one = R::splat(1.0);
+    let zero = R::splat(0.0);
     let d1 = a[(0, 0)];
-    if !(d1 > 0.0) {
-        return Vector3::repeat(f64::NAN);
-    }
-    let r1 = 1.0 / d1;
+    let r1 = one / d1;
     let l21 = a[(1, 0)] * r1;
     let l31 = a[(2, 0)] * r1;
     let d2 = a[(1, 1)] - l21 * a[(1, 0)];
-    let r2 = 1.0 / d2;
+    let r2 = one / d2;
     let l32 = (a[(2, 1)] - l31 * a[(1, 0)]) * r2;
     let d3 = a[(2, 2)] - l31 * a[(2, 0)] - l32 * l32 * d2;
-    if !(d2 > 0.0 && d3 > 0.0) {
-        return Vector3::repeat(f64::NAN);
-    }
-    let r3 = 1.0 / d3;
+    let r3 = one / d3;
     // L y = b, then diag(d) Lᵀ x = y.
     let y1 = b[0];
     let y2 = b[1] - l21 * y1;
@@ -225,7 +275,14 @@ pub fn cholesky_solve(a: &Matrix3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
     let x3 = y3 * r3;
     let x2 = y2 * r2 - l32 * x3;
     let x1 = y1 * r1 - l21 * x2 - l31 * x3;
-    Vector3::new(x1, x2, x3)
+    // Not positive definite (NaN included: the comparisons are false): NaN.
+    let pd = d1.gt(zero).and(d2.gt(zero)).and(d3.gt(zero));
+    let nan = R::splat(f64::NAN);
+    Vector3::new(
+        R::select(pd, x1, nan),
+        R::select(pd, x2, nan),
+        R::select(pd, x3, nan),
+    )
 }
 
 #[cfg(test)]

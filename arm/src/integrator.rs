@@ -1,41 +1,80 @@
 //! RK4 with a fixed step `h = Ts/10`, the commanded torque held over the control period
-//! (zero-order hold), actuator clamp then disturbance (SPEC §1).
+//! (zero-order hold), actuator clamp then disturbance (SPEC §1). Written over [`Real`]: one arm
+//! (`f64`) or four arms in SIMD lanes, with the same operations.
 
 use nalgebra::Vector3;
 
 use crate::dynamics::{ArmParams, Dynamics};
+use crate::lanes::{Mask, Real};
+use crate::math;
 use crate::scenario::Disturbance;
 use crate::{SUBSTEPS, TORQUE_LIMIT, TS};
 
 /// Joint angles and rates.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PlantState {
-    pub q: Vector3<f64>,
-    pub dq: Vector3<f64>,
+pub struct PlantState<R: Real = f64> {
+    pub q: Vector3<R>,
+    pub dq: Vector3<R>,
 }
 
-impl PlantState {
+impl PlantState<f64> {
     pub fn is_finite(&self) -> bool {
         self.q.iter().chain(self.dq.iter()).all(|x| x.is_finite())
     }
 }
 
-/// The simulated arm. `new` / `reset` / `step`, no allocation.
+/// The disturbance of each lane: `amplitude · sin(omega t)` where `on`, else 0.
+#[derive(Clone, Copy, Debug)]
+struct DisturbanceLanes<R: Real> {
+    on: R::Mask,
+    amplitude: R,
+    omega: R,
+}
+
+impl<R: Real> DisturbanceLanes<R> {
+    fn of(d: impl Fn(usize) -> Disturbance) -> Self {
+        let part = |i: usize| match d(i) {
+            Disturbance::None => (0.0, 0.0, 0.0),
+            Disturbance::Sine { amplitude, omega } => (1.0, amplitude, omega),
+        };
+        let on = R::from_lanes(|i| part(i).0);
+        DisturbanceLanes {
+            on: on.gt(R::splat(0.0)),
+            amplitude: R::from_lanes(|i| part(i).1),
+            omega: R::from_lanes(|i| part(i).2),
+        }
+    }
+
+    #[inline(always)]
+    fn at(&self, t: f64) -> R {
+        let v = self.amplitude * math::sin(self.omega * R::splat(t));
+        R::select(self.on, v, R::splat(0.0))
+    }
+}
+
+/// The simulated arm (one per lane). `new` / `reset` / `step`, no allocation.
 #[derive(Clone, Debug)]
-pub struct Plant {
-    dynamics: Dynamics,
-    disturbance: Disturbance,
+pub struct Plant<R: Real = f64> {
+    dynamics: Dynamics<R>,
+    disturbance: DisturbanceLanes<R>,
     torque_limit: f64,
-    state: PlantState,
+    state: PlantState<R>,
     /// Index of the control period the next `step` integrates.
     k: u64,
 }
 
-impl Plant {
+impl Plant<f64> {
     pub fn new(params: ArmParams, disturbance: Disturbance) -> Self {
+        Plant::lanes(|_| (params, disturbance))
+    }
+}
+
+impl<R: Real> Plant<R> {
+    /// One arm per lane, lane `i` with the parameters and disturbance `arm(i)`.
+    pub fn lanes(arm: impl Fn(usize) -> (ArmParams, Disturbance)) -> Self {
         Plant {
-            dynamics: Dynamics::new(params),
-            disturbance,
+            dynamics: Dynamics::lanes(|i| arm(i).0),
+            disturbance: DisturbanceLanes::of(|i| arm(i).1),
             torque_limit: TORQUE_LIMIT,
             state: PlantState {
                 q: Vector3::zeros(),
@@ -46,12 +85,12 @@ impl Plant {
     }
 
     /// Puts the arm at `q0` with rates `dq0`, at tick 0.
-    pub fn reset(&mut self, q0: Vector3<f64>, dq0: Vector3<f64>) {
+    pub fn reset(&mut self, q0: Vector3<R>, dq0: Vector3<R>) {
         self.state = PlantState { q: q0, dq: dq0 };
         self.k = 0;
     }
 
-    pub fn state(&self) -> PlantState {
+    pub fn state(&self) -> PlantState<R> {
         self.state
     }
 
@@ -60,51 +99,59 @@ impl Plant {
         self.k
     }
 
+    /// The parameters (of lane 0).
     pub fn params(&self) -> &ArmParams {
         &self.dynamics.params
     }
 
-    /// Applied torque for a command at time `t`: clamp to the actuator limit, then add `d(t)`.
-    #[inline]
-    fn applied(&self, clamped: &Vector3<f64>, t: f64) -> Vector3<f64> {
-        clamped.add_scalar(self.disturbance.at(t))
-    }
-
     /// Integrates one control period `[t_k, t_{k+1}]` with `tau_cmd` held, and returns the
     /// state at `t_{k+1}`.
-    pub fn step(&mut self, tau_cmd: &Vector3<f64>) -> PlantState {
+    #[inline(always)]
+    pub fn step(&mut self, tau_cmd: &Vector3<R>) -> PlantState<R> {
         let lim = self.torque_limit;
         let clamped = tau_cmd.map(|x| x.clamp(-lim, lim));
         let h = TS / SUBSTEPS as f64;
         let t_k = self.k as f64 * TS;
         let (mut q, mut dq) = (self.state.q, self.state.dq);
-        let f = |q: &Vector3<f64>, dq: &Vector3<f64>, t: f64| {
-            self.dynamics
-                .acceleration(q, dq, &self.applied(&clamped, t))
+        let (half, full, sixth, two) = (
+            R::splat(h / 2.0),
+            R::splat(h),
+            R::splat(h / 6.0),
+            R::splat(2.0),
+        );
+        // d(t) at the 21 stage times t_k + i·h/2 of the period (computed once each; none at
+        // all when no lane has a disturbance, whose d is 0 anyway).
+        let mut d = [R::zero(); 2 * SUBSTEPS + 1];
+        if self.disturbance.on.any() {
+            for (i, di) in d.iter_mut().enumerate() {
+                *di = self.disturbance.at(t_k + i as f64 * (h / 2.0));
+            }
+        }
+        let dynamics = &self.dynamics;
+        // Applied torque: the command clamped to the actuator limit, then d at the stage time.
+        let f = |q: &Vector3<R>, dq: &Vector3<R>, d: R| {
+            dynamics.acceleration(q, dq, &clamped.add_scalar(d))
         };
         for j in 0..SUBSTEPS {
-            let t = t_k + j as f64 * h;
-            let k1v = f(&q, &dq, t);
+            let k1v = f(&q, &dq, d[2 * j]);
             let k1x = dq;
-            let k2x = dq + k1v * (h / 2.0);
-            let k2v = f(&(q + k1x * (h / 2.0)), &k2x, t + h / 2.0);
-            let k3x = dq + k2v * (h / 2.0);
-            let k3v = f(&(q + k2x * (h / 2.0)), &k3x, t + h / 2.0);
-            let k4x = dq + k3v * h;
-            let k4v = f(&(q + k3x * h), &k4x, t + h);
-            q += (k1x + k2x * 2.0 + k3x * 2.0 + k4x) * (h / 6.0);
-            dq += (k1v + k2v * 2.0 + k3v * 2.0 + k4v) * (h / 6.0);
+            let k2x = dq + k1v * half;
+            let k2v = f(&(q + k1x * half), &k2x, d[2 * j + 1]);
+            let k3x = dq + k2v * half;
+            let k3v = f(&(q + k2x * half), &k3x, d[2 * j + 1]);
+            let k4x = dq + k3v * full;
+            let k4v = f(&(q + k3x * full), &k4x, d[2 * j + 2]);
+            q += (k1x + k2x * two + k3x * two + k4x) * sixth;
+            dq += (k1v + k2v * two + k3v * two + k4v) * sixth;
         }
         self.state = PlantState { q, dq };
         self.k += 1;
         self.state
     }
-}
 
-impl Plant {
     /// One control period with the holding brakes engaged: every joint held where it is
     /// (rates zero), time moving on.
-    pub fn hold(&mut self) -> PlantState {
+    pub fn hold(&mut self) -> PlantState<R> {
         self.state.dq = Vector3::zeros();
         self.k += 1;
         self.state
@@ -179,5 +226,50 @@ mod tests {
         let sa = a.step(&Vector3::new(1e4, -1e4, 300.0));
         let sb = b.step(&Vector3::new(200.0, -200.0, 200.0));
         assert_eq!(sa, sb);
+    }
+
+    /// Four arms in lanes, each with its own mass and disturbance, are bit for bit the four
+    /// arms run one by one.
+    #[test]
+    fn lanes_are_the_scalar_plants() {
+        use crate::lanes::F64x4;
+        let arm = |i: usize| {
+            (
+                ArmParams::with_m3(0.1 + 0.01 * i as f64),
+                if i.is_multiple_of(2) {
+                    Disturbance::None
+                } else {
+                    Disturbance::Sine {
+                        amplitude: 1.0,
+                        omega: 100.0,
+                    }
+                },
+            )
+        };
+        let mut batch = Plant::<F64x4>::lanes(arm);
+        let q0 = |i: usize| Vector3::new(0.1 * i as f64, -0.6, -0.9);
+        batch.reset(
+            Vector3::from_fn(|r, _| F64x4::from_lanes(|i| q0(i)[r])),
+            Vector3::zeros(),
+        );
+        let mut singles: Vec<Plant> = (0..4)
+            .map(|i| {
+                let (p, d) = arm(i);
+                let mut s = Plant::new(p, d);
+                s.reset(q0(i), Vector3::zeros());
+                s
+            })
+            .collect();
+        for k in 0..500 {
+            let tau = |i: usize| Vector3::new((k as f64 * 0.01 + i as f64).sin() * 50.0, 3.0, -1.0);
+            let b = batch.step(&Vector3::from_fn(|r, _| F64x4::from_lanes(|i| tau(i)[r])));
+            for (i, s) in singles.iter_mut().enumerate() {
+                let one = s.step(&tau(i));
+                for r in 0..3 {
+                    assert_eq!(one.q[r].to_bits(), b.q[r].0[i].to_bits(), "k {k} lane {i}");
+                    assert_eq!(one.dq[r].to_bits(), b.dq[r].0[i].to_bits());
+                }
+            }
+        }
     }
 }

@@ -10,10 +10,10 @@ pub fn end_effector(params: &ArmParams, q: &Vector3<f64>) -> (f64, f64) {
     let a1 = q[0];
     let a2 = a1 + q[1];
     let a3 = a2 + q[2];
-    (
-        l1 * a1.cos() + l2 * a2.cos() + l3 * a3.cos(),
-        l1 * a1.sin() + l2 * a2.sin() + l3 * a3.sin(),
-    )
+    let (s1, c1) = crate::math::sin_cos(a1);
+    let (s2, c2) = crate::math::sin_cos(a2);
+    let (s3, c3) = crate::math::sin_cos(a3);
+    (l1 * c1 + l2 * c2 + l3 * c3, l1 * s1 + l2 * s2 + l3 * s3)
 }
 
 #[cfg(test)]

@@ -11,11 +11,14 @@
 pub mod dynamics;
 pub mod integrator;
 pub mod kinematics;
+pub mod lanes;
+pub mod math;
 pub mod reference;
 pub mod scenario;
 
 pub use dynamics::{ArmParams, Dynamics};
 pub use integrator::{Plant, PlantState};
+pub use lanes::{F64x4, F64x8, Mask, Real, M4, M8};
 pub use scenario::{Disturbance, Scenario, ScenarioId, UnknownScenario};
 
 /// Control period in ns (SPEC: `Ts = 1 ms`): the 1 kHz cycle of every process.

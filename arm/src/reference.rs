@@ -8,19 +8,21 @@ use nalgebra::Vector3;
 const W: f64 = 0.2 * PI;
 const PHASE: [f64; 3] = [0.0, PI / 4.0, PI / 2.0];
 
+use crate::math::{cos, sin};
+
 /// `θr(t)`.
 pub fn theta(t: f64) -> Vector3<f64> {
-    Vector3::from_fn(|i, _| (W * t - PHASE[i]).sin())
+    Vector3::from_fn(|i, _| sin(W * t - PHASE[i]))
 }
 
 /// `dθr/dt`.
 pub fn dtheta(t: f64) -> Vector3<f64> {
-    Vector3::from_fn(|i, _| W * (W * t - PHASE[i]).cos())
+    Vector3::from_fn(|i, _| W * cos(W * t - PHASE[i]))
 }
 
 /// `d²θr/dt²`.
 pub fn ddtheta(t: f64) -> Vector3<f64> {
-    Vector3::from_fn(|i, _| -W * W * (W * t - PHASE[i]).sin())
+    Vector3::from_fn(|i, _| -W * W * sin(W * t - PHASE[i]))
 }
 
 #[cfg(test)]

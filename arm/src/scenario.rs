@@ -24,7 +24,7 @@ impl Disturbance {
     pub fn at(&self, t: f64) -> f64 {
         match *self {
             Disturbance::None => 0.0,
-            Disturbance::Sine { amplitude, omega } => amplitude * (omega * t).sin(),
+            Disturbance::Sine { amplitude, omega } => amplitude * crate::math::sin(omega * t),
         }
     }
 }

@@ -1,11 +1,12 @@
 //! `cargo bench -p fofpid-control --bench control`: one controller step for three joints including
-//! feedback linearisation, for each of the eight structures; a whole 10 s `tracking` run; and
+//! feedback linearisation, for each of the eight structures; a whole 10 s `tracking` run, one by one and
+//! in SIMD batches on every path the CPU has (throughput in runs per second); and
 //! the plant's one-period RK4 integration on its own.
 
 use std::hint::black_box;
 
 use arm::{ScenarioId, TS};
-use control::closed_loop::simulate;
+use control::closed_loop::{run_batch_with, simulate, BatchPath, Job};
 use control::{ControlOptions, Controller, ControllerId, GainSet};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
@@ -38,7 +39,7 @@ fn whole_run(c: &mut Criterion) {
     let scenario = ScenarioId::Tracking.scenario();
     let mut group = c.benchmark_group("run_10s");
     group.sample_size(20);
-    group.bench_function("tracking/fofpd-fopid", |b| {
+    group.bench_function("tracking/fofpd-fopid/scalar", |b| {
         b.iter(|| {
             black_box(
                 simulate(&gains, &scenario, ControlOptions::default(), false)
@@ -47,6 +48,31 @@ fn whole_run(c: &mut Criterion) {
             )
         })
     });
+    // Every batch path of this CPU, one batch of full runs (no cut-off) per iteration:
+    // criterion's throughput line gives runs per second.
+    for path in BatchPath::available() {
+        let jobs: Vec<Job> = (0..path.lanes())
+            .map(|_| Job {
+                gains,
+                scenario,
+                cutoff: f64::INFINITY,
+            })
+            .collect();
+        group.throughput(criterion::Throughput::Elements(path.lanes() as u64));
+        group.bench_function(
+            format!("tracking/fofpd-fopid/batch [{}]", path.name()),
+            |b| {
+                b.iter(|| {
+                    black_box(run_batch_with(
+                        path,
+                        &jobs,
+                        ControlOptions::default(),
+                        false,
+                    ))
+                })
+            },
+        );
+    }
     group.finish();
 }
 

@@ -1,6 +1,7 @@
 //! The full controller for the arm: three joint controllers, one per link, and feedback
 //! linearisation. `new` / `reset` / `step(e, q, dq) -> τ`; `step` does not allocate.
 
+use arm::lanes::Real;
 use nalgebra::Vector3;
 
 use crate::fuzzy::FuzzyPd;
@@ -17,20 +18,28 @@ pub struct ControlOptions {
     pub feedforward: bool,
 }
 
+/// One controller per lane (one for `f64`), all of the same structure.
 #[derive(Clone, Debug)]
-pub struct Controller {
+pub struct Controller<R: Real = f64> {
     id: ControllerId,
     fuzzy: FuzzyPd,
-    joints: [JointController; 3],
-    fl: FeedbackLinearisation,
+    joints: [JointController<R>; 3],
+    fl: FeedbackLinearisation<R>,
     options: ControlOptions,
 }
 
-impl Controller {
+impl Controller<f64> {
     pub fn new(gains: &Gains, ts: f64, options: ControlOptions) -> Self {
-        let joint = |j: usize| JointController::new(gains, j, ts, options.method);
+        Controller::lanes(std::slice::from_ref(gains), ts, options)
+    }
+}
+
+impl<R: Real> Controller<R> {
+    /// Lane `i` is the controller with `gains[i]` (all of one structure).
+    pub fn lanes(gains: &[Gains], ts: f64, options: ControlOptions) -> Self {
+        let joint = |j: usize| JointController::lanes(gains, j, ts, options.method);
         Controller {
-            id: gains.controller(),
+            id: gains[0].controller(),
             fuzzy: FuzzyPd::new(),
             joints: [joint(0), joint(1), joint(2)],
             fl: FeedbackLinearisation::default(),
@@ -52,8 +61,8 @@ impl Controller {
     }
 
     /// Controller outputs `v` (joint acceleration commands) for error `e = q − θr`.
-    #[inline]
-    pub fn accelerations(&mut self, e: &Vector3<f64>) -> Vector3<f64> {
+    #[inline(always)]
+    pub fn accelerations(&mut self, e: &Vector3<R>) -> Vector3<R> {
         let f = &self.fuzzy;
         let [a, b, c] = &mut self.joints;
         Vector3::new(a.step(f, e[0]), b.step(f, e[1]), c.step(f, e[2]))
@@ -61,14 +70,14 @@ impl Controller {
 
     /// Torque command for this tick. `ddr` is the reference acceleration, used only when
     /// feed-forward is on.
-    #[inline]
+    #[inline(always)]
     pub fn step(
         &mut self,
-        e: &Vector3<f64>,
-        q: &Vector3<f64>,
-        dq: &Vector3<f64>,
-        ddr: &Vector3<f64>,
-    ) -> Vector3<f64> {
+        e: &Vector3<R>,
+        q: &Vector3<R>,
+        dq: &Vector3<R>,
+        ddr: &Vector3<R>,
+    ) -> Vector3<R> {
         let mut v = self.accelerations(e);
         if self.options.feedforward {
             v += ddr;

@@ -5,6 +5,10 @@
 //! `(i, j) → clamp(i + j − 3, 0, 6)`; AND = min, implication = min, aggregation = max;
 //! centroid over 101 points.
 
+use arm::lanes::Mask;
+use arm::lanes::{F64x8, Real};
+use arm::math;
+
 /// Number of linguistic sets per variable (NL, NM, NS, Z, PS, PM, PL).
 pub const SETS: usize = 7;
 /// Points of the output universe used by the centroid.
@@ -27,6 +31,15 @@ fn grid(n: usize) -> f64 {
     (n as f64 - 50.0) * 20.0 / 100.0
 }
 
+/// Mirror pairs `(n, 100 − n)` per block of the centroid sums.
+const BLOCK: usize = 8;
+/// Blocks of pairs: the 50 pairs and 6 empty ones (zero membership, so they add `+0`).
+const BLOCKS: usize = 7;
+
+fn transpose(t: [[F64x8; BLOCKS]; SETS]) -> [[F64x8; SETS]; BLOCKS] {
+    std::array::from_fn(|c| std::array::from_fn(|s| t[s][c]))
+}
+
 /// The fuzzy map `F(a, b)` with its output membership table precomputed.
 #[derive(Clone, Debug)]
 pub struct FuzzyPd {
@@ -35,7 +48,15 @@ pub struct FuzzyPd {
     centres: [f64; SETS],
     /// `μ_s(y_n)` for each output set `s` and grid point `n`.
     out_mf: [[f64; POINTS]; SETS],
-    grid: [f64; POINTS],
+    /// The same table by blocks of pairs: `near[c][s]` holds `μ_s(y_n)` for
+    /// `n = 8c .. 8c + 7`, `far[c][s]` holds `μ_s(y_{100−n})` (0 past the 50 pairs).
+    near: [[F64x8; SETS]; BLOCKS],
+    far: [[F64x8; SETS]; BLOCKS],
+    /// `y_n` and `y_{100−n}` by the same blocks.
+    near_y: [F64x8; BLOCKS],
+    far_y: [F64x8; BLOCKS],
+    /// [`defuzzify`] compiled for the best vector unit this CPU has (the same bits on all).
+    defuzzify: fn(&FuzzyPd, &[f64; SETS]) -> f64,
 }
 
 impl Default for FuzzyPd {
@@ -49,79 +70,371 @@ impl FuzzyPd {
         let s = sigma();
         let inv_two_sigma2 = 1.0 / (2.0 * s * s);
         let centres: [f64; SETS] = std::array::from_fn(centre);
-        let grid: [f64; POINTS] = std::array::from_fn(grid);
-        let out_mf = std::array::from_fn(|set| {
+        let out_mf: [[f64; POINTS]; SETS] = std::array::from_fn(|set| {
             std::array::from_fn(|n| {
-                let d = grid[n] - centres[set];
-                (-d * d * inv_two_sigma2).exp()
+                let d = grid(n) - centres[set];
+                math::exp(-d * d * inv_two_sigma2)
             })
         });
+        let pairs = POINTS / 2;
+        // Entry `j` of block `c` is pair `8c + j`, or nothing past the 50 pairs.
+        let by_blocks = |f: &dyn Fn(usize) -> f64| -> [F64x8; BLOCKS] {
+            std::array::from_fn(|c| {
+                F64x8::from_lanes(|j| {
+                    let n = BLOCK * c + j;
+                    if n < pairs {
+                        f(n)
+                    } else {
+                        0.0
+                    }
+                })
+            })
+        };
         FuzzyPd {
             inv_two_sigma2,
             centres,
+            near: transpose(std::array::from_fn(|s| by_blocks(&|n| out_mf[s][n]))),
+            far: transpose(std::array::from_fn(|s| {
+                by_blocks(&|n| out_mf[s][POINTS - 1 - n])
+            })),
+            near_y: by_blocks(&grid),
+            far_y: by_blocks(&|n| grid(POINTS - 1 - n)),
             out_mf,
-            grid,
+            defuzzify: isa::best(),
         }
     }
 
     /// Membership of `x` (clamped to the universe) in each of the seven sets.
-    #[inline]
-    pub fn fuzzify(&self, x: f64) -> [f64; SETS] {
+    #[inline(always)]
+    pub fn fuzzify<R: Real>(&self, x: R) -> [R; SETS] {
         let x = x.clamp(-UNIVERSE, UNIVERSE);
-        std::array::from_fn(|i| {
-            let d = x - self.centres[i];
-            (-d * d * self.inv_two_sigma2).exp()
-        })
+        let k = R::splat(self.inv_two_sigma2);
+        let mut mu = [R::zero(); SETS];
+        for (m, &c) in mu.iter_mut().zip(&self.centres) {
+            let d = x - R::splat(c);
+            *m = math::exp(-d * d * k);
+        }
+        mu
     }
 
     /// Firing strength of each output set: max over the rules that conclude it of
-    /// `min(μa_i, μb_j)`.
-    #[inline]
-    pub fn rule_strengths(&self, a: f64, b: f64) -> [f64; SETS] {
+    /// `min(μa_i, μb_j)`. The rule `(i, j)` concludes `clamp(i + j − 3, 0, 6)`: the maxima are
+    /// taken along the 13 anti-diagonals `i + j`, then the end ones folded into sets 0 and 6.
+    /// (A max is the same whatever the order; NaN inputs are dealt with by [`Self::eval`].)
+    #[inline(always)]
+    pub fn rule_strengths<R: Real>(&self, a: R, b: R) -> [R; SETS] {
         let ma = self.fuzzify(a);
         let mb = self.fuzzify(b);
-        let mut w = [0.0f64; SETS];
+        let mut diag = [R::zero(); 2 * SETS - 1];
         for (i, &mai) in ma.iter().enumerate() {
             for (j, &mbj) in mb.iter().enumerate() {
-                let s = (i + j).saturating_sub(3).min(SETS - 1);
-                let fire = mai.min(mbj);
-                if fire > w[s] {
-                    w[s] = fire;
-                }
+                let fire = mai.pick_lt(mbj);
+                let d = &mut diag[i + j];
+                *d = fire.pick_gt(*d);
             }
         }
-        w
+        let fold = |r: &[R]| r.iter().fold(R::zero(), |m, &v| v.pick_gt(m));
+        [
+            fold(&diag[0..=3]),
+            diag[4],
+            diag[5],
+            diag[6],
+            diag[7],
+            diag[8],
+            fold(&diag[9..=12]),
+        ]
     }
 
-    /// `u = F(a, b)`: Mamdani inference and centroid defuzzification.
-    ///
-    /// The centroid sums mirror-image grid points in pairs, so that `F(−a, −b) = −F(a, b)`
-    /// holds bit for bit (IEEE addition is commutative, not associative).
-    #[inline]
-    pub fn eval(&self, a: f64, b: f64) -> f64 {
+    /// `u = F(a, b)`: Mamdani inference and centroid defuzzification, for one evaluation or
+    /// one per lane (each lane is the scalar evaluation, bit for bit). Fuzzification and the
+    /// rule strengths run across the lanes; the aggregation and the centroid then run lane by
+    /// lane, vectorised over the output grid, where the table is contiguous. A NaN input gives
+    /// NaN.
+    #[inline(always)]
+    pub fn eval<R: Real>(&self, a: R, b: R) -> R {
         let w = self.rule_strengths(a, b);
-        let mut agg = [0.0f64; POINTS];
-        for (s, &ws) in w.iter().enumerate() {
-            let mf = &self.out_mf[s];
-            // Written as selects (not f64::min/max) so they compile to vector min/max.
-            for (a, &m) in agg.iter_mut().zip(mf.iter()) {
-                let v = if ws < m { ws } else { m };
-                *a = if v > *a { v } else { *a };
+        let u = R::from_lanes(
+            #[inline(always)]
+            |l| {
+                let mut wl = [0.0; SETS];
+                for (x, ws) in wl.iter_mut().zip(&w) {
+                    *x = ws.lane(l);
+                }
+                (self.defuzzify)(self, &wl)
+            },
+        );
+        R::select(a.is_nan().or(b.is_nan()), R::splat(f64::NAN), u)
+    }
+}
+
+/// The centroid of the aggregate `agg(y_n) = max_s min(w_s, μ_s(y_n))`, computed point by
+/// point from the table and summed at once, never stored.
+///
+/// The sums pair mirror-image grid points (`y_n agg_n + y_{100−n} agg_{100−n}`) and add
+/// pair `n` into partial sum `n mod 8`, combined as a fixed tree: so `F(−a, −b) = −F(a, b)`
+/// holds bit for bit (negating the inputs mirrors the aggregate, which negates every pair
+/// exactly), and eight pairs are one vector. Written once over [`isa::Block`], the eight
+/// pairs in whatever registers the vector unit has.
+#[inline(always)]
+fn defuzzify<B: isa::Block>(f: &FuzzyPd, w: &[f64; SETS]) -> f64 {
+    let ws: [B; SETS] = [
+        B::splat(w[0]),
+        B::splat(w[1]),
+        B::splat(w[2]),
+        B::splat(w[3]),
+        B::splat(w[4]),
+        B::splat(w[5]),
+        B::splat(w[6]),
+    ];
+    /// max_s min(w_s, μ_s) over one block, the seven sets written out.
+    #[inline(always)]
+    fn aggregate<B: isa::Block>(ws: &[B; SETS], mu: &[F64x8; SETS]) -> B {
+        let a = ws[0].min(B::load(&mu[0])).max(B::zero());
+        let a = ws[1].min(B::load(&mu[1])).max(a);
+        let a = ws[2].min(B::load(&mu[2])).max(a);
+        let a = ws[3].min(B::load(&mu[3])).max(a);
+        let a = ws[4].min(B::load(&mu[4])).max(a);
+        let a = ws[5].min(B::load(&mu[5])).max(a);
+        ws[6].min(B::load(&mu[6])).max(a)
+    }
+    let mut num = B::zero();
+    let mut den = B::zero();
+    for c in 0..BLOCKS {
+        let near = aggregate(&ws, &f.near[c]);
+        let far = aggregate(&ws, &f.far[c]);
+        num = num.add(
+            B::load(&f.near_y[c])
+                .mul(near)
+                .add(B::load(&f.far_y[c]).mul(far)),
+        );
+        den = den.add(near.add(far));
+    }
+    let mid = POINTS / 2;
+    let mut agg_mid = 0.0f64;
+    for (s, &x) in w.iter().enumerate() {
+        agg_mid = x.pick_lt(f.out_mf[s][mid]).pick_gt(agg_mid);
+    }
+    let tree = |v: [f64; BLOCK]| ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]));
+    let (num, den) = (tree(num.lanes()), tree(den.lanes()) + agg_mid);
+    if den == 0.0 {
+        0.0
+    } else {
+        num / den
+    }
+}
+
+/// [`defuzzify`] compiled once per vector unit, picked at run time, each over the eight pairs
+/// of a block in that unit's registers (with its own intrinsics: LLVM vectorises the plain
+/// form of this loop nest badly). Every variant does the same IEEE operations in the same
+/// order; a test compares them bit for bit.
+mod isa {
+    use super::{defuzzify, FuzzyPd, SETS};
+    use arm::lanes::{F64x8, Real};
+
+    /// Eight `f64` in registers. `min` and `max` are x86's `minpd`/`maxpd`:
+    /// `if a < b { a } else { b }` and `if a > b { a } else { b }`.
+    pub(super) trait Block: Copy {
+        fn zero() -> Self;
+        fn splat(x: f64) -> Self;
+        fn load(v: &F64x8) -> Self;
+        fn min(self, o: Self) -> Self;
+        fn max(self, o: Self) -> Self;
+        fn add(self, o: Self) -> Self;
+        fn mul(self, o: Self) -> Self;
+        fn lanes(self) -> [f64; 8];
+    }
+
+    /// Plain `f64` arithmetic, for any CPU.
+    impl Block for F64x8 {
+        #[inline(always)]
+        fn zero() -> Self {
+            <F64x8 as Real>::splat(0.0)
+        }
+        #[inline(always)]
+        fn splat(x: f64) -> Self {
+            Real::splat(x)
+        }
+        #[inline(always)]
+        fn load(v: &F64x8) -> Self {
+            *v
+        }
+        #[inline(always)]
+        fn min(self, o: Self) -> Self {
+            self.pick_lt(o)
+        }
+        #[inline(always)]
+        fn max(self, o: Self) -> Self {
+            self.pick_gt(o)
+        }
+        #[inline(always)]
+        fn add(self, o: Self) -> Self {
+            self + o
+        }
+        #[inline(always)]
+        fn mul(self, o: Self) -> Self {
+            self * o
+        }
+        #[inline(always)]
+        fn lanes(self) -> [f64; 8] {
+            self.0
+        }
+    }
+
+    #[inline(never)]
+    fn portable(f: &FuzzyPd, w: &[f64; SETS]) -> f64 {
+        defuzzify::<F64x8>(f, w)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    mod x86 {
+        use super::{defuzzify, Block, FuzzyPd, SETS};
+        use arm::lanes::F64x8;
+        use std::arch::x86_64::*;
+
+        // SAFETY (every `unsafe` below): these block types are only made and used inside
+        // `avx2` / `avx512`, which run only on CPUs that have the feature (see `best`); the
+        // loads read a whole, 64-byte-aligned `F64x8`.
+
+        /// Two 256-bit registers.
+        #[derive(Clone, Copy)]
+        pub(super) struct Avx2([__m256d; 2]);
+
+        impl Block for Avx2 {
+            #[inline(always)]
+            fn zero() -> Self {
+                unsafe { Avx2([_mm256_setzero_pd(); 2]) }
+            }
+            #[inline(always)]
+            fn splat(x: f64) -> Self {
+                unsafe { Avx2([_mm256_set1_pd(x); 2]) }
+            }
+            #[inline(always)]
+            fn load(v: &F64x8) -> Self {
+                let p = v.0.as_ptr();
+                unsafe { Avx2([_mm256_load_pd(p), _mm256_load_pd(p.add(4))]) }
+            }
+            #[inline(always)]
+            fn min(self, o: Self) -> Self {
+                unsafe {
+                    Avx2([
+                        _mm256_min_pd(self.0[0], o.0[0]),
+                        _mm256_min_pd(self.0[1], o.0[1]),
+                    ])
+                }
+            }
+            #[inline(always)]
+            fn max(self, o: Self) -> Self {
+                unsafe {
+                    Avx2([
+                        _mm256_max_pd(self.0[0], o.0[0]),
+                        _mm256_max_pd(self.0[1], o.0[1]),
+                    ])
+                }
+            }
+            #[inline(always)]
+            fn add(self, o: Self) -> Self {
+                unsafe {
+                    Avx2([
+                        _mm256_add_pd(self.0[0], o.0[0]),
+                        _mm256_add_pd(self.0[1], o.0[1]),
+                    ])
+                }
+            }
+            #[inline(always)]
+            fn mul(self, o: Self) -> Self {
+                unsafe {
+                    Avx2([
+                        _mm256_mul_pd(self.0[0], o.0[0]),
+                        _mm256_mul_pd(self.0[1], o.0[1]),
+                    ])
+                }
+            }
+            #[inline(always)]
+            fn lanes(self) -> [f64; 8] {
+                let mut out = F64x8([0.0; 8]);
+                let p = out.0.as_mut_ptr();
+                unsafe {
+                    _mm256_store_pd(p, self.0[0]);
+                    _mm256_store_pd(p.add(4), self.0[1]);
+                }
+                out.0
             }
         }
-        let mid = POINTS / 2;
-        let mut num = 0.0;
-        let mut den = agg[mid];
-        for n in 0..mid {
-            let m = POINTS - 1 - n;
-            num += self.grid[n] * agg[n] + self.grid[m] * agg[m];
-            den += agg[n] + agg[m];
+
+        /// One 512-bit register.
+        #[derive(Clone, Copy)]
+        pub(super) struct Avx512(__m512d);
+
+        impl Block for Avx512 {
+            #[inline(always)]
+            fn zero() -> Self {
+                unsafe { Avx512(_mm512_setzero_pd()) }
+            }
+            #[inline(always)]
+            fn splat(x: f64) -> Self {
+                unsafe { Avx512(_mm512_set1_pd(x)) }
+            }
+            #[inline(always)]
+            fn load(v: &F64x8) -> Self {
+                unsafe { Avx512(_mm512_load_pd(v.0.as_ptr())) }
+            }
+            #[inline(always)]
+            fn min(self, o: Self) -> Self {
+                unsafe { Avx512(_mm512_min_pd(self.0, o.0)) }
+            }
+            #[inline(always)]
+            fn max(self, o: Self) -> Self {
+                unsafe { Avx512(_mm512_max_pd(self.0, o.0)) }
+            }
+            #[inline(always)]
+            fn add(self, o: Self) -> Self {
+                unsafe { Avx512(_mm512_add_pd(self.0, o.0)) }
+            }
+            #[inline(always)]
+            fn mul(self, o: Self) -> Self {
+                unsafe { Avx512(_mm512_mul_pd(self.0, o.0)) }
+            }
+            #[inline(always)]
+            fn lanes(self) -> [f64; 8] {
+                let mut out = F64x8([0.0; 8]);
+                unsafe { _mm512_store_pd(out.0.as_mut_ptr(), self.0) };
+                out.0
+            }
         }
-        if den == 0.0 {
-            0.0
-        } else {
-            num / den
+
+        #[target_feature(enable = "avx2")]
+        pub(super) fn avx2(f: &FuzzyPd, w: &[f64; SETS]) -> f64 {
+            defuzzify::<Avx2>(f, w)
         }
+
+        #[target_feature(enable = "avx512f")]
+        pub(super) fn avx512(f: &FuzzyPd, w: &[f64; SETS]) -> f64 {
+            defuzzify::<Avx512>(f, w)
+        }
+    }
+
+    type Variant = fn(&FuzzyPd, &[f64; SETS]) -> f64;
+
+    /// Every variant this CPU runs, best last.
+    pub(super) fn all() -> Vec<(&'static str, Variant)> {
+        let mut v: Vec<(&'static str, Variant)> = vec![("portable", portable)];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2, checked just above.
+                v.push(("avx2", |f, w| unsafe { x86::avx2(f, w) }));
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU has AVX-512F, checked just above.
+                v.push(("avx512f", |f, w| unsafe { x86::avx512(f, w) }));
+            }
+        }
+        v
+    }
+
+    /// The widest variant this CPU runs.
+    pub(super) fn best() -> Variant {
+        all().pop().map(|(_, v)| v).unwrap_or(portable)
     }
 }
 
@@ -155,6 +468,64 @@ mod tests {
         let f = FuzzyPd::new();
         assert_eq!(f.eval(1e6, -3.0), f.eval(10.0, -3.0));
         assert_eq!(f.eval(2.0, f64::INFINITY), f.eval(2.0, 10.0));
+    }
+
+    #[test]
+    fn every_vector_unit_gives_the_same_bits() {
+        let f = FuzzyPd::new();
+        let variants = isa::all();
+        for k in 0..20_000 {
+            let a = (k as f64 * 0.37).sin() * 11.0;
+            let b = (k as f64 * 0.11).cos() * 10.5;
+            let w = f.rule_strengths(a, b);
+            let want = defuzzify::<F64x8>(&f, &w);
+            for (name, v) in &variants {
+                assert_eq!(v(&f, &w).to_bits(), want.to_bits(), "{name} at ({a}, {b})");
+            }
+        }
+    }
+
+    #[test]
+    fn nan_in_nan_out() {
+        let f = FuzzyPd::new();
+        assert!(f.eval(f64::NAN, 1.0).is_nan());
+        assert!(f.eval(1.0, f64::NAN).is_nan());
+    }
+
+    /// The blocked, vectorised sums are the straightforward per-point definition (pair `n`
+    /// into partial sum `n mod 8`), written out plainly here.
+    #[test]
+    fn blocked_centroid_is_the_plain_definition() {
+        let f = FuzzyPd::new();
+        for (a, b) in [
+            (3.0, -2.0),
+            (10.0, 10.0),
+            (0.3, 0.1),
+            (-7.5, 2.25),
+            (0.0, 0.0),
+        ] {
+            let w = f.rule_strengths(a, b);
+            let agg: Vec<f64> = (0..POINTS)
+                .map(|n| (0..SETS).fold(0.0f64, |m, s| w[s].min(f.out_mf[s][n]).max(m)))
+                .collect();
+            let (mut num, mut den) = ([0.0f64; 8], [0.0f64; 8]);
+            for n in 0..POINTS / 2 {
+                let m = POINTS - 1 - n;
+                num[n % 8] += grid(n) * agg[n] + grid(m) * agg[m];
+                den[n % 8] += agg[n] + agg[m];
+            }
+            let t = |v: [f64; 8]| ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]));
+            let u = t(num) / (t(den) + agg[POINTS / 2]);
+            assert_eq!(
+                f.eval(a, b).to_bits(),
+                if a == 0.0 && b == 0.0 {
+                    0.0f64.to_bits()
+                } else {
+                    u.to_bits()
+                },
+                "({a}, {b})"
+            );
+        }
     }
 
     proptest! {

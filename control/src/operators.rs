@@ -3,6 +3,8 @@
 //! Grünwald–Letnikov operator of eq. (19) as a documented alternative to Oustaloup.
 //! All start at rest: every input and output before `k = 0` is 0.
 
+use arm::lanes::Real;
+
 use crate::oustaloup::OustaloupFilter;
 
 /// Largest Grünwald–Letnikov memory, samples (10 s at 1 kHz): every sample is kept and
@@ -20,23 +22,23 @@ pub enum FractionalMethod {
 
 /// Backward difference `(x_k − x_{k−1})/Ts`.
 #[derive(Clone, Copy, Debug)]
-pub struct BackwardDifference {
-    inv_ts: f64,
-    x1: f64,
+pub struct BackwardDifference<R: Real = f64> {
+    inv_ts: R,
+    x1: R,
 }
 
-impl BackwardDifference {
+impl<R: Real> BackwardDifference<R> {
     pub fn new(ts: f64) -> Self {
         BackwardDifference {
-            inv_ts: 1.0 / ts,
-            x1: 0.0,
+            inv_ts: R::splat(1.0 / ts),
+            x1: R::splat(0.0),
         }
     }
     pub fn reset(&mut self) {
-        self.x1 = 0.0;
+        self.x1 = R::splat(0.0);
     }
-    #[inline]
-    pub fn step(&mut self, x: f64) -> f64 {
+    #[inline(always)]
+    pub fn step(&mut self, x: R) -> R {
         let y = (x - self.x1) * self.inv_ts;
         self.x1 = x;
         y
@@ -45,27 +47,27 @@ impl BackwardDifference {
 
 /// Trapezoid integral `y_k = y_{k−1} + Ts (x_k + x_{k−1})/2`.
 #[derive(Clone, Copy, Debug)]
-pub struct Trapezoid {
-    ts: f64,
-    x1: f64,
-    y: f64,
+pub struct Trapezoid<R: Real = f64> {
+    ts: R,
+    x1: R,
+    y: R,
 }
 
-impl Trapezoid {
+impl<R: Real> Trapezoid<R> {
     pub fn new(ts: f64) -> Self {
         Trapezoid {
-            ts,
-            x1: 0.0,
-            y: 0.0,
+            ts: R::splat(ts),
+            x1: R::splat(0.0),
+            y: R::splat(0.0),
         }
     }
     pub fn reset(&mut self) {
-        self.x1 = 0.0;
-        self.y = 0.0;
+        self.x1 = R::splat(0.0);
+        self.y = R::splat(0.0);
     }
-    #[inline]
-    pub fn step(&mut self, x: f64) -> f64 {
-        self.y += self.ts * (x + self.x1) / 2.0;
+    #[inline(always)]
+    pub fn step(&mut self, x: R) -> R {
+        self.y += self.ts * (x + self.x1) / R::splat(2.0);
         self.x1 = x;
         self.y
     }
@@ -75,43 +77,59 @@ impl Trapezoid {
 /// `w_j = w_{j−1} (1 − (α+1)/j)`; `α < 0` integrates. The history is allocated in `new`,
 /// never in `step`.
 #[derive(Clone, Debug)]
-pub struct GrunwaldLetnikov {
-    scale: f64,
-    weights: Vec<f64>,
+pub struct GrunwaldLetnikov<R: Real = f64> {
+    scale: R,
+    weights: Vec<R>,
     /// Ring buffer of the last `weights.len()` inputs; `head` is where the next one goes.
-    history: Vec<f64>,
+    history: Vec<R>,
     head: usize,
 }
 
-impl GrunwaldLetnikov {
+impl GrunwaldLetnikov<f64> {
     /// `memory` is the number of past samples kept besides the current one (at least 1).
     pub fn new(alpha: f64, ts: f64, memory: usize) -> Self {
+        Self::lanes(alpha, ts, memory)
+    }
+}
+
+impl<R: Real> GrunwaldLetnikov<R> {
+    /// Lane `i` of order `alpha.lane(i)`.
+    pub fn lanes(alpha: R, ts: f64, memory: usize) -> Self {
         let len = memory.max(1) + 1;
-        let mut weights = Vec::with_capacity(len);
-        let mut w = 1.0;
-        weights.push(w);
-        for j in 1..len {
-            w *= 1.0 - (alpha + 1.0) / j as f64;
-            weights.push(w);
-        }
+        let per_lane: Vec<Vec<f64>> = (0..R::LANES)
+            .map(|l| {
+                let a = alpha.lane(l);
+                let mut weights = Vec::with_capacity(len);
+                let mut w = 1.0;
+                weights.push(w);
+                for j in 1..len {
+                    w *= 1.0 - (a + 1.0) / j as f64;
+                    weights.push(w);
+                }
+                weights
+            })
+            .collect();
         GrunwaldLetnikov {
-            scale: ts.powf(-alpha),
-            weights,
-            history: vec![0.0; len],
+            // libm's pow: the same bits on every platform.
+            scale: R::from_lanes(|l| libm::pow(ts, -alpha.lane(l))),
+            weights: (0..len)
+                .map(|j| R::from_lanes(|l| per_lane[l][j]))
+                .collect(),
+            history: vec![R::splat(0.0); len],
             head: 0,
         }
     }
 
     pub fn reset(&mut self) {
-        self.history.iter_mut().for_each(|x| *x = 0.0);
+        self.history.iter_mut().for_each(|x| *x = R::splat(0.0));
         self.head = 0;
     }
 
-    #[inline]
-    pub fn step(&mut self, x: f64) -> f64 {
+    #[inline(always)]
+    pub fn step(&mut self, x: R) -> R {
         let len = self.history.len();
         self.history[self.head] = x;
-        let mut acc = 0.0;
+        let mut acc = R::splat(0.0);
         let mut idx = self.head;
         for &w in &self.weights {
             acc += w * self.history[idx];
@@ -126,19 +144,19 @@ impl GrunwaldLetnikov {
 // Kept inline, not boxed: the filter state is read every cycle, and a box is a pointer chase.
 #[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
-pub enum Derivative {
-    Oustaloup(OustaloupFilter),
-    Gl(GrunwaldLetnikov),
-    Integer(BackwardDifference),
+pub enum Derivative<R: Real = f64> {
+    Oustaloup(OustaloupFilter<R>),
+    Gl(GrunwaldLetnikov<R>),
+    Integer(BackwardDifference<R>),
 }
 
-impl Derivative {
-    /// The fractional derivative of order `mu`, realised by `method`.
-    pub fn fractional(mu: f64, ts: f64, method: FractionalMethod) -> Self {
+impl<R: Real> Derivative<R> {
+    /// The fractional derivative of order `mu` (per lane), realised by `method`.
+    pub fn fractional(mu: R, ts: f64, method: FractionalMethod) -> Self {
         match method {
-            FractionalMethod::Oustaloup => Derivative::Oustaloup(OustaloupFilter::new(mu, ts)),
+            FractionalMethod::Oustaloup => Derivative::Oustaloup(OustaloupFilter::lanes(mu, ts)),
             FractionalMethod::GrunwaldLetnikov { memory } => {
-                Derivative::Gl(GrunwaldLetnikov::new(mu, ts, memory))
+                Derivative::Gl(GrunwaldLetnikov::lanes(mu, ts, memory))
             }
         }
     }
@@ -155,8 +173,8 @@ impl Derivative {
         }
     }
 
-    #[inline]
-    pub fn step(&mut self, x: f64) -> f64 {
+    #[inline(always)]
+    pub fn step(&mut self, x: R) -> R {
         match self {
             Derivative::Oustaloup(f) => f.step(x),
             Derivative::Gl(g) => g.step(x),
@@ -169,22 +187,23 @@ impl Derivative {
 // Inline for the same reason as `Derivative`.
 #[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
-pub enum Integral {
+pub enum Integral<R: Real = f64> {
     /// `s^−λ = (1/s)·s^(1−λ)`: the Oustaloup filter of order `1−λ`, then the trapezoid
     /// (as FOMCON's `oustapid` realises it).
-    Oustaloup(OustaloupFilter, Trapezoid),
-    Gl(GrunwaldLetnikov),
-    Integer(Trapezoid),
+    Oustaloup(OustaloupFilter<R>, Trapezoid<R>),
+    Gl(GrunwaldLetnikov<R>),
+    Integer(Trapezoid<R>),
 }
 
-impl Integral {
-    pub fn fractional(lambda: f64, ts: f64, method: FractionalMethod) -> Self {
+impl<R: Real> Integral<R> {
+    pub fn fractional(lambda: R, ts: f64, method: FractionalMethod) -> Self {
         match method {
-            FractionalMethod::Oustaloup => {
-                Integral::Oustaloup(OustaloupFilter::new(1.0 - lambda, ts), Trapezoid::new(ts))
-            }
+            FractionalMethod::Oustaloup => Integral::Oustaloup(
+                OustaloupFilter::lanes(R::splat(1.0) - lambda, ts),
+                Trapezoid::new(ts),
+            ),
             FractionalMethod::GrunwaldLetnikov { memory } => {
-                Integral::Gl(GrunwaldLetnikov::new(-lambda, ts, memory))
+                Integral::Gl(GrunwaldLetnikov::lanes(-lambda, ts, memory))
             }
         }
     }
@@ -204,8 +223,8 @@ impl Integral {
         }
     }
 
-    #[inline]
-    pub fn step(&mut self, x: f64) -> f64 {
+    #[inline(always)]
+    pub fn step(&mut self, x: R) -> R {
         match self {
             Integral::Oustaloup(f, t) => t.step(f.step(x)),
             Integral::Gl(g) => g.step(x),

@@ -6,6 +6,7 @@
 //! `K = ωh^α`. Multiplying the factors out into one polynomial in `z` loses all precision, so
 //! each factor keeps its own state.
 
+use arm::lanes::Real;
 use nalgebra::Complex;
 
 /// `N` of the approximation: `2N + 1 = 11` zero/pole pairs.
@@ -32,14 +33,16 @@ impl OustaloupDesign {
     pub fn new(alpha: f64) -> Self {
         let ratio = OMEGA_H / OMEGA_B;
         let den = (2 * N + 1) as f64;
-        let corner = |k: i32, shift: f64| OMEGA_B * ratio.powf(((k + N) as f64 + shift) / den);
+        // libm's pow: the same bits on every platform.
+        let corner =
+            |k: i32, shift: f64| OMEGA_B * libm::pow(ratio, ((k + N) as f64 + shift) / den);
         let omega_z = std::array::from_fn(|i| corner(i as i32 - N, (1.0 - alpha) / 2.0));
         let omega_p = std::array::from_fn(|i| corner(i as i32 - N, (1.0 + alpha) / 2.0));
         OustaloupDesign {
             alpha,
             omega_z,
             omega_p,
-            gain: OMEGA_H.powf(alpha),
+            gain: libm::pow(OMEGA_H, alpha),
         }
     }
 
@@ -56,63 +59,42 @@ impl OustaloupDesign {
 
     /// The Tustin-discretised cascade at sample time `ts`.
     pub fn discretise(&self, ts: f64) -> OustaloupFilter {
+        OustaloupFilter::from_designs(&[*self], ts)
+    }
+
+    /// One Tustin factor `(s + z)/(s + p)` of section `i`.
+    fn section(&self, i: usize, ts: f64) -> Section<f64> {
         let c = 2.0 / ts;
-        let sections = std::array::from_fn(|i| {
-            let (z, p) = (self.omega_z[i], self.omega_p[i]);
-            Section {
-                b0: (c + z) / (c + p),
-                b1: (z - c) / (c + p),
-                a1: (p - c) / (c + p),
-            }
-        });
-        OustaloupFilter {
-            gain: self.gain,
-            sections,
-            x1: [0.0; SECTIONS],
-            y1: [0.0; SECTIONS],
+        let (z, p) = (self.omega_z[i], self.omega_p[i]);
+        Section {
+            b0: (c + z) / (c + p),
+            b1: (z - c) / (c + p),
+            a1: (p - c) / (c + p),
         }
     }
 }
 
 /// One Tustin-discretised factor `(s + z)/(s + p)`: `y_k = b0 x_k + b1 x_{k−1} − a1 y_{k−1}`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Section {
-    pub b0: f64,
-    pub b1: f64,
-    pub a1: f64,
+pub struct Section<R = f64> {
+    pub b0: R,
+    pub b1: R,
+    pub a1: R,
 }
 
 /// Discrete Oustaloup filter: the gain `K` on the input, then 11 sections in cascade
-/// (k = −N first), all starting at rest.
+/// (k = −N first), all starting at rest. One filter per lane, each with its own order.
 #[derive(Clone, Debug)]
-pub struct OustaloupFilter {
-    gain: f64,
-    sections: [Section; SECTIONS],
-    x1: [f64; SECTIONS],
-    y1: [f64; SECTIONS],
+pub struct OustaloupFilter<R: Real = f64> {
+    gain: R,
+    sections: [Section<R>; SECTIONS],
+    x1: [R; SECTIONS],
+    y1: [R; SECTIONS],
 }
 
-impl OustaloupFilter {
+impl OustaloupFilter<f64> {
     pub fn new(alpha: f64, ts: f64) -> Self {
         OustaloupDesign::new(alpha).discretise(ts)
-    }
-
-    pub fn reset(&mut self) {
-        self.x1 = [0.0; SECTIONS];
-        self.y1 = [0.0; SECTIONS];
-    }
-
-    #[inline]
-    pub fn step(&mut self, x: f64) -> f64 {
-        let mut v = self.gain * x;
-        for i in 0..SECTIONS {
-            let s = &self.sections[i];
-            let y = s.b0 * v + s.b1 * self.x1[i] - s.a1 * self.y1[i];
-            self.x1[i] = v;
-            self.y1[i] = y;
-            v = y;
-        }
-        v
     }
 
     /// Frequency response of the discrete cascade at `ω` rad/s (`z = e^{jωTs}`).
@@ -123,6 +105,53 @@ impl OustaloupFilter {
             .fold(Complex::new(self.gain, 0.0), |h, s| {
                 h * (zinv * s.b1 + s.b0) / (zinv * s.a1 + 1.0)
             })
+    }
+}
+
+impl<R: Real> OustaloupFilter<R> {
+    /// Lane `i` realises `designs[i]` (one design per lane).
+    pub fn from_designs(designs: &[OustaloupDesign], ts: f64) -> Self {
+        assert_eq!(designs.len(), R::LANES, "one design per lane");
+        let secs: Vec<[Section<f64>; SECTIONS]> = designs
+            .iter()
+            .map(|d| std::array::from_fn(|i| d.section(i, ts)))
+            .collect();
+        OustaloupFilter {
+            gain: R::from_lanes(|l| designs[l].gain),
+            sections: std::array::from_fn(|i| Section {
+                b0: R::from_lanes(|l| secs[l][i].b0),
+                b1: R::from_lanes(|l| secs[l][i].b1),
+                a1: R::from_lanes(|l| secs[l][i].a1),
+            }),
+            x1: [R::splat(0.0); SECTIONS],
+            y1: [R::splat(0.0); SECTIONS],
+        }
+    }
+
+    /// Lane `i` of order `alpha.lane(i)`.
+    pub fn lanes(alpha: R, ts: f64) -> Self {
+        let designs: Vec<OustaloupDesign> = (0..R::LANES)
+            .map(|l| OustaloupDesign::new(alpha.lane(l)))
+            .collect();
+        Self::from_designs(&designs, ts)
+    }
+
+    pub fn reset(&mut self) {
+        self.x1 = [R::splat(0.0); SECTIONS];
+        self.y1 = [R::splat(0.0); SECTIONS];
+    }
+
+    #[inline(always)]
+    pub fn step(&mut self, x: R) -> R {
+        let mut v = self.gain * x;
+        for i in 0..SECTIONS {
+            let s = &self.sections[i];
+            let y = s.b0 * v + s.b1 * self.x1[i] - s.a1 * self.y1[i];
+            self.x1[i] = v;
+            self.y1[i] = y;
+            v = y;
+        }
+        v
     }
 }
 

@@ -12,6 +12,7 @@
 use std::fmt;
 use std::str::FromStr;
 
+use arm::lanes::Real;
 use serde::{Deserialize, Serialize};
 
 use crate::fuzzy::FuzzyPd;
@@ -170,160 +171,132 @@ pub fn valid_controllers() -> String {
         .join(", ")
 }
 
-/// One joint's controller: structure, gains and operator states.
+/// One joint's controller: structure, gains and operator states; one controller per lane,
+/// all lanes of the same structure.
 #[derive(Clone, Debug)]
-pub struct JointController {
-    law: Law,
+pub struct JointController<R: Real = f64> {
+    law: Law<R>,
 }
 
 // Inline operator states (see `operators::Derivative`).
 #[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
-enum Law {
+enum Law<R: Real> {
     PdPlusI {
-        kp: f64,
-        kd: f64,
-        ki: f64,
-        ko: f64,
-        d: Derivative,
-        i: Integral,
+        kp: R,
+        kd: R,
+        ki: R,
+        ko: R,
+        d: Derivative<R>,
+        i: Integral<R>,
     },
     OneBlock {
-        kp: f64,
-        kd: f64,
-        ki: f64,
-        ko: f64,
-        d: Derivative,
-        i: Integral,
+        kp: R,
+        kd: R,
+        ki: R,
+        ko: R,
+        d: Derivative<R>,
+        i: Integral<R>,
     },
     TwoBlock {
-        kp1: f64,
-        kp2: f64,
-        kd1: f64,
-        kd2: f64,
-        ki: f64,
-        ko: f64,
-        d: Derivative,
-        i: Integral,
+        kp1: R,
+        kp2: R,
+        kd1: R,
+        kd2: R,
+        ki: R,
+        ko: R,
+        d: Derivative<R>,
+        i: Integral<R>,
     },
     PdPid {
-        kp1: f64,
-        kp2: f64,
-        kd1: f64,
-        kd2: f64,
-        ki: f64,
-        d1: Derivative,
-        d2: Derivative,
-        i: Integral,
+        kp1: R,
+        kp2: R,
+        kd1: R,
+        kd2: R,
+        ki: R,
+        d1: Derivative<R>,
+        d2: Derivative<R>,
+        i: Integral<R>,
     },
 }
 
-impl JointController {
+impl JointController<f64> {
     /// The controller of joint `joint` (0-based) with its gains, every operator at rest.
     pub fn new(gains: &Gains, joint: usize, ts: f64, method: FractionalMethod) -> Self {
-        let fd = |order: f64| Derivative::fractional(order, ts, method);
-        let fi = |order: f64| Integral::fractional(order, ts, method);
-        let id = || Derivative::integer(ts);
-        let ii = || Integral::integer(ts);
-        let pdi_fo = |g: &PdiFo| (g.kp, g.kd, g.ki, g.ko, fd(g.mu), fi(g.lambda));
-        let pdi_io = |g: &PdiIo| (g.kp, g.kd, g.ki, g.ko, id(), ii());
-        let law = match gains {
-            Gains::FofpdI(g) => {
-                let (kp, kd, ki, ko, d, i) = pdi_fo(&g[joint]);
-                Law::PdPlusI {
-                    kp,
-                    kd,
-                    ki,
-                    ko,
-                    d,
-                    i,
-                }
+        Self::lanes(std::slice::from_ref(gains), joint, ts, method)
+    }
+}
+
+impl<R: Real> JointController<R> {
+    /// Joint `joint` of one controller per lane: lane `i` has `gains[i]`, which must all be
+    /// of the same structure.
+    pub fn lanes(gains: &[Gains], joint: usize, ts: f64, method: FractionalMethod) -> Self {
+        assert_eq!(gains.len(), R::LANES, "one gain set per lane");
+        let id = gains[0].controller();
+        assert!(
+            gains.iter().all(|g| g.controller() == id),
+            "the lanes of a batch share one controller structure"
+        );
+        // A parameter by name, one value per lane.
+        let p = |name: &str| {
+            R::from_lanes(|l| {
+                gains[l]
+                    .value(joint, name)
+                    .expect("the structure has this parameter")
+            })
+        };
+        let fo = id.is_fractional();
+        let der = |order: &str| {
+            if fo {
+                Derivative::fractional(p(order), ts, method)
+            } else {
+                Derivative::integer(ts)
             }
-            Gains::IofpdI(g) => {
-                let (kp, kd, ki, ko, d, i) = pdi_io(&g[joint]);
-                Law::PdPlusI {
-                    kp,
-                    kd,
-                    ki,
-                    ko,
-                    d,
-                    i,
-                }
+        };
+        let int = |order: &str| {
+            if fo {
+                Integral::fractional(p(order), ts, method)
+            } else {
+                Integral::integer(ts)
             }
-            Gains::ObFofpid(g) => {
-                let (kp, kd, ki, ko, d, i) = pdi_fo(&g[joint]);
-                Law::OneBlock {
-                    kp,
-                    kd,
-                    ki,
-                    ko,
-                    d,
-                    i,
-                }
-            }
-            Gains::ObIofpid(g) => {
-                let (kp, kd, ki, ko, d, i) = pdi_io(&g[joint]);
-                Law::OneBlock {
-                    kp,
-                    kd,
-                    ki,
-                    ko,
-                    d,
-                    i,
-                }
-            }
-            Gains::TbFofpid(g) => {
-                let g = &g[joint];
-                Law::TwoBlock {
-                    kp1: g.kp1,
-                    kp2: g.kp2,
-                    kd1: g.kd1,
-                    kd2: g.kd2,
-                    ki: g.ki,
-                    ko: g.ko,
-                    d: fd(g.mu),
-                    i: fi(g.lambda),
-                }
-            }
-            Gains::TbIofpid(g) => {
-                let g = &g[joint];
-                Law::TwoBlock {
-                    kp1: g.kp1,
-                    kp2: g.kp2,
-                    kd1: g.kd1,
-                    kd2: g.kd2,
-                    ki: g.ki,
-                    ko: g.ko,
-                    d: id(),
-                    i: ii(),
-                }
-            }
-            Gains::FofpdFopid(g) => {
-                let g = &g[joint];
-                Law::PdPid {
-                    kp1: g.kp1,
-                    kp2: g.kp2,
-                    kd1: g.kd1,
-                    kd2: g.kd2,
-                    ki: g.ki,
-                    d1: fd(g.mu1),
-                    d2: fd(g.mu2),
-                    i: fi(g.lambda),
-                }
-            }
-            Gains::IofpdIopid(g) => {
-                let g = &g[joint];
-                Law::PdPid {
-                    kp1: g.kp1,
-                    kp2: g.kp2,
-                    kd1: g.kd1,
-                    kd2: g.kd2,
-                    ki: g.ki,
-                    d1: id(),
-                    d2: id(),
-                    i: ii(),
-                }
-            }
+        };
+        let law = match id.structure() {
+            Structure::PdPlusI => Law::PdPlusI {
+                kp: p("Kp"),
+                kd: p("Kd"),
+                ki: p("Ki"),
+                ko: p("Ko"),
+                d: der("mu"),
+                i: int("lambda"),
+            },
+            Structure::OneBlock => Law::OneBlock {
+                kp: p("Kp"),
+                kd: p("Kd"),
+                ki: p("Ki"),
+                ko: p("Ko"),
+                d: der("mu"),
+                i: int("lambda"),
+            },
+            Structure::TwoBlock => Law::TwoBlock {
+                kp1: p("Kp1"),
+                kp2: p("Kp2"),
+                kd1: p("Kd1"),
+                kd2: p("Kd2"),
+                ki: p("Ki"),
+                ko: p("Ko"),
+                d: der("mu"),
+                i: int("lambda"),
+            },
+            Structure::PdPid => Law::PdPid {
+                kp1: p("Kp1"),
+                kp2: p("Kp2"),
+                kd1: p("Kd1"),
+                kd2: p("Kd2"),
+                ki: p("Ki"),
+                d1: der("mu1"),
+                d2: der("mu2"),
+                i: int("lambda"),
+            },
         };
         JointController { law }
     }
@@ -343,8 +316,8 @@ impl JointController {
     }
 
     /// Controller output `u` (a joint acceleration command) for error `e`.
-    #[inline]
-    pub fn step(&mut self, f: &FuzzyPd, e: f64) -> f64 {
+    #[inline(always)]
+    pub fn step(&mut self, f: &FuzzyPd, e: R) -> R {
         match &mut self.law {
             Law::PdPlusI {
                 kp,

@@ -1,0 +1,512 @@
+//! Numbers the model and the controller are written over: `f64` for one run, [`F64x4`] for four
+//! runs at once in SIMD lanes (structure of arrays). Every operation is the same IEEE
+//! operation in the same order in both, so each lane of a batched run is bit for bit the
+//! scalar run with that lane's inputs. No fused multiply-add anywhere: it would change the bits.
+//!
+//! Comparisons give a mask; value-dependent branches of the scalar code are written as
+//! [`Real::select`], so the batched code has no branches on lane values.
+
+use core::fmt::Debug;
+use core::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
+
+/// A lane mask: one truth value per lane.
+pub trait Mask: Copy + Debug {
+    fn and(self, o: Self) -> Self;
+    fn or(self, o: Self) -> Self;
+    fn not(self) -> Self;
+    /// Whether any lane is true.
+    fn any(self) -> bool;
+    /// Lane `i`.
+    fn lane(self, i: usize) -> bool;
+}
+
+impl Mask for bool {
+    #[inline(always)]
+    fn and(self, o: Self) -> Self {
+        self & o
+    }
+    #[inline(always)]
+    fn or(self, o: Self) -> Self {
+        self | o
+    }
+    #[inline(always)]
+    fn not(self) -> Self {
+        !self
+    }
+    #[inline(always)]
+    fn any(self) -> bool {
+        self
+    }
+    #[inline(always)]
+    fn lane(self, _i: usize) -> bool {
+        self
+    }
+}
+
+/// The number type of the model and the controller (see the module docs).
+pub trait Real:
+    Copy
+    + Debug
+    + PartialEq
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+    + SubAssign
+    + MulAssign
+    + num_traits::Zero
+    + num_traits::One
+    + Send
+    + Sync
+    + 'static
+{
+    type Mask: Mask;
+    /// How many runs one value carries.
+    const LANES: usize;
+
+    fn splat(v: f64) -> Self;
+    /// A value from one `f64` per lane.
+    fn from_lanes(f: impl FnMut(usize) -> f64) -> Self;
+    fn lane(self, i: usize) -> f64;
+
+    fn lt(self, o: Self) -> Self::Mask;
+    fn gt(self, o: Self) -> Self::Mask;
+    fn eq_mask(self, o: Self) -> Self::Mask;
+    fn is_nan(self) -> Self::Mask;
+    fn is_finite(self) -> Self::Mask;
+    /// `a` where `m`, else `b`.
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+
+    fn abs(self) -> Self;
+    /// `round_ties_even`.
+    fn round(self) -> Self;
+    fn floor(self) -> Self;
+    /// Per lane, whether `to_bits() & mask == value`.
+    fn bits_eq(self, mask: u64, value: u64) -> Self::Mask;
+    /// Per lane, `f64::to_bits`, modified, and back (for exponent tricks).
+    fn map_bits(self, f: impl Fn(u64) -> u64) -> Self;
+    /// Per lane, the bitwise exclusive or of the two representations (sign flips).
+    fn xor_bits(self, o: Self) -> Self;
+    /// Per lane `if self < o { self } else { o }`: x86's `minpd`, one instruction (differs
+    /// from `f64::min` only for NaN and signed zeros).
+    fn pick_lt(self, o: Self) -> Self;
+    /// Per lane `if self > o { self } else { o }`: x86's `maxpd`.
+    fn pick_gt(self, o: Self) -> Self;
+
+    /// `f` of each lane's pair, lane by lane (for work that is better vectorised within a
+    /// lane than across lanes, such as the fuzzy map's 101-point aggregation).
+    #[inline(always)]
+    fn zip_lanes(self, o: Self, mut f: impl FnMut(f64, f64) -> f64) -> Self {
+        Self::from_lanes(|i| f(self.lane(i), o.lane(i)))
+    }
+
+    /// As `f64::min`: the smaller; if one operand is NaN, the other.
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        Self::select(self.lt(o).or(o.is_nan()), self, o)
+    }
+    /// As `f64::max`: the larger; if one operand is NaN, the other.
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        Self::select(self.gt(o).or(o.is_nan()), self, o)
+    }
+    /// As `f64::clamp(lo, hi)`: NaN stays NaN.
+    #[inline(always)]
+    fn clamp(self, lo: f64, hi: f64) -> Self {
+        let (l, h) = (Self::splat(lo), Self::splat(hi));
+        let x = Self::select(self.lt(l), l, self);
+        Self::select(x.gt(h), h, x)
+    }
+}
+
+impl Real for f64 {
+    type Mask = bool;
+    const LANES: usize = 1;
+
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn from_lanes(mut f: impl FnMut(usize) -> f64) -> Self {
+        f(0)
+    }
+    #[inline(always)]
+    fn lane(self, _i: usize) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> bool {
+        self < o
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> bool {
+        self > o
+    }
+    #[inline(always)]
+    fn eq_mask(self, o: Self) -> bool {
+        self == o
+    }
+    #[inline(always)]
+    fn is_nan(self) -> bool {
+        f64::is_nan(self)
+    }
+    #[inline(always)]
+    fn is_finite(self) -> bool {
+        f64::is_finite(self)
+    }
+    #[inline(always)]
+    fn select(m: bool, a: Self, b: Self) -> Self {
+        if m {
+            a
+        } else {
+            b
+        }
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn round(self) -> Self {
+        f64::round_ties_even(self)
+    }
+    #[inline(always)]
+    fn floor(self) -> Self {
+        f64::floor(self)
+    }
+    #[inline(always)]
+    fn bits_eq(self, mask: u64, value: u64) -> bool {
+        self.to_bits() & mask == value
+    }
+    #[inline(always)]
+    fn map_bits(self, f: impl Fn(u64) -> u64) -> Self {
+        f64::from_bits(f(self.to_bits()))
+    }
+    #[inline(always)]
+    fn xor_bits(self, o: Self) -> Self {
+        f64::from_bits(self.to_bits() ^ o.to_bits())
+    }
+    #[inline(always)]
+    fn pick_lt(self, o: Self) -> Self {
+        if self < o {
+            self
+        } else {
+            o
+        }
+    }
+    #[inline(always)]
+    fn pick_gt(self, o: Self) -> Self {
+        if self > o {
+            self
+        } else {
+            o
+        }
+    }
+}
+
+#[inline(always)]
+fn bits(b: bool) -> u64 {
+    (b as u64).wrapping_neg()
+}
+
+/// A type of `$n` runs at once and its mask. Plain arrays with element-wise operations written
+/// as loops over the lanes (written out lane by lane, the 8-lane model is split by LLVM's
+/// SLP vectoriser into odd pieces): LLVM turns them into SSE2 pairs or, in a function compiled
+/// with `avx2` or `avx512f`, into 256- or 512-bit instructions.
+macro_rules! lanes_type {
+    ($(#[$doc:meta])* $name:ident, $mask:ident, $n:literal, $align:literal) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        #[repr(C, align($align))]
+        pub struct $name(pub [f64; $n]);
+
+        /// Truth values of the lanes, as all-ones / all-zeros bit patterns (what vector
+        /// compares produce).
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        #[repr(C, align($align))]
+        pub struct $mask(pub [u64; $n]);
+
+        impl $mask {
+            #[inline(always)]
+            fn map2(self, o: Self, f: impl Fn(u64, u64) -> u64) -> Self {
+                let mut out = [0u64; $n];
+                for i in 0..$n {
+                    out[i] = f(self.0[i], o.0[i]);
+                }
+                $mask(out)
+            }
+        }
+
+        impl Mask for $mask {
+            #[inline(always)]
+            fn and(self, o: Self) -> Self {
+                self.map2(o, |a, b| a & b)
+            }
+            #[inline(always)]
+            fn or(self, o: Self) -> Self {
+                self.map2(o, |a, b| a | b)
+            }
+            #[inline(always)]
+            fn not(self) -> Self {
+                self.map2(self, |a, _| !a)
+            }
+            #[inline(always)]
+            fn any(self) -> bool {
+                self.0.iter().fold(0, |m, &a| m | a) != 0
+            }
+            #[inline(always)]
+            fn lane(self, i: usize) -> bool {
+                self.0[i] != 0
+            }
+        }
+
+        impl $name {
+            #[inline(always)]
+            fn map(self, f: impl Fn(f64) -> f64) -> Self {
+                let mut out = [0.0; $n];
+                for i in 0..$n {
+                    out[i] = f(self.0[i]);
+                }
+                $name(out)
+            }
+            #[inline(always)]
+            fn map2(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+                let mut out = [0.0; $n];
+                for i in 0..$n {
+                    out[i] = f(self.0[i], o.0[i]);
+                }
+                $name(out)
+            }
+            #[inline(always)]
+            fn compare(self, o: Self, f: impl Fn(f64, f64) -> bool) -> $mask {
+                let mut out = [0u64; $n];
+                for i in 0..$n {
+                    out[i] = bits(f(self.0[i], o.0[i]));
+                }
+                $mask(out)
+            }
+        }
+
+        impl Add for $name {
+            type Output = $name;
+            #[inline(always)]
+            fn add(self, o: $name) -> $name {
+                self.map2(o, |a, b| a + b)
+            }
+        }
+        impl Sub for $name {
+            type Output = $name;
+            #[inline(always)]
+            fn sub(self, o: $name) -> $name {
+                self.map2(o, |a, b| a - b)
+            }
+        }
+        impl Mul for $name {
+            type Output = $name;
+            #[inline(always)]
+            fn mul(self, o: $name) -> $name {
+                self.map2(o, |a, b| a * b)
+            }
+        }
+        impl Div for $name {
+            type Output = $name;
+            #[inline(always)]
+            fn div(self, o: $name) -> $name {
+                self.map2(o, |a, b| a / b)
+            }
+        }
+        impl AddAssign for $name {
+            #[inline(always)]
+            fn add_assign(&mut self, o: $name) {
+                *self = *self + o;
+            }
+        }
+        impl SubAssign for $name {
+            #[inline(always)]
+            fn sub_assign(&mut self, o: $name) {
+                *self = *self - o;
+            }
+        }
+        impl MulAssign for $name {
+            #[inline(always)]
+            fn mul_assign(&mut self, o: $name) {
+                *self = *self * o;
+            }
+        }
+        impl Neg for $name {
+            type Output = $name;
+            #[inline(always)]
+            fn neg(self) -> $name {
+                self.map(|a| -a)
+            }
+        }
+
+        impl num_traits::Zero for $name {
+            #[inline(always)]
+            fn zero() -> Self {
+                $name([0.0; $n])
+            }
+            fn is_zero(&self) -> bool {
+                self.0.iter().all(|x| *x == 0.0)
+            }
+        }
+
+        impl num_traits::One for $name {
+            #[inline(always)]
+            fn one() -> Self {
+                $name([1.0; $n])
+            }
+        }
+
+        impl Real for $name {
+            type Mask = $mask;
+            const LANES: usize = $n;
+
+            #[inline(always)]
+            fn splat(v: f64) -> Self {
+                $name([v; $n])
+            }
+            #[inline(always)]
+            fn from_lanes(mut f: impl FnMut(usize) -> f64) -> Self {
+                // A loop, not `array::from_fn` (whose closure LLVM keeps out of line) nor
+                // written out (which would copy a large `f` once per lane).
+                let mut out = [0.0; $n];
+                for (i, o) in out.iter_mut().enumerate() {
+                    *o = f(i);
+                }
+                $name(out)
+            }
+            #[inline(always)]
+            fn lane(self, i: usize) -> f64 {
+                self.0[i]
+            }
+            #[inline(always)]
+            fn lt(self, o: Self) -> $mask {
+                self.compare(o, |a, b| a < b)
+            }
+            #[inline(always)]
+            fn gt(self, o: Self) -> $mask {
+                self.compare(o, |a, b| a > b)
+            }
+            #[inline(always)]
+            fn eq_mask(self, o: Self) -> $mask {
+                self.compare(o, |a, b| a == b)
+            }
+            #[inline(always)]
+            fn is_nan(self) -> $mask {
+                self.eq_mask(self).not()
+            }
+            #[inline(always)]
+            fn is_finite(self) -> $mask {
+                self.abs().lt(Self::splat(f64::INFINITY))
+            }
+            #[inline(always)]
+            fn select(m: $mask, a: Self, b: Self) -> Self {
+                let mut out = [0.0; $n];
+                for i in 0..$n {
+                    out[i] = f64::from_bits(
+                        (a.0[i].to_bits() & m.0[i]) | (b.0[i].to_bits() & !m.0[i]),
+                    );
+                }
+                $name(out)
+            }
+            #[inline(always)]
+            fn pick_lt(self, o: Self) -> Self {
+                self.map2(o, |a, b| if a < b { a } else { b })
+            }
+            #[inline(always)]
+            fn pick_gt(self, o: Self) -> Self {
+                self.map2(o, |a, b| if a > b { a } else { b })
+            }
+            #[inline(always)]
+            fn abs(self) -> Self {
+                self.map(f64::abs)
+            }
+            #[inline(always)]
+            fn round(self) -> Self {
+                self.map(f64::round_ties_even)
+            }
+            #[inline(always)]
+            fn floor(self) -> Self {
+                self.map(f64::floor)
+            }
+            /// A loop, so that `f` has one call site and is inlined into it (into the
+            /// caller's target features) rather than called once per lane out of line.
+            #[inline(always)]
+            fn zip_lanes(self, o: Self, mut f: impl FnMut(f64, f64) -> f64) -> Self {
+                let mut out = [0.0; $n];
+                for i in 0..$n {
+                    out[i] = f(self.0[i], o.0[i]);
+                }
+                $name(out)
+            }
+            #[inline(always)]
+            fn bits_eq(self, mask: u64, value: u64) -> $mask {
+                let mut out = [0u64; $n];
+                for i in 0..$n {
+                    out[i] = bits(self.0[i].to_bits() & mask == value);
+                }
+                $mask(out)
+            }
+            #[inline(always)]
+            fn map_bits(self, f: impl Fn(u64) -> u64) -> Self {
+                self.map(|a| f64::from_bits(f(a.to_bits())))
+            }
+            #[inline(always)]
+            fn xor_bits(self, o: Self) -> Self {
+                self.map2(o, |a, b| f64::from_bits(a.to_bits() ^ b.to_bits()))
+            }
+        }
+    };
+}
+
+lanes_type!(
+    /// Four runs at once (AVX2: one 256-bit register).
+    F64x4, M4, 4, 32
+);
+lanes_type!(
+    /// Eight runs at once (AVX-512: one 512-bit register).
+    F64x8, M8, 8, 64
+);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn min_max_clamp_follow_f64_for_every_pair() {
+        let vals = [
+            -2.5,
+            -0.0,
+            0.0,
+            1.0,
+            3.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for &a in &vals {
+            for &b in &vals {
+                let same =
+                    |x: f64, y: f64| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan());
+                // Signed zeros may come out either way in f64::min; elsewhere exactly equal.
+                if a == 0.0 && b == 0.0 {
+                    continue;
+                }
+                assert!(same(Real::min(a, b), a.min(b)), "min({a}, {b})");
+                assert!(same(Real::max(a, b), a.max(b)), "max({a}, {b})");
+                let v = F64x4([a, b, a, b]);
+                let w = F64x4([b, a, b, a]);
+                assert!(same(Real::min(v, w).0[0], a.min(b)));
+            }
+            let c = Real::clamp(a, -1.0, 2.0);
+            assert!(
+                c.to_bits() == a.clamp(-1.0, 2.0).to_bits() || (c.is_nan() && a.is_nan()),
+                "{a}"
+            );
+        }
+    }
+}
