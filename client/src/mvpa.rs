@@ -19,6 +19,20 @@ use rayon::prelude::*;
 /// return any value above `cutoff` once it knows the result will exceed it.
 pub trait Objective: Sync {
     fn eval(&self, x: &[f64], cutoff: f64) -> f64;
+
+    /// Candidates per call of [`Objective::eval_many`] (e.g. the SIMD lanes of a batch).
+    fn chunk(&self) -> usize {
+        1
+    }
+
+    /// Evaluates up to `chunk()` candidates together; must give exactly what `eval` gives for
+    /// each (the default calls it on each).
+    fn eval_many(&self, xs: &[Vec<f64>], cutoffs: &[f64]) -> Vec<f64> {
+        xs.iter()
+            .zip(cutoffs)
+            .map(|(x, &c)| self.eval(x, c))
+            .collect()
+    }
 }
 
 impl<F: Fn(&[f64]) -> f64 + Sync> Objective for F {
@@ -165,17 +179,12 @@ impl<O: Objective> League<'_, O> {
     fn evaluate(&mut self, cands: &[Vec<f64>], cutoffs: &[f64]) -> Vec<f64> {
         self.evaluations += cands.len() as u64;
         let obj = self.obj;
+        let k = obj.chunk().max(1);
         cands
-            .par_iter()
-            .zip(cutoffs.par_iter())
-            .map(|(x, &c)| {
-                let v = obj.eval(x, c);
-                if v.is_nan() {
-                    f64::INFINITY
-                } else {
-                    v
-                }
-            })
+            .par_chunks(k)
+            .zip(cutoffs.par_chunks(k))
+            .flat_map_iter(|(xs, cs)| obj.eval_many(xs, cs))
+            .map(|v| if v.is_nan() { f64::INFINITY } else { v })
             .collect()
     }
 

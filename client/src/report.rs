@@ -76,6 +76,41 @@ pub fn run_all(gains: &GainSets, via: Via, stop: &AtomicBool, quiet: bool) -> Re
         Via::Ipc => Some(System::start(SystemOptions::default())?),
         Via::Offline => None,
     };
+    if system.is_none() {
+        // Offline: a controller's five scenarios as one SIMD batch, the controllers in
+        // parallel; bit for bit the scalar runs.
+        use rayon::prelude::*;
+        let per: Vec<Vec<Run>> = ControllerId::ALL
+            .par_iter()
+            .map(|&id| {
+                if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    return Err(ClientError::Interrupted("before all runs finished".into()));
+                }
+                let jobs: Vec<closed_loop::Job> = ScenarioId::ALL
+                    .iter()
+                    .map(|sid| closed_loop::Job {
+                        gains: gains[&id].gains,
+                        scenario: sid.scenario(),
+                        cutoff: f64::INFINITY,
+                    })
+                    .collect();
+                let out = closed_loop::run_batch(&jobs, ControlOptions::default(), true);
+                bar.inc(jobs.len() as u64);
+                Ok(ScenarioId::ALL
+                    .iter()
+                    .zip(out)
+                    .map(|(&scenario, (_, o))| Run {
+                        controller: id,
+                        scenario,
+                        metrics: o.metrics,
+                        trajectory: o.trajectory,
+                    })
+                    .collect())
+            })
+            .collect::<Result<_>>()?;
+        bar.finish_and_clear();
+        return Ok(per.into_iter().flatten().collect());
+    }
     let mut runs = Vec::new();
     for id in ControllerId::ALL {
         let g = &gains[&id].gains;

@@ -3,7 +3,7 @@
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use arm::{Scenario, ScenarioId};
-use control::closed_loop::{score, Score};
+use control::closed_loop::{run_batch_with, score, BatchPath, Job, Score};
 use control::{ControlOptions, ControllerId, GainSet};
 
 use crate::mvpa::{Bounds, Objective};
@@ -71,6 +71,10 @@ pub struct ArmObjective {
     scenarios: Vec<(Scenario, f64)>,
     pub stable: AtomicU64,
     pub evaluations: AtomicU64,
+    /// How candidates are simulated: in SIMD lanes on this path, or one by one (`None`).
+    pub path: Option<BatchPath>,
+    /// A point is one joint's parameters, used for all three (SPEC §10's tied option).
+    pub tie_joints: bool,
 }
 
 impl ArmObjective {
@@ -90,62 +94,152 @@ impl ArmObjective {
             scenarios,
             stable: AtomicU64::new(0),
             evaluations: AtomicU64::new(0),
+            path: Some(BatchPath::best()),
+            tie_joints: false,
         }
     }
 
+    /// The gain set of a point (three joints' parameters, or one joint's when tied).
     pub fn gains(&self, x: &[f64]) -> Result<GainSet> {
+        if self.tie_joints {
+            let three: Vec<f64> = (0..3).flat_map(|_| x.iter().copied()).collect();
+            return Ok(GainSet::from_flat(self.controller, &three)?);
+        }
         Ok(GainSet::from_flat(self.controller, x)?)
     }
 }
 
-impl Objective for ArmObjective {
-    fn eval(&self, x: &[f64], cutoff: f64) -> f64 {
-        self.evaluations.fetch_add(1, Ordering::Relaxed);
-        let Ok(gains) = self.gains(x) else {
-            return f64::INFINITY;
-        };
+impl ArmObjective {
+    /// The objective of SPEC §10 for each candidate, with `run` computing a list of jobs (all
+    /// of one scenario): scenario by scenario, each candidate against what is left of its
+    /// cut-off, stopping a candidate once it is known to exceed it.
+    fn evaluate(
+        &self,
+        xs: &[Vec<f64>],
+        cutoffs: &[f64],
+        run: impl Fn(&[Job]) -> Vec<Score>,
+    ) -> Vec<f64> {
+        self.evaluations
+            .fetch_add(xs.len() as u64, Ordering::Relaxed);
+        struct Lane {
+            gains: Option<control::Gains>,
+            total: f64,
+            survived: f64,
+            divergent: bool,
+            done: Option<f64>,
+        }
+        let mut lanes: Vec<Lane> = xs
+            .iter()
+            .map(|x| {
+                let gains = self.gains(x).ok().map(|g| g.gains);
+                Lane {
+                    done: gains.is_none().then_some(f64::INFINITY),
+                    gains,
+                    total: 0.0,
+                    survived: 0.0,
+                    divergent: false,
+                }
+            })
+            .collect();
         let ratio = matches!(self.kind, ObjectiveKind::WorstRatio(_));
-        let mut total = 0.0f64;
-        let mut survived = 0.0;
-        let mut divergent = false;
         for (s, reference) in &self.scenarios {
-            // A stable candidate only matters if it comes in under the cut-off.
-            let left = if divergent {
-                f64::INFINITY
-            } else if ratio {
-                cutoff * reference
-            } else {
-                cutoff - total
-            };
-            match score(&gains.gains, s, self.options, left) {
-                Score::Stable { itse } => {
-                    survived += s.ticks as f64 * arm::TS;
-                    total = if ratio {
-                        total.max(itse / reference)
+            let open: Vec<usize> = (0..lanes.len())
+                .filter(|&i| lanes[i].done.is_none())
+                .collect();
+            if open.is_empty() {
+                break;
+            }
+            let jobs: Vec<Job> = open
+                .iter()
+                .filter_map(|&i| {
+                    let l = &lanes[i];
+                    // A stable candidate only matters if it comes in under the cut-off.
+                    let left = if l.divergent {
+                        f64::INFINITY
+                    } else if ratio {
+                        cutoffs[i] * reference
                     } else {
-                        total + itse
+                        cutoffs[i] - l.total
                     };
-                }
-                Score::Exceeded { partial_itse } if !divergent => {
-                    self.stable.fetch_add(1, Ordering::Relaxed);
-                    return if ratio {
-                        partial_itse / reference
-                    } else {
-                        total + partial_itse
-                    };
-                }
-                Score::Exceeded { .. } => survived += s.ticks as f64 * arm::TS,
-                Score::Divergent { stop_s } => {
-                    divergent = true;
-                    survived += stop_s;
+                    Some(Job {
+                        gains: l.gains?,
+                        scenario: *s,
+                        cutoff: left,
+                    })
+                })
+                .collect();
+            for (&i, score) in open.iter().zip(run(&jobs)) {
+                let l = &mut lanes[i];
+                match score {
+                    Score::Stable { itse } => {
+                        l.survived += s.ticks as f64 * arm::TS;
+                        l.total = if ratio {
+                            l.total.max(itse / reference)
+                        } else {
+                            l.total + itse
+                        };
+                    }
+                    Score::Exceeded { partial_itse } if !l.divergent => {
+                        self.stable.fetch_add(1, Ordering::Relaxed);
+                        l.done = Some(if ratio {
+                            partial_itse / reference
+                        } else {
+                            l.total + partial_itse
+                        });
+                    }
+                    Score::Exceeded { .. } => l.survived += s.ticks as f64 * arm::TS,
+                    Score::Divergent { stop_s } => {
+                        l.divergent = true;
+                        l.survived += stop_s;
+                    }
                 }
             }
         }
-        if divergent {
-            return divergence_penalty(survived / self.scenarios.len() as f64);
-        }
-        self.stable.fetch_add(1, Ordering::Relaxed);
-        total
+        lanes
+            .into_iter()
+            .map(|l| {
+                l.done.unwrap_or_else(|| {
+                    if l.divergent {
+                        divergence_penalty(l.survived / self.scenarios.len() as f64)
+                    } else {
+                        self.stable.fetch_add(1, Ordering::Relaxed);
+                        l.total
+                    }
+                })
+            })
+            .collect()
+    }
+}
+
+impl Objective for ArmObjective {
+    /// One candidate on the scalar path.
+    fn eval(&self, x: &[f64], cutoff: f64) -> f64 {
+        self.evaluate(std::slice::from_ref(&x.to_vec()), &[cutoff], |jobs| {
+            jobs.iter()
+                .map(|j| score(&j.gains, &j.scenario, self.options, j.cutoff))
+                .collect()
+        })[0]
+    }
+
+    fn chunk(&self) -> usize {
+        self.path.map_or(1, BatchPath::lanes)
+    }
+
+    /// Candidates in SIMD lanes (bit for bit `eval`'s results), or one by one without a path.
+    fn eval_many(&self, xs: &[Vec<f64>], cutoffs: &[f64]) -> Vec<f64> {
+        let Some(path) = self.path else {
+            return xs
+                .iter()
+                .zip(cutoffs)
+                .map(|(x, &c)| self.eval(x, c))
+                .collect();
+        };
+        self.evaluate(xs, cutoffs, |jobs| {
+            run_batch_with(path, jobs, self.options, false)
+                .into_iter()
+                .map(|(s, _)| s)
+                .collect()
+        })
     }
 }
 
@@ -278,6 +372,142 @@ mod tests {
         }
     }
 
+    /// The batched objective gives exactly the scalar one's values on every path, for random
+    /// candidates (stable, divergent, invalid) against tight and open cut-offs.
+    #[test]
+    fn batched_objective_equals_scalar() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for (id, kind) in [
+            (ControllerId::FofpdFopid, ObjectiveKind::Tracking),
+            (
+                ControllerId::ObIofpid,
+                ObjectiveKind::Sum(vec![ScenarioId::Tracking, ScenarioId::Disturbance]),
+            ),
+            (
+                ControllerId::FofpdI,
+                ObjectiveKind::WorstRatio(vec![ScenarioId::MassVariation, ScenarioId::Combined]),
+            ),
+        ] {
+            let mut obj = ArmObjective::new(id, kind.clone(), ControlOptions::default());
+            for s in &mut obj.scenarios {
+                s.0.ticks = 800;
+            }
+            let base = GainSet::resolve("tuned", id).unwrap().flat();
+            let xs: Vec<Vec<f64>> = (0..11)
+                .map(|k| {
+                    if k == 3 {
+                        return vec![f64::NAN; base.len()];
+                    }
+                    base.iter()
+                        .map(|v| v * rng.random_range(0.5..1.6))
+                        .collect()
+                })
+                .collect();
+            let cutoffs: Vec<f64> = (0..11)
+                .map(|k| {
+                    if k % 3 == 0 {
+                        f64::INFINITY
+                    } else {
+                        rng.random_range(1e-9..1e-6)
+                    }
+                })
+                .collect();
+            obj.path = None;
+            let scalar: Vec<f64> = xs
+                .iter()
+                .zip(&cutoffs)
+                .map(|(x, &c)| obj.eval(x, c))
+                .collect();
+            assert!(
+                scalar.iter().any(|v| *v < 1e6) && scalar.contains(&f64::INFINITY),
+                "{scalar:?}"
+            );
+            for path in BatchPath::available() {
+                obj.path = Some(path);
+                let batched = obj.eval_many(&xs, &cutoffs);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&batched), bits(&scalar), "{id} {kind:?} {path:?}");
+            }
+        }
+    }
+
+    /// A small tuning run gives the same gains and score one by one and in lanes; tied
+    /// joints search one joint's parameters and give three equal joints.
+    #[test]
+    fn tuning_is_the_same_in_lanes_and_ties_joints() {
+        let req = |path, tie_joints| TuneRequest {
+            controller: ControllerId::FofpdI,
+            settings: crate::mvpa::Settings {
+                players: 10,
+                teams: 2,
+                fixtures: 2,
+                seed: 3,
+            },
+            objective: ObjectiveKind::Tracking,
+            bounds: "signs".into(),
+            options: ControlOptions::default(),
+            init: vec![],
+            tie_joints,
+            restarts: 1,
+            path,
+        };
+        let a = tune(&req(None, false), |_| true).unwrap();
+        let b = tune(&req(Some(BatchPath::best()), false), |_| true).unwrap();
+        assert_eq!(a.outcome.best_x, b.outcome.best_x);
+        assert_eq!(a.outcome.best_f.to_bits(), b.outcome.best_f.to_bits());
+        let t = tune(&req(Some(BatchPath::best()), true), |_| true).unwrap();
+        assert_eq!(
+            t.outcome.best_x.len(),
+            ControllerId::FofpdI.param_names().len()
+        );
+        let flat = t.gains.flat();
+        let n = t.outcome.best_x.len();
+        assert_eq!(flat[..n], flat[n..2 * n]);
+        assert_eq!(flat[..n], flat[2 * n..]);
+        assert_eq!(
+            t.gains.tuning.as_ref().unwrap()["tie_joints"].as_bool(),
+            Some(true)
+        );
+    }
+
+    /// Restarts: K seeds, the best kept, the same again on a second call.
+    #[test]
+    fn restarts_keep_the_best_reproducibly() {
+        let req = TuneRequest {
+            controller: ControllerId::FofpdI,
+            settings: crate::mvpa::Settings {
+                players: 6,
+                teams: 2,
+                fixtures: 1,
+                seed: 9,
+            },
+            objective: ObjectiveKind::Tracking,
+            bounds: "signs".into(),
+            options: ControlOptions::default(),
+            init: vec![],
+            tie_joints: true,
+            restarts: 3,
+            path: Some(BatchPath::best()),
+        };
+        let a = tune(&req, |_| true).unwrap();
+        let b = tune(&req, |_| true).unwrap();
+        assert_eq!(a.outcome.best_x, b.outcome.best_x);
+        let t = a.gains.tuning.as_ref().unwrap();
+        let scores: Vec<f64> = t["restart_scores"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_float().unwrap())
+            .collect();
+        assert_eq!(scores.len(), 3);
+        let min = scores.iter().copied().fold(f64::INFINITY, f64::min);
+        assert_eq!(a.outcome.best_f, min);
+        for (k, seed) in t["restart_seeds"].as_array().unwrap().iter().enumerate() {
+            assert_eq!(seed.as_integer(), Some(9 + k as i64));
+        }
+    }
+
     /// Divergent candidates score worse than any stable one, and better the longer they last.
     #[test]
     fn scores_order_divergent_after_stable() {
@@ -313,8 +543,15 @@ pub struct TuneRequest {
     pub objective: ObjectiveKind,
     pub bounds: String,
     pub options: ControlOptions,
-    /// Gain sets placed in the initial league (e.g. `tuned`, to make it robust).
+    /// Gain sets placed in the initial league (e.g. `tuned`, to make it robust); with
+    /// `tie_joints`, joint 1's parameters.
     pub init: Vec<GainSet>,
+    /// One gain set for all three joints.
+    pub tie_joints: bool,
+    /// Independent runs with seeds `seed, seed + 1, …`; the best is kept (the first on ties).
+    pub restarts: usize,
+    /// SIMD path for the simulations (`None`: one by one). Every path gives the same result.
+    pub path: Option<BatchPath>,
 }
 
 /// Result of `tune`: the gain set (with its `[tuning]` record) and the history.
@@ -333,15 +570,54 @@ pub fn tune(
     mut on_fixture: impl FnMut(&crate::mvpa::FixtureReport) -> bool,
 ) -> Result<TuneResult> {
     let (b, _) = bounds(req.controller, &req.bounds)?;
-    let obj = ArmObjective::new(req.controller, req.objective.clone(), req.options);
+    let per_joint = req.controller.param_names().len();
+    let b = if req.tie_joints {
+        Bounds::new(b.lo[..per_joint].to_vec(), b.hi[..per_joint].to_vec())?
+    } else {
+        b
+    };
+    let mut obj = ArmObjective::new(req.controller, req.objective.clone(), req.options);
+    obj.path = req.path;
+    obj.tie_joints = req.tie_joints;
     let started = std::time::Instant::now();
     let mut interrupted = false;
-    let initial: Vec<Vec<f64>> = req.init.iter().map(GainSet::flat).collect();
-    let outcome = crate::mvpa::minimize_from(&obj, &b, req.settings, &initial, |r| {
-        let go = on_fixture(r);
-        interrupted |= !go && r.fixture < req.settings.fixtures;
-        go
-    })?;
+    let initial: Vec<Vec<f64>> = req
+        .init
+        .iter()
+        .map(|g| {
+            let x = g.flat();
+            if req.tie_joints {
+                x[..per_joint].to_vec()
+            } else {
+                x
+            }
+        })
+        .collect();
+    let restarts = req.restarts.max(1);
+    let mut runs: Vec<(u64, f64)> = Vec::new();
+    let mut best: Option<crate::mvpa::Outcome> = None;
+    for r in 0..restarts {
+        let mut settings = req.settings;
+        settings.seed = req.settings.seed.wrapping_add(r as u64);
+        let out = crate::mvpa::minimize_from(&obj, &b, settings, &initial, |f| {
+            let report = crate::mvpa::FixtureReport {
+                fixture: r * req.settings.fixtures + f.fixture,
+                best: best.as_ref().map_or(f.best, |o| o.best_f.min(f.best)),
+                ..*f
+            };
+            let go = on_fixture(&report);
+            interrupted |= !go && (f.fixture < req.settings.fixtures || r + 1 < restarts);
+            go
+        })?;
+        runs.push((settings.seed, out.best_f));
+        if best.as_ref().is_none_or(|o| out.best_f < o.best_f) {
+            best = Some(out);
+        }
+        if interrupted {
+            break;
+        }
+    }
+    let outcome = best.expect("at least one run");
     let wall_s = started.elapsed().as_secs_f64();
     let mut gains = obj.gains(&outcome.best_x)?;
     let stable = obj.stable.load(Ordering::Relaxed);
@@ -359,6 +635,25 @@ pub fn tune(
         "fixtures_completed".into(),
         (outcome.fixtures as i64).into(),
     );
+    if restarts > 1 {
+        t.insert("restarts".into(), (restarts as i64).into());
+        t.insert(
+            "restart_seeds".into(),
+            toml::Value::Array(runs.iter().map(|r| (r.0 as i64).into()).collect()),
+        );
+        t.insert(
+            "restart_scores".into(),
+            toml::Value::Array(runs.iter().map(|r| r.1.into()).collect()),
+        );
+        let winner = runs
+            .iter()
+            .find(|r| r.1 == outcome.best_f)
+            .map_or(s.seed, |r| r.0);
+        t.insert("best_seed".into(), (winner as i64).into());
+    }
+    if req.tie_joints {
+        t.insert("tie_joints".into(), true.into());
+    }
     t.insert("bounds".into(), req.bounds.clone().into());
     if !req.init.is_empty() {
         let list: Vec<toml::Value> = req.init.iter().map(|g| g.origin.clone().into()).collect();
@@ -378,7 +673,7 @@ pub fn tune(
     t.insert(
         "command".into(),
         format!(
-            "fofpidctl tune --controller {} --players {} --teams {} --fixtures {} --seed {} --bounds {} --objective {}{}",
+            "fofpidctl tune --controller {} --players {} --teams {} --fixtures {} --seed {} --bounds {} --objective {}{}{}{}",
             req.controller,
             s.players,
             s.teams,
@@ -386,7 +681,9 @@ pub fn tune(
             s.seed,
             req.bounds,
             req.objective.describe(),
-            req.init.iter().map(|g| format!(" --init {}", g.origin.trim_start_matches("builtin:").split('/').next().unwrap_or(""))).collect::<String>()
+            req.init.iter().map(|g| format!(" --init {}", g.origin.trim_start_matches("builtin:").split('/').next().unwrap_or(""))).collect::<String>(),
+            if req.tie_joints { " --tie-joints" } else { "" },
+            if restarts > 1 { format!(" --restarts {restarts}") } else { String::new() }
         )
         .into(),
     );

@@ -5,6 +5,7 @@ use std::sync::atomic::Ordering;
 
 use anyhow::Result;
 use clap::Args as ClapArgs;
+use control::closed_loop::BatchPath;
 use control::{ControllerId, GainSet};
 use fofpidctl::files;
 use fofpidctl::mvpa::Settings;
@@ -50,6 +51,17 @@ pub struct Args {
     /// elitism then never returns anything worse. Repeatable. Not the paper's setting.
     #[arg(long)]
     init: Vec<String>,
+    /// One gain set for all three joints (SPEC §10's option): a third of the dimensions.
+    #[arg(long)]
+    tie_joints: bool,
+    /// Independent runs with seeds SEED, SEED+1, … (1-1000); the best is kept, and every
+    /// run's seed and score are recorded. Reproducible like a single run.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    restarts: u64,
+    /// How candidates are simulated: `auto` (the fastest SIMD path of this CPU), `scalar`
+    /// (one by one), `portable`, `avx2` or `avx512`. Every choice gives the same gains.
+    #[arg(long, value_enum, default_value_t = Lanes::Auto)]
+    lanes: Lanes,
     /// Gain file to write (default tuned-CONTROLLER.toml); checked before tuning starts.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
@@ -61,6 +73,41 @@ pub struct Args {
     quiet: bool,
     #[command(flatten)]
     control: ControlArgs,
+}
+
+/// `--lanes`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Lanes {
+    Auto,
+    Scalar,
+    Portable,
+    Avx2,
+    Avx512,
+}
+
+impl Lanes {
+    /// The batch path, refusing one this CPU lacks.
+    pub fn path(self) -> Result<Option<BatchPath>> {
+        let want = match self {
+            Lanes::Auto => return Ok(Some(BatchPath::best())),
+            Lanes::Scalar => return Ok(None),
+            Lanes::Portable => BatchPath::Portable,
+            Lanes::Avx2 => BatchPath::Avx2,
+            Lanes::Avx512 => BatchPath::Avx512,
+        };
+        if !BatchPath::available().contains(&want) {
+            anyhow::bail!(
+                "--lanes: this CPU cannot run {}; available: scalar, {}",
+                want.name(),
+                BatchPath::available()
+                    .iter()
+                    .map(|p| p.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+        Ok(Some(want))
+    }
 }
 
 fn parse_objective(s: &str) -> Result<ObjectiveKind, String> {
@@ -86,6 +133,9 @@ pub fn exec(args: Args) -> Result<()> {
         bounds: args.bounds,
         options: args.control.options(),
         init,
+        tie_joints: args.tie_joints,
+        restarts: args.restarts as usize,
+        path: args.lanes.path()?,
     };
     req.settings.validate()?;
     tune::bounds(id, &req.bounds)?;
@@ -104,7 +154,7 @@ pub fn exec(args: Args) -> Result<()> {
     let bar = if args.quiet {
         indicatif::ProgressBar::hidden()
     } else {
-        indicatif::ProgressBar::new(args.fixtures)
+        indicatif::ProgressBar::new(args.fixtures * args.restarts)
     };
     bar.set_style(
         indicatif::ProgressStyle::with_template(
