@@ -391,3 +391,163 @@ pub fn write_convergence(dir: &Path, histories: &[(String, Vec<f64>)]) -> Result
         .map_err(|e| figure_error(&svg, e))
     })
 }
+
+/// Writes a sweep's PNG: for a grid, log10 ITSE against the parameter, one line per controller
+/// (fractional-order solid and thick, integer-order thin; divergent points leave gaps); for
+/// Monte Carlo, each controller's distribution of log10 ITSE (empirical CDF; divergent runs
+/// keep the curve below 1).
+pub fn write_sweep(png: &Path, result: &crate::sweep::SweepResult) -> Result<()> {
+    init_font()?;
+    write_via(png, |tmp| {
+        sweep_figure(
+            BitMapBackend::new(tmp, (1200, 700)).into_drawing_area(),
+            result,
+        )
+        .map_err(|e| figure_error(png, e))
+    })
+}
+
+fn sweep_figure<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    result: &crate::sweep::SweepResult,
+) -> DrawResult<DB> {
+    use crate::sweep::Design;
+    root.fill(&WHITE)?;
+    let spec = &result.spec;
+    let log = |v: f64| v.max(1e-300).log10();
+    let (ylo, yhi) = range(result.rows.iter().filter_map(|r| r.itse.map(log)));
+    let series = |id: control::ControllerId| result.rows.iter().filter(move |r| r.controller == id);
+    let style = |i: usize, id: control::ControllerId| {
+        let color = PALETTE[i % PALETTE.len()];
+        let fractional = id.is_fractional();
+        color.stroke_width(if fractional { 3 } else { 1 })
+    };
+    match &spec.design {
+        Design::Grid {
+            param, from, to, ..
+        } => {
+            let (x0, x1) = if from < to {
+                (*from, *to)
+            } else if from > to {
+                (*to, *from)
+            } else {
+                (from - 1.0, from + 1.0)
+            };
+            let mut chart = ChartBuilder::on(&root)
+                .caption(
+                    format!(
+                        "Sweep on {}: ITSE against {}",
+                        spec.scenario,
+                        param.as_str()
+                    ),
+                    ("sans-serif", 24),
+                )
+                .margin(12)
+                .x_label_area_size(45)
+                .y_label_area_size(70)
+                .build_cartesian_2d(x0..x1, ylo..yhi)?;
+            chart
+                .configure_mesh()
+                .x_desc(param.label())
+                .y_desc("log10(ITSE)")
+                .label_style(("sans-serif", 14))
+                .axis_desc_style(("sans-serif", 16))
+                .draw()?;
+            for (i, e) in spec.controllers.iter().enumerate() {
+                let st = style(i, e.controller);
+                // Divergent points break the line.
+                let mut segments: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+                for r in series(e.controller) {
+                    match r.itse {
+                        Some(v) => segments
+                            .last_mut()
+                            .expect("one")
+                            .push((r.values[0], log(v))),
+                        None => segments.push(Vec::new()),
+                    }
+                }
+                let label = format!(
+                    "{} ({})",
+                    e.controller,
+                    e.gains.trim_start_matches("builtin:")
+                );
+                let mut first = true;
+                for seg in segments.into_iter().filter(|s| !s.is_empty()) {
+                    let drawn = if seg.len() == 1 {
+                        chart.draw_series(seg.iter().map(|p| Circle::new(*p, 3, st.filled())))?
+                    } else {
+                        chart.draw_series(LineSeries::new(seg, st))?
+                    };
+                    if std::mem::take(&mut first) {
+                        drawn
+                            .label(label.clone())
+                            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], st));
+                    }
+                }
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 14))
+                .position(SeriesLabelPosition::UpperLeft)
+                .draw()?;
+        }
+        Design::MonteCarlo { samples, vary, .. } => {
+            let what: Vec<String> = vary
+                .iter()
+                .map(|r| format!("{} {}..{}", r.param.as_str(), r.lo, r.hi))
+                .collect();
+            let mut chart = ChartBuilder::on(&root)
+                .caption(
+                    format!(
+                        "Monte Carlo on {} ({samples} samples: {})",
+                        spec.scenario,
+                        what.join(", ")
+                    ),
+                    ("sans-serif", 22),
+                )
+                .margin(12)
+                .x_label_area_size(45)
+                .y_label_area_size(70)
+                .build_cartesian_2d(ylo..yhi, 0f64..1f64)?;
+            chart
+                .configure_mesh()
+                .x_desc("log10(ITSE)")
+                .y_desc("fraction of samples with ITSE at most x")
+                .label_style(("sans-serif", 14))
+                .axis_desc_style(("sans-serif", 16))
+                .draw()?;
+            for (i, e) in spec.controllers.iter().enumerate() {
+                let st = style(i, e.controller);
+                let mut v: Vec<f64> = series(e.controller)
+                    .filter_map(|r| r.itse.map(log))
+                    .collect();
+                v.sort_by(f64::total_cmp);
+                let n = series(e.controller).count().max(1) as f64;
+                let pts: Vec<(f64, f64)> = v
+                    .iter()
+                    .enumerate()
+                    .map(|(k, x)| (*x, (k + 1) as f64 / n))
+                    .collect();
+                chart
+                    .draw_series(LineSeries::new(pts, st))?
+                    .label(format!(
+                        "{} ({})",
+                        e.controller,
+                        e.gains.trim_start_matches("builtin:")
+                    ))
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], st));
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 14))
+                .position(SeriesLabelPosition::LowerRight)
+                .draw()?;
+        }
+    }
+    root.present()?;
+    Ok(())
+}

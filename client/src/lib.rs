@@ -23,6 +23,7 @@ pub mod report;
 pub mod results;
 pub mod soak;
 pub mod suite;
+pub mod sweep;
 pub mod tune;
 
 use std::path::PathBuf;

@@ -7,7 +7,7 @@ use commands::*;
 
 /// fofpidctl: drive, measure and tune the fractional-order fuzzy PID arm controller.
 ///
-/// Offline (in this process): simulate, tune, report, fuzzy, fuzzy-surface, oustaloup.
+/// Offline (in this process): simulate, tune, sweep, report, fuzzy, fuzzy-surface, oustaloup.
 /// Over iceoryx2 against a running `plant-sim` and `fofpidd`: run, suite, status, stop.
 /// With a system of their own: demo, bench-latency, report --via ipc.
 ///
@@ -34,6 +34,7 @@ enum Command {
     Stop(stop::Args),
     Demo(demo::Args),
     Tune(tune::Args),
+    Sweep(sweep::Args),
     Report(report::Args),
     BenchLatency(bench::Args),
     Simulate(simulate::Args),
@@ -58,6 +59,7 @@ fn main() -> ExitCode {
         Command::Stop(a) => stop::exec(a),
         Command::Demo(a) => demo::exec(a),
         Command::Tune(a) => tune::exec(a),
+        Command::Sweep(a) => sweep::exec(a),
         Command::Report(a) => report::exec(a),
         Command::BenchLatency(a) => bench::exec(a),
         Command::Simulate(a) => simulate::exec(a),

@@ -13,4 +13,5 @@ pub mod soak;
 pub mod status;
 pub mod stop;
 pub mod suite;
+pub mod sweep;
 pub mod tune;

@@ -1,0 +1,804 @@
+//! `fofpidctl sweep`: robustness maps. A sweep varies the plant or the scenario around a base
+//! scenario (payload mass, link masses, disturbance amplitude, initial offset) on a grid or by
+//! seeded Monte Carlo, runs every chosen controller at every point in SIMD lanes, and writes
+//! CSV + JSON (+ a PNG). A sweep splits into deterministic shards (`--shard i/N`: a contiguous
+//! block of points) whose files [`merge`] combines into exactly the unsharded output.
+
+use std::fmt::Write as _;
+
+use arm::{Disturbance, Scenario, ScenarioId};
+use control::closed_loop::{run_batch_with, simulate, BatchPath, Job, RunOutcome};
+use control::{ControlOptions, ControllerId, GainSet};
+use rand::{RngExt, SeedableRng};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::{ClientError, Result};
+
+/// What a sweep varies, relative to its base scenario.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[derive(clap::ValueEnum)]
+pub enum Param {
+    /// Payload (the end mass m3), % change from the base scenario's.
+    Payload,
+    /// Link masses m1 and m2, % change from the base scenario's.
+    LinkMass,
+    /// Amplitude of the `A sin(100 t)` disturbance on every joint, N·m (replaces the base's).
+    Disturbance,
+    /// Offset added to every joint's initial angle, rad.
+    Offset,
+}
+
+impl Param {
+    pub const ALL: [Param; 4] = [
+        Param::Payload,
+        Param::LinkMass,
+        Param::Disturbance,
+        Param::Offset,
+    ];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Param::Payload => "payload",
+            Param::LinkMass => "link-mass",
+            Param::Disturbance => "disturbance",
+            Param::Offset => "offset",
+        }
+    }
+
+    /// Axis label.
+    pub fn label(self) -> &'static str {
+        match self {
+            Param::Payload => "payload mass m3, % change",
+            Param::LinkMass => "link masses m1, m2, % change",
+            Param::Disturbance => "disturbance amplitude, N·m",
+            Param::Offset => "initial offset on every joint, rad",
+        }
+    }
+
+    /// The values a sweep may take: masses keep positive, the offset keeps the arm in its
+    /// working range, the disturbance stays below the actuator limit.
+    pub fn allowed(self) -> (f64, f64) {
+        match self {
+            Param::Payload | Param::LinkMass => (-90.0, 1000.0),
+            Param::Disturbance => (0.0, 200.0),
+            Param::Offset => (-1.0, 1.0),
+        }
+    }
+
+    /// Sets this parameter to `v` in `s`.
+    pub fn apply(self, s: &mut Scenario, base: &Scenario, v: f64) {
+        match self {
+            Param::Payload => s.plant.m[2] = base.plant.m[2] * (1.0 + v / 100.0),
+            Param::LinkMass => {
+                s.plant.m[0] = base.plant.m[0] * (1.0 + v / 100.0);
+                s.plant.m[1] = base.plant.m[1] * (1.0 + v / 100.0);
+            }
+            Param::Disturbance => {
+                s.disturbance = if v == 0.0 {
+                    Disturbance::None
+                } else {
+                    Disturbance::Sine {
+                        amplitude: v,
+                        omega: 100.0,
+                    }
+                }
+            }
+            Param::Offset => {
+                for j in 0..3 {
+                    s.q0[j] = base.q0[j] + v;
+                }
+            }
+        }
+    }
+
+    fn check(self, what: &str, v: f64) -> Result<()> {
+        let (lo, hi) = self.allowed();
+        if v.is_finite() && (lo..=hi).contains(&v) {
+            Ok(())
+        } else {
+            Err(ClientError::invalid(
+                what,
+                format!(
+                    "{} must be in [{lo}, {hi}] ({}), got {v}",
+                    self.as_str(),
+                    self.label()
+                ),
+            ))
+        }
+    }
+}
+
+impl std::str::FromStr for Param {
+    type Err = ClientError;
+    fn from_str(s: &str) -> Result<Self> {
+        Param::ALL
+            .into_iter()
+            .find(|p| p.as_str() == s)
+            .ok_or_else(|| {
+                ClientError::invalid(
+                    format!("parameter `{s}`"),
+                    "valid: payload, link-mass, disturbance, offset",
+                )
+            })
+    }
+}
+
+/// One varied parameter of a Monte Carlo sweep: drawn uniformly from `[lo, hi]`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Range {
+    pub param: Param,
+    pub lo: f64,
+    pub hi: f64,
+}
+
+impl std::str::FromStr for Range {
+    type Err = ClientError;
+    /// `NAME=LO:HI`, e.g. `payload=-50:100`.
+    fn from_str(s: &str) -> Result<Self> {
+        let bad = || {
+            ClientError::invalid(
+                format!("--vary `{s}`"),
+                "expected NAME=LO:HI, e.g. payload=-50:100",
+            )
+        };
+        let (name, range) = s.split_once('=').ok_or_else(bad)?;
+        let (lo, hi) = range.split_once(':').ok_or_else(bad)?;
+        let param: Param = name.trim().parse()?;
+        let lo: f64 = lo.trim().parse().map_err(|_| bad())?;
+        let hi: f64 = hi.trim().parse().map_err(|_| bad())?;
+        let r = Range { param, lo, hi };
+        r.validate()?;
+        Ok(r)
+    }
+}
+
+impl Range {
+    fn validate(&self) -> Result<()> {
+        self.param.check("--vary", self.lo)?;
+        self.param.check("--vary", self.hi)?;
+        if self.lo > self.hi {
+            return Err(ClientError::invalid(
+                "--vary",
+                format!("{}: LO {} > HI {}", self.param.as_str(), self.lo, self.hi),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// How the points are laid out.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", tag = "kind")]
+pub enum Design {
+    /// `points` evenly spaced values of one parameter, `from` and `to` included.
+    Grid {
+        param: Param,
+        from: f64,
+        to: f64,
+        points: usize,
+    },
+    /// `samples` points, each drawing every range (in order) from its own ChaCha8 stream of
+    /// `seed`, so any slice of the points is computed alone.
+    MonteCarlo {
+        samples: usize,
+        seed: u64,
+        vary: Vec<Range>,
+    },
+}
+
+/// The whole definition of a sweep; two shards belong together iff their specs are equal.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SweepSpec {
+    /// The scenario every point starts from.
+    pub scenario: ScenarioId,
+    pub design: Design,
+    /// Each controller with the gain set it runs (`builtin:robust/ob-fofpid`, a file, …).
+    pub controllers: Vec<ControllerEntry>,
+    /// `"abc"` or `"gl:M"`, and the feed-forward: the control options, spelled out.
+    pub method: String,
+    pub feedforward: bool,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ControllerEntry {
+    pub controller: ControllerId,
+    pub gains: String,
+}
+
+pub const MAX_POINTS: usize = 1_000_000;
+
+impl SweepSpec {
+    pub fn validate(&self) -> Result<()> {
+        match &self.design {
+            Design::Grid {
+                param,
+                from,
+                to,
+                points,
+            } => {
+                param.check("--from", *from)?;
+                param.check("--to", *to)?;
+                if !(1..=MAX_POINTS).contains(points) {
+                    return Err(ClientError::invalid(
+                        "--points",
+                        format!("must be 1-{MAX_POINTS}, got {points}"),
+                    ));
+                }
+            }
+            Design::MonteCarlo { samples, vary, .. } => {
+                if !(1..=MAX_POINTS).contains(samples) {
+                    return Err(ClientError::invalid(
+                        "--monte-carlo",
+                        format!("must be 1-{MAX_POINTS}, got {samples}"),
+                    ));
+                }
+                if vary.is_empty() {
+                    return Err(ClientError::invalid(
+                        "--vary",
+                        "a Monte Carlo sweep needs at least one NAME=LO:HI",
+                    ));
+                }
+                for r in vary {
+                    r.validate()?;
+                }
+            }
+        }
+        if self.controllers.is_empty() {
+            return Err(ClientError::invalid(
+                "--controllers",
+                "name at least one controller",
+            ));
+        }
+        Ok(())
+    }
+
+    pub fn points(&self) -> usize {
+        match &self.design {
+            Design::Grid { points, .. } => *points,
+            Design::MonteCarlo { samples, .. } => *samples,
+        }
+    }
+
+    /// The varied parameters, in column order.
+    pub fn params(&self) -> Vec<Param> {
+        match &self.design {
+            Design::Grid { param, .. } => vec![*param],
+            Design::MonteCarlo { vary, .. } => vary.iter().map(|r| r.param).collect(),
+        }
+    }
+
+    /// The parameter values of point `i`.
+    pub fn point(&self, i: usize) -> Vec<f64> {
+        match &self.design {
+            Design::Grid {
+                from, to, points, ..
+            } => {
+                vec![if *points == 1 {
+                    *from
+                } else {
+                    from + (to - from) * (i as f64 / (*points - 1) as f64)
+                }]
+            }
+            Design::MonteCarlo { seed, vary, .. } => {
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(*seed);
+                rng.set_stream(i as u64);
+                vary.iter()
+                    .map(|r| {
+                        if r.lo == r.hi {
+                            r.lo
+                        } else {
+                            rng.random_range(r.lo..=r.hi)
+                        }
+                    })
+                    .collect()
+            }
+        }
+    }
+
+    /// The scenario of point `i`.
+    pub fn scenario_at(&self, i: usize) -> Scenario {
+        let base = self.scenario.scenario();
+        let mut s = base;
+        for (p, v) in self.params().into_iter().zip(self.point(i)) {
+            p.apply(&mut s, &base, v);
+        }
+        s
+    }
+
+    fn options(&self) -> Result<ControlOptions> {
+        let method = if self.method == "abc" {
+            control::FractionalMethod::Oustaloup
+        } else if let Some(m) = self.method.strip_prefix("gl:").and_then(|m| m.parse().ok()) {
+            control::FractionalMethod::GrunwaldLetnikov { memory: m }
+        } else {
+            return Err(ClientError::invalid(
+                "sweep method",
+                format!("`{}`: expected abc or gl:MEMORY", self.method),
+            ));
+        };
+        Ok(ControlOptions {
+            method,
+            feedforward: self.feedforward,
+        })
+    }
+}
+
+/// `--shard i/N`: block `i` (0-based) of `N` contiguous blocks of points.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = ClientError;
+    fn from_str(s: &str) -> Result<Self> {
+        let bad = |why: &str| ClientError::invalid(format!("--shard `{s}`"), why);
+        let (i, n) = s
+            .split_once('/')
+            .ok_or_else(|| bad("expected I/N, e.g. 0/3 (I counts from 0)"))?;
+        let index: usize = i
+            .trim()
+            .parse()
+            .map_err(|_| bad("I must be a whole number"))?;
+        let count: usize = n
+            .trim()
+            .parse()
+            .map_err(|_| bad("N must be a whole number"))?;
+        if !(1..=100_000).contains(&count) || index >= count {
+            return Err(bad("need 0 <= I < N and 1 <= N <= 100000"));
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+impl Shard {
+    pub const WHOLE: Shard = Shard { index: 0, count: 1 };
+
+    /// The points of this shard.
+    pub fn range(self, points: usize) -> std::ops::Range<usize> {
+        (self.index * points / self.count)..((self.index + 1) * points / self.count)
+    }
+}
+
+/// One controller at one point.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Row {
+    pub point: usize,
+    pub values: Vec<f64>,
+    pub controller: ControllerId,
+    /// ITSE of the complete run; `None` when it diverged.
+    pub itse: Option<f64>,
+    pub divergent: bool,
+    /// When a divergent run was stopped, s.
+    pub stop_s: Option<f64>,
+}
+
+/// A sweep's (or a shard's) results: what is written as JSON.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SweepResult {
+    pub tool: String,
+    pub spec: SweepSpec,
+    /// `None` for a whole sweep (or merged shards).
+    pub shard: Option<Shard>,
+    pub rows: Vec<Row>,
+}
+
+/// Resolves each controller's gains: the first of `sets` that has it.
+pub fn entries(
+    controllers: &[ControllerId],
+    sets: &[String],
+) -> Result<Vec<(ControllerEntry, GainSet)>> {
+    controllers
+        .iter()
+        .map(|&id| {
+            let mut last = None;
+            for s in sets {
+                match GainSet::resolve(s, id) {
+                    Ok(g) => {
+                        return Ok((
+                            ControllerEntry {
+                                controller: id,
+                                gains: g.origin.clone(),
+                            },
+                            g,
+                        ))
+                    }
+                    Err(e) => last = Some(e),
+                }
+            }
+            Err(match last {
+                Some(e) => ClientError::invalid(
+                    format!("--gains {}", sets.join(",")),
+                    format!("no set has {id}: {e}"),
+                ),
+                None => ClientError::invalid("--gains", "name at least one gain set"),
+            })
+        })
+        .collect()
+}
+
+/// Runs the points of `shard`, `path.lanes()` runs per batch (one by one without a path), the
+/// batches spread over the current rayon pool; `progress(done, total)` after each batch.
+pub fn run(
+    spec: &SweepSpec,
+    gains: &[GainSet],
+    shard: Shard,
+    path: Option<BatchPath>,
+    progress: impl Fn(usize, usize) + Sync,
+) -> Result<SweepResult> {
+    spec.validate()?;
+    let options = spec.options()?;
+    let points = shard.range(spec.points());
+    // Controller-major, so a batch holds one structure.
+    let jobs: Vec<(usize, usize)> = (0..gains.len())
+        .flat_map(|c| points.clone().map(move |p| (p, c)))
+        .collect();
+    let total = jobs.len();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let lanes = path.map_or(1, BatchPath::lanes);
+    let results: Vec<Row> = jobs
+        .par_chunks(lanes)
+        .flat_map_iter(|chunk| {
+            let batch: Vec<Job> = chunk
+                .iter()
+                .map(|&(p, c)| Job {
+                    gains: gains[c].gains,
+                    scenario: spec.scenario_at(p),
+                    cutoff: f64::INFINITY,
+                })
+                .collect();
+            let out: Vec<RunOutcome> = match path {
+                Some(path) => run_batch_with(path, &batch, options, false)
+                    .into_iter()
+                    .map(|r| r.1)
+                    .collect(),
+                None => batch
+                    .iter()
+                    .map(|j| simulate(&j.gains, &j.scenario, options, false))
+                    .collect(),
+            };
+            let n = done.fetch_add(chunk.len(), std::sync::atomic::Ordering::Relaxed) + chunk.len();
+            progress(n, total);
+            chunk
+                .iter()
+                .zip(out)
+                .map(|(&(p, c), o)| Row {
+                    point: p,
+                    values: spec.point(p),
+                    controller: gains[c].controller(),
+                    itse: o.metrics.itse,
+                    divergent: o.metrics.divergent,
+                    stop_s: o.metrics.stop_s,
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let mut rows = results;
+    sort_rows(spec, &mut rows);
+    Ok(SweepResult {
+        tool: tool(),
+        spec: spec.clone(),
+        shard: (shard.count > 1).then_some(shard),
+        rows,
+    })
+}
+
+fn tool() -> String {
+    format!("fofpidctl sweep {}", env!("CARGO_PKG_VERSION"))
+}
+
+/// Point-major, controllers in the spec's order: the order of every output.
+fn sort_rows(spec: &SweepSpec, rows: &mut [Row]) {
+    let rank = |id: ControllerId| {
+        spec.controllers
+            .iter()
+            .position(|e| e.controller == id)
+            .unwrap_or(usize::MAX)
+    };
+    rows.sort_by_key(|r| (r.point, rank(r.controller)));
+}
+
+/// Combines shards into the whole sweep: every shard of one spec and one count, each once.
+pub fn merge(parts: Vec<(String, SweepResult)>) -> Result<SweepResult> {
+    let Some((first_name, first)) = parts.first() else {
+        return Err(ClientError::invalid(
+            "sweep merge",
+            "give the shard files to merge",
+        ));
+    };
+    let spec = first.spec.clone();
+    let count = first.shard.map_or(1, |s| s.count);
+    let mut seen = vec![None::<&str>; count];
+    for (name, p) in &parts {
+        if p.spec != spec {
+            return Err(ClientError::invalid(
+                name,
+                format!("a different sweep from {first_name} (the specs differ)"),
+            ));
+        }
+        let s = p.shard.unwrap_or(Shard::WHOLE);
+        if s.count != count {
+            return Err(ClientError::invalid(
+                name,
+                format!(
+                    "shard of {} but {first_name} is a shard of {count}",
+                    s.count
+                ),
+            ));
+        }
+        if let Some(other) = seen[s.index] {
+            return Err(ClientError::invalid(
+                name,
+                format!("shard {}/{count} again (also in {other})", s.index),
+            ));
+        }
+        seen[s.index] = Some(name);
+        let want = s.range(spec.points()).len() * spec.controllers.len();
+        if p.rows.len() != want {
+            return Err(ClientError::invalid(
+                name,
+                format!(
+                    "{} rows, shard {}/{count} has {want}: truncated or edited",
+                    p.rows.len(),
+                    s.index
+                ),
+            ));
+        }
+    }
+    let missing: Vec<String> = seen
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.is_none())
+        .map(|(i, _)| format!("{i}/{count}"))
+        .collect();
+    if !missing.is_empty() {
+        return Err(ClientError::invalid(
+            "sweep merge",
+            format!("missing shards: {}", missing.join(", ")),
+        ));
+    }
+    let mut rows: Vec<Row> = parts.into_iter().flat_map(|(_, p)| p.rows).collect();
+    sort_rows(&spec, &mut rows);
+    Ok(SweepResult {
+        tool: tool(),
+        spec,
+        shard: None,
+        rows,
+    })
+}
+
+impl SweepResult {
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("plain data") + "\n"
+    }
+
+    pub fn from_json(name: &str, text: &str) -> Result<SweepResult> {
+        serde_json::from_str(text)
+            .map_err(|e| ClientError::invalid(name, format!("not a sweep JSON file: {e}")))
+    }
+
+    /// One row per controller and point: `point,PARAM…,controller,gains,itse,divergent,stop_s`.
+    pub fn to_csv(&self) -> String {
+        let mut s = String::from("point");
+        for p in self.spec.params() {
+            let _ = write!(s, ",{}", p.as_str());
+        }
+        s += ",controller,gains,itse,divergent,stop_s\n";
+        let origin = |id: ControllerId| {
+            self.spec
+                .controllers
+                .iter()
+                .find(|e| e.controller == id)
+                .map_or("", |e| e.gains.as_str())
+        };
+        let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:e}"));
+        for r in &self.rows {
+            let _ = write!(s, "{}", r.point);
+            for v in &r.values {
+                let _ = write!(s, ",{v}");
+            }
+            let _ = writeln!(
+                s,
+                ",{},{},{},{},{}",
+                r.controller,
+                origin(r.controller),
+                opt(r.itse),
+                r.divergent,
+                opt(r.stop_s)
+            );
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(design: Design) -> SweepSpec {
+        SweepSpec {
+            scenario: ScenarioId::Tracking,
+            design,
+            controllers: vec![
+                ControllerEntry {
+                    controller: ControllerId::FofpdI,
+                    gains: "builtin:tuned/fofpd-i".into(),
+                },
+                ControllerEntry {
+                    controller: ControllerId::IofpdI,
+                    gains: "builtin:tuned/iofpd-i".into(),
+                },
+            ],
+            method: "abc".into(),
+            feedforward: false,
+        }
+    }
+
+    #[test]
+    fn shards_cover_every_point_once() {
+        for points in [1, 2, 7, 64, 100] {
+            for count in 1..=9 {
+                let mut all: Vec<usize> = (0..count)
+                    .flat_map(|i| Shard { index: i, count }.range(points))
+                    .collect();
+                all.dedup();
+                assert_eq!(
+                    all,
+                    (0..points).collect::<Vec<_>>(),
+                    "{points} points in {count}"
+                );
+            }
+        }
+        assert!("3/3".parse::<Shard>().is_err());
+        assert!("0/0".parse::<Shard>().is_err());
+        assert_eq!(
+            "2/5".parse::<Shard>().unwrap(),
+            Shard { index: 2, count: 5 }
+        );
+    }
+
+    #[test]
+    fn grid_and_monte_carlo_points() {
+        let g = spec(Design::Grid {
+            param: Param::Payload,
+            from: -50.0,
+            to: 100.0,
+            points: 4,
+        });
+        assert_eq!(g.point(0), vec![-50.0]);
+        assert_eq!(g.point(3), vec![100.0]);
+        let s = g.scenario_at(0);
+        assert_eq!(s.plant.m[2], 0.05);
+        assert_eq!(s.plant.m[..2], [0.1, 0.1]);
+        let mc = spec(Design::MonteCarlo {
+            samples: 10,
+            seed: 4,
+            vary: vec![
+                "payload=-50:100".parse().unwrap(),
+                "offset=-0.1:0.1".parse().unwrap(),
+            ],
+        });
+        // Each point from its own stream: the same values alone or in sequence, and within range.
+        let a = mc.point(7);
+        assert_eq!(a, mc.point(7));
+        assert_ne!(a, mc.point(6));
+        assert!((-50.0..=100.0).contains(&a[0]) && (-0.1..=0.1).contains(&a[1]));
+        let s = mc.scenario_at(7);
+        assert_eq!(s.q0[1], -0.6 + a[1]);
+        assert!("payload=5:1".parse::<Range>().is_err());
+        assert!("mass=1:2"
+            .parse::<Range>()
+            .unwrap_err()
+            .to_string()
+            .contains("link-mass"));
+        assert!("payload=-95:0"
+            .parse::<Range>()
+            .unwrap_err()
+            .to_string()
+            .contains("-90"));
+    }
+
+    #[test]
+    fn merge_refuses_mismatched_or_missing_shards() {
+        let sp = spec(Design::Grid {
+            param: Param::Offset,
+            from: 0.0,
+            to: 0.1,
+            points: 3,
+        });
+        let part = |i: usize, n: usize, sp: &SweepSpec| {
+            let shard = Shard { index: i, count: n };
+            let rows = shard
+                .range(3)
+                .flat_map(|p| {
+                    sp.controllers.iter().map(move |e| Row {
+                        point: p,
+                        values: vec![0.0],
+                        controller: e.controller,
+                        itse: Some(1.0),
+                        divergent: false,
+                        stop_s: None,
+                    })
+                })
+                .collect();
+            (
+                format!("s{i}"),
+                SweepResult {
+                    tool: tool(),
+                    spec: sp.clone(),
+                    shard: Some(shard),
+                    rows,
+                },
+            )
+        };
+        assert!(merge(vec![part(0, 2, &sp), part(1, 2, &sp)]).is_ok());
+        let e = merge(vec![part(0, 2, &sp)]).unwrap_err().to_string();
+        assert!(e.contains("missing shards: 1/2"), "{e}");
+        let e = merge(vec![part(0, 2, &sp), part(0, 2, &sp)])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("again"), "{e}");
+        let mut other = sp.clone();
+        other.feedforward = true;
+        let e = merge(vec![part(0, 2, &sp), part(1, 2, &other)])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("specs differ"), "{e}");
+        let mut short = part(1, 2, &sp);
+        short.1.rows.pop();
+        let e = merge(vec![part(0, 2, &sp), short]).unwrap_err().to_string();
+        assert!(e.contains("truncated"), "{e}");
+    }
+
+    /// Sharded runs merged give the unsharded result (the CLI test checks the files' bytes).
+    #[test]
+    fn merged_shards_equal_the_whole_sweep() {
+        let mut sp = spec(Design::Grid {
+            param: Param::Payload,
+            from: -50.0,
+            to: 100.0,
+            points: 5,
+        });
+        sp.scenario = ScenarioId::MassVariation;
+        let gains: Vec<GainSet> = sp
+            .controllers
+            .iter()
+            .map(|e| GainSet::resolve("tuned", e.controller).unwrap())
+            .collect();
+        let whole = run(
+            &sp,
+            &gains,
+            Shard::WHOLE,
+            Some(BatchPath::best()),
+            |_, _| {},
+        )
+        .unwrap();
+        let scalar = run(&sp, &gains, Shard::WHOLE, None, |_, _| {}).unwrap();
+        assert_eq!(scalar, whole);
+        let parts = (0..3)
+            .map(|i| {
+                (
+                    i.to_string(),
+                    run(
+                        &sp,
+                        &gains,
+                        Shard { index: i, count: 3 },
+                        Some(BatchPath::Portable),
+                        |_, _| {},
+                    )
+                    .unwrap(),
+                )
+            })
+            .collect();
+        let merged = merge(parts).unwrap();
+        assert_eq!(merged.to_json(), whole.to_json());
+        assert_eq!(merged.to_csv(), whole.to_csv());
+        let back = SweepResult::from_json("x", &whole.to_json()).unwrap();
+        assert_eq!(back, whole);
+        assert_eq!(whole.rows.len(), 10);
+        assert!(whole.rows.iter().all(|r| r.itse.is_some()));
+    }
+}
