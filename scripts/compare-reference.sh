@@ -32,6 +32,6 @@ itse=$(sed -n '2p' "$tmp/s-auto.csv" | cut -d, -f5)
 ref=$(taskset -c 0 "$py" scripts/reference/arm_numba.py "$gains" "$runs")
 refrate=$(sed -n 's/.*runs\/s \([0-9.]*\).*/\1/p' <<<"$ref")
 echo "fofpidctl scalar: $scalar runs/s"
-echo "fofpidctl batch:  $batch runs/s  ($(sed -n 's/.*controllers, \([^)]*\)).*/\1/p' "$tmp/auto.txt")), ITSE $itse"
+echo "fofpidctl batch:  $batch runs/s  ($(sed -n 's/.*controllers, \(.*\)) in .*/\1/p' "$tmp/auto.txt")), ITSE $itse"
 echo "$ref"
 awk -v s="$scalar" -v b="$batch" -v r="$refrate" 'BEGIN { printf "ratio (runs per core-second, against numba): scalar %.1fx, batch %.1fx\n", s / r, b / r }'

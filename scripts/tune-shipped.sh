@@ -3,7 +3,10 @@
 #   control/gains/tuned/ID.toml   the paper's objective (ITSE of tracking), all eight controllers
 #   control/gains/robust/ID.toml  worst ratio to the paper over the 5 scenarios, 4 FO structures,
 #                                started from the tuned set (--init tuned)
-# Usage: scripts/tune-shipped.sh [tuned|robust|all]   (a full `all` takes about an hour on 2 cores)
+#   control/gains/tuned/fofpd-fopid.toml is then refined (`refine`): it contains ob-fofpid as the
+#                                case Kd2 = 0, Kp2 = Ko, so ob-fofpid's tuned gains, refined
+#                                and mapped onto it, seed longer fofpd-fopid runs (same SPEC sign box)
+# Usage: scripts/tune-shipped.sh [tuned|robust|refine|all]   (a full `all` takes about 40 min on 2 cores)
 # The seeds and settings are recorded in each file; the result does not depend on the thread count.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -23,4 +26,26 @@ if [[ $what == robust || $what == all ]]; then
     $ctl tune --controller "$c" --players 40 --teams 5 --fixtures 30 --seed 1 --bounds signs \
       --init tuned --objective worst-ratio:all --out "control/gains/robust/$c.toml" --history "control/gains/robust/$c.history.csv" --quiet
   done
+fi
+if [[ $what == refine || $what == all ]]; then
+  # Each stage starts from the previous stage's file, so the chain is reproducible from the
+  # seeds below whatever the built-in sets are.
+  w=$(mktemp -d)
+  $ctl tune --controller ob-fofpid --init control/gains/tuned/ob-fofpid.toml --bounds signs --fixtures 300 \
+    --seed 2 --restarts 2 --quiet --out "$w/ob-fofpid.toml"
+  python3 - "$w/ob-fofpid.toml" "$w/seed.toml" <<'PY'
+import re, sys
+s = open(sys.argv[1]).read()
+out = 'controller = "fofpd-fopid"\ndescription = "ob-fofpid gains mapped onto fofpd-fopid (Kp2 = Ko, Kd2 = 0)"\n'
+for j in (1, 2, 3):
+    sec = s[s.index(f"[L{j}]"):].split("\n\n")[0]
+    v = dict(re.findall(r"^(\w+) = (\S+)$", sec, re.M))
+    out += f"\n[L{j}]\nKp1 = {v['Kp']}\nKp2 = {v['Ko']}\nKd1 = {v['Kd']}\nKd2 = 0.0\nKi = {v['Ki']}\nmu1 = {v['mu']}\nmu2 = 0.5\nlambda = {v['lambda']}\n"
+open(sys.argv[2], "w").write(out)
+PY
+  $ctl tune --controller fofpd-fopid --init "$w/seed.toml" --init control/gains/tuned/fofpd-fopid.toml --bounds signs \
+    --fixtures 150 --seed 5 --threads 1 --quiet --out "$w/fopid-1.toml"
+  $ctl tune --controller fofpd-fopid --init "$w/fopid-1.toml" --bounds signs --fixtures 300 --seed 6 --quiet \
+    --out control/gains/tuned/fofpd-fopid.toml --history control/gains/tuned/fofpd-fopid.history.csv
+  rm -rf "$w"
 fi

@@ -24,6 +24,10 @@ pub enum ObjectiveKind {
     Sum(Vec<ScenarioId>),
     /// Largest ratio of ITSE to the paper's ITSE for the same controller and scenario.
     WorstRatio(Vec<ScenarioId>),
+    /// ITSE of `tracking`, among the candidates at or below the paper's ITSE on each listed
+    /// scenario; others score `1 + worst ratio` (> 2, so every feasible candidate beats every
+    /// infeasible one, and the search first descends into the feasible region).
+    TrackingWithin(Vec<ScenarioId>),
 }
 
 impl std::str::FromStr for ObjectiveKind {
@@ -47,7 +51,10 @@ impl std::str::FromStr for ObjectiveKind {
             "tracking" => ObjectiveKind::Tracking,
             "sum" => ObjectiveKind::Sum(scenarios()?),
             "worst-ratio" => ObjectiveKind::WorstRatio(scenarios()?),
-            _ => return Err(bad("valid: tracking, sum[:SCENARIOS], worst-ratio[:SCENARIOS] (SCENARIOS: all or a comma list)".into())),
+            "tracking-within" => ObjectiveKind::TrackingWithin(
+                scenarios()?.into_iter().filter(|s| *s != ScenarioId::Tracking).collect(),
+            ),
+            _ => return Err(bad("valid: tracking, sum[:SCENARIOS], worst-ratio[:SCENARIOS], tracking-within[:SCENARIOS] (SCENARIOS: all or a comma list)".into())),
         })
     }
 }
@@ -59,6 +66,7 @@ impl ObjectiveKind {
             ObjectiveKind::Tracking => "tracking".into(),
             ObjectiveKind::Sum(v) => format!("sum:{}", list(v)),
             ObjectiveKind::WorstRatio(v) => format!("worst-ratio:{}", list(v)),
+            ObjectiveKind::TrackingWithin(v) => format!("tracking-within:{}", list(v)),
         }
     }
 }
@@ -82,6 +90,9 @@ impl ArmObjective {
         let ids = match &kind {
             ObjectiveKind::Tracking => vec![ScenarioId::Tracking],
             ObjectiveKind::Sum(v) | ObjectiveKind::WorstRatio(v) => v.clone(),
+            ObjectiveKind::TrackingWithin(v) => std::iter::once(ScenarioId::Tracking)
+                .chain(v.iter().copied().filter(|s| *s != ScenarioId::Tracking))
+                .collect(),
         };
         let scenarios = ids
             .into_iter()
@@ -124,6 +135,8 @@ impl ArmObjective {
         struct Lane {
             gains: Option<control::Gains>,
             total: f64,
+            /// Worst ratio to the paper on the constraint scenarios (`TrackingWithin`).
+            worst: f64,
             survived: f64,
             divergent: bool,
             done: Option<f64>,
@@ -136,13 +149,15 @@ impl ArmObjective {
                     done: gains.is_none().then_some(f64::INFINITY),
                     gains,
                     total: 0.0,
+                    worst: 0.0,
                     survived: 0.0,
                     divergent: false,
                 }
             })
             .collect();
         let ratio = matches!(self.kind, ObjectiveKind::WorstRatio(_));
-        for (s, reference) in &self.scenarios {
+        let within = matches!(self.kind, ObjectiveKind::TrackingWithin(_));
+        for (k, (s, reference)) in self.scenarios.iter().enumerate() {
             let open: Vec<usize> = (0..lanes.len())
                 .filter(|&i| lanes[i].done.is_none())
                 .collect();
@@ -156,6 +171,12 @@ impl ArmObjective {
                     // A stable candidate only matters if it comes in under the cut-off.
                     let left = if l.divergent {
                         f64::INFINITY
+                    } else if within && k == 0 {
+                        cutoffs[i]
+                    } else if within {
+                        // Feasible to beat (cut-off < 1): must stay under the paper; else its
+                        // 1 + ratio must stay under the cut-off.
+                        reference * (cutoffs[i] - 1.0).max(1.0)
                     } else if ratio {
                         cutoffs[i] * reference
                     } else {
@@ -171,6 +192,22 @@ impl ArmObjective {
             for (&i, score) in open.iter().zip(run(&jobs)) {
                 let l = &mut lanes[i];
                 match score {
+                    Score::Stable { itse } if within => {
+                        l.survived += s.ticks as f64 * arm::TS;
+                        if k == 0 {
+                            l.total = itse;
+                        } else {
+                            l.worst = l.worst.max(itse / reference);
+                        }
+                    }
+                    Score::Exceeded { partial_itse } if within && !l.divergent => {
+                        self.stable.fetch_add(1, Ordering::Relaxed);
+                        l.done = Some(if k == 0 {
+                            partial_itse
+                        } else {
+                            1.0 + partial_itse / reference
+                        });
+                    }
                     Score::Stable { itse } => {
                         l.survived += s.ticks as f64 * arm::TS;
                         l.total = if ratio {
@@ -203,7 +240,11 @@ impl ArmObjective {
                         divergence_penalty(l.survived / self.scenarios.len() as f64)
                     } else {
                         self.stable.fetch_add(1, Ordering::Relaxed);
-                        l.total
+                        if within && l.worst > 1.0 {
+                            1.0 + l.worst
+                        } else {
+                            l.total
+                        }
                     }
                 })
             })
@@ -388,6 +429,10 @@ mod tests {
                 ControllerId::FofpdI,
                 ObjectiveKind::WorstRatio(vec![ScenarioId::MassVariation, ScenarioId::Combined]),
             ),
+            (
+                ControllerId::TbFofpid,
+                ObjectiveKind::TrackingWithin(vec![ScenarioId::Disturbance, ScenarioId::Combined]),
+            ),
         ] {
             let mut obj = ArmObjective::new(id, kind.clone(), ControlOptions::default());
             for s in &mut obj.scenarios {
@@ -554,6 +599,14 @@ pub struct TuneRequest {
     pub path: Option<BatchPath>,
 }
 
+/// How `--init` named a gain set: `builtin:tuned/ob-fofpid` → `tuned`, a file → its path.
+fn init_name(origin: &str) -> &str {
+    match origin.strip_prefix("builtin:") {
+        Some(rest) => rest.split('/').next().unwrap_or(rest),
+        None => origin,
+    }
+}
+
 /// Result of `tune`: the gain set (with its `[tuning]` record) and the history.
 pub struct TuneResult {
     pub gains: GainSet,
@@ -681,7 +734,7 @@ pub fn tune(
             s.seed,
             req.bounds,
             req.objective.describe(),
-            req.init.iter().map(|g| format!(" --init {}", g.origin.trim_start_matches("builtin:").split('/').next().unwrap_or(""))).collect::<String>(),
+            req.init.iter().map(|g| format!(" --init {}", init_name(&g.origin))).collect::<String>(),
             if req.tie_joints { " --tie-joints" } else { "" },
             if restarts > 1 { format!(" --restarts {restarts}") } else { String::new() }
         )
