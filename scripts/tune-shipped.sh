@@ -28,9 +28,15 @@ if [[ $what == robust || $what == all ]]; then
   done
 fi
 if [[ $what == refine || $what == all ]]; then
-  # Each stage starts from the previous stage's file, so the chain is reproducible from the
-  # seeds below whatever the built-in sets are.
+  # The chain behind the shipped tuned/ob-fofpid.toml and tuned/fofpd-fopid.toml (each stage
+  # starts from the previous stage's files, so it is reproducible from these seeds):
+  # ob-fofpid gets 2 × 300 more fixtures from its tuned set; fofpd-fopid contains ob-fofpid
+  # (Kd2 = 0, Kp2 = Ko), so those gains, mapped, seed fofpd-fopid runs on the tracking
+  # objective (reaching 1.6187e-6, shipped as docs/gains/fofpd-fopid-tracking.toml: above the
+  # paper on `combined`), and then two runs of `tracking-within:all` (tracking ITSE among sets
+  # at or below the paper on the other four scenarios) give the shipped fofpd-fopid set.
   w=$(mktemp -d)
+  cp control/gains/tuned/fofpd-fopid.toml "$w/base.toml"
   $ctl tune --controller ob-fofpid --init control/gains/tuned/ob-fofpid.toml --bounds signs --fixtures 300 \
     --seed 2 --restarts 2 --quiet --out "$w/ob-fofpid.toml"
   python3 - "$w/ob-fofpid.toml" "$w/seed.toml" <<'PY'
@@ -43,9 +49,16 @@ for j in (1, 2, 3):
     out += f"\n[L{j}]\nKp1 = {v['Kp']}\nKp2 = {v['Ko']}\nKd1 = {v['Kd']}\nKd2 = 0.0\nKi = {v['Ki']}\nmu1 = {v['mu']}\nmu2 = 0.5\nlambda = {v['lambda']}\n"
 open(sys.argv[2], "w").write(out)
 PY
-  $ctl tune --controller fofpd-fopid --init "$w/seed.toml" --init control/gains/tuned/fofpd-fopid.toml --bounds signs \
-    --fixtures 150 --seed 5 --threads 1 --quiet --out "$w/fopid-1.toml"
-  $ctl tune --controller fofpd-fopid --init "$w/fopid-1.toml" --bounds signs --fixtures 300 --seed 6 --quiet \
-    --out control/gains/tuned/fofpd-fopid.toml --history control/gains/tuned/fofpd-fopid.history.csv
+  t="--controller fofpd-fopid --bounds signs --quiet"
+  $ctl tune $t --init "$w/seed.toml" --init "$w/base.toml" --fixtures 150 --seed 5 --out "$w/f1.toml"
+  $ctl tune $t --init "$w/f1.toml" --fixtures 300 --seed 6 --out "$w/f2.toml"
+  $ctl tune $t --init "$w/f2.toml" --fixtures 300 --seed 7 --out docs/gains/fofpd-fopid-tracking.toml \
+    --history docs/gains/fofpd-fopid-tracking.history.csv
+  $ctl tune $t --objective tracking-within:all --init "$w/base.toml" --init "$w/f2.toml" --fixtures 150 --seed 8 \
+    --out "$w/c1.toml"
+  $ctl tune $t --objective tracking-within:all --init docs/gains/fofpd-fopid-tracking.toml --init "$w/c1.toml" \
+    --fixtures 150 --seed 9 --out control/gains/tuned/fofpd-fopid.toml --history control/gains/tuned/fofpd-fopid.history.csv
+  mv "$w/ob-fofpid.toml" control/gains/tuned/ob-fofpid.toml
+  mv "$w/ob-fofpid.history.csv" control/gains/tuned/ob-fofpid.history.csv
   rm -rf "$w"
 fi
