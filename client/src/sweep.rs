@@ -240,8 +240,17 @@ impl SweepSpec {
                         "a Monte Carlo sweep needs at least one NAME=LO:HI",
                     ));
                 }
-                for r in vary {
+                for (i, r) in vary.iter().enumerate() {
                     r.validate()?;
+                    if vary[..i].iter().any(|q| q.param == r.param) {
+                        return Err(ClientError::invalid(
+                            "--vary",
+                            format!(
+                                "{} is given twice; give each parameter once",
+                                r.param.as_str()
+                            ),
+                        ));
+                    }
                 }
             }
         }
@@ -699,6 +708,11 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("-90"));
+        let mut twice = mc.clone();
+        if let Design::MonteCarlo { vary, .. } = &mut twice.design {
+            vary.push("payload=0:1".parse().unwrap());
+        }
+        assert!(twice.validate().unwrap_err().to_string().contains("twice"));
     }
 
     #[test]
