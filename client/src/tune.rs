@@ -370,6 +370,10 @@ mod tests {
             parse("worst-ratio:tracking,combined").unwrap(),
             ObjectiveKind::WorstRatio(vec![ScenarioId::Tracking, ScenarioId::Combined])
         );
+        // tracking-within drops tracking from its constraints and is recorded as it parses.
+        let w = parse("tracking-within:tracking,combined").unwrap();
+        assert_eq!(w, ObjectiveKind::TrackingWithin(vec![ScenarioId::Combined]));
+        assert_eq!(w.describe().parse::<ObjectiveKind>().unwrap(), w);
         assert!(parse("best").is_err());
         assert!(parse("sum:nowhere")
             .unwrap_err()

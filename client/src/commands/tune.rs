@@ -43,8 +43,9 @@ pub struct Args {
     #[arg(long, default_value = "spec")]
     bounds: String,
     /// What to minimise: `tracking` (the paper's: ITSE of tracking), `sum[:SCENARIOS]` (sum
-    /// of ITSE) or `worst-ratio[:SCENARIOS]` (largest ITSE / paper's ITSE); SCENARIOS = all or
-    /// a comma list.
+    /// of ITSE), `worst-ratio[:SCENARIOS]` (largest ITSE / paper's ITSE) or
+    /// `tracking-within[:SCENARIOS]` (ITSE of tracking among the gains at or below the paper's
+    /// ITSE on each of SCENARIOS); SCENARIOS = all or a comma list.
     #[arg(long, default_value = "tracking", value_parser = parse_objective)]
     objective: ObjectiveKind,
     /// Put this gain set (`tuned`, `paper` or a file) into the initial league as one player;
