@@ -430,13 +430,15 @@ pub fn entries(
 }
 
 /// Runs the points of `shard`, `path.lanes()` runs per batch (one by one without a path), the
-/// batches spread over the current rayon pool; `progress(done, total)` after each batch.
+/// batches spread over the current rayon pool; `progress(done, total)` after each batch, and
+/// when it returns false no further batch starts: the result then holds the rows finished so
+/// far ([`SweepResult::is_complete`] is false).
 pub fn run(
     spec: &SweepSpec,
     gains: &[GainSet],
     shard: Shard,
     path: Option<BatchPath>,
-    progress: impl Fn(usize, usize) + Sync,
+    progress: impl Fn(usize, usize) -> bool + Sync,
 ) -> Result<SweepResult> {
     spec.validate()?;
     let options = spec.options()?;
@@ -448,9 +450,13 @@ pub fn run(
     let total = jobs.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let lanes = path.map_or(1, BatchPath::lanes);
+    let stopped = std::sync::atomic::AtomicBool::new(false);
     let results: Vec<Row> = jobs
         .par_chunks(lanes)
         .flat_map_iter(|chunk| {
+            if stopped.load(std::sync::atomic::Ordering::Relaxed) {
+                return Vec::new();
+            }
             let batch: Vec<Job> = chunk
                 .iter()
                 .map(|&(p, c)| Job {
@@ -470,7 +476,9 @@ pub fn run(
                     .collect(),
             };
             let n = done.fetch_add(chunk.len(), std::sync::atomic::Ordering::Relaxed) + chunk.len();
-            progress(n, total);
+            if !progress(n, total) {
+                stopped.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
             chunk
                 .iter()
                 .zip(out)
@@ -580,6 +588,16 @@ pub fn merge(parts: Vec<(String, SweepResult)>) -> Result<SweepResult> {
 }
 
 impl SweepResult {
+    /// Every point of its shard (or of the sweep) for every controller: false after a stop.
+    pub fn is_complete(&self) -> bool {
+        let points = self
+            .shard
+            .unwrap_or(Shard::WHOLE)
+            .range(self.spec.points())
+            .len();
+        self.rows.len() == points * self.spec.controllers.len()
+    }
+
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).expect("plain data") + "\n"
     }
@@ -767,6 +785,40 @@ mod tests {
         assert!(e.contains("truncated"), "{e}");
     }
 
+    /// A stop after the first batch keeps the finished rows and says the result is partial.
+    #[test]
+    fn a_stopped_sweep_keeps_what_it_finished() {
+        let sp = spec(Design::Grid {
+            param: Param::Offset,
+            from: 0.0,
+            to: 0.1,
+            points: 20,
+        });
+        let gains: Vec<GainSet> = sp
+            .controllers
+            .iter()
+            .map(|e| GainSet::resolve("tuned", e.controller).unwrap())
+            .collect();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let r = pool
+            .install(|| {
+                run(
+                    &sp,
+                    &gains,
+                    Shard::WHOLE,
+                    Some(BatchPath::Portable),
+                    |_, _| false,
+                )
+            })
+            .unwrap();
+        assert!(!r.is_complete());
+        assert_eq!(r.rows.len(), 4, "one batch of four lanes");
+        assert!(r.rows.iter().all(|row| row.itse.is_some()));
+    }
+
     /// Sharded runs merged give the unsharded result (the CLI test checks the files' bytes).
     #[test]
     fn merged_shards_equal_the_whole_sweep() {
@@ -787,10 +839,10 @@ mod tests {
             &gains,
             Shard::WHOLE,
             Some(BatchPath::best()),
-            |_, _| {},
+            |_, _| true,
         )
         .unwrap();
-        let scalar = run(&sp, &gains, Shard::WHOLE, None, |_, _| {}).unwrap();
+        let scalar = run(&sp, &gains, Shard::WHOLE, None, |_, _| true).unwrap();
         assert_eq!(scalar, whole);
         let parts = (0..3)
             .map(|i| {
@@ -801,7 +853,7 @@ mod tests {
                         &gains,
                         Shard { index: i, count: 3 },
                         Some(BatchPath::Portable),
-                        |_, _| {},
+                        |_, _| true,
                     )
                     .unwrap(),
                 )

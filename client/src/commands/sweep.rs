@@ -199,17 +199,30 @@ fn run(a: RunArgs) -> Result<()> {
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
+    let stop = super::args::stop_flag()?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads.unwrap_or(0) as usize)
         .build()?;
     let started = std::time::Instant::now();
     let result = pool.install(|| {
         sweep::run(&spec, &gains, shard, path, |done, _| {
-            bar.set_position(done as u64)
+            bar.set_position(done as u64);
+            !stop.load(std::sync::atomic::Ordering::Relaxed)
         })
     })?;
     bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
+    if !result.is_complete() {
+        // Keep what was computed, but never under the names a complete sweep (or a shard that
+        // merge would accept) writes.
+        let partial = with_ext(&a.out, "partial.csv");
+        files::write_or_rescue(&partial, result.to_csv().as_bytes())?;
+        anyhow::bail!(
+            "interrupted after {} of {runs} runs; the finished rows are in {} (no JSON or PNG written)",
+            result.rows.len(),
+            partial.display()
+        );
+    }
     write(&result, &csv, &json, plot.then_some(png.as_path()))?;
     let divergent = result.rows.iter().filter(|r| r.divergent).count();
     println!(
