@@ -9,7 +9,7 @@ use commands::*;
 ///
 /// Offline (in this process): simulate, tune, sweep, report, fuzzy, fuzzy-surface, oustaloup.
 /// Over iceoryx2 against a running `plant-sim` and `fofpidd`: run, suite, status, stop.
-/// With a system of their own: demo, bench-latency, report --via ipc.
+/// With a system of their own: demo, bench, report --via ipc.
 ///
 /// Gain sets: `tuned` (the default: MVPA on the paper's objective), `robust` (MVPA on all five
 /// scenarios, FO structures), `paper` (Table III), or a TOML gain file.
@@ -36,7 +36,10 @@ enum Command {
     Tune(tune::Args),
     Sweep(sweep::Args),
     Report(report::Args),
-    BenchLatency(bench::Args),
+    #[command(alias = "bench-latency")]
+    Bench(bench::Args),
+    #[command(hide = true)]
+    BenchEcho(bench::EchoArgs),
     Simulate(simulate::Args),
     Soak(soak::Args),
     Fuzzy(inspect::FuzzyArgs),
@@ -61,7 +64,8 @@ fn main() -> ExitCode {
         Command::Tune(a) => tune::exec(a),
         Command::Sweep(a) => sweep::exec(a),
         Command::Report(a) => report::exec(a),
-        Command::BenchLatency(a) => bench::exec(a),
+        Command::Bench(a) => bench::exec(a),
+        Command::BenchEcho(a) => bench::echo(a),
         Command::Simulate(a) => simulate::exec(a),
         Command::Soak(a) => soak::exec(a),
         Command::Fuzzy(a) => inspect::fuzzy(a),

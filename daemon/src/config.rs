@@ -7,6 +7,8 @@
 //! priority = 80              # SCHED_FIFO 1-99, 0 = default scheduler
 //! cpu = 1                    # pin the cycle thread (optional)
 //! lock_memory = true
+//! cpu_dma_latency_us = 0     # hold /dev/cpu_dma_latency at this (0-10000 µs) while running
+//! hold_cpu_dma_latency = true  # false: leave CPU idle states to the kernel (saves power)
 //! phase_us = 500             # timer trigger: deadline after the plant's publish, 0-999
 //! spin_us = 300              # busy-poll after a cycle, 0-1000
 //! allow_inject = false       # accept `inject` (cycle stalls) for watchdog tests
@@ -75,6 +77,8 @@ pub struct ConfigFile {
     pub priority: Option<i64>,
     pub cpu: Option<i64>,
     pub lock_memory: Option<bool>,
+    pub cpu_dma_latency_us: Option<u64>,
+    pub hold_cpu_dma_latency: Option<bool>,
     pub phase_us: Option<u64>,
     pub spin_us: Option<u64>,
     pub allow_inject: Option<bool>,
@@ -95,6 +99,8 @@ pub struct Config {
     pub priority: i32,
     pub cpu: Option<u16>,
     pub lock_memory: bool,
+    /// The `/dev/cpu_dma_latency` request held while running, µs (`None`: none).
+    pub cpu_dma_latency_us: Option<u64>,
     pub phase_us: u64,
     pub spin_us: u64,
     pub allow_inject: bool,
@@ -124,6 +130,8 @@ pub struct Overrides {
     pub priority: Option<i32>,
     pub cpu: Option<u16>,
     pub no_mlock: bool,
+    pub cpu_dma_latency_us: Option<u64>,
+    pub no_cpu_dma_latency: bool,
     pub phase_us: Option<u64>,
     pub spin_us: Option<u64>,
     pub allow_inject: bool,
@@ -202,6 +210,21 @@ pub fn resolve(file: Option<(&Path, ConfigFile)>, o: &Overrides) -> Result<Confi
         priority,
         cpu,
         lock_memory: !o.no_mlock && f.lock_memory.unwrap_or(true),
+        cpu_dma_latency_us: if o.no_cpu_dma_latency || f.hold_cpu_dma_latency == Some(false) {
+            None
+        } else {
+            Some(o.cpu_dma_latency_us.map_or_else(
+                || {
+                    origin.range(
+                        "cpu_dma_latency_us",
+                        f.cpu_dma_latency_us.unwrap_or(0),
+                        0,
+                        10_000,
+                    )
+                },
+                Ok,
+            )?)
+        },
         phase_us: o.phase_us.map_or_else(
             || origin.range("phase_us", f.phase_us.unwrap_or(500), 0, 999),
             Ok,
@@ -278,6 +301,14 @@ mod tests {
         };
         let c = resolve(Some((Path::new("t.toml"), f)), &o).unwrap();
         assert_eq!((c.priority, c.lock_memory), (50, false), "flags win");
+        assert_eq!(c.cpu_dma_latency_us, Some(0), "held at 0 µs by default");
+        let c = parse("hold_cpu_dma_latency = false").unwrap();
+        assert_eq!(c.cpu_dma_latency_us, None);
+        let e = parse("cpu_dma_latency_us = 20000").unwrap_err().to_string();
+        assert!(
+            e.contains("cpu_dma_latency_us") && e.contains("0 to 10000"),
+            "{e}"
+        );
     }
 
     #[test]

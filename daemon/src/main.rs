@@ -37,6 +37,14 @@ struct Args {
     /// Do not lock memory (mlockall).
     #[arg(long)]
     no_mlock: bool,
+    /// Hold /dev/cpu_dma_latency at this many µs while running (0-10000), as cyclictest does:
+    /// keeps CPUs out of deep idle states, which halves the timer's wake-up median on a VM,
+    /// at the cost of power [default: 0].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(0..=10_000))]
+    cpu_dma_latency_us: Option<u64>,
+    /// Leave CPU idle states to the kernel (no /dev/cpu_dma_latency request).
+    #[arg(long, conflicts_with = "cpu_dma_latency_us")]
+    no_cpu_dma_latency: bool,
     /// Pin the cycle thread to this CPU (0-1023).
     #[arg(long, value_parser = clap::value_parser!(u16).range(0..1024))]
     cpu: Option<u16>,
@@ -102,6 +110,8 @@ fn configure(args: &Args) -> anyhow::Result<config::Config> {
         priority: args.priority,
         cpu: args.cpu,
         no_mlock: args.no_mlock,
+        cpu_dma_latency_us: args.cpu_dma_latency_us,
+        no_cpu_dma_latency: args.no_cpu_dma_latency,
         phase_us: args.phase_us,
         spin_us: args.spin_us,
         allow_inject: args.allow_inject,
@@ -121,6 +131,16 @@ fn run(cfg: &config::Config) -> anyhow::Result<()> {
             Err(w) => tracing::warn!("real-time set-up: {w}"),
         }
     }
+    // Held for the life of the process; released by the kernel when the file closes.
+    let _dma =
+        cfg.cpu_dma_latency_us
+            .and_then(|us| match svc::rt::hold_cpu_dma_latency(us as u32) {
+                Ok(g) => Some(g),
+                Err(w) => {
+                    tracing::warn!("real-time set-up: {w}");
+                    None
+                }
+            });
     let mut started = fofpidd::start(cfg)?;
     for w in &started.warnings {
         tracing::warn!("real-time set-up: {w}");
@@ -141,11 +161,12 @@ fn run(cfg: &config::Config) -> anyhow::Result<()> {
             .with_context(|| format!("loading {controller} with {gains} at start"))?;
     }
     tracing::info!(
-        "fofpidd serving namespace `{}`: trigger {}, SCHED_FIFO {}, mlockall {}, pinned {}, state deadline {} periods, watchdog {}",
+        "fofpidd serving namespace `{}`: trigger {}, SCHED_FIFO {}, mlockall {}, cpu_dma_latency {}, pinned {}, state deadline {} periods, watchdog {}",
         cfg.namespace,
         cfg.trigger,
         started.fifo,
         locked,
+        _dma.as_ref().map_or("off".to_string(), |g| format!("{} µs", g.us)),
         started.pinned,
         cfg.state_periods,
         started

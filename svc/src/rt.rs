@@ -88,3 +88,31 @@ pub fn apply(req: RtRequest) -> (RtStatus, Vec<String>) {
     warnings.extend(more);
     (st, warnings)
 }
+
+/// A held PM QoS request on `/dev/cpu_dma_latency`: while it is open, the kernel keeps every
+/// CPU out of idle states whose exit latency exceeds the requested value. cyclictest does the
+/// same by default; without it a sleeping cycle thread on a VM wakes through the hypervisor
+/// (haltpoll's halt state) and its wake-up median here was 46 µs instead of 20 µs (cyclictest
+/// with and without `--laptop`, 5000 cycles each, the same run).
+#[derive(Debug)]
+pub struct CpuDmaLatency {
+    _file: std::fs::File,
+    pub us: u32,
+}
+
+/// Requests at most `us` µs of CPU wake-up latency for as long as the guard lives.
+pub fn hold_cpu_dma_latency(us: u32) -> Result<CpuDmaLatency, String> {
+    use std::io::Write;
+    let path = "/dev/cpu_dma_latency";
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .map_err(|e| {
+            format!("cannot open {path} ({e}): CPU idle states may add wake-up latency")
+        })?;
+    // The kernel takes a binary s32 (or a hex string); the request lasts until close.
+    f.write_all(&(us as i32).to_ne_bytes()).map_err(|e| {
+        format!("cannot write {path} ({e}): CPU idle states may add wake-up latency")
+    })?;
+    Ok(CpuDmaLatency { _file: f, us })
+}

@@ -5,9 +5,13 @@
 //!   it with a [`FakeClock`].
 //! - [`histogram`]: preallocated HDR histograms of timing figures in ns, recorded without
 //!   allocation, and their [`Summary`].
+//! - [`poll`]: bounded spinning while waiting for a periodic message.
+//! - [`export`]: `.hgrm` percentile files and HdrHistogram V2 encodings, to plot and merge.
 
 pub mod clock;
+pub mod export;
 pub mod histogram;
+pub mod poll;
 
 pub use clock::{monotonic_ns, sleep_until_ns, Clock, FakeClock, Monotonic};
 pub use histogram::{Summary, TimingHistogram};

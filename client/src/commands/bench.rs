@@ -1,36 +1,125 @@
-//! `fofpidctl bench-latency`.
+//! `fofpidctl bench` (alias `bench-latency`) and its hidden helper `bench-echo`.
 
-use anyhow::Result;
+use std::path::PathBuf;
+
+use anyhow::{bail, Result};
 use clap::Args as ClapArgs;
+use fofpidctl::bench::{self, BenchOptions, Couplings, Load, OsFloor};
+use shm_schema::Trigger;
 
 use super::args::stop_flag;
 
-/// Latency benchmark: lockstep round trip over iceoryx2 and the daemon's timer-loop wake-up
-/// latency, p50/p99/p99.9/max over N cycles each, beside cyclictest (rt-tests) measured in the
-/// same invocation. Takes about 2·N/1000 s.
+/// Latency benchmark against the machine's own floors, in one invocation: the OS wake-up
+/// floor (cyclictest, or a built-in sleeper when it is missing), fofpidd's free-coupled
+/// trigger wake-up, the raw iceoryx2 round trip between two processes, and the lockstep round
+/// trip, each for --duration seconds at 1 kHz (about 4 × duration in all). Writes bench.md,
+/// bench.json (with the machine), one .hgrm percentile file and one HdrHistogram V2 file
+/// (.hdr, mergeable) per figure, and bench.png into --out; prints bench.md. Exits non-zero
+/// when a phase failed, after writing what was measured.
 #[derive(ClapArgs, Debug)]
 pub struct Args {
-    /// Cycles per figure (1000-10000000).
-    #[arg(long, default_value_t = 60_000, value_parser = clap::value_parser!(u64).range(1000..=10_000_000))]
-    cycles: u64,
-    /// Skip cyclictest (when rt-tests is not installed).
-    #[arg(long)]
-    no_cyclictest: bool,
-    /// cyclictest's SCHED_FIFO priority (1-99; fofpidd's default is 80).
+    /// Seconds per phase (1-3600).
+    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(1..=3600))]
+    duration: u64,
+    /// fofpidd's trigger in free coupling.
+    #[arg(long, value_enum, default_value_t = Trigger::Timer)]
+    trigger: Trigger,
+    /// Which couplings to measure (each with its floor).
+    #[arg(long, value_enum, default_value_t = Couplings::Both)]
+    sync: Couplings,
+    /// SCHED_FIFO priority of fofpidd, plant-sim and both floors (1-99).
     #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(i32).range(1..=99))]
     priority: i32,
-    /// Print one JSON object.
-    #[arg(long)]
-    json: bool,
+    /// CPU of fofpidd's cycle, cyclictest and the echo (0-1023) [default: 1, or 0 on one CPU].
+    #[arg(long, value_parser = clap::value_parser!(u16).range(0..1024))]
+    cpu: Option<u16>,
+    /// CPU of plant-sim and the floor's ping (0-1023) [default: 0, or 1 when --cpu is 0].
+    #[arg(long, value_parser = clap::value_parser!(u16).range(0..1024))]
+    plant_cpu: Option<u16>,
+    /// Background load during every phase (stress-ng; without it the run says so and goes on unloaded).
+    #[arg(long, value_enum, default_value_t = Load::None)]
+    load: Load,
+    /// Where the OS floor comes from.
+    #[arg(long, value_enum, default_value_t = OsFloor::Auto)]
+    os_floor: OsFloor,
+    /// Directory for the outputs (made if missing).
+    #[arg(long, value_name = "DIR", default_value = "bench-results")]
+    out: PathBuf,
 }
 
 pub fn exec(args: Args) -> Result<()> {
-    let stop = stop_flag()?;
-    let r = fofpidctl::bench::run(args.cycles, !args.no_cyclictest, args.priority, &stop)?;
-    if args.json {
-        println!("{}", serde_json::to_string(&r)?);
-    } else {
-        fofpidctl::bench::print(&r);
+    let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let cpu = usize::from(args.cpu.unwrap_or(if cpus > 1 { 1 } else { 0 }));
+    let plant_cpu = usize::from(
+        args.plant_cpu
+            .unwrap_or(if cpu == 0 && cpus > 1 { 1 } else { 0 }),
+    );
+    for (flag, c) in [("--cpu", cpu), ("--plant-cpu", plant_cpu)] {
+        if c >= cpus {
+            bail!("{flag} {c}: this machine has CPUs 0 to {}", cpus - 1);
+        }
     }
+    if cpu == plant_cpu && cpus > 1 {
+        tracing::warn!(
+            "--cpu and --plant-cpu are both {cpu}: the two ends of each round trip share a CPU"
+        );
+    }
+    fofpidctl::files::check_dir_writable(&args.out)?;
+    let stop = stop_flag()?;
+    let command_line = std::env::args().collect::<Vec<_>>().join(" ");
+    let opts = BenchOptions {
+        duration_s: args.duration,
+        trigger: args.trigger,
+        couplings: args.sync,
+        priority: args.priority,
+        cpu,
+        plant_cpu,
+        load: args.load,
+        os_floor: args.os_floor,
+    };
+    let report = bench::run(opts, command_line, &stop);
+    print!("{}", bench::markdown(&report));
+    let written = bench::write(&report, &args.out)?;
+    println!(
+        "\nwrote {} files into {}",
+        written.len(),
+        args.out.display()
+    );
+    if !report.problems.is_empty() {
+        bail!(
+            "{} phase(s) had problems (see above); what was measured is written",
+            report.problems.len()
+        );
+    }
+    Ok(())
+}
+
+/// The raw iceoryx2 floor's answering side (started by `bench`): answers every joint state
+/// in --namespace with a torque command, nothing else.
+#[derive(ClapArgs, Debug)]
+pub struct EchoArgs {
+    /// Namespace of the floor's services.
+    #[arg(long)]
+    namespace: String,
+    /// CPU to pin to (0-1023).
+    #[arg(long, value_parser = clap::value_parser!(u16).range(0..1024))]
+    cpu: u16,
+    /// SCHED_FIFO priority (0-99; 0 keeps the default scheduler).
+    #[arg(long, value_parser = clap::value_parser!(i32).range(0..=99))]
+    priority: i32,
+    /// Busy-poll this long after each answer before sleeping, µs (0-1000), as fofpidd's --spin-us.
+    #[arg(long, default_value_t = 300, value_parser = clap::value_parser!(u64).range(0..=1000))]
+    spin_us: u64,
+}
+
+pub fn echo(args: EchoArgs) -> Result<()> {
+    let stop = stop_flag()?;
+    bench::echo(
+        &args.namespace,
+        usize::from(args.cpu),
+        args.priority,
+        args.spin_us,
+        &stop,
+    )?;
     Ok(())
 }
