@@ -361,8 +361,8 @@ fn os_floor(
             builtin_sleeper(opts, cycles, stop),
             "built-in absolute-deadline sleeper (asked for with --os-floor builtin)".into(),
         )),
-        OsFloor::Cyclictest => cyclictest(opts, cycles),
-        OsFloor::Auto => match cyclictest(opts, cycles) {
+        OsFloor::Cyclictest => cyclictest(opts, cycles, stop),
+        OsFloor::Auto => match cyclictest(opts, cycles, stop) {
             Ok(x) => Ok(x),
             Err(e) => {
                 tracing::warn!("{e}; measuring the OS floor with the built-in sleeper instead");
@@ -376,7 +376,11 @@ fn os_floor(
 }
 
 /// cyclictest with the daemon's period, priority and CPU, its histogram read from `--json`.
-fn cyclictest(opts: &BenchOptions, cycles: u64) -> Result<(Histogram<u64>, String)> {
+fn cyclictest(
+    opts: &BenchOptions,
+    cycles: u64,
+    stop: &AtomicBool,
+) -> Result<(Histogram<u64>, String)> {
     let tool_error = |message: String| ClientError::Tool {
         tool: "cyclictest",
         message,
@@ -386,7 +390,7 @@ fn cyclictest(opts: &BenchOptions, cycles: u64) -> Result<(Histogram<u64>, Strin
         .suffix(".json")
         .tempfile()
         .map_err(|e| ClientError::io("cannot create", std::env::temp_dir(), e))?;
-    let out = Command::new("cyclictest")
+    let mut child = Command::new("cyclictest")
         .args([
             "-t1".to_string(),
             format!("-p{}", opts.priority),
@@ -401,18 +405,35 @@ fn cyclictest(opts: &BenchOptions, cycles: u64) -> Result<(Histogram<u64>, Strin
             format!("--json={}", tmp.path().display()),
         ])
         .stdout(Stdio::null())
-        .output()
+        .stderr(Stdio::piped())
+        .spawn()
         .map_err(|e| {
             tool_error(format!(
                 "cannot run it ({e}); install it with `apt-get install rt-tests`"
             ))
         })?;
-    if !out.status.success() {
-        return Err(tool_error(format!(
-            "failed ({}): {}",
-            out.status,
-            String::from_utf8_lossy(&out.stderr).trim()
-        )));
+    // Ctrl-C stops it early: SIGINT makes cyclictest write what it measured.
+    let mut interrupted = false;
+    let status = loop {
+        match child.try_wait() {
+            Ok(Some(st)) => break st,
+            Ok(None) => {}
+            Err(e) => return Err(tool_error(format!("lost it: {e}"))),
+        }
+        if stop.load(Ordering::Relaxed) && !interrupted {
+            // SAFETY: kill(2) on our own child's pid.
+            unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+            interrupted = true;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    if !status.success() && !interrupted {
+        let mut err = String::new();
+        if let Some(mut e) = child.stderr.take() {
+            use std::io::Read;
+            let _ = e.read_to_string(&mut err);
+        }
+        return Err(tool_error(format!("failed ({status}): {}", err.trim())));
     }
     let text = std::fs::read_to_string(tmp.path())
         .map_err(|e| ClientError::io("cannot read", tmp.path(), e))?;

@@ -17,7 +17,7 @@ fn dir_of(path: &Path) -> PathBuf {
     }
 }
 
-fn temp_beside(path: &Path) -> Result<tempfile::NamedTempFile> {
+pub fn temp_beside(path: &Path) -> Result<tempfile::NamedTempFile> {
     let dir = dir_of(path);
     let suffix = path
         .extension()
@@ -30,7 +30,7 @@ fn temp_beside(path: &Path) -> Result<tempfile::NamedTempFile> {
         .map_err(|e| ClientError::io("cannot create a file in", dir, e))
 }
 
-fn persist(tmp: tempfile::NamedTempFile, path: &Path) -> Result<()> {
+pub fn persist(tmp: tempfile::NamedTempFile, path: &Path) -> Result<()> {
     // Readable like a file made by `>`; the temporary file itself was private (0600).
     let _ = std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(0o644));
     tmp.persist(path)

@@ -7,7 +7,8 @@
 //!   `fofpidd` as child processes, for `demo`, the benchmark, `report --via ipc` and tests).
 //! - Offline: [`tune`] with [`mvpa`], [`report`] with [`figures`] and [`paper`] (the paper's
 //!   tables), [`inspect`].
-//! - Output: [`results`] (tables, JSON, CSV) and [`files`] (atomic writes).
+//! - Output: [`results`] (tables, JSON, CSV) and [`files`] (atomic writes); [`recording`]
+//!   (MCAP recordings and their offline replay); [`bench`] (latency against the machine's floors).
 
 pub mod bench;
 pub mod collect;
@@ -19,6 +20,7 @@ pub mod ipc;
 pub mod launch;
 pub mod mvpa;
 pub mod paper;
+pub mod recording;
 pub mod report;
 pub mod results;
 pub mod soak;

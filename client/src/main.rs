@@ -8,7 +8,8 @@ use commands::*;
 /// fofpidctl: drive, measure and tune the fractional-order fuzzy PID arm controller.
 ///
 /// Offline (in this process): simulate, tune, sweep, report, fuzzy, fuzzy-surface, oustaloup.
-/// Over iceoryx2 against a running `plant-sim` and `fofpidd`: run, suite, status, stop.
+/// Over iceoryx2 against a running `plant-sim` and `fofpidd`: run, suite, status, stop,
+/// record; replay re-runs a recording offline.
 /// With a system of their own: demo, bench, report --via ipc.
 ///
 /// Gain sets: `tuned` (the default: MVPA on the paper's objective), `robust` (MVPA on all five
@@ -41,6 +42,8 @@ enum Command {
     #[command(hide = true)]
     BenchEcho(bench::EchoArgs),
     Simulate(simulate::Args),
+    Record(record::RecordArgs),
+    Replay(record::ReplayArgs),
     Soak(soak::Args),
     Fuzzy(inspect::FuzzyArgs),
     FuzzySurface(inspect::SurfaceArgs),
@@ -67,6 +70,8 @@ fn main() -> ExitCode {
         Command::Bench(a) => bench::exec(a),
         Command::BenchEcho(a) => bench::echo(a),
         Command::Simulate(a) => simulate::exec(a),
+        Command::Record(a) => record::record(a),
+        Command::Replay(a) => record::replay(a),
         Command::Soak(a) => soak::exec(a),
         Command::Fuzzy(a) => inspect::fuzzy(a),
         Command::FuzzySurface(a) => inspect::surface(a),

@@ -163,6 +163,8 @@ impl Cycle {
             state_age_ns,
             round_trip_ns: s.prev_round_trip_ns,
             overruns: self.overruns,
+            // Stamped at send, after the torque has gone.
+            publish_ns: 0,
             flags,
             cause: fault.map_or(0, Cause::to_wire),
         };

@@ -217,10 +217,9 @@ impl Engine {
         } else {
             TELEMETRY_ABORTED
         };
-        let _ = self
-            .ports
-            .telemetry_pub
-            .send_copy(cycle.closing_sample(&last, flag, cause));
+        let mut closing = cycle.closing_sample(&last, flag, cause);
+        closing.publish_ns = self.clock.now_ns();
+        let _ = self.ports.telemetry_pub.send_copy(closing);
         self.close_run(cause, fault);
     }
 
@@ -432,7 +431,8 @@ impl Engine {
         Ok(())
     }
 
-    fn send_telemetry(&self, t: Telemetry) -> Result<(), DaemonError> {
+    fn send_telemetry(&self, mut t: Telemetry) -> Result<(), DaemonError> {
+        t.publish_ns = self.clock.now_ns();
         self.ports
             .telemetry_pub
             .send_copy(t)

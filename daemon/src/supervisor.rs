@@ -98,6 +98,8 @@ pub struct Supervisor {
     notifier: Notifier,
     thread: Option<JoinHandle<()>>,
     shutdown: bool,
+    /// The state last seen and since when (CLOCK_MONOTONIC ns).
+    seen_state: (u32, u64),
 }
 
 /// The supervisor's ends of the rings.
@@ -125,6 +127,7 @@ impl Supervisor {
             shared: links.shared,
             cfg,
             hist: std::array::from_fn(|_| TimingHistogram::new()),
+            seen_state: (u32::MAX, timing::monotonic_ns()),
             event: Event::Started,
             fault: FaultRecord::default(),
             lease: None,
@@ -207,6 +210,10 @@ impl Supervisor {
         }
         while let Ok(m) = self.from_cycle.pop() {
             self.apply(m);
+        }
+        let state = self.shared.state.load(Ordering::Relaxed);
+        if state != self.seen_state.0 {
+            self.seen_state = (state, timing::monotonic_ns());
         }
     }
 
@@ -338,6 +345,7 @@ impl Supervisor {
             fault: self.fault,
             heartbeat: sh.heartbeat.load(Ordering::Relaxed),
             pid: std::process::id(),
+            state_since_ns: self.seen_state.1,
             ..Default::default()
         };
         let text = if msg.is_empty() {

@@ -27,7 +27,7 @@ pub use services::*;
 
 /// Version of every payload below. Bump it with any change of layout or meaning.
 /// v2: fault causes, safe actions, leases and fault records.
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;
 /// Default namespace prefix of the service names.
 pub const DEFAULT_NAMESPACE: &str = "fofpid";
 /// Parameter slots per joint in a gain vector (the largest structures have 8).
@@ -353,7 +353,7 @@ pub const STATUS_SAFE: u32 = 1;
 /// One sample per daemon cycle.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.Telemetry.v2")]
+#[type_name("fofpid.Telemetry.v3")]
 pub struct Telemetry {
     pub run_id: u64,
     /// Cycle index within the run: consecutive, so a gap is a lost sample.
@@ -377,6 +377,8 @@ pub struct Telemetry {
     pub round_trip_ns: u64,
     /// Ticks skipped so far in this run because a cycle was late.
     pub overruns: u64,
+    /// CLOCK_MONOTONIC ns at publish (a recording's log time).
+    pub publish_ns: u64,
     /// `TELEMETRY_*` flags.
     pub flags: u32,
     /// With `TELEMETRY_FAULT` or `TELEMETRY_ABORTED`: why ([`Cause`]).
@@ -478,7 +480,7 @@ pub mod figure {
 
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.DaemonReply.v2")]
+#[type_name("fofpid.DaemonReply.v3")]
 pub struct DaemonReply {
     pub protocol: u32,
     /// 1 when the command was carried out.
@@ -503,6 +505,8 @@ pub struct DaemonReply {
     /// The daemon's process id.
     pub pid: u32,
     pub _reserved: u32,
+    /// CLOCK_MONOTONIC ns when the daemon entered `state` (as its supervisor saw it, ±1 ms).
+    pub state_since_ns: u64,
     pub message: [u8; MESSAGE_LEN],
 }
 
@@ -561,6 +565,7 @@ impl Default for DaemonReply {
             heartbeat: 0,
             pid: 0,
             _reserved: 0,
+            state_since_ns: 0,
             message: [0; MESSAGE_LEN],
         }
     }

@@ -30,7 +30,7 @@ pub const TELEMETRY_BUFFER: usize = 65_536;
 /// Largest joint-state buffer a subscriber may ask for: an observer (the client, in free
 /// coupling) keeps a whole run.
 pub const STATE_BUFFER: usize = 16_384;
-/// Torque buffer.
+/// Torque buffer of the plant's subscriber (it only wants the newest).
 pub const TORQUE_BUFFER: usize = 16;
 /// How long a client waits for a reply before saying the peer is not answering.
 pub const REPLY_TIMEOUT: Duration = Duration::from_secs(1);
@@ -380,7 +380,7 @@ pubsub!(
     torque_subscriber,
     TorqueCommand,
     torque,
-    TORQUE_BUFFER,
+    STATE_BUFFER,
     TORQUE_BUFFER,
     8
 );
@@ -394,6 +394,19 @@ pubsub!(
     TELEMETRY_BUFFER,
     4
 );
+
+/// A torque subscriber with a large buffer, for an observer (a recorder) that drains it once
+/// a millisecond while a lockstep run goes as fast as it can.
+pub fn torque_observer(
+    node: &Node<ipc::Service>,
+    names: &Names,
+) -> Result<Subscriber<ipc::Service, TorqueCommand, ()>, TransportError> {
+    let (svc, n) = open_torque(node, names)?;
+    svc.subscriber_builder()
+        .buffer_size(STATE_BUFFER)
+        .create()
+        .map_err(|e| subscriber_error(&n, e))
+}
 
 /// A joint-state subscriber that keeps a whole run (an observer such as the client).
 pub fn joint_state_observer(

@@ -6,6 +6,7 @@ pub mod bench;
 pub mod completions;
 pub mod demo;
 pub mod inspect;
+pub mod record;
 pub mod report;
 pub mod run;
 pub mod simulate;

@@ -7,6 +7,7 @@ use clap::Args as ClapArgs;
 use control::GainSet;
 use fofpidctl::collect::IpcRun;
 use fofpidctl::connection::Connection;
+use fofpidctl::recording::{self, RunInfo};
 use fofpidctl::{files, ipc, results};
 use serde_json::json;
 
@@ -28,6 +29,10 @@ pub struct Args {
     /// checked before the run starts.
     #[arg(long, value_name = "FILE")]
     csv: Option<PathBuf>,
+    /// Record the run (telemetry, joint states, torques, and the run's controller, gains and
+    /// scenario) to this MCAP file, for Foxglove or PlotJuggler and for `fofpidctl replay`.
+    #[arg(long, value_name = "FILE.mcap")]
+    mcap: Option<PathBuf>,
     #[command(flatten)]
     control: ControlArgs,
 }
@@ -35,20 +40,46 @@ pub struct Args {
 pub fn exec(args: Args) -> Result<()> {
     let gains = args.target.gain_set()?;
     let settings = args.ipc.settings(&args.control)?;
-    if let Some(p) = &args.csv {
+    for p in [&args.csv, &args.mcap].into_iter().flatten() {
         files::check_writable(p)?;
     }
     let stop = stop_flag()?;
     let conn = Connection::open(&args.ipc.target.namespace)?;
     let scen = args.target.scenario.scenario();
-    let out = ipc::run(
-        &conn,
-        &gains.gains,
-        &scen,
-        settings,
-        args.csv.is_some(),
-        &stop,
-    )?;
+    let go = || {
+        ipc::run(
+            &conn,
+            &gains.gains,
+            &scen,
+            settings,
+            args.csv.is_some(),
+            &stop,
+        )
+    };
+    let out = match &args.mcap {
+        None => go()?,
+        Some(path) => {
+            let (out, summary) =
+                recording::record_during(&args.ipc.target.namespace, path, || {
+                    let out = go()?;
+                    let info = RunInfo {
+                        controller: args.target.controller,
+                        gains: gains.flat(),
+                        gains_origin: gains.origin.clone(),
+                        scenario: args.target.scenario,
+                        ticks: scen.ticks,
+                        sync: settings.sync,
+                        pace: settings.pace,
+                        options: settings.control,
+                        valid: out.timing.valid,
+                        itse: out.metrics.itse,
+                    };
+                    Ok((out, Some(info)))
+                })?;
+            eprintln!("recorded {}: {}", path.display(), summary.describe());
+            out
+        }
+    };
     if let Some(path) = &args.csv {
         results::write_trajectory_csv(path, &out.trajectory, &scen.plant)?;
     }

@@ -1,0 +1,91 @@
+//! `fofpidctl record` and `fofpidctl replay`.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{bail, Result};
+use clap::Args as ClapArgs;
+use fofpidctl::recording::{self, Recording};
+
+use super::args::{stop_flag, NamespaceArgs};
+
+/// Record a running system's telemetry, joint states and torque commands to an MCAP file
+/// (JSON messages with a JSON Schema per channel: Foxglove and PlotJuggler show named
+/// fields). Log time is each message's publish time; sequence numbers are kept and every gap
+/// is reported. Runs until --duration or Ctrl-C; the file appears complete or not at all.
+#[derive(ClapArgs, Debug)]
+pub struct RecordArgs {
+    #[command(flatten)]
+    target: NamespaceArgs,
+    /// The MCAP file to write.
+    #[arg(long, value_name = "FILE.mcap")]
+    out: PathBuf,
+    /// Stop after this many seconds (0.1-604800); without it, at Ctrl-C.
+    #[arg(long, value_parser = duration_s)]
+    duration: Option<f64>,
+}
+
+fn duration_s(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number of seconds"))?;
+    if !(0.1..=604_800.0).contains(&v) {
+        return Err(format!("{v} is outside 0.1 to 604800 s"));
+    }
+    Ok(v)
+}
+
+pub fn record(args: RecordArgs) -> Result<()> {
+    fofpidctl::files::check_writable(&args.out)?;
+    let stop = stop_flag()?;
+    let s = recording::record(
+        &args.target.namespace,
+        &args.out,
+        args.duration.map(Duration::from_secs_f64),
+        &stop,
+    )?;
+    println!("recorded {}: {}", args.out.display(), s.describe());
+    if s.gaps() > 0 {
+        bail!(
+            "{} gap(s) in the sequence numbers: the recorder fell behind and samples were lost",
+            s.gaps()
+        );
+    }
+    Ok(())
+}
+
+/// Re-run a lockstep run recorded with `fofpidctl run --mcap` offline (same controller, exact
+/// gains, scenario and options) and say whether every telemetry sample matches bit for bit.
+/// Exits non-zero when it does not.
+#[derive(ClapArgs, Debug)]
+pub struct ReplayArgs {
+    /// The MCAP file.
+    file: PathBuf,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn replay(args: ReplayArgs) -> Result<()> {
+    let rec = Recording::read(&args.file)?;
+    let r = recording::replay(&rec)?;
+    if args.json {
+        println!("{}", serde_json::to_string(&r)?);
+    } else {
+        println!(
+            "{} on {}: {} samples recorded, {} offline",
+            r.controller, r.scenario, r.recorded_samples, r.samples
+        );
+        match &r.difference {
+            None => println!("replay matches the recording bit for bit"),
+            Some(d) => println!("replay differs: {d}"),
+        }
+        if let (Some(a), Some(b)) = (r.itse_recorded, r.itse_offline) {
+            println!("ITSE recorded {a:e}, offline {b:e}");
+        }
+    }
+    if !r.identical {
+        bail!("the replay does not match the recording");
+    }
+    Ok(())
+}

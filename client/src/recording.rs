@@ -1,0 +1,853 @@
+//! MCAP recordings of a running system, and their offline replay.
+//!
+//! Three channels, JSON-encoded with a JSON Schema each so Foxglove and PlotJuggler show named
+//! fields: `/fofpid/telemetry` (one sample per daemon cycle), `/fofpid/joint_state` (the
+//! plant's states) and `/fofpid/torque` (the daemon's commands). Each message's log and
+//! publish time is its publisher's CLOCK_MONOTONIC publish stamp moved onto the Unix epoch
+//! (the offset is in the `fofpid.recording` metadata; the raw stamps stay in the fields).
+//! MCAP's 32-bit sequence is the payload's sequence number; the full 64-bit one is a field,
+//! and every gap is counted per channel. `fofpidctl run --mcap` adds a `fofpid.run` metadata
+//! record (controller, exact gains, scenario, options), which is what [`replay`] re-runs.
+
+use std::collections::BTreeMap;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use arm::ScenarioId;
+use control::closed_loop;
+use control::operators::FractionalMethod;
+use control::{ControlOptions, ControllerId, GainSet};
+use serde_json::{json, Value};
+use shm_schema::{JointState, Names, Pace, SyncMode, Telemetry, TorqueCommand};
+
+use crate::files;
+use crate::{ClientError, Result};
+
+pub const TELEMETRY_TOPIC: &str = "/fofpid/telemetry";
+pub const STATE_TOPIC: &str = "/fofpid/joint_state";
+pub const TORQUE_TOPIC: &str = "/fofpid/torque";
+
+#[derive(Clone, Copy)]
+enum Kind {
+    U64,
+    I64,
+    U32,
+    F64,
+    Vec3,
+}
+
+const TELEMETRY_FIELDS: &[(&str, Kind, &str)] = &[
+    ("run_id", Kind::U64, "run the sample belongs to"),
+    ("seq", Kind::U64, "cycle index within the run (consecutive)"),
+    ("state_seq", Kind::U64, "joint state the cycle used"),
+    ("t", Kind::F64, "sample time, s"),
+    ("theta_r", Kind::Vec3, "desired joint angles, rad"),
+    ("q", Kind::Vec3, "joint angles, rad"),
+    ("dq", Kind::Vec3, "joint velocities, rad/s"),
+    ("e", Kind::Vec3, "tracking error q − θr, rad"),
+    (
+        "tau",
+        Kind::Vec3,
+        "torque command, N·m (null at the final sample)",
+    ),
+    (
+        "wake_latency_ns",
+        Kind::I64,
+        "actual minus scheduled wake-up, ns",
+    ),
+    ("compute_ns", Kind::U64, "time to compute the torque, ns"),
+    (
+        "state_age_ns",
+        Kind::I64,
+        "read time minus the plant's publish, ns",
+    ),
+    (
+        "round_trip_ns",
+        Kind::U64,
+        "lockstep round trip of the previous tick, ns (0 = n/a)",
+    ),
+    ("overruns", Kind::U64, "ticks skipped so far in the run"),
+    ("publish_ns", Kind::U64, "CLOCK_MONOTONIC at publish, ns"),
+    (
+        "flags",
+        Kind::U32,
+        "TELEMETRY_* flags: 1 final, 2 bad state, 4 stale, 8 fault, 16 aborted",
+    ),
+    ("cause", Kind::U32, "why a run ended early (wire code)"),
+];
+
+const STATE_FIELDS: &[(&str, Kind, &str)] = &[
+    ("run_id", Kind::U64, "run the state belongs to"),
+    ("seq", Kind::U64, "tick index k (consecutive)"),
+    ("t", Kind::F64, "sample time, s"),
+    ("q", Kind::Vec3, "joint angles, rad"),
+    ("dq", Kind::Vec3, "joint velocities, rad/s"),
+    ("publish_ns", Kind::U64, "CLOCK_MONOTONIC at publish, ns"),
+    (
+        "prev_round_trip_ns",
+        Kind::U64,
+        "lockstep round trip of the previous tick, ns",
+    ),
+    (
+        "flags",
+        Kind::U32,
+        "STATE_* flags: 1 final, 2 safe action, 4 aborted",
+    ),
+    ("cause", Kind::U32, "why (wire code)"),
+];
+
+const TORQUE_FIELDS: &[(&str, Kind, &str)] = &[
+    ("run_id", Kind::U64, "run the command belongs to"),
+    (
+        "answers_seq",
+        Kind::U64,
+        "the joint state this command answers",
+    ),
+    ("tau", Kind::Vec3, "torque, N·m"),
+    (
+        "state_publish_ns",
+        Kind::U64,
+        "publish time of the state it answers, ns",
+    ),
+    ("read_ns", Kind::U64, "when the daemon read that state, ns"),
+    ("publish_ns", Kind::U64, "CLOCK_MONOTONIC at publish, ns"),
+    ("status", Kind::U32, "STATUS_* flags: 1 safe (zero) torque"),
+    ("cause", Kind::U32, "why (wire code)"),
+];
+
+/// The JSON Schema of one channel's messages.
+fn schema(title: &str, fields: &[(&str, Kind, &str)]) -> String {
+    let mut props = serde_json::Map::new();
+    for (name, kind, what) in fields {
+        let t = match kind {
+            Kind::U64 | Kind::U32 => json!({"type": "integer", "minimum": 0, "description": what}),
+            Kind::I64 => json!({"type": "integer", "description": what}),
+            Kind::F64 => json!({"type": ["number", "null"], "description": what}),
+            Kind::Vec3 => json!({
+                "type": "array", "minItems": 3, "maxItems": 3,
+                "items": {"type": ["number", "null"]}, "description": what
+            }),
+        };
+        props.insert(name.to_string(), t);
+    }
+    let required: Vec<&str> = fields.iter().map(|f| f.0).collect();
+    json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": title,
+        "type": "object",
+        "properties": props,
+        "required": required,
+    })
+    .to_string()
+}
+
+fn telemetry_json(t: &Telemetry) -> Value {
+    json!({
+        "run_id": t.run_id, "seq": t.seq, "state_seq": t.state_seq, "t": t.t,
+        "theta_r": t.theta_r, "q": t.q, "dq": t.dq, "e": t.e, "tau": t.tau,
+        "wake_latency_ns": t.wake_latency_ns, "compute_ns": t.compute_ns,
+        "state_age_ns": t.state_age_ns, "round_trip_ns": t.round_trip_ns,
+        "overruns": t.overruns, "publish_ns": t.publish_ns, "flags": t.flags, "cause": t.cause,
+    })
+}
+
+fn state_json(s: &JointState) -> Value {
+    json!({
+        "run_id": s.run_id, "seq": s.seq, "t": s.t, "q": s.q, "dq": s.dq,
+        "publish_ns": s.publish_ns, "prev_round_trip_ns": s.prev_round_trip_ns,
+        "flags": s.flags, "cause": s.cause,
+    })
+}
+
+fn torque_json(c: &TorqueCommand) -> Value {
+    json!({
+        "run_id": c.run_id, "answers_seq": c.answers_seq, "tau": c.tau,
+        "state_publish_ns": c.state_publish_ns, "read_ns": c.read_ns,
+        "publish_ns": c.publish_ns, "status": c.status, "cause": c.cause,
+    })
+}
+
+/// Messages and sequence gaps of one channel.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct ChannelStats {
+    pub messages: u64,
+    /// Places where the sequence jumped forward within a run.
+    pub gaps: u64,
+    /// Sequence numbers skipped at those places.
+    pub missing: u64,
+    #[serde(skip)]
+    last: Option<(u64, u64)>,
+}
+
+impl ChannelStats {
+    fn saw(&mut self, run_id: u64, seq: u64) {
+        self.messages += 1;
+        if let Some((r, last)) = self.last {
+            if r == run_id && seq > last + 1 {
+                self.gaps += 1;
+                self.missing += seq - last - 1;
+            }
+        }
+        if self.last.is_none_or(|(r, l)| r != run_id || seq > l) {
+            self.last = Some((run_id, seq));
+        }
+    }
+}
+
+/// What a recording holds.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct RecordingSummary {
+    pub telemetry: ChannelStats,
+    pub joint_state: ChannelStats,
+    pub torque: ChannelStats,
+    /// Run ids seen on the telemetry channel, in order.
+    pub runs: Vec<u64>,
+}
+
+impl RecordingSummary {
+    pub fn gaps(&self) -> u64 {
+        self.telemetry.gaps + self.joint_state.gaps
+    }
+
+    pub fn describe(&self) -> String {
+        let c = |name: &str, s: &ChannelStats| {
+            format!(
+                "{name} {} messages, {} gaps ({} missing)",
+                s.messages, s.gaps, s.missing
+            )
+        };
+        format!(
+            "{}; {}; {}; {} run(s)",
+            c(TELEMETRY_TOPIC, &self.telemetry),
+            c(STATE_TOPIC, &self.joint_state),
+            c(TORQUE_TOPIC, &self.torque),
+            self.runs.len()
+        )
+    }
+}
+
+/// What `run --mcap` knows of its run, so that [`replay`] can re-run it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunInfo {
+    pub controller: ControllerId,
+    pub gains: Vec<f64>,
+    pub gains_origin: String,
+    pub scenario: ScenarioId,
+    pub ticks: u64,
+    pub sync: SyncMode,
+    pub pace: Pace,
+    pub options: ControlOptions,
+    pub valid: bool,
+    pub itse: Option<f64>,
+}
+
+impl RunInfo {
+    fn to_metadata(&self) -> BTreeMap<String, String> {
+        let (method, memory) = match self.options.method {
+            FractionalMethod::Oustaloup => ("oustaloup", 0),
+            FractionalMethod::GrunwaldLetnikov { memory } => ("gl", memory),
+        };
+        let mut m = BTreeMap::new();
+        m.insert("controller".into(), self.controller.as_str().into());
+        // Shortest round-trip decimal: read back to the same bits.
+        m.insert("gains".into(), json!(self.gains).to_string());
+        m.insert("gains_origin".into(), self.gains_origin.clone());
+        m.insert("scenario".into(), self.scenario.as_str().into());
+        m.insert("ticks".into(), self.ticks.to_string());
+        m.insert("sync".into(), self.sync.as_str().into());
+        m.insert("pace".into(), self.pace.as_str().into());
+        m.insert("method".into(), method.into());
+        m.insert("gl_memory".into(), memory.to_string());
+        m.insert("feedforward".into(), self.options.feedforward.to_string());
+        m.insert("valid".into(), self.valid.to_string());
+        m.insert("itse".into(), json!(self.itse).to_string());
+        m
+    }
+
+    fn from_metadata(m: &BTreeMap<String, String>) -> Result<RunInfo> {
+        let get = |k: &str| {
+            m.get(k)
+                .ok_or_else(|| ClientError::invalid("fofpid.run metadata", format!("has no `{k}`")))
+        };
+        let bad = |k: &str, v: &str| {
+            ClientError::invalid("fofpid.run metadata", format!("`{k}` = `{v}` is not valid"))
+        };
+        let parse = |k: &'static str| -> Result<String> { get(k).cloned() };
+        let controller: ControllerId = {
+            let v = parse("controller")?;
+            v.parse().map_err(|_| bad("controller", &v))?
+        };
+        let gains: Vec<f64> = {
+            let v = parse("gains")?;
+            serde_json::from_str(&v).map_err(|_| bad("gains", &v))?
+        };
+        let scenario: ScenarioId = {
+            let v = parse("scenario")?;
+            v.parse().map_err(|_| bad("scenario", &v))?
+        };
+        let ticks: u64 = {
+            let v = parse("ticks")?;
+            v.parse().map_err(|_| bad("ticks", &v))?
+        };
+        let sync: SyncMode = {
+            let v = parse("sync")?;
+            v.parse().map_err(|_| bad("sync", &v))?
+        };
+        let pace: Pace = {
+            let v = parse("pace")?;
+            v.parse().map_err(|_| bad("pace", &v))?
+        };
+        let method = match parse("method")?.as_str() {
+            "oustaloup" => FractionalMethod::Oustaloup,
+            "gl" => {
+                let v = parse("gl_memory")?;
+                FractionalMethod::GrunwaldLetnikov {
+                    memory: v.parse().map_err(|_| bad("gl_memory", &v))?,
+                }
+            }
+            other => return Err(bad("method", other)),
+        };
+        let feedforward = parse("feedforward")? == "true";
+        Ok(RunInfo {
+            controller,
+            gains,
+            gains_origin: m.get("gains_origin").cloned().unwrap_or_default(),
+            scenario,
+            ticks,
+            sync,
+            pace,
+            options: ControlOptions {
+                method,
+                feedforward,
+            },
+            valid: m.get("valid").is_some_and(|v| v == "true"),
+            itse: m.get("itse").and_then(|v| serde_json::from_str(v).ok()),
+        })
+    }
+}
+
+type McapWriter = mcap::Writer<BufWriter<std::fs::File>>;
+
+/// An MCAP file being written: a private temporary file beside the destination, moved into
+/// place by [`Recorder::finish`], so a reader never sees half a file.
+pub struct Recorder {
+    w: McapWriter,
+    tmp: tempfile::NamedTempFile,
+    path: std::path::PathBuf,
+    channels: [u16; 3],
+    /// Unix-epoch ns minus CLOCK_MONOTONIC ns, at creation.
+    offset_ns: i128,
+    pub summary: RecordingSummary,
+}
+
+fn mcap_error(path: &Path, e: mcap::McapError) -> ClientError {
+    ClientError::invalid(path.display().to_string(), format!("MCAP: {e}"))
+}
+
+impl Recorder {
+    pub fn create(path: &Path) -> Result<Recorder> {
+        let tmp = files::temp_beside(path)?;
+        let file = tmp
+            .reopen()
+            .map_err(|e| ClientError::io("cannot open", tmp.path(), e))?;
+        let opts = mcap::WriteOptions::new()
+            .compression(None)
+            .profile("")
+            .library(format!("fofpidctl {}", env!("CARGO_PKG_VERSION")));
+        let mut w = opts
+            .create(BufWriter::new(file))
+            .map_err(|e| mcap_error(path, e))?;
+        let mut add = |name: &str, topic: &str, fields: &[(&str, Kind, &str)]| -> Result<u16> {
+            let sid = w
+                .add_schema(name, "jsonschema", schema(name, fields).as_bytes())
+                .map_err(|e| mcap_error(path, e))?;
+            w.add_channel(sid, topic, "json", &BTreeMap::new())
+                .map_err(|e| mcap_error(path, e))
+        };
+        let channels = [
+            add("fofpid.Telemetry", TELEMETRY_TOPIC, TELEMETRY_FIELDS)?,
+            add("fofpid.JointState", STATE_TOPIC, STATE_FIELDS)?,
+            add("fofpid.TorqueCommand", TORQUE_TOPIC, TORQUE_FIELDS)?,
+        ];
+        let unix_ns = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() as i128);
+        Ok(Recorder {
+            w,
+            tmp,
+            path: path.to_path_buf(),
+            channels,
+            offset_ns: unix_ns - timing::monotonic_ns() as i128,
+            summary: RecordingSummary::default(),
+        })
+    }
+
+    fn write(&mut self, channel: usize, seq: u64, publish_ns: u64, data: Value) -> Result<()> {
+        let t = (publish_ns as i128 + self.offset_ns).max(0) as u64;
+        let header = mcap::records::MessageHeader {
+            channel_id: self.channels[channel],
+            sequence: seq as u32,
+            log_time: t,
+            publish_time: t,
+        };
+        let bytes = data.to_string();
+        self.w
+            .write_to_known_channel(&header, bytes.as_bytes())
+            .map_err(|e| mcap_error(&self.path, e))
+    }
+
+    pub fn telemetry(&mut self, t: &Telemetry) -> Result<()> {
+        self.summary.telemetry.saw(t.run_id, t.seq);
+        if self.summary.runs.last() != Some(&t.run_id) {
+            self.summary.runs.push(t.run_id);
+        }
+        self.write(0, t.seq, t.publish_ns, telemetry_json(t))
+    }
+
+    pub fn state(&mut self, s: &JointState) -> Result<()> {
+        self.summary.joint_state.saw(s.run_id, s.seq);
+        self.write(1, s.seq, s.publish_ns, state_json(s))
+    }
+
+    pub fn torque(&mut self, c: &TorqueCommand) -> Result<()> {
+        self.summary.torque.saw(c.run_id, c.answers_seq);
+        self.write(2, c.answers_seq, c.publish_ns, torque_json(c))
+    }
+
+    /// Writes the summary metadata (and the run's, if known), finishes the file and moves it
+    /// into place.
+    pub fn finish(mut self, run: Option<&RunInfo>) -> Result<RecordingSummary> {
+        let mut m = BTreeMap::new();
+        m.insert(
+            "summary".to_string(),
+            serde_json::to_string(&self.summary).unwrap_or_default(),
+        );
+        m.insert("clock_offset_ns".into(), self.offset_ns.to_string());
+        m.insert(
+            "log_time".into(),
+            "the publisher's CLOCK_MONOTONIC publish stamp + clock_offset_ns".into(),
+        );
+        let meta = |name: &str, metadata| mcap::records::Metadata {
+            name: name.into(),
+            metadata,
+        };
+        self.w
+            .write_metadata(&meta("fofpid.recording", m))
+            .map_err(|e| mcap_error(&self.path, e))?;
+        if let Some(r) = run {
+            self.w
+                .write_metadata(&meta("fofpid.run", r.to_metadata()))
+                .map_err(|e| mcap_error(&self.path, e))?;
+        }
+        self.w.finish().map_err(|e| mcap_error(&self.path, e))?;
+        let mut inner = self.w.into_inner();
+        inner
+            .flush()
+            .and_then(|_| inner.get_ref().sync_all())
+            .map_err(|e| ClientError::io("cannot write", self.tmp.path(), e))?;
+        drop(inner);
+        files::persist(self.tmp, &self.path)?;
+        Ok(self.summary)
+    }
+}
+
+/// The three subscribers a recorder drains.
+pub struct Taps {
+    _node: Option<iceoryx2::node::Node<iceoryx2::service::ipc::Service>>,
+    telemetry:
+        iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, Telemetry, ()>,
+    states: iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, JointState, ()>,
+    torques:
+        iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, TorqueCommand, ()>,
+}
+
+impl Taps {
+    pub fn open(namespace: &str) -> Result<Taps> {
+        let names = Names::new(namespace)?;
+        let node = shm_schema::node(&format!(
+            "fofpidctl-rec-{}-{}",
+            std::process::id(),
+            timing::monotonic_ns() % 1_000_000
+        ))?;
+        Ok(Taps {
+            telemetry: shm_schema::telemetry_subscriber(&node, &names)?,
+            states: shm_schema::joint_state_observer(&node, &names)?,
+            torques: shm_schema::torque_observer(&node, &names)?,
+            _node: Some(node),
+        })
+    }
+
+    /// Moves everything buffered into the recorder; returns how many messages.
+    pub fn drain(&self, rec: &mut Recorder) -> Result<usize> {
+        let mut n = 0;
+        let rx =
+            |what: &'static str| move |error| shm_schema::TransportError::Receive { what, error };
+        while let Some(s) = self.telemetry.receive().map_err(rx("telemetry"))? {
+            rec.telemetry(s.payload())?;
+            n += 1;
+        }
+        while let Some(s) = self.states.receive().map_err(rx("joint state"))? {
+            rec.state(s.payload())?;
+            n += 1;
+        }
+        while let Some(s) = self.torques.receive().map_err(rx("torque"))? {
+            rec.torque(s.payload())?;
+            n += 1;
+        }
+        Ok(n)
+    }
+}
+
+/// `fofpidctl record`: records the running system in `namespace` into `path` for `duration`
+/// (or until `stop`). Progress once every 5 s.
+pub fn record(
+    namespace: &str,
+    path: &Path,
+    duration: Option<Duration>,
+    stop: &AtomicBool,
+) -> Result<RecordingSummary> {
+    // Fails with a plain message when nothing runs in the namespace.
+    let conn = crate::connection::Connection::open(namespace)?;
+    conn.daemon_status()?;
+    drop(conn);
+    let taps = Taps::open(namespace)?;
+    let mut rec = Recorder::create(path)?;
+    let started = Instant::now();
+    let mut said = Instant::now();
+    loop {
+        taps.drain(&mut rec)?;
+        if stop.load(Ordering::Relaxed) || duration.is_some_and(|d| started.elapsed() >= d) {
+            break;
+        }
+        if said.elapsed() >= Duration::from_secs(5) {
+            said = Instant::now();
+            tracing::info!(
+                "recording {:.0} s: {}",
+                started.elapsed().as_secs_f64(),
+                rec.summary.describe()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    taps.drain(&mut rec)?;
+    rec.finish(None)
+}
+
+/// Records `namespace` into `path` while `work` runs (from before it starts until its end);
+/// `work` returns its result and the run to store for [`replay`].
+pub fn record_during<T>(
+    namespace: &str,
+    path: &Path,
+    work: impl FnOnce() -> Result<(T, Option<RunInfo>)>,
+) -> Result<(T, RecordingSummary)> {
+    let done = AtomicBool::new(false);
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<()>>();
+    let (info_tx, info_rx) = std::sync::mpsc::channel::<Option<RunInfo>>();
+    std::thread::scope(|s| {
+        let done = &done;
+        let recorder = s.spawn(move || -> Result<RecordingSummary> {
+            // iceoryx2's ports stay on the thread that made them.
+            let opened = Taps::open(namespace).and_then(|t| Ok((t, Recorder::create(path)?)));
+            let (taps, mut rec) = match opened {
+                Ok(x) => {
+                    let _ = ready_tx.send(Ok(()));
+                    x
+                }
+                Err(e) => {
+                    let msg = e.to_string();
+                    let _ = ready_tx.send(Err(e));
+                    return Err(ClientError::invalid("recording", msg));
+                }
+            };
+            while !done.load(Ordering::Relaxed) {
+                taps.drain(&mut rec)?;
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            // The last messages of the run may still be on their way.
+            let until = Instant::now() + Duration::from_millis(100);
+            while Instant::now() < until {
+                taps.drain(&mut rec)?;
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            let info = info_rx.recv().ok().flatten();
+            rec.finish(info.as_ref())
+        });
+        match ready_rx.recv() {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => {
+                let _ = recorder.join();
+                return Err(e);
+            }
+            Err(_) => {
+                return Err(match recorder.join() {
+                    Ok(Err(e)) => e,
+                    _ => ClientError::invalid("recording", "the recorder thread ended"),
+                })
+            }
+        }
+        let out = work();
+        done.store(true, Ordering::Relaxed);
+        let (value, info) = match out {
+            Ok(x) => x,
+            Err(e) => {
+                // Keep what was recorded of the failed run.
+                let _ = info_tx.send(None);
+                let _ = recorder.join();
+                return Err(e);
+            }
+        };
+        let _ = info_tx.send(info);
+        let summary = recorder
+            .join()
+            .map_err(|_| ClientError::invalid("recording", "the recorder thread panicked"))??;
+        Ok((value, summary))
+    })
+}
+
+// ---------------------------------------------------------------- reading and replay
+
+/// A recording read back.
+#[derive(Clone, Debug, Default)]
+pub struct Recording {
+    /// Messages per topic, in file order, as JSON, with their MCAP sequence and log time.
+    pub messages: BTreeMap<String, Vec<(u32, u64, Value)>>,
+    /// Schema name and encoding per topic.
+    pub schemas: BTreeMap<String, (String, String)>,
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+}
+
+impl Recording {
+    pub fn read(path: &Path) -> Result<Recording> {
+        let buf = std::fs::read(path).map_err(|e| ClientError::io("cannot read", path, e))?;
+        let mut r = Recording::default();
+        let stream = mcap::MessageStream::new(&buf).map_err(|e| mcap_error(path, e))?;
+        for m in stream {
+            let m = m.map_err(|e| mcap_error(path, e))?;
+            let topic = m.channel.topic.clone();
+            if let Some(s) = &m.channel.schema {
+                r.schemas
+                    .entry(topic.clone())
+                    .or_insert_with(|| (s.name.clone(), s.encoding.clone()));
+            }
+            let v: Value = serde_json::from_slice(&m.data).map_err(|e| {
+                ClientError::invalid(path.display().to_string(), format!("{topic}: {e}"))
+            })?;
+            r.messages
+                .entry(topic)
+                .or_default()
+                .push((m.sequence, m.log_time, v));
+        }
+        if let Some(summary) = mcap::Summary::read(&buf).map_err(|e| mcap_error(path, e))? {
+            for idx in &summary.metadata_indexes {
+                let md = mcap::read::metadata(&buf, idx).map_err(|e| mcap_error(path, e))?;
+                r.metadata.insert(md.name, md.metadata);
+            }
+        }
+        Ok(r)
+    }
+
+    pub fn topic(&self, topic: &str) -> &[(u32, u64, Value)] {
+        self.messages.get(topic).map_or(&[], Vec::as_slice)
+    }
+
+    pub fn run(&self) -> Result<RunInfo> {
+        let m = self.metadata.get("fofpid.run").ok_or_else(|| {
+            ClientError::invalid(
+                "replay",
+                "the recording has no `fofpid.run` metadata: `fofpidctl record` does not know the gains of the runs it sees; record the run with `fofpidctl run --mcap FILE` to replay it",
+            )
+        })?;
+        RunInfo::from_metadata(m)
+    }
+}
+
+/// What [`replay`] found.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ReplayReport {
+    pub controller: String,
+    pub scenario: String,
+    pub samples: usize,
+    pub recorded_samples: usize,
+    pub identical: bool,
+    /// The first difference, if any.
+    pub difference: Option<String>,
+    pub itse_recorded: Option<f64>,
+    pub itse_offline: Option<f64>,
+}
+
+fn f64_of(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+fn same(a: f64, b: f64) -> bool {
+    a.to_bits() == b.to_bits() || (!a.is_finite() && !b.is_finite())
+}
+
+/// Re-runs the recorded lockstep run offline (the same controller, gains, scenario and
+/// options) and compares every telemetry sample with the offline one, bit for bit.
+pub fn replay(rec: &Recording) -> Result<ReplayReport> {
+    let run = rec.run()?;
+    if run.sync != SyncMode::Lockstep {
+        return Err(ClientError::invalid(
+            "replay",
+            format!(
+                "the recorded run is {}-coupled: only lockstep runs are deterministic (in free coupling the plant integrates on its own clock)",
+                run.sync
+            ),
+        ));
+    }
+    let set = GainSet::from_flat(run.controller, &run.gains)?;
+    let mut scenario = run.scenario.scenario();
+    scenario.ticks = run.ticks;
+    let off = closed_loop::simulate(&set.gains, &scenario, run.options, true);
+    let run_id = rec
+        .topic(TELEMETRY_TOPIC)
+        .last()
+        .and_then(|m| m.2["run_id"].as_u64());
+    let tel: Vec<&Value> = rec
+        .topic(TELEMETRY_TOPIC)
+        .iter()
+        .map(|m| &m.2)
+        .filter(|v| v["run_id"].as_u64() == run_id)
+        .collect();
+    let mut difference = None;
+    if tel.len() != off.trajectory.len() {
+        difference = Some(format!(
+            "{} samples recorded, {} offline",
+            tel.len(),
+            off.trajectory.len()
+        ));
+    }
+    'samples: for (v, s) in tel.iter().zip(&off.trajectory) {
+        let k = v["state_seq"].as_u64().unwrap_or(u64::MAX);
+        if k != s.k {
+            difference = Some(format!("sample {}: recorded state {k}", s.k));
+            break;
+        }
+        let fields: [(&str, &nalgebra::Vector3<f64>); 5] = [
+            ("theta_r", &s.theta_r),
+            ("q", &s.q),
+            ("dq", &s.dq),
+            ("e", &s.e),
+            ("tau", &s.tau),
+        ];
+        for (name, want) in fields {
+            for j in 0..3 {
+                let got = f64_of(&v[name][j]);
+                if !same(got, want[j]) {
+                    difference = Some(format!(
+                        "sample {}: {name}[{j}] recorded {got:e} ({:#018x}), offline {:e} ({:#018x})",
+                        s.k,
+                        got.to_bits(),
+                        want[j],
+                        want[j].to_bits()
+                    ));
+                    break 'samples;
+                }
+            }
+        }
+        if !same(f64_of(&v["t"]), s.t) {
+            difference = Some(format!("sample {}: t differs", s.k));
+            break;
+        }
+    }
+    Ok(ReplayReport {
+        controller: run.controller.as_str().into(),
+        scenario: run.scenario.as_str().into(),
+        samples: off.trajectory.len(),
+        recorded_samples: tel.len(),
+        identical: difference.is_none(),
+        difference,
+        itse_recorded: run.itse,
+        itse_offline: off.metrics.itse,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaps_are_counted_within_a_run_only() {
+        let mut c = ChannelStats::default();
+        for s in [0, 1, 2, 5, 6, 9] {
+            c.saw(7, s);
+        }
+        // A new run starts again at 0: not a gap.
+        c.saw(8, 0);
+        c.saw(8, 1);
+        assert_eq!((c.messages, c.gaps, c.missing), (8, 2, 4));
+    }
+
+    #[test]
+    fn run_info_round_trips_through_metadata_to_the_bit() {
+        let set = GainSet::resolve("tuned", ControllerId::FofpdFopid).unwrap();
+        let info = RunInfo {
+            controller: ControllerId::FofpdFopid,
+            gains: set.flat(),
+            gains_origin: set.origin.clone(),
+            scenario: ScenarioId::Disturbance,
+            ticks: 1234,
+            sync: SyncMode::Lockstep,
+            pace: Pace::Asap,
+            options: ControlOptions {
+                method: FractionalMethod::GrunwaldLetnikov { memory: 77 },
+                feedforward: true,
+            },
+            valid: true,
+            itse: Some(1.0 / 3.0),
+        };
+        let back = RunInfo::from_metadata(&info.to_metadata()).unwrap();
+        assert_eq!(back, info);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&back.gains), bits(&info.gains));
+        let mut m = info.to_metadata();
+        m.insert("scenario".into(), "moon".into());
+        let e = RunInfo::from_metadata(&m).unwrap_err().to_string();
+        assert!(e.contains("scenario") && e.contains("moon"), "{e}");
+    }
+
+    #[test]
+    fn a_written_file_reads_back_with_schemas_and_every_message() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("r.mcap");
+        let mut rec = Recorder::create(&path).unwrap();
+        for k in 0..10u64 {
+            rec.state(&JointState {
+                run_id: 1,
+                seq: k,
+                t: k as f64 * 1e-3,
+                q: [0.1, f64::MIN_POSITIVE, -1.0 / 3.0],
+                publish_ns: 1_000 + k,
+                ..Default::default()
+            })
+            .unwrap();
+            rec.telemetry(&Telemetry {
+                run_id: 1,
+                seq: k,
+                tau: [f64::NAN, 1.0, 2.0],
+                publish_ns: 2_000 + k,
+                ..Default::default()
+            })
+            .unwrap();
+        }
+        assert!(!path.exists(), "nothing at the destination before finish");
+        let s = rec.finish(None).unwrap();
+        assert_eq!((s.telemetry.messages, s.gaps()), (10, 0));
+        let r = Recording::read(&path).unwrap();
+        assert_eq!(r.topic(STATE_TOPIC).len(), 10);
+        assert_eq!(r.topic(TELEMETRY_TOPIC).len(), 10);
+        assert_eq!(
+            r.schemas[STATE_TOPIC],
+            ("fofpid.JointState".into(), "jsonschema".into())
+        );
+        let q = &r.topic(STATE_TOPIC)[3].2["q"];
+        assert_eq!(q[2].as_f64().unwrap().to_bits(), (-1.0f64 / 3.0).to_bits());
+        assert_eq!(q[1].as_f64().unwrap(), f64::MIN_POSITIVE);
+        assert!(r.topic(TELEMETRY_TOPIC)[0].2["tau"][0].is_null());
+        assert!(r.metadata.contains_key("fofpid.recording"));
+        assert!(r.run().is_err(), "no run metadata from a plain recording");
+    }
+}
