@@ -4,7 +4,8 @@
 //! - Over iceoryx2: [`connection`] (commands with a one-second answer limit), [`collect`] (the
 //!   pure collector that turns telemetry and states into a run's result), [`ipc`] (a scenario
 //!   run: set-up, the polling loop around the collector), [`launch`] (starting `plant-sim` and
-//!   `fofpidd` as child processes, for `demo`, the benchmark, `report --via ipc` and tests).
+//!   `fofpidd` as child processes, for `demo`, the benchmark, `report --via ipc` and tests);
+//!   [`monitor`] (what a running system publishes, folded for [`top`] and [`exporter`]).
 //! - Offline: [`tune`] with [`mvpa`], [`report`] with [`figures`] and [`paper`] (the paper's
 //!   tables), [`inspect`].
 //! - Output: [`results`] (tables, JSON, CSV) and [`files`] (atomic writes); [`recording`]
@@ -13,11 +14,13 @@
 pub mod bench;
 pub mod collect;
 pub mod connection;
+pub mod exporter;
 pub mod figures;
 pub mod files;
 pub mod inspect;
 pub mod ipc;
 pub mod launch;
+pub mod monitor;
 pub mod mvpa;
 pub mod paper;
 pub mod recording;
@@ -26,6 +29,7 @@ pub mod results;
 pub mod soak;
 pub mod suite;
 pub mod sweep;
+pub mod top;
 pub mod tune;
 
 use std::path::PathBuf;

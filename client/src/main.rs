@@ -9,7 +9,7 @@ use commands::*;
 ///
 /// Offline (in this process): simulate, tune, sweep, report, fuzzy, fuzzy-surface, oustaloup.
 /// Over iceoryx2 against a running `plant-sim` and `fofpidd`: run, suite, status, stop,
-/// record; replay re-runs a recording offline.
+/// record, top, exporter; replay re-runs a recording offline.
 /// With a system of their own: demo, bench, report --via ipc.
 ///
 /// Gain sets: `tuned` (the default: MVPA on the paper's objective), `robust` (MVPA on all five
@@ -43,6 +43,8 @@ enum Command {
     BenchEcho(bench::EchoArgs),
     Simulate(simulate::Args),
     Record(record::RecordArgs),
+    Top(watch::TopArgs),
+    Exporter(watch::ExporterArgs),
     Replay(record::ReplayArgs),
     Soak(soak::Args),
     Fuzzy(inspect::FuzzyArgs),
@@ -71,6 +73,8 @@ fn main() -> ExitCode {
         Command::BenchEcho(a) => bench::echo(a),
         Command::Simulate(a) => simulate::exec(a),
         Command::Record(a) => record::record(a),
+        Command::Top(a) => watch::top(a),
+        Command::Exporter(a) => watch::exporter(a),
         Command::Replay(a) => record::replay(a),
         Command::Soak(a) => soak::exec(a),
         Command::Fuzzy(a) => inspect::fuzzy(a),

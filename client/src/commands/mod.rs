@@ -16,3 +16,4 @@ pub mod stop;
 pub mod suite;
 pub mod sweep;
 pub mod tune;
+pub mod watch;
