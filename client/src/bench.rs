@@ -1,7 +1,8 @@
 //! `fofpidctl bench`: the product's latency beside the machine's own floors, in one invocation.
 //!
-//! Four phases of `duration` seconds at 1 kHz each, every floor measured next to the figure it
-//! bounds and with the same CPU and SCHED_FIFO priority:
+//! Four phases of `duration` seconds at 1 kHz each, interleaved in slices (10 s by default:
+//! floor, figure, floor, figure, ...) so that the machine's minute-to-minute noise weighs on a
+//! figure and its floor alike, every floor with the same CPU and SCHED_FIFO priority:
 //! 1. **OS wake-up floor**: cyclictest (rt-tests, read from its `--json` histogram), or when it
 //!    is missing a built-in absolute-deadline sleeper that does what cyclictest does
 //!    (`clock_nanosleep(TIMER_ABSTIME)`, `mlockall`, `/dev/cpu_dma_latency` held at 0).
@@ -68,6 +69,8 @@ pub enum OsFloor {
 pub struct BenchOptions {
     /// Seconds per phase.
     pub duration_s: u64,
+    /// Phases alternate in slices of this many seconds.
+    pub slice_s: u64,
     pub trigger: Trigger,
     pub couplings: Couplings,
     pub priority: i32,
@@ -149,7 +152,41 @@ fn new_histogram() -> Histogram<u64> {
     TimingHistogram::new().histogram().clone()
 }
 
-/// Runs every phase; a phase that fails becomes a problem and the others still run.
+/// Histograms merged over the slices.
+struct Acc {
+    figures: Vec<Figure>,
+    problems: std::collections::BTreeMap<String, usize>,
+}
+
+impl Acc {
+    fn add(
+        &mut self,
+        key: &'static str,
+        title: &str,
+        floor: Option<&'static str>,
+        h: &Histogram<u64>,
+    ) {
+        match self.figures.iter_mut().find(|f| f.key == key) {
+            // Same bounds everywhere (TimingHistogram's), so adding cannot fail.
+            Some(f) => {
+                let _ = f.histogram.add(h);
+            }
+            None => self.figures.push(Figure {
+                key,
+                title: title.to_string(),
+                histogram: h.clone(),
+                floor,
+            }),
+        }
+    }
+    fn problem(&mut self, p: String) {
+        *self.problems.entry(p).or_default() += 1;
+    }
+}
+
+/// Runs every phase in slices of `slice_s`, each floor just before the figure it bounds, so a
+/// minute of a noisy machine weighs on both alike; a phase that fails becomes a problem and
+/// the others still run.
 pub fn run(opts: BenchOptions, command_line: String, stop: &AtomicBool) -> BenchReport {
     let mut r = BenchReport {
         command_line,
@@ -163,69 +200,151 @@ pub fn run(opts: BenchOptions, command_line: String, stop: &AtomicBool) -> Bench
         problems: Vec::new(),
         options: opts.clone(),
     };
-    let cycles = opts.duration_s * 1000;
-    let phases = if opts.couplings == Couplings::Both {
+    let phases: u64 = if opts.couplings == Couplings::Both {
         4
     } else {
         2
     };
-    let mut phase = 0;
-    let mut next = |what: &str| {
-        phase += 1;
-        tracing::info!("{phase}/{phases} {what}, {} s ...", opts.duration_s);
-    };
-    let (_load, load_note) = start_load(opts.load, opts.duration_s * phases as u64 + 30);
+    let (_load, load_note) = start_load(opts.load, opts.duration_s * phases + 60);
     r.load = load_note;
-
-    if opts.couplings != Couplings::Lockstep {
-        next("OS wake-up floor");
-        match os_floor(&opts, cycles, stop) {
-            Ok((h, source)) => {
-                r.figures.push(Figure {
-                    key: OS_FLOOR,
-                    title: "OS wake-up floor".into(),
-                    histogram: h,
-                    floor: None,
-                });
-                r.os_floor_source = Some(source);
-            }
-            Err(e) => r.problems.push(format!("OS wake-up floor: {e}")),
+    let mut acc = Acc {
+        figures: Vec::new(),
+        problems: Default::default(),
+    };
+    let sys = match system(&opts) {
+        Ok(s) => Some(s),
+        Err(e) => {
+            acc.problem(format!("cannot start fofpidd and plant-sim: {e}"));
+            None
         }
-        if !stop.load(Ordering::Relaxed) {
-            next(&format!("free coupling, {} trigger", opts.trigger));
-            if let Err(e) = free_phase(&opts, cycles, stop, &mut r) {
-                r.problems.push(format!("free coupling: {e}"));
-            }
-        }
-    }
-    if opts.couplings != Couplings::Free && !stop.load(Ordering::Relaxed) {
-        next("raw iceoryx2 round-trip floor");
-        match ipc_floor(&opts, cycles, stop) {
-            Ok((h, lost)) => {
-                if lost > 0 {
-                    r.problems.push(format!(
-                        "iceoryx2 floor: {lost} of {cycles} states got no answer within 100 ms"
-                    ));
+    };
+    let slice_s = opts.slice_s.clamp(1, opts.duration_s);
+    let slices = opts.duration_s.div_ceil(slice_s);
+    let (free, lockstep) = (
+        opts.couplings != Couplings::Lockstep,
+        opts.couplings != Couplings::Free,
+    );
+    let wake_title = match opts.trigger {
+        Trigger::Timer => "timer wake-up latency",
+        Trigger::State => "state-trigger detection latency",
+    };
+    let mut overruns = 0;
+    let mut stale = 0;
+    for i in 0..slices {
+        let secs = slice_s.min(opts.duration_s - i * slice_s);
+        let cycles = secs * 1000;
+        tracing::info!(
+            "slice {}/{slices}: {phases} phases of {secs} s ({:.0} s left)",
+            i + 1,
+            ((opts.duration_s - i * slice_s) * phases) as f64
+        );
+        if free && !stop.load(Ordering::Relaxed) {
+            match os_floor(&opts, cycles, stop) {
+                Ok((h, source)) => {
+                    acc.add(OS_FLOOR, "OS wake-up floor", None, &h);
+                    r.os_floor_source.get_or_insert(source);
                 }
-                r.figures.push(Figure {
-                    key: IPC_FLOOR,
-                    title: "raw iceoryx2 round trip floor".into(),
-                    histogram: h,
-                    floor: None,
-                });
+                Err(e) => acc.problem(format!("OS wake-up floor: {e}")),
             }
-            Err(e) => r.problems.push(format!("iceoryx2 floor: {e}")),
+            if let Some(sys) = &sys {
+                match free_run(sys, cycles, stop) {
+                    Ok(run) => {
+                        let [wake, compute, age, _] = &run.histograms;
+                        acc.add(WAKE, wake_title, Some(OS_FLOOR), wake.histogram());
+                        acc.add(
+                            FREE_COMPUTE,
+                            "compute (free coupling, fofpd-fopid)",
+                            None,
+                            compute.histogram(),
+                        );
+                        acc.add(
+                            FREE_STATE_AGE,
+                            "state age at read (free coupling)",
+                            None,
+                            age.histogram(),
+                        );
+                        overruns += run.timing.overruns;
+                        stale += run.timing.stale_cycles;
+                        r.timer_overruns = Some(overruns);
+                        r.stale_cycles = Some(stale);
+                        if !run.timing.valid {
+                            acc.problem(format!(
+                                "free-coupled run invalid: {}",
+                                run.problems.join("; ")
+                            ));
+                        }
+                    }
+                    Err(e) => acc.problem(format!("free coupling: {e}")),
+                }
+            }
         }
-        if !stop.load(Ordering::Relaxed) {
-            next("lockstep, fofpd-fopid tuned");
-            if let Err(e) = lockstep_phase(&opts, cycles, stop, &mut r) {
-                r.problems.push(format!("lockstep: {e}"));
+        if lockstep && !stop.load(Ordering::Relaxed) {
+            match ipc_floor(&opts, cycles, stop) {
+                Ok((h, lost)) => {
+                    acc.add(IPC_FLOOR, "raw iceoryx2 round trip floor", None, &h);
+                    if lost > 0 {
+                        acc.problem(format!(
+                            "iceoryx2 floor: {lost} of {cycles} states in a slice got no answer within 100 ms"
+                        ));
+                    }
+                }
+                Err(e) => acc.problem(format!("iceoryx2 floor: {e}")),
+            }
+            if let Some(sys) = &sys {
+                match lockstep_run(sys, cycles, stop) {
+                    Ok(run) => {
+                        let [_, compute, _, round_trip] = &run.histograms;
+                        acc.add(
+                            LOCKSTEP_ROUND_TRIP,
+                            "lockstep round trip",
+                            Some(IPC_FLOOR),
+                            round_trip.histogram(),
+                        );
+                        acc.add(
+                            LOCKSTEP_COMPUTE,
+                            "compute (lockstep, fofpd-fopid)",
+                            None,
+                            compute.histogram(),
+                        );
+                        if !run.timing.valid {
+                            acc.problem(format!(
+                                "lockstep run invalid: {}",
+                                run.problems.join("; ")
+                            ));
+                        }
+                    }
+                    Err(e) => acc.problem(format!("lockstep: {e}")),
+                }
             }
         }
     }
+    // Figures in a fixed order: each floor before what it bounds.
+    let order = [
+        OS_FLOOR,
+        WAKE,
+        FREE_COMPUTE,
+        FREE_STATE_AGE,
+        IPC_FLOOR,
+        LOCKSTEP_ROUND_TRIP,
+        LOCKSTEP_COMPUTE,
+    ];
+    acc.figures
+        .sort_by_key(|f| order.iter().position(|k| *k == f.key));
+    r.figures = acc.figures;
+    r.problems = acc
+        .problems
+        .into_iter()
+        .map(|(p, n)| {
+            if n > 1 {
+                format!("{p} ({n} slices)")
+            } else {
+                p
+            }
+        })
+        .collect();
     if stop.load(Ordering::Relaxed) {
         r.problems
-            .push("interrupted: the phases not run have no figures".into());
+            .push("interrupted: the figures cover the slices measured before Ctrl-C".into());
     }
     r
 }
@@ -250,13 +369,7 @@ fn system(opts: &BenchOptions) -> Result<System> {
     })
 }
 
-fn free_phase(
-    opts: &BenchOptions,
-    cycles: u64,
-    stop: &AtomicBool,
-    r: &mut BenchReport,
-) -> Result<()> {
-    let sys = system(opts)?;
+fn free_run(sys: &System, cycles: u64, stop: &AtomicBool) -> Result<crate::collect::IpcRun> {
     let mut scenario = ScenarioId::Tracking.scenario();
     scenario.ticks = cycles;
     let settings = RunSettings {
@@ -264,55 +377,17 @@ fn free_phase(
         pace: Pace::Realtime,
         control: ControlOptions::default(),
     };
-    let run = ipc::run(
+    ipc::run(
         sys.connection(),
         &hold_still()?.gains,
         &scenario,
         settings,
         false,
         stop,
-    )?;
-    let [wake, compute, age, _] = &run.histograms;
-    let title = match opts.trigger {
-        Trigger::Timer => "timer wake-up latency".to_string(),
-        Trigger::State => "state-trigger detection latency".to_string(),
-    };
-    r.figures.push(Figure {
-        key: WAKE,
-        title,
-        histogram: wake.histogram().clone(),
-        floor: Some(OS_FLOOR),
-    });
-    r.figures.push(Figure {
-        key: FREE_COMPUTE,
-        title: "compute (free coupling, fofpd-fopid)".into(),
-        histogram: compute.histogram().clone(),
-        floor: None,
-    });
-    r.figures.push(Figure {
-        key: FREE_STATE_AGE,
-        title: "state age at read (free coupling)".into(),
-        histogram: age.histogram().clone(),
-        floor: None,
-    });
-    r.timer_overruns = Some(run.timing.overruns);
-    r.stale_cycles = Some(run.timing.stale_cycles);
-    if !run.timing.valid {
-        r.problems.push(format!(
-            "free-coupled run invalid: {}",
-            run.problems.join("; ")
-        ));
-    }
-    Ok(())
+    )
 }
 
-fn lockstep_phase(
-    opts: &BenchOptions,
-    cycles: u64,
-    stop: &AtomicBool,
-    r: &mut BenchReport,
-) -> Result<()> {
-    let sys = system(opts)?;
+fn lockstep_run(sys: &System, cycles: u64, stop: &AtomicBool) -> Result<crate::collect::IpcRun> {
     let gains = GainSet::resolve("tuned", ControllerId::FofpdFopid)?;
     let mut scenario = ScenarioId::Tracking.scenario();
     scenario.ticks = cycles;
@@ -321,32 +396,14 @@ fn lockstep_phase(
         pace: Pace::Realtime,
         control: ControlOptions::default(),
     };
-    let run = ipc::run(
+    ipc::run(
         sys.connection(),
         &gains.gains,
         &scenario,
         settings,
         false,
         stop,
-    )?;
-    let [_, compute, _, round_trip] = &run.histograms;
-    r.figures.push(Figure {
-        key: LOCKSTEP_ROUND_TRIP,
-        title: "lockstep round trip".into(),
-        histogram: round_trip.histogram().clone(),
-        floor: Some(IPC_FLOOR),
-    });
-    r.figures.push(Figure {
-        key: LOCKSTEP_COMPUTE,
-        title: "compute (lockstep, fofpd-fopid)".into(),
-        histogram: compute.histogram().clone(),
-        floor: None,
-    });
-    if !run.timing.valid {
-        r.problems
-            .push(format!("lockstep run invalid: {}", run.problems.join("; ")));
-    }
-    Ok(())
+    )
 }
 
 // ---------------------------------------------------------------- OS floor

@@ -90,6 +90,8 @@ fn panel<'a, DB: DrawingBackend>(
     let mut chart = ChartBuilder::on(area)
         .caption(caption, ("sans-serif", 22))
         .margin(8)
+        // Room for the last x tick's label ("10") beyond the plotting area.
+        .margin_right(24)
         .x_label_area_size(40)
         .y_label_area_size(64)
         .build_cartesian_2d(x.0..x.1, y.0..y.1)?;
@@ -97,21 +99,13 @@ fn panel<'a, DB: DrawingBackend>(
         .configure_mesh()
         .x_desc(x_desc)
         .y_desc(y_desc)
+        .x_label_formatter(&|v| number_label(*v))
+        .y_label_formatter(&|v| number_label(*v))
         .label_style(("sans-serif", 14))
         .axis_desc_style(("sans-serif", 16))
         .light_line_style(WHITE.mix(0.0))
         .draw()?;
     Ok(chart)
-}
-
-fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>) -> DrawResult<DB> {
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
-        .draw()
 }
 
 fn time_panel<DB: DrawingBackend>(
@@ -130,7 +124,11 @@ fn time_panel<DB: DrawingBackend>(
     if let Some(r) = reference {
         all.extend(series.iter().flat_map(|s| s.samples.iter().map(r)));
     }
-    let (mut lo, mut hi) = range(all.into_iter());
+    let (mut lo, mut hi) = if reference.is_none() {
+        robust_range(series, &value)
+    } else {
+        range(all.into_iter())
+    };
     if let Some((a, b)) = y_clip {
         lo = lo.max(a);
         hi = hi.min(b);
@@ -141,12 +139,9 @@ fn time_panel<DB: DrawingBackend>(
             .iter()
             .map(|s| (s.t, r(s)))
             .collect();
-        chart
-            .draw_series(LineSeries::new(pts, BLACK.stroke_width(3)))?
-            .label("desired")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLACK.stroke_width(3)));
+        chart.draw_series(LineSeries::new(pts, BLACK.stroke_width(3)))?;
     }
-    for (i, s) in series.iter().enumerate() {
+    for (i, s) in drawing_order(series) {
         let color = PALETTE[i % PALETTE.len()];
         let pts: Vec<(f64, f64)> = thin(s.samples, |s| s.t)
             .iter()
@@ -159,14 +154,23 @@ fn time_panel<DB: DrawingBackend>(
         } else {
             color.stroke_width(1)
         };
-        chart
-            .draw_series(LineSeries::new(pts, style))?
-            .label(s.label.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
-            });
+        chart.draw_series(segments(pts, style))?;
     }
-    legend(&mut chart)
+    Ok(())
+}
+
+/// A polyline as separate two-point segments when it is thicker than one pixel: plotters
+/// joins thick segments with mitres, and at the sharp corners of a chattering signal those
+/// run far outside the panel.
+fn segments<C: Clone + 'static>(
+    pts: Vec<C>,
+    style: ShapeStyle,
+) -> Box<dyn Iterator<Item = PathElement<C>>> {
+    if style.stroke_width <= 1 {
+        return Box::new(std::iter::once(PathElement::new(pts, style)));
+    }
+    let segs: Vec<Vec<C>> = pts.windows(2).map(|w| w.to_vec()).collect();
+    Box::new(segs.into_iter().map(move |w| PathElement::new(w, style)))
 }
 
 fn path_panel<DB: DrawingBackend>(
@@ -189,16 +193,13 @@ fn path_panel<DB: DrawingBackend>(
     let (xl, xh, yl, yh) = (xl.max(-1.5), xh.min(1.5), yl.max(-1.5), yh.min(1.5));
     let mut chart = panel(
         area,
-        "(g) end-effector path",
+        "(j) end-effector path",
         (xl, xh),
         (yl, yh),
         "x (m)",
         "y (m)",
     )?;
-    chart
-        .draw_series(LineSeries::new(desired.to_vec(), BLACK.stroke_width(3)))?
-        .label("desired")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLACK.stroke_width(3)));
+    chart.draw_series(LineSeries::new(desired.to_vec(), BLACK.stroke_width(3)))?;
     for (i, s) in series.iter().enumerate() {
         let color = PALETTE[i % PALETTE.len()];
         let pts: Vec<(f64, f64)> = thin(&s.path, |_| 1.0)
@@ -206,17 +207,106 @@ fn path_panel<DB: DrawingBackend>(
             .filter(|p| p.0.is_finite() && p.1.is_finite())
             .map(|(x, y)| (x.clamp(xl, xh), y.clamp(yl, yh)))
             .collect();
-        chart
-            .draw_series(LineSeries::new(
-                pts,
-                color.stroke_width(if s.fractional { 2 } else { 1 }),
-            ))?
-            .label(s.label.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
-            });
+        chart.draw_series(segments(
+            pts,
+            color.stroke_width(if s.fractional { 2 } else { 1 }),
+        ))?;
     }
-    legend(&mut chart)
+    Ok(())
+}
+
+/// Integer-order (thin) lines first, the fractional-order (thick) ones on top, each with its
+/// index in the legend's colours.
+fn drawing_order<'s, 'a>(series: &'s [Series<'a>]) -> Vec<(usize, &'s Series<'a>)> {
+    let mut v: Vec<(usize, &Series)> = series.iter().enumerate().collect();
+    v.sort_by_key(|(_, s)| s.fractional);
+    v
+}
+
+/// A symmetric range that holds three quarters of the series whole (each by its 99.5th
+/// percentile of |v|): one or two chattering controllers run off the panel instead of
+/// flattening the other six into a line at zero.
+fn robust_range(series: &[Series], value: &dyn Fn(&Sample) -> f64) -> (f64, f64) {
+    let mut bounds: Vec<f64> = series
+        .iter()
+        .filter_map(|s| {
+            let mut v: Vec<f64> = s
+                .samples
+                .iter()
+                .map(|p| value(p).abs())
+                .filter(|v| v.is_finite())
+                .collect();
+            if v.is_empty() {
+                return None;
+            }
+            v.sort_by(f64::total_cmp);
+            Some(v[((v.len() - 1) as f64 * 0.995) as usize])
+        })
+        .collect();
+    if bounds.is_empty() {
+        return (-1.0, 1.0);
+    }
+    bounds.sort_by(f64::total_cmp);
+    let b = bounds[((bounds.len() - 1) as f64 * 0.75) as usize].max(1e-6) * 1.1;
+    (-b, b)
+}
+
+/// |e_j| of every series on a log axis: where the θ panels show every line on the desired one,
+/// this shows which controller tracks better, by how many decades.
+fn error_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    j: usize,
+    series: &[Series],
+) -> DrawResult<DB> {
+    const FLOOR: f64 = 1e-9;
+    let mut all: Vec<f64> = series
+        .iter()
+        .flat_map(|s| s.samples.iter().map(|p| p.e[j].abs()))
+        .filter(|v| v.is_finite())
+        .collect();
+    all.sort_by(f64::total_cmp);
+    let (lo, hi) = if all.is_empty() {
+        (FLOOR, 1.0)
+    } else {
+        let lo = all[(all.len() - 1) / 200].max(FLOOR);
+        let hi = all[all.len() - 1].max(lo * 10.0);
+        (
+            10f64.powf(lo.log10().floor()),
+            10f64.powf(hi.log10().ceil()),
+        )
+    };
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 22))
+        .margin(8)
+        .margin_right(24)
+        .x_label_area_size(40)
+        .y_label_area_size(64)
+        .build_cartesian_2d(0f64..10f64, (lo..hi).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc("t (s)")
+        .y_desc(format!("|e{}| (rad)", j + 1))
+        .x_label_formatter(&|v| number_label(*v))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()?;
+    for (i, s) in drawing_order(series) {
+        let color = PALETTE[i % PALETTE.len()];
+        let pts: Vec<(f64, f64)> = thin(s.samples, |s| s.t)
+            .iter()
+            .map(|p| (p.t, p.e[j].abs()))
+            .filter(|(_, v)| v.is_finite())
+            .map(|(t, v)| (t, v.clamp(lo, hi)))
+            .collect();
+        chart.draw_series(segments(
+            pts,
+            color.stroke_width(if s.fractional { 2 } else { 1 }),
+        ))?;
+    }
+    Ok(())
 }
 
 fn scenario_figure<DB: DrawingBackend>(
@@ -228,28 +318,31 @@ fn scenario_figure<DB: DrawingBackend>(
     root.fill(&WHITE)?;
     let (top, body) = root.split_vertically(70);
     top.titled(title, ("sans-serif", 28))?;
-    let panels = body.split_evenly((4, 2));
+    // One row per joint: angle, |error| (log), torque; then the path and the legend.
+    let panels = body.split_evenly((4, 3));
     let joint = |j: usize| move |s: &Sample| s.q[j];
     let refj = |j: usize| move |s: &Sample| s.theta_r[j];
-    let names = ["(a) θ1", "(b) θ2", "(c) θ3"];
+    let letters = ["a", "b", "c", "d", "e", "f", "g", "h", "i"];
     for j in 0..3 {
         let r = refj(j);
         time_panel(
-            &panels[2 * j],
-            &format!("{} desired and actual", names[j]),
+            &panels[3 * j],
+            &format!("({}) θ{} desired and actual", letters[3 * j], j + 1),
             &format!("θ{} (rad)", j + 1),
             series,
             joint(j),
             Some(&r),
             Some((-10.0, 10.0)),
         )?;
-    }
-    let tnames = ["(d) torque τ1", "(e) torque τ2", "(f) torque τ3"];
-    for (j, name) in tnames.iter().enumerate() {
-        // The right-hand column, beside each joint's angle.
+        error_panel(
+            &panels[3 * j + 1],
+            &format!("({}) tracking error |e{}|", letters[3 * j + 1], j + 1),
+            j,
+            series,
+        )?;
         time_panel(
-            &panels[2 * j + 1],
-            name,
+            &panels[3 * j + 2],
+            &format!("({}) torque τ{}", letters[3 * j + 2], j + 1),
             &format!("τ{} (N·m)", j + 1),
             series,
             move |s: &Sample| s.tau[j],
@@ -257,20 +350,46 @@ fn scenario_figure<DB: DrawingBackend>(
             Some((-200.0, 200.0)),
         )?;
     }
-    path_panel(&panels[6], series, desired)?;
-    // The last panel names the figure's content.
-    let legend = &panels[7];
+    path_panel(&panels[9], series, desired)?;
+    // The legend has panels of its own, off the data.
+    let (names, notes) = (&panels[10], &panels[11]);
+    names.draw(&Text::new(
+        "controllers".to_string(),
+        (30, 24),
+        ("sans-serif", 20),
+    ))?;
+    names.draw(&PathElement::new(
+        vec![(30, 58), (70, 58)],
+        BLACK.stroke_width(3),
+    ))?;
+    names.draw(&Text::new(
+        "desired".to_string(),
+        (80, 50),
+        ("sans-serif", 17),
+    ))?;
+    for (i, s) in series.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let y = 88 + 30 * i as i32;
+        names.draw(&PathElement::new(
+            vec![(30, y), (70, y)],
+            color.stroke_width(if s.fractional { 3 } else { 1 }),
+        ))?;
+        names.draw(&Text::new(s.label.clone(), (80, y - 8), ("sans-serif", 17)))?;
+    }
     let lines = [
         "black: desired trajectory",
         "thick lines: fractional-order controllers",
         "thin lines: integer-order twins",
+        "|e| on a log scale: decades apart",
+        "torque axes hold 6 of 8 controllers whole:",
+        "a chattering set runs off the panel",
         "divergent runs end where they diverged",
     ];
     for (i, l) in lines.iter().enumerate() {
-        legend.draw(&Text::new(
+        notes.draw(&Text::new(
             l.to_string(),
-            (30, 40 + 30 * i as i32),
-            ("sans-serif", 18),
+            (20, 30 + 30 * i as i32),
+            ("sans-serif", 17),
         ))?;
     }
     root.present()?;
@@ -290,7 +409,7 @@ pub fn write_scenario(
     let svg = dir.join(format!("{stem}.svg"));
     write_via(&png, |tmp| {
         scenario_figure(
-            BitMapBackend::new(tmp, (1600, 2000)).into_drawing_area(),
+            BitMapBackend::new(tmp, (2100, 2000)).into_drawing_area(),
             title,
             series,
             desired,
@@ -299,7 +418,7 @@ pub fn write_scenario(
     })?;
     write_via(&svg, |tmp| {
         scenario_figure(
-            SVGBackend::new(tmp, (1600, 2000)).into_drawing_area(),
+            SVGBackend::new(tmp, (2100, 2000)).into_drawing_area(),
             title,
             series,
             desired,
@@ -344,6 +463,8 @@ fn convergence_figure<DB: DrawingBackend>(
         .configure_mesh()
         .x_desc("fixture")
         .y_desc("log10(best score)")
+        .x_label_formatter(&|v| number_label(*v))
+        .y_label_formatter(&|v| number_label(*v))
         .label_style(("sans-serif", 14))
         .axis_desc_style(("sans-serif", 16))
         .draw()?;

@@ -12,7 +12,8 @@ use super::args::stop_flag;
 /// Latency benchmark against the machine's own floors, in one invocation: the OS wake-up
 /// floor (cyclictest, or a built-in sleeper when it is missing), fofpidd's free-coupled
 /// trigger wake-up, the raw iceoryx2 round trip between two processes, and the lockstep round
-/// trip, each for --duration seconds at 1 kHz (about 4 × duration in all). Writes bench.md,
+/// trip, each for --duration seconds at 1 kHz (about 4 × duration in all), interleaved in
+/// --slice second slices. Writes bench.md,
 /// bench.json (with the machine), one .hgrm percentile file and one HdrHistogram V2 file
 /// (.hdr, mergeable) per figure, and bench.png into --out; prints bench.md. Exits non-zero
 /// when a phase failed, after writing what was measured.
@@ -21,6 +22,10 @@ pub struct Args {
     /// Seconds per phase (1-3600).
     #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(1..=3600))]
     duration: u64,
+    /// The phases alternate in slices of this many seconds (1-3600), each floor just before
+    /// its figure, so the machine's noise weighs on both alike.
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=3600))]
+    slice: u64,
     /// fofpidd's trigger in free coupling.
     #[arg(long, value_enum, default_value_t = Trigger::Timer)]
     trigger: Trigger,
@@ -69,6 +74,7 @@ pub fn exec(args: Args) -> Result<()> {
     let command_line = std::env::args().collect::<Vec<_>>().join(" ");
     let opts = BenchOptions {
         duration_s: args.duration,
+        slice_s: args.slice,
         trigger: args.trigger,
         couplings: args.sync,
         priority: args.priority,
