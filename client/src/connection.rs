@@ -17,7 +17,9 @@ pub struct Connection {
     node: Node<ipc::Service>,
     daemon: Client<ipc::Service, DaemonRequest, (), DaemonReply, ()>,
     plant: Client<ipc::Service, PlantRequest, (), PlantReply, ()>,
-    pub(crate) telemetry: Subscriber<ipc::Service, Telemetry, ()>,
+    /// Made on first use: a command-only client (`status`, `stop`) takes none of the
+    /// telemetry service's four subscriber places.
+    telemetry: std::cell::OnceCell<Subscriber<ipc::Service, Telemetry, ()>>,
 }
 
 fn request<Req, Rep>(
@@ -75,7 +77,7 @@ impl Connection {
         Ok(Connection {
             daemon: daemon_client(&node, &names)?,
             plant: plant_client(&node, &names)?,
-            telemetry: telemetry_subscriber(&node, &names)?,
+            telemetry: std::cell::OnceCell::new(),
             node,
             names,
         })
@@ -83,6 +85,15 @@ impl Connection {
 
     pub fn node(&self) -> &Node<ipc::Service> {
         &self.node
+    }
+
+    /// The telemetry subscriber, made the first time it is asked for.
+    pub(crate) fn telemetry(&self) -> Result<&Subscriber<ipc::Service, Telemetry, ()>> {
+        if let Some(t) = self.telemetry.get() {
+            return Ok(t);
+        }
+        let t = telemetry_subscriber(&self.node, &self.names)?;
+        Ok(self.telemetry.get_or_init(|| t))
     }
 
     pub fn daemon(&self, req: DaemonRequest) -> Result<DaemonReply> {

@@ -49,7 +49,8 @@ pub fn run(
         "the scenario",
     )?;
     // Samples of earlier runs still buffered are not ours.
-    while let Ok(Some(_)) = conn.telemetry.receive() {}
+    let telemetry = conn.telemetry()?;
+    while let Ok(Some(_)) = telemetry.receive() {}
     // The plant's own states: in free coupling they are the run; in lockstep their flags
     // tell of the plant's safe action or abort.
     let observer = joint_state_observer(conn.node(), &conn.names)?;
@@ -77,13 +78,12 @@ pub fn run(
     let mut grace_until: Option<Instant> = None;
     let cut = 'collect: loop {
         let before = c.accepted();
-        while let Some(sample) =
-            conn.telemetry
-                .receive()
-                .map_err(|error| TransportError::Receive {
-                    what: "telemetry",
-                    error,
-                })?
+        while let Some(sample) = telemetry
+            .receive()
+            .map_err(|error| TransportError::Receive {
+                what: "telemetry",
+                error,
+            })?
         {
             if c.telemetry(sample.payload()) != Progress::Continue {
                 break 'collect Cut::None;
@@ -124,7 +124,7 @@ pub fn run(
             if let Some(why) = renew(conn, run_id) {
                 // What the peers published before they went away is still in the buffers.
                 std::thread::sleep(Duration::from_millis(5));
-                while let Ok(Some(sample)) = conn.telemetry.receive() {
+                while let Ok(Some(sample)) = telemetry.receive() {
                     if c.telemetry(sample.payload()) != Progress::Continue {
                         break 'collect Cut::None;
                     }

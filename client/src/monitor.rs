@@ -55,6 +55,7 @@ pub struct Monitor {
 impl Monitor {
     pub fn open(namespace: &str) -> Result<Monitor> {
         let conn = Connection::open(namespace)?;
+        conn.telemetry()?;
         Ok(Monitor {
             conn,
             namespace: namespace.to_string(),
@@ -135,10 +136,15 @@ impl Monitor {
     /// Drains the telemetry buffer; returns how many samples came.
     pub fn poll(&mut self) -> usize {
         let mut n = 0;
-        while let Ok(Some(s)) = self.conn.telemetry.receive() {
-            let t = *s.payload();
-            self.sample(&t);
-            n += 1;
+        if let Ok(sub) = self.conn.telemetry() {
+            let mut got = Vec::new();
+            while let Ok(Some(s)) = sub.receive() {
+                got.push(*s.payload());
+            }
+            for t in &got {
+                self.sample(t);
+            }
+            n = got.len();
         }
         if self.window_start.elapsed() >= Duration::from_secs(1) {
             let dt = self.window_start.elapsed().as_secs_f64();
