@@ -47,6 +47,8 @@ pub struct ConfigFile {
     pub cpu: Option<i64>,
     pub lock_memory: Option<bool>,
     pub safe_action: Option<String>,
+    /// A plant description file (arm, sensors, actuators, friction); none: the ideal plant.
+    pub plant: Option<PathBuf>,
     #[serde(default)]
     pub deadlines: DeadlinesFile,
     #[serde(default)]
@@ -67,6 +69,8 @@ pub struct Config {
     pub cpu: Option<u16>,
     pub lock_memory: bool,
     pub safe_action: String,
+    /// The plant description file, if any (checked when read at start).
+    pub plant: Option<PathBuf>,
     pub torque_ms: u64,
     pub client_ms: u64,
     pub log_format: LogFormat,
@@ -88,6 +92,7 @@ pub struct Overrides {
     pub cpu: Option<u16>,
     pub lock_memory: bool,
     pub safe_action: Option<SafeAction>,
+    pub plant: Option<PathBuf>,
     pub torque_ms: Option<u64>,
     pub log_format: Option<LogFormat>,
     pub log_level: Option<String>,
@@ -138,6 +143,7 @@ pub fn resolve(file: Option<(&Path, ConfigFile)>, o: &Overrides) -> Result<Confi
         },
         lock_memory: o.lock_memory || f.lock_memory.unwrap_or(false),
         safe_action: safe.as_str().into(),
+        plant: o.plant.clone().or(f.plant.clone()),
         torque_ms: o.torque_ms.map_or_else(
             || {
                 origin.range(

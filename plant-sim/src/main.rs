@@ -39,6 +39,10 @@ struct Cli {
     /// Lock memory (mlockall).
     #[arg(long)]
     mlock: bool,
+    /// Plant description file (TOML: arm, encoders, noise, delay, torque and rate limits, motor
+    /// lag, friction; see the README's "Use it as a hardware stand-in"); none: the ideal plant.
+    #[arg(long, value_name = "FILE")]
+    plant: Option<PathBuf>,
     /// What to do when torques stop coming [default: brake].
     #[arg(long, value_enum)]
     safe_action: Option<SafeAction>,
@@ -124,11 +128,16 @@ fn run(cli: Cli) -> Result<()> {
                 cpu: cli.cpu,
                 lock_memory: cli.mlock,
                 safe_action: cli.safe_action,
+                plant: cli.plant.clone(),
                 torque_ms: cli.torque_deadline_ms,
                 log_format: cli.log_format,
                 log_level: cli.log_level.clone(),
             };
             let cfg = config::resolve(file, &o)?;
+            // The plant file is checked before anything starts (and by --check-config).
+            if let Some(p) = &cfg.plant {
+                hardware::PlantDesc::read(p)?;
+            }
             if cli.check_config {
                 print!("{}", toml::to_string(&cfg)?);
                 return Ok(());
@@ -173,7 +182,12 @@ fn serve(cfg: config::Config) -> Result<()> {
     for w in &warnings {
         tracing::warn!("real-time set-up: {w}");
     }
-    let mut service = match plant_sim::service::PlantService::new(&names, cfg.clone()) {
+    let desc = match &cfg.plant {
+        Some(p) => hardware::PlantDesc::read(p)?,
+        None => hardware::PlantDesc::ideal(),
+    };
+    tracing::info!("plant: {}", desc.describe());
+    let mut service = match plant_sim::service::PlantService::new(&names, cfg.clone(), desc) {
         Ok(s) => s,
         Err(e) => {
             tracing::error!("{e}");

@@ -12,7 +12,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use arm::{Plant, PERIOD_NS, TS};
+use arm::{PERIOD_NS, TS};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::server::Server;
 use iceoryx2::port::subscriber::Subscriber;
@@ -25,6 +25,7 @@ use timing::{monotonic_ns, sleep_until_ns};
 
 use crate::config::Config;
 use crate::PlantError;
+use hardware::{HardwarePlant, PlantDesc};
 
 /// Busy-poll for a torque this long before sleeping between polls.
 const SPIN_NS: u64 = 300_000;
@@ -35,6 +36,8 @@ const IDLE_POLL_NS: u64 = 2 * PERIOD_NS;
 
 pub struct PlantService {
     _node: Node<ipc::Service>,
+    /// The arm and hardware models every run uses.
+    desc: PlantDesc,
     state_pub: Publisher<ipc::Service, JointState, ()>,
     torque_sub: Subscriber<ipc::Service, TorqueCommand, ()>,
     server: Server<ipc::Service, PlantRequest, (), PlantReply, ()>,
@@ -65,7 +68,7 @@ enum Answer {
 }
 
 impl PlantService {
-    pub fn new(names: &Names, cfg: Config) -> Result<Self, PlantError> {
+    pub fn new(names: &Names, cfg: Config, desc: PlantDesc) -> Result<Self, PlantError> {
         let node_name = format!("plant-sim-{}", names.namespace);
         let node = node(&node_name)?;
         svc::instance::cleanup_dead_nodes(&node);
@@ -86,6 +89,7 @@ impl PlantService {
             torque_sub: torque_subscriber(&node, names)?,
             _node: node,
             cfg,
+            desc,
             state: PlantState::Idle,
             setup: None,
             tick: 0,
@@ -235,16 +239,16 @@ impl PlantService {
         }
     }
 
+    /// Publishes measurement `(q, q̇)` of tick `k` (what the sensors report, not the true state).
     fn publish(
         &self,
         setup: &RunSetup,
-        plant: &Plant,
+        m: &(Vector3<f64>, Vector3<f64>),
         k: u64,
         round_trip_ns: u64,
         extra: u32,
         cause: Cause,
     ) -> Result<u64, PlantError> {
-        let s = plant.state();
         let now = monotonic_ns();
         let mut flags = extra;
         if k == setup.scenario.ticks && extra & STATE_ABORTED == 0 {
@@ -261,8 +265,8 @@ impl PlantService {
             run_id: setup.run_id,
             seq: k,
             t: k as f64 * TS,
-            q: s.q.into(),
-            dq: s.dq.into(),
+            q: m.0.into(),
+            dq: m.1.into(),
             publish_ns: now,
             prev_round_trip_ns: round_trip_ns,
             flags,
@@ -397,7 +401,9 @@ impl PlantService {
         let Some(setup) = self.setup else {
             return Ok(());
         };
-        let mut plant: Plant = setup.scenario.plant();
+        // The scenario on the file's arm, with its sensors and drives; fresh every run (the
+        // noise starts again from the seed).
+        let mut hw = HardwarePlant::new(&self.desc, &self.desc.apply(&setup.scenario));
         // Drop torques of earlier runs still in the buffer.
         while let Ok(Some(_)) = self.torque_sub.receive() {}
         self.safe = None;
@@ -414,9 +420,11 @@ impl PlantService {
         let mut end: Option<Cause> = None;
         let ticks = setup.scenario.ticks;
         let mut k = 0;
+        let mut last_m = (Vector3::zeros(), Vector3::zeros());
         while k <= ticks {
             self.tick = k;
-            let published = self.publish(&setup, &plant, k, round_trip, 0, Cause::None)?;
+            last_m = hw.measure();
+            let published = self.publish(&setup, &last_m, k, round_trip, 0, Cause::None)?;
             if k == ticks {
                 break;
             }
@@ -424,7 +432,7 @@ impl PlantService {
                 SyncMode::Lockstep => match self.await_torque(&setup, k, published, stop)? {
                     Answer::Torque(tau) => {
                         round_trip = monotonic_ns() - published;
-                        plant.step(&Vector3::from(tau));
+                        hw.step(&Vector3::from(tau));
                         if setup.pace == Pace::Realtime {
                             next_tick += PERIOD_NS;
                             sleep_until_ns(next_tick);
@@ -479,13 +487,13 @@ impl PlantService {
                     }
                     match self.safe {
                         Some(SafeAction::Brake) => {
-                            plant.hold();
+                            hw.plant.hold();
                         }
                         Some(SafeAction::ZeroTorque) => {
-                            plant.step(&Vector3::zeros());
+                            hw.step_unpowered();
                         }
                         None => {
-                            plant.step(&held);
+                            hw.step(&held);
                         }
                     }
                     if k % 10 == 9 {
@@ -505,7 +513,7 @@ impl PlantService {
             }
             Some(cause) => {
                 // The last state of the run, flagged: whoever still listens learns why.
-                let _ = self.publish(&setup, &plant, k + 1, 0, STATE_ABORTED, cause);
+                let _ = self.publish(&setup, &last_m, k + 1, 0, STATE_ABORTED, cause);
                 if !matches!(cause, Cause::TorqueTimeout | Cause::DaemonSafe) {
                     self.message = format!(
                         "run {} aborted at tick {k}: {}",

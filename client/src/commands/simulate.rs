@@ -22,6 +22,10 @@ pub struct Args {
     /// Write every sample (t, θr, θ, e, τ per joint, x, y) to this CSV file.
     #[arg(long, value_name = "FILE")]
     csv: Option<PathBuf>,
+    /// Plant description file (arm, sensors, actuators, friction), as plant-sim's --plant:
+    /// the run is what plant-sim with that file and fofpidd give in lockstep, to the bit.
+    #[arg(long, value_name = "FILE")]
+    plant: Option<PathBuf>,
     #[command(flatten)]
     control: ControlArgs,
 }
@@ -32,13 +36,29 @@ pub fn exec(args: Args) -> Result<()> {
         files::check_writable(p)?;
     }
     let (id, sid) = (args.target.controller, args.target.scenario);
-    let scen = sid.scenario();
-    let out = closed_loop::simulate(
-        &gains.gains,
-        &scen,
-        args.control.options(),
-        args.csv.is_some(),
-    );
+    let desc = match &args.plant {
+        Some(p) => Some(hardware::PlantDesc::read(p)?),
+        None => None,
+    };
+    let scen = match &desc {
+        Some(d) => d.apply(&sid.scenario()),
+        None => sid.scenario(),
+    };
+    let out = match &desc {
+        Some(d) => hardware::closed_loop::simulate(
+            &gains.gains,
+            &scen,
+            d,
+            args.control.options(),
+            args.csv.is_some(),
+        ),
+        None => closed_loop::simulate(
+            &gains.gains,
+            &scen,
+            args.control.options(),
+            args.csv.is_some(),
+        ),
+    };
     if let Some(path) = &args.csv {
         results::write_trajectory_csv(path, &out.trajectory, &scen.plant)?;
     }
@@ -47,9 +67,19 @@ pub fn exec(args: Args) -> Result<()> {
         v["controller"] = json!(id.as_str());
         v["scenario"] = json!(sid.as_str());
         v["gains"] = json!(gains.origin);
+        if let Some(d) = &desc {
+            v["plant"] = json!(d.describe());
+        }
         println!("{v}");
     } else {
-        let title = format!("{id} on {sid} (gains {}), offline", gains.origin);
+        let title = match &desc {
+            Some(d) => format!(
+                "{id} on {sid} (gains {}), offline, plant: {}",
+                gains.origin,
+                d.describe()
+            ),
+            None => format!("{id} on {sid} (gains {}), offline", gains.origin),
+        };
         print!("{}", results::metrics_table(&title, &out.metrics));
         if let Some(p) = &args.csv {
             println!("  trajectory: {}", p.display());

@@ -1,0 +1,413 @@
+//! The plant description file (`--plant FILE`, TOML): the arm and the hardware models, each
+//! off unless its section says otherwise, so an empty file is the paper's ideal plant.
+//!
+//! ```toml
+//! seed = 1                          # of every noise source (0 to 2^64-1)
+//!
+//! [arm]                             # SPEC §2's point-mass arm; defaults: Table I
+//! masses = [0.1, 0.1, 0.1]          # kg, each 0.001-100
+//! lengths = [0.8, 0.4, 0.2]         # m, each 0.01-10
+//! gravity = 9.81                    # m/s², 0-100
+//!
+//! [sensor]
+//! counts_per_rev = 4096             # encoder quantisation, 2-2^40
+//! position_noise_rad = 1e-4         # Gaussian σ, 0-0.1
+//! velocity = "differencing"         # exact | differencing | tachometer
+//! # tachometer_noise_rad_s = 0.01   # only with velocity = "tachometer", 0-10
+//! delay_samples = 1                 # 0-100
+//!
+//! [actuator]
+//! torque_limit_nm = [150, 80, 20]   # per joint, 0.001-200 (the plant clamps at ±200 anyway)
+//! rate_limit_nm_s = [1e5, 1e5, 1e5] # per joint, 1-1e9
+//! lag_ms = 2                        # first-order motor time constant, 0.01-1000
+//!
+//! [friction]
+//! viscous_nm_s = [0.05, 0.05, 0.02] # N·m·s/rad per joint, 0-100
+//! coulomb_nm = [0.1, 0.1, 0.05]     # N·m per joint, 0-100
+//! ```
+//!
+//! The SPEC's arm has point masses at the link ends, so there are no centres of mass or
+//! inertias to give: a file that names one is refused (unknown key).
+
+use std::path::Path;
+
+use arm::{ArmParams, Scenario};
+use serde::Deserialize;
+
+use crate::{ActuatorConfig, Friction, SensorConfig, Velocity};
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantFileError {
+    #[error("cannot read plant file {file}: {message}")]
+    Read { file: String, message: String },
+    #[error("plant file {file}: {message}")]
+    Syntax { file: String, message: String },
+    #[error("plant file {file}: `{key}` = {value} is not allowed: {allowed}")]
+    Bad {
+        file: String,
+        key: &'static str,
+        value: String,
+        allowed: String,
+    },
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ArmFile {
+    masses: Option<[f64; 3]>,
+    lengths: Option<[f64; 3]>,
+    gravity: Option<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SensorFile {
+    counts_per_rev: Option<u64>,
+    position_noise_rad: Option<f64>,
+    velocity: Option<String>,
+    tachometer_noise_rad_s: Option<f64>,
+    delay_samples: Option<u64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ActuatorFile {
+    torque_limit_nm: Option<[f64; 3]>,
+    rate_limit_nm_s: Option<[f64; 3]>,
+    lag_ms: Option<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FrictionFile {
+    viscous_nm_s: Option<[f64; 3]>,
+    coulomb_nm: Option<[f64; 3]>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlantFile {
+    seed: Option<u64>,
+    arm: Option<ArmFile>,
+    sensor: Option<SensorFile>,
+    actuator: Option<ActuatorFile>,
+    friction: Option<FrictionFile>,
+}
+
+/// A checked plant description.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct PlantDesc {
+    /// The arm, if the file gives one (else each scenario's own, Table I).
+    pub arm: Option<ArmParams>,
+    pub sensor: SensorConfig,
+    pub actuator: ActuatorConfig,
+    pub friction: Friction,
+}
+
+impl PlantDesc {
+    /// The ideal plant of the specification.
+    pub fn ideal() -> Self {
+        PlantDesc::default()
+    }
+
+    pub fn is_ideal(&self) -> bool {
+        self.arm.is_none()
+            && self.sensor.is_ideal()
+            && self.actuator.is_ideal()
+            && self.friction.is_none()
+    }
+
+    pub fn read(path: &Path) -> Result<PlantDesc, PlantFileError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| PlantFileError::Read {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        PlantDesc::parse(&text, &file)
+    }
+
+    /// Parses and checks `text`; `file` names it in errors.
+    pub fn parse(text: &str, file: &str) -> Result<PlantDesc, PlantFileError> {
+        let f: PlantFile = toml::from_str(text).map_err(|e| PlantFileError::Syntax {
+            file: file.to_string(),
+            message: e.to_string(),
+        })?;
+        let bad = |key: &'static str, value: String, allowed: &str| PlantFileError::Bad {
+            file: file.to_string(),
+            key,
+            value,
+            allowed: allowed.to_string(),
+        };
+        let in_range = |key: &'static str, v: f64, lo: f64, hi: f64| {
+            if v.is_finite() && (lo..=hi).contains(&v) {
+                Ok(v)
+            } else {
+                Err(bad(
+                    key,
+                    v.to_string(),
+                    &format!("a number from {lo} to {hi}"),
+                ))
+            }
+        };
+        let each = |key: &'static str,
+                    v: [f64; 3],
+                    lo: f64,
+                    hi: f64|
+         -> Result<[f64; 3], PlantFileError> {
+            for x in v {
+                if !(x.is_finite() && (lo..=hi).contains(&x)) {
+                    return Err(bad(
+                        key,
+                        format!("{v:?}"),
+                        &format!("three numbers, each from {lo} to {hi}"),
+                    ));
+                }
+            }
+            Ok(v)
+        };
+        let arm = match f.arm {
+            None => None,
+            Some(a) => Some(ArmParams {
+                m: each(
+                    "arm.masses",
+                    a.masses.unwrap_or(ArmParams::NOMINAL.m),
+                    1e-3,
+                    100.0,
+                )?,
+                l: each(
+                    "arm.lengths",
+                    a.lengths.unwrap_or(ArmParams::NOMINAL.l),
+                    1e-2,
+                    10.0,
+                )?,
+                g: in_range(
+                    "arm.gravity",
+                    a.gravity.unwrap_or(ArmParams::NOMINAL.g),
+                    0.0,
+                    100.0,
+                )?,
+            }),
+        };
+        let s = f.sensor.unwrap_or_default();
+        let counts_per_rev = match s.counts_per_rev {
+            Some(n) if !(2..=1 << 40).contains(&n) => {
+                return Err(bad(
+                    "sensor.counts_per_rev",
+                    n.to_string(),
+                    "an integer from 2 to 2^40",
+                ))
+            }
+            n => n,
+        };
+        let tacho = s.tachometer_noise_rad_s;
+        let velocity = match s.velocity.as_deref() {
+            None | Some("exact") => Velocity::Exact,
+            Some("differencing") => Velocity::Differencing,
+            Some("tachometer") => Velocity::Tachometer {
+                sigma: in_range(
+                    "sensor.tachometer_noise_rad_s",
+                    tacho.unwrap_or(0.0),
+                    0.0,
+                    10.0,
+                )?,
+            },
+            Some(other) => {
+                return Err(bad(
+                    "sensor.velocity",
+                    format!("\"{other}\""),
+                    "\"exact\", \"differencing\" or \"tachometer\"",
+                ))
+            }
+        };
+        if tacho.is_some() && !matches!(velocity, Velocity::Tachometer { .. }) {
+            return Err(bad(
+                "sensor.tachometer_noise_rad_s",
+                tacho.unwrap_or(0.0).to_string(),
+                "only with velocity = \"tachometer\"",
+            ));
+        }
+        let delay = s.delay_samples.unwrap_or(0);
+        if delay > crate::sensor::MAX_DELAY as u64 {
+            return Err(bad(
+                "sensor.delay_samples",
+                delay.to_string(),
+                "an integer from 0 to 100",
+            ));
+        }
+        let sensor = SensorConfig {
+            counts_per_rev,
+            position_sigma: in_range(
+                "sensor.position_noise_rad",
+                s.position_noise_rad.unwrap_or(0.0),
+                0.0,
+                0.1,
+            )?,
+            velocity,
+            delay: delay as usize,
+            seed: f.seed.unwrap_or(0),
+        };
+        let a = f.actuator.unwrap_or_default();
+        let actuator = ActuatorConfig {
+            torque_limit: a
+                .torque_limit_nm
+                .map(|v| each("actuator.torque_limit_nm", v, 1e-3, 200.0))
+                .transpose()?,
+            rate_limit: a
+                .rate_limit_nm_s
+                .map(|v| each("actuator.rate_limit_nm_s", v, 1.0, 1e9))
+                .transpose()?,
+            lag_s: a
+                .lag_ms
+                .map(|v| in_range("actuator.lag_ms", v, 0.01, 1000.0).map(|ms| ms * 1e-3))
+                .transpose()?,
+        };
+        let fr = f.friction.unwrap_or_default();
+        let friction = Friction {
+            viscous: each(
+                "friction.viscous_nm_s",
+                fr.viscous_nm_s.unwrap_or([0.0; 3]),
+                0.0,
+                100.0,
+            )?,
+            coulomb: each(
+                "friction.coulomb_nm",
+                fr.coulomb_nm.unwrap_or([0.0; 3]),
+                0.0,
+                100.0,
+            )?,
+        };
+        Ok(PlantDesc {
+            arm,
+            sensor,
+            actuator,
+            friction,
+        })
+    }
+
+    /// The scenario on this plant: the file's arm replaces Table I's, with the scenario's own
+    /// change of the end mass (mass variation: ×1.1) applied to it.
+    pub fn apply(&self, scenario: &Scenario) -> Scenario {
+        let mut s = *scenario;
+        if let Some(arm) = self.arm {
+            let mut p = arm;
+            p.m[2] *= scenario.plant.m[2] / ArmParams::NOMINAL.m[2];
+            s.plant = p;
+        }
+        s
+    }
+
+    /// One line naming what is on, for telemetry, logs and reports.
+    pub fn describe(&self) -> String {
+        if self.is_ideal() {
+            return "ideal (every model off)".into();
+        }
+        let mut on = Vec::new();
+        if let Some(a) = self.arm {
+            on.push(format!("arm m {:?} l {:?} g {}", a.m, a.l, a.g));
+        }
+        let s = &self.sensor;
+        if let Some(n) = s.counts_per_rev {
+            on.push(format!("encoder {n} counts/rev"));
+        }
+        if s.position_sigma > 0.0 {
+            on.push(format!("position noise σ {} rad", s.position_sigma));
+        }
+        match s.velocity {
+            Velocity::Exact => {}
+            Velocity::Differencing => on.push("velocity by differencing".into()),
+            Velocity::Tachometer { sigma } => on.push(format!("tachometer σ {sigma} rad/s")),
+        }
+        if s.delay > 0 {
+            on.push(format!("delay {} samples", s.delay));
+        }
+        let a = &self.actuator;
+        if let Some(l) = a.torque_limit {
+            on.push(format!("torque limit {l:?} N·m"));
+        }
+        if let Some(r) = a.rate_limit {
+            on.push(format!("rate limit {r:?} N·m/s"));
+        }
+        if let Some(t) = a.lag_s {
+            on.push(format!("motor lag {} ms", t * 1e3));
+        }
+        if !self.friction.is_none() {
+            on.push(format!(
+                "friction viscous {:?} coulomb {:?}",
+                self.friction.viscous, self.friction.coulomb
+            ));
+        }
+        if !s.is_ideal() {
+            on.push(format!("seed {}", s.seed));
+        }
+        on.join(", ")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_empty_file_is_the_ideal_plant() {
+        let d = PlantDesc::parse("", "p.toml").unwrap();
+        assert!(d.is_ideal());
+        assert_eq!(d.describe(), "ideal (every model off)");
+    }
+
+    #[test]
+    fn the_documented_example_parses() {
+        let doc = include_str!("plant.rs");
+        let start = doc.find("//! ```toml").unwrap();
+        let end = doc[start + 10..].find("//! ```").unwrap() + start + 10;
+        let text: String = doc[start..end]
+            .lines()
+            .skip(1)
+            .map(|l| l.trim_start_matches("//!").trim_start_matches(' '))
+            .collect::<Vec<_>>()
+            .join("\n");
+        let d = PlantDesc::parse(&text, "doc").unwrap();
+        assert_eq!(d.sensor.counts_per_rev, Some(4096));
+        assert_eq!(d.sensor.delay, 1);
+        assert_eq!(d.actuator.lag_s, Some(0.002));
+        assert_eq!(d.sensor.velocity, Velocity::Differencing);
+        assert!(d.describe().contains("motor lag 2 ms"), "{}", d.describe());
+    }
+
+    #[test]
+    fn bad_values_name_the_key_and_what_is_allowed() {
+        let e = |t: &str| PlantDesc::parse(t, "p.toml").unwrap_err().to_string();
+        let m = e("[sensor]\ndelay_samples = 500");
+        assert!(
+            m.contains("sensor.delay_samples") && m.contains("0 to 100"),
+            "{m}"
+        );
+        let m = e("[actuator]\nlag_ms = -1");
+        assert!(
+            m.contains("actuator.lag_ms") && m.contains("0.01 to 1000"),
+            "{m}"
+        );
+        let m = e("[arm]\nmasses = [0.1, 0.0, 0.1]");
+        assert!(
+            m.contains("arm.masses") && m.contains("each from 0.001"),
+            "{m}"
+        );
+        let m = e("[sensor]\nvelocity = \"psychic\"");
+        assert!(
+            m.contains("sensor.velocity") && m.contains("differencing"),
+            "{m}"
+        );
+        let m = e("[arm]\ninertias = [1, 2, 3]");
+        assert!(m.contains("unknown field `inertias`"), "{m}");
+        let m = e("[sensor]\ntachometer_noise_rad_s = 0.1");
+        assert!(m.contains("only with velocity"), "{m}");
+    }
+
+    #[test]
+    fn the_files_arm_takes_the_scenarios_mass_change() {
+        let d = PlantDesc::parse("[arm]\nmasses = [0.2, 0.2, 0.2]", "p").unwrap();
+        let s = d.apply(&arm::ScenarioId::MassVariation.scenario());
+        assert!((s.plant.m[2] - 0.22).abs() < 1e-12 && s.plant.m[0] == 0.2);
+        let s = PlantDesc::ideal().apply(&arm::ScenarioId::MassVariation.scenario());
+        assert_eq!(s, arm::ScenarioId::MassVariation.scenario());
+    }
+}
