@@ -9,7 +9,7 @@ use commands::*;
 ///
 /// Offline (in this process): simulate, tune, sweep, report, fuzzy, fuzzy-surface, oustaloup.
 /// Over iceoryx2 against a running `plant-sim` and `fofpidd`: run, suite, status, stop,
-/// record, top, exporter; replay re-runs a recording offline.
+/// record, top, exporter, inject; replay re-runs a recording offline.
 /// With a system of their own: demo, bench, report --via ipc.
 ///
 /// Gain sets: `tuned` (the default: MVPA on the paper's objective), `robust` (MVPA on all five
@@ -42,6 +42,7 @@ enum Command {
     #[command(hide = true)]
     BenchEcho(bench::EchoArgs),
     Simulate(simulate::Args),
+    Inject(inject::Args),
     Record(record::RecordArgs),
     Top(watch::TopArgs),
     Exporter(watch::ExporterArgs),
@@ -72,6 +73,7 @@ fn main() -> ExitCode {
         Command::Bench(a) => bench::exec(a),
         Command::BenchEcho(a) => bench::echo(a),
         Command::Simulate(a) => simulate::exec(a),
+        Command::Inject(a) => inject::exec(a),
         Command::Record(a) => record::record(a),
         Command::Top(a) => watch::top(a),
         Command::Exporter(a) => watch::exporter(a),

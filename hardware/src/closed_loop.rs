@@ -11,7 +11,7 @@ use control::metrics::{MetricsAccumulator, Verdict};
 use control::{ControlOptions, Controller, Gains};
 use nalgebra::Vector3;
 
-use crate::{Actuator, PlantDesc, Sensor};
+use crate::{Actuator, Faults, PlantDesc, Sensor};
 
 /// The plant side of one run: the arm, its sensors and drives.
 pub struct HardwarePlant {
@@ -19,6 +19,8 @@ pub struct HardwarePlant {
     pub sensor: Sensor,
     pub actuator: Actuator,
     pub desc: PlantDesc,
+    /// The file's faults, and any injected during the run.
+    pub faults: Faults,
 }
 
 impl HardwarePlant {
@@ -29,18 +31,33 @@ impl HardwarePlant {
             sensor: Sensor::new(desc.sensor, TS),
             actuator: Actuator::new(desc.actuator, TS),
             desc: *desc,
+            faults: Faults::new(&desc.faults.iter().flatten().copied().collect::<Vec<_>>()),
         }
+    }
+
+    /// Run time of the current period, s.
+    pub fn t(&self) -> f64 {
+        self.plant.tick() as f64 * TS
     }
 
     /// The measurement of this period's state (call once per period, before the command).
     pub fn measure(&mut self) -> (Vector3<f64>, Vector3<f64>) {
         let s = self.plant.state();
-        self.sensor.step(&s.q, &s.dq)
+        let (mut q, mut dq) = self.sensor.step(&s.q, &s.dq);
+        let t = self.t();
+        self.faults.measure(t, &mut q, &mut dq);
+        (q, dq)
+    }
+
+    /// Whether this period's state goes unpublished (a `dropout` fault).
+    pub fn dropout(&self) -> bool {
+        self.faults.dropout(self.t())
     }
 
     /// Applies command `tau` for one period.
     pub fn step(&mut self, tau: &Vector3<f64>) {
         let mut applied = self.actuator.step(tau);
+        self.faults.actuate(self.t(), &mut applied);
         if !self.desc.friction.is_none() {
             applied -= self.desc.friction.torque(&self.plant.state().dq);
         }

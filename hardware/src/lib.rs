@@ -10,12 +10,14 @@
 
 pub mod actuator;
 pub mod closed_loop;
+pub mod fault;
 pub mod noise;
 pub mod plant;
 pub mod sensor;
 
 pub use actuator::{Actuator, ActuatorConfig, Friction};
 pub use closed_loop::HardwarePlant;
+pub use fault::{Fault, FaultKind, Faults};
 pub use noise::Gaussian;
 pub use plant::{PlantDesc, PlantFileError};
 pub use sensor::{Sensor, SensorConfig, Velocity};

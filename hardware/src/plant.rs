@@ -24,6 +24,13 @@
 //! [friction]
 //! viscous_nm_s = [0.05, 0.05, 0.02] # N·m·s/rad per joint, 0-100
 //! coulomb_nm = [0.1, 0.1, 0.05]     # N·m per joint, 0-100
+//!
+//! [[fault]]                         # up to 16; see `fault` for each kind's effect
+//! kind = "sensor-freeze"            # sensor-freeze | spike | nan | dropout | torque-loss
+//! joint = 2                         # 1-3 (default 1; dropout: all)
+//! at_s = 4.0                        # run time, 0-86400
+//! for_s = 0.5                       # 0.001-86400 (default: to the end)
+//! # value = 20                      # spike: rad (default 20), -1000 to 1000
 //! ```
 //!
 //! The SPEC's arm has point masses at the link ends, so there are no centres of mass or
@@ -34,7 +41,8 @@ use std::path::Path;
 use arm::{ArmParams, Scenario};
 use serde::Deserialize;
 
-use crate::{ActuatorConfig, Friction, SensorConfig, Velocity};
+use crate::fault::MAX_FAULTS;
+use crate::{ActuatorConfig, Fault, FaultKind, Friction, SensorConfig, Velocity};
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlantFileError {
@@ -86,8 +94,20 @@ struct FrictionFile {
 
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
+struct FaultFile {
+    kind: String,
+    joint: Option<u64>,
+    at_s: f64,
+    for_s: Option<f64>,
+    value: Option<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct PlantFile {
     seed: Option<u64>,
+    #[serde(default)]
+    fault: Vec<FaultFile>,
     arm: Option<ArmFile>,
     sensor: Option<SensorFile>,
     actuator: Option<ActuatorFile>,
@@ -97,6 +117,8 @@ struct PlantFile {
 /// A checked plant description.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct PlantDesc {
+    /// Faults scheduled for every run.
+    pub faults: [Option<Fault>; MAX_FAULTS],
     /// The arm, if the file gives one (else each scenario's own, Table I).
     pub arm: Option<ArmParams>,
     pub sensor: SensorConfig,
@@ -112,6 +134,7 @@ impl PlantDesc {
 
     pub fn is_ideal(&self) -> bool {
         self.arm.is_none()
+            && self.faults.iter().all(Option::is_none)
             && self.sensor.is_ideal()
             && self.actuator.is_ideal()
             && self.friction.is_none()
@@ -276,7 +299,44 @@ impl PlantDesc {
                 100.0,
             )?,
         };
+        if f.fault.len() > MAX_FAULTS {
+            return Err(bad(
+                "fault",
+                format!("{} entries", f.fault.len()),
+                "at most 16 [[fault]] entries",
+            ));
+        }
+        let mut faults = [None; MAX_FAULTS];
+        for (slot, x) in faults.iter_mut().zip(&f.fault) {
+            let kind = FaultKind::parse(&x.kind).ok_or_else(|| {
+                bad(
+                    "fault.kind",
+                    format!("\"{}\"", x.kind),
+                    &FaultKind::ALL.map(|k| k.as_str()).join(", "),
+                )
+            })?;
+            let joint = x.joint.unwrap_or(1);
+            if !(1..=3).contains(&joint) {
+                return Err(bad("fault.joint", joint.to_string(), "1, 2 or 3"));
+            }
+            *slot = Some(Fault {
+                kind,
+                joint: joint as usize - 1,
+                at_s: in_range("fault.at_s", x.at_s, 0.0, 86_400.0)?,
+                for_s: match x.for_s {
+                    Some(d) => in_range("fault.for_s", d, 1e-3, 86_400.0)?,
+                    None => f64::INFINITY,
+                },
+                value: in_range(
+                    "fault.value",
+                    x.value.unwrap_or(kind.default_value()),
+                    -1e3,
+                    1e3,
+                )?,
+            });
+        }
         Ok(PlantDesc {
+            faults,
             arm,
             sensor,
             actuator,
@@ -335,6 +395,9 @@ impl PlantDesc {
                 "friction viscous {:?} coulomb {:?}",
                 self.friction.viscous, self.friction.coulomb
             ));
+        }
+        for f in self.faults.iter().flatten() {
+            on.push(format!("fault {}", f.describe()));
         }
         if !s.is_ideal() {
             on.push(format!("seed {}", s.seed));
@@ -400,6 +463,10 @@ mod tests {
         assert!(m.contains("unknown field `inertias`"), "{m}");
         let m = e("[sensor]\ntachometer_noise_rad_s = 0.1");
         assert!(m.contains("only with velocity"), "{m}");
+        let m = e("[[fault]]\nkind = \"gremlin\"\nat_s = 1");
+        assert!(m.contains("fault.kind") && m.contains("torque-loss"), "{m}");
+        let m = e("[[fault]]\nkind = \"nan\"\njoint = 4\nat_s = 1");
+        assert!(m.contains("fault.joint") && m.contains("1, 2 or 3"), "{m}");
     }
 
     #[test]

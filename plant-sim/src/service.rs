@@ -25,7 +25,7 @@ use timing::{monotonic_ns, sleep_until_ns};
 
 use crate::config::Config;
 use crate::PlantError;
-use hardware::{HardwarePlant, PlantDesc};
+use hardware::{Fault, FaultKind, HardwarePlant, PlantDesc};
 
 /// Busy-poll for a torque this long before sleeping between polls.
 const SPIN_NS: u64 = 300_000;
@@ -38,6 +38,8 @@ pub struct PlantService {
     _node: Node<ipc::Service>,
     /// The arm and hardware models every run uses.
     desc: PlantDesc,
+    /// Faults injected since the last tick, for the run in progress.
+    injected: Vec<Fault>,
     state_pub: Publisher<ipc::Service, JointState, ()>,
     torque_sub: Subscriber<ipc::Service, TorqueCommand, ()>,
     server: Server<ipc::Service, PlantRequest, (), PlantReply, ()>,
@@ -90,6 +92,7 @@ impl PlantService {
             _node: node,
             cfg,
             desc,
+            injected: Vec::with_capacity(16),
             state: PlantState::Idle,
             setup: None,
             tick: 0,
@@ -235,6 +238,40 @@ impl PlantService {
             PlantCommand::Shutdown => {
                 self.shutdown = true;
                 (self.reply(true, "shutting down"), false)
+            }
+            PlantCommand::Inject => {
+                let Some(kind) = FaultKind::from_code(req.fault_kind) else {
+                    return (self.reply(false, "unknown fault kind"), false);
+                };
+                if req.fault_joint > 2 || !(req.fault_for_s > 0.0) || !req.fault_value.is_finite() {
+                    return (
+                        self.reply(
+                            false,
+                            "fault joint must be 0-2, duration positive, value finite",
+                        ),
+                        false,
+                    );
+                }
+                if self.state != PlantState::Running && self.state != PlantState::Ready {
+                    return (
+                        self.reply(
+                            false,
+                            "no run set up or in progress: inject acts on the current run; schedule faults for later runs with [[fault]] in the plant file",
+                        ),
+                        false,
+                    );
+                }
+                let f = Fault {
+                    kind,
+                    joint: req.fault_joint as usize,
+                    at_s: req.fault_at_s,
+                    for_s: req.fault_for_s,
+                    value: req.fault_value,
+                };
+                self.injected.push(f);
+                let msg = format!("injected {}", f.describe());
+                tracing::warn!("{msg}");
+                (self.reply(true, &msg), false)
             }
         }
     }
@@ -423,7 +460,39 @@ impl PlantService {
         let mut last_m = (Vector3::zeros(), Vector3::zeros());
         while k <= ticks {
             self.tick = k;
+            for mut f in self.injected.drain(..) {
+                // No start given: now.
+                if !(f.at_s >= 0.0) {
+                    f.at_s = hw.t();
+                }
+                if !hw.faults.add(f) {
+                    tracing::warn!(
+                        "run {}: fault list full, {} dropped",
+                        setup.run_id,
+                        f.describe()
+                    );
+                }
+            }
             last_m = hw.measure();
+            if hw.dropout() && k < ticks {
+                // A dropout: nothing published this period; the drives hold the last torque.
+                hw.step(&held);
+                // A dropout lasts its time on the wall clock, also in an as-fast-as-possible run.
+                next_tick = if setup.sync == SyncMode::Free || setup.pace == Pace::Realtime {
+                    next_tick + PERIOD_NS
+                } else {
+                    monotonic_ns() + PERIOD_NS
+                };
+                sleep_until_ns(next_tick);
+                if k % 10 == 9 {
+                    if let Some(cause) = self.interrupted(stop)? {
+                        end = Some(cause);
+                        break;
+                    }
+                }
+                k += 1;
+                continue;
+            }
             let published = self.publish(&setup, &last_m, k, round_trip, 0, Cause::None)?;
             if k == ticks {
                 break;
@@ -432,7 +501,8 @@ impl PlantService {
                 SyncMode::Lockstep => match self.await_torque(&setup, k, published, stop)? {
                     Answer::Torque(tau) => {
                         round_trip = monotonic_ns() - published;
-                        hw.step(&Vector3::from(tau));
+                        held = Vector3::from(tau);
+                        hw.step(&held);
                         if setup.pace == Pace::Realtime {
                             next_tick += PERIOD_NS;
                             sleep_until_ns(next_tick);

@@ -218,6 +218,8 @@ wire_enum! {
         Start = 2 => "start",
         Stop = 3 => "stop",
         Shutdown = 4 => "shutdown",
+        /// A fault on cue in the run in progress (`fault_*` fields).
+        Inject = 5 => "inject",
     }
 }
 
@@ -573,7 +575,7 @@ impl Default for DaemonReply {
 
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.PlantRequest.v2")]
+#[type_name("fofpid.PlantRequest.v3")]
 pub struct PlantRequest {
     pub protocol: u32,
     /// [`PlantCommand`].
@@ -595,6 +597,13 @@ pub struct PlantRequest {
     pub disturbance_omega: f64,
     /// Torque-applying ticks; the state after the last is published with `STATE_FINAL`.
     pub ticks: u64,
+    /// `inject`: the fault's code (`hardware::FaultKind::code`), joint (0-2), start (run
+    /// time, s; negative: now), duration (s; infinite: to the end of the run) and value.
+    pub fault_kind: u32,
+    pub fault_joint: u32,
+    pub fault_at_s: f64,
+    pub fault_for_s: f64,
+    pub fault_value: f64,
 }
 
 impl PlantRequest {
@@ -627,6 +636,11 @@ impl Default for PlantRequest {
             disturbance_amplitude: 0.0,
             disturbance_omega: 0.0,
             ticks: 0,
+            fault_kind: 0,
+            fault_joint: 0,
+            fault_at_s: -1.0,
+            fault_for_s: f64::INFINITY,
+            fault_value: 0.0,
         }
     }
 }

@@ -116,3 +116,172 @@ fn a_bad_plant_file_stops_plant_sim_with_the_key_named() {
         "{e}"
     );
 }
+
+/// Offline = lockstep also with a scheduled sensor freeze and a scheduled torque loss on top
+/// of the realistic sensors and drives; fofpidd sees neither (states stay fresh and finite),
+/// so the run is VALID and only the tracking suffers.
+#[test]
+fn scheduled_faults_are_deterministic_and_invisible_to_the_daemon() {
+    let dir = tempfile::tempdir().unwrap();
+    let plant = dir.path().join("faulty.toml");
+    let mut text = std::fs::read_to_string(plant_file("realistic")).unwrap();
+    text += "\n[[fault]]\nkind = \"sensor-freeze\"\njoint = 2\nat_s = 3.0\nfor_s = 0.2\n\n[[fault]]\nkind = \"torque-loss\"\njoint = 3\nat_s = 6.0\nfor_s = 0.05\n";
+    std::fs::write(&plant, text).unwrap();
+    let plant = plant.to_str().unwrap().to_string();
+    let sys = start_with(
+        "hilfault",
+        SystemOptions {
+            plant_args: vec!["--plant".into(), plant.clone()],
+            ..SystemOptions::default()
+        },
+    );
+    let ipc = json_of(&ctl(
+        &sys,
+        &[
+            "run",
+            "--controller",
+            "fofpd-i",
+            "--sync",
+            "lockstep",
+            "--pace",
+            "asap",
+            "--json",
+        ],
+    ));
+    let off = json_of(
+        &bin("fofpidctl")
+            .args([
+                "simulate",
+                "--controller",
+                "fofpd-i",
+                "--plant",
+                &plant,
+                "--json",
+            ])
+            .output()
+            .unwrap(),
+    );
+    assert!(
+        off["plant"]
+            .as_str()
+            .unwrap()
+            .contains("fault sensor-freeze on joint 2 at 3 s"),
+        "{off}"
+    );
+    assert_eq!(ipc["valid"], true, "{ipc}");
+    assert_eq!(
+        ipc["itse"].as_f64().map(f64::to_bits),
+        off["itse"].as_f64().map(f64::to_bits),
+        "{ipc} vs {off}"
+    );
+    assert_eq!(ipc["joints"], off["joints"]);
+    let st = json_of(&ctl(&sys, &["status", "--json"]));
+    assert_eq!(st["state"], "idle", "{st}");
+}
+
+fn run_in_background(sys: &e2e_tests::TestSystem, args: &[&str]) -> std::process::Child {
+    bin("fofpidctl")
+        .args(args)
+        .args(["--namespace", &sys.namespace, "--json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Each injected fault gets its daemon reaction within its deadline, and the system serves a
+/// VALID run after it: a NaN or a 20 rad spike is a bad state in the very cycle that sees it;
+/// a dropout is a state timeout within the state deadline (100 periods for test systems).
+#[test]
+fn injected_faults_get_their_daemon_reaction_and_then_a_valid_run() {
+    let sys = start_with("inject", SystemOptions::default());
+    let cases: [(&[&str], &[&str], &str, u64, u64); 3] = [
+        (
+            &["--fault", "nan", "--joint", "2", "--at", "1.5"],
+            &["--sync", "lockstep", "--pace", "realtime"],
+            "a joint state was not finite",
+            1500,
+            1500,
+        ),
+        (
+            &[
+                "--fault", "spike", "--joint", "1", "--at", "1.0", "--for", "0.001",
+            ],
+            &["--sync", "lockstep", "--pace", "realtime"],
+            "beyond ±10 rad",
+            1000,
+            1000,
+        ),
+        (
+            &["--fault", "dropout", "--at", "1.0", "--for", "1.0"],
+            &["--sync", "free"],
+            "no fresh joint state",
+            999,
+            1000 + 130,
+        ),
+    ];
+    for (fault, sync, reaction, from, to) in cases {
+        let mut args = vec!["run", "--controller", "fofpd-i"];
+        args.extend_from_slice(sync);
+        let run = run_in_background(&sys, &args);
+        std::thread::sleep(std::time::Duration::from_millis(400));
+        let mut inject = vec!["inject"];
+        inject.extend_from_slice(fault);
+        let out = ctl(&sys, &inject);
+        assert!(
+            out.status.success(),
+            "{fault:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let out = run.wait_with_output().unwrap();
+        // The client's view: a NaN or a 20 rad state is where the run diverged (SPEC §9, a
+        // valid outcome with its stop time); a dropout is a run cut by the daemon's fault.
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap_or(Value::Null);
+        if fault[1] == "dropout" {
+            assert!(!out.status.success(), "{fault:?}: {v}");
+        } else {
+            assert_eq!(v["divergent"], true, "{fault:?}: {v}");
+            assert_eq!(
+                v["stop_s"].as_f64(),
+                Some(from as f64 / 1000.0),
+                "{fault:?}: {v}"
+            );
+        }
+        let st = json_of(&ctl(&sys, &["status", "--json"]));
+        assert_eq!(st["state"], "fault", "{fault:?}: {st}");
+        let msg = st["message"].as_str().unwrap();
+        assert!(msg.contains(reaction), "{fault:?}: {msg}");
+        let at: u64 = msg
+            .split("ended at state ")
+            .nth(1)
+            .and_then(|r| r.split(':').next())
+            .and_then(|n| n.trim().parse().ok())
+            .unwrap_or_else(|| panic!("{msg}"));
+        assert!(
+            (from..=to).contains(&at),
+            "{fault:?}: reacted at state {at}, expected {from}..={to}: {msg}"
+        );
+        // Cleared by the next run's load: a VALID run.
+        let ok = json_of(&ctl(
+            &sys,
+            &[
+                "run",
+                "--controller",
+                "fofpd-i",
+                "--sync",
+                "lockstep",
+                "--pace",
+                "asap",
+                "--json",
+            ],
+        ));
+        assert_eq!(ok["valid"], true, "{fault:?}: {ok}");
+    }
+    // Nothing set up: refused, saying why.
+    let out = ctl(&sys, &["inject", "--fault", "nan"]);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && e.contains("no run set up or in progress"),
+        "{e}"
+    );
+}

@@ -5,6 +5,7 @@ pub mod args;
 pub mod bench;
 pub mod completions;
 pub mod demo;
+pub mod inject;
 pub mod inspect;
 pub mod record;
 pub mod report;

@@ -40,6 +40,14 @@ pub fn exec(args: Args) -> Result<()> {
         Some(p) => Some(hardware::PlantDesc::read(p)?),
         None => None,
     };
+    if desc.as_ref().is_some_and(|d| {
+        d.faults
+            .iter()
+            .flatten()
+            .any(|f| f.kind == hardware::FaultKind::Dropout)
+    }) {
+        anyhow::bail!("the plant file schedules a dropout: that needs the real processes (plant-sim --plant FILE with fofpidd); offline there is no one to miss a state");
+    }
     let scen = match &desc {
         Some(d) => d.apply(&sid.scenario()),
         None => sid.scenario(),

@@ -1,0 +1,96 @@
+//! `fofpidctl inject`: a fault on cue in the running plant-sim's current run.
+
+use anyhow::{bail, Result};
+use clap::Args as ClapArgs;
+use fofpidctl::connection::Connection;
+use hardware::FaultKind;
+use shm_schema::{PlantCommand, PlantRequest};
+
+use super::args::NamespaceArgs;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum FaultArg {
+    /// Joint N's measurement holds its value from just before the fault.
+    SensorFreeze,
+    /// Joint N's measured angle is off by --value rad (default 20: beyond ±10 rad).
+    Spike,
+    /// Joint N's measured angle is NaN.
+    Nan,
+    /// plant-sim publishes no state (all joints); the drives hold the last torque.
+    Dropout,
+    /// Joint N's drive delivers no torque.
+    TorqueLoss,
+}
+
+impl FaultArg {
+    fn kind(self) -> FaultKind {
+        match self {
+            FaultArg::SensorFreeze => FaultKind::SensorFreeze,
+            FaultArg::Spike => FaultKind::Spike,
+            FaultArg::Nan => FaultKind::Nan,
+            FaultArg::Dropout => FaultKind::Dropout,
+            FaultArg::TorqueLoss => FaultKind::TorqueLoss,
+        }
+    }
+}
+
+/// Inject a fault into the running plant-sim's current run (set up or in progress), at run
+/// time --at (default: now) for --for seconds (default: to the end of the run). What fofpidd
+/// does about each is in the README ("Use it as a hardware stand-in"); schedule faults for
+/// offline and later runs with [[fault]] in a plant file instead.
+#[derive(ClapArgs, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    target: NamespaceArgs,
+    /// Which fault.
+    #[arg(long, value_enum)]
+    fault: FaultArg,
+    /// Joint 1-3 (ignored by dropout).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=3))]
+    joint: u32,
+    /// Start, seconds of run time (0-86400); default: now.
+    #[arg(long, value_parser = seconds)]
+    at: Option<f64>,
+    /// Duration, seconds (0.001-86400); default: to the end of the run.
+    #[arg(long = "for", value_parser = seconds_positive)]
+    for_s: Option<f64>,
+    /// Spike size, rad (-1000 to 1000; default 20).
+    #[arg(long, value_parser = value)]
+    value: Option<f64>,
+}
+
+fn parse_in(s: &str, lo: f64, hi: f64) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
+    if !(lo..=hi).contains(&v) {
+        return Err(format!("{v} is outside {lo} to {hi}"));
+    }
+    Ok(v)
+}
+fn seconds(s: &str) -> Result<f64, String> {
+    parse_in(s, 0.0, 86_400.0)
+}
+fn seconds_positive(s: &str) -> Result<f64, String> {
+    parse_in(s, 1e-3, 86_400.0)
+}
+fn value(s: &str) -> Result<f64, String> {
+    parse_in(s, -1e3, 1e3)
+}
+
+pub fn exec(args: Args) -> Result<()> {
+    let kind = args.fault.kind();
+    let conn = Connection::open(&args.target.namespace)?;
+    let req = PlantRequest {
+        fault_kind: kind.code(),
+        fault_joint: args.joint - 1,
+        fault_at_s: args.at.unwrap_or(-1.0),
+        fault_for_s: args.for_s.unwrap_or(f64::INFINITY),
+        fault_value: args.value.unwrap_or(kind.default_value()),
+        ..PlantRequest::command(PlantCommand::Inject)
+    };
+    let r = conn.plant(req)?;
+    if r.ok == 0 {
+        bail!("plant-sim refused the fault: {}", r.message());
+    }
+    println!("{}", r.message());
+    Ok(())
+}

@@ -1,0 +1,248 @@
+//! Faults on cue, scheduled in the plant file or injected into a running plant-sim
+//! (`fofpidctl inject`), each active for `t ∈ [at, at + for)` of the run:
+//!
+//! | fault | what happens | what fofpidd does |
+//! |---|---|---|
+//! | `sensor-freeze` | joint N's measurement holds its value from just before the fault | nothing it can see: states are fresh and finite; tracking suffers |
+//! | `spike` | joint N's measured angle is off by `value` rad (default 20) | beyond ±10 rad: `fault` (bad state) in the same cycle, safe torque |
+//! | `nan` | joint N's measured angle is NaN | `fault` (bad state) in the same cycle, safe torque |
+//! | `dropout` | plant-sim publishes no state (all joints) | `fault` (state timeout) after its state deadline |
+//! | `torque-loss` | joint N's drive delivers no torque | nothing it can see; the arm sags under gravity |
+//!
+//! `dropout` needs the real processes (offline there is nobody to miss a state): offline runs
+//! refuse it.
+
+/// Which fault.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FaultKind {
+    SensorFreeze,
+    Spike,
+    Nan,
+    Dropout,
+    TorqueLoss,
+}
+
+impl FaultKind {
+    pub const ALL: [FaultKind; 5] = [
+        FaultKind::SensorFreeze,
+        FaultKind::Spike,
+        FaultKind::Nan,
+        FaultKind::Dropout,
+        FaultKind::TorqueLoss,
+    ];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FaultKind::SensorFreeze => "sensor-freeze",
+            FaultKind::Spike => "spike",
+            FaultKind::Nan => "nan",
+            FaultKind::Dropout => "dropout",
+            FaultKind::TorqueLoss => "torque-loss",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<FaultKind> {
+        FaultKind::ALL.iter().copied().find(|k| k.as_str() == s)
+    }
+
+    /// Wire code (plant-sim's inject request).
+    pub fn code(self) -> u32 {
+        FaultKind::ALL.iter().position(|k| *k == self).unwrap_or(0) as u32 + 1
+    }
+
+    pub fn from_code(c: u32) -> Option<FaultKind> {
+        FaultKind::ALL.get((c as usize).checked_sub(1)?).copied()
+    }
+
+    /// The value a fault takes when none is given.
+    pub fn default_value(self) -> f64 {
+        match self {
+            FaultKind::Spike => 20.0,
+            _ => 0.0,
+        }
+    }
+}
+
+/// One scheduled fault.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fault {
+    pub kind: FaultKind,
+    /// Joint 0, 1 or 2 (ignored by `dropout`).
+    pub joint: usize,
+    /// Start, s of run time.
+    pub at_s: f64,
+    /// Duration, s (infinite: to the end of the run).
+    pub for_s: f64,
+    pub value: f64,
+}
+
+impl Fault {
+    pub fn active(&self, t: f64) -> bool {
+        t >= self.at_s && t < self.at_s + self.for_s
+    }
+
+    pub fn describe(&self) -> String {
+        let until = if self.for_s.is_finite() {
+            format!(" for {} s", self.for_s)
+        } else {
+            String::new()
+        };
+        let joint = if self.kind == FaultKind::Dropout {
+            String::new()
+        } else {
+            format!(" on joint {}", self.joint + 1)
+        };
+        let value = if self.kind == FaultKind::Spike {
+            format!(" of {} rad", self.value)
+        } else {
+            String::new()
+        };
+        format!(
+            "{}{joint}{value} at {} s{until}",
+            self.kind.as_str(),
+            self.at_s
+        )
+    }
+}
+
+/// The most faults a plant holds (scheduled and injected).
+pub const MAX_FAULTS: usize = 16;
+
+/// The faults of a run, applied in schedule order; fixed capacity (no allocation per tick).
+#[derive(Clone, Debug, Default)]
+pub struct Faults {
+    list: [Option<Fault>; MAX_FAULTS],
+    /// Per joint, the measurement held by an active freeze.
+    frozen: [Option<(f64, f64)>; 3],
+}
+
+impl Faults {
+    pub fn new(faults: &[Fault]) -> Self {
+        let mut f = Faults::default();
+        for x in faults.iter().take(MAX_FAULTS) {
+            f.add(*x);
+        }
+        f
+    }
+
+    /// Adds one; false when the list is full.
+    pub fn add(&mut self, fault: Fault) -> bool {
+        match self.list.iter_mut().find(|s| s.is_none()) {
+            Some(slot) => {
+                *slot = Some(fault);
+                true
+            }
+            None => false,
+        }
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = &Fault> {
+        self.list.iter().flatten()
+    }
+
+    pub fn any(&self, kind: FaultKind) -> bool {
+        self.iter().any(|f| f.kind == kind)
+    }
+
+    fn active(&self, t: f64, kind: FaultKind) -> impl Iterator<Item = &Fault> {
+        self.iter().filter(move |f| f.kind == kind && f.active(t))
+    }
+
+    /// Whether the plant publishes no state at `t`.
+    pub fn dropout(&self, t: f64) -> bool {
+        self.active(t, FaultKind::Dropout).next().is_some()
+    }
+
+    /// The sensor faults at `t` on measurement `(q, dq)`.
+    pub fn measure(
+        &mut self,
+        t: f64,
+        q: &mut nalgebra::Vector3<f64>,
+        dq: &mut nalgebra::Vector3<f64>,
+    ) {
+        let mut freeze = [false; 3];
+        for f in self.active(t, FaultKind::SensorFreeze) {
+            freeze[f.joint] = true;
+        }
+        for j in 0..3 {
+            if freeze[j] {
+                let (fq, fdq) = *self.frozen[j].get_or_insert((q[j], dq[j]));
+                q[j] = fq;
+                dq[j] = fdq;
+            } else {
+                self.frozen[j] = None;
+            }
+        }
+        for f in self.list.iter().flatten().filter(|f| f.active(t)) {
+            match f.kind {
+                FaultKind::Spike => q[f.joint] += f.value,
+                FaultKind::Nan => q[f.joint] = f64::NAN,
+                _ => {}
+            }
+        }
+    }
+
+    /// The drive faults at `t` on the applied torque.
+    pub fn actuate(&self, t: f64, tau: &mut nalgebra::Vector3<f64>) {
+        for f in self.active(t, FaultKind::TorqueLoss) {
+            tau[f.joint] = 0.0;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    fn fault(kind: FaultKind, at: f64, dur: f64, value: f64) -> Fault {
+        Fault {
+            kind,
+            joint: 1,
+            at_s: at,
+            for_s: dur,
+            value,
+        }
+    }
+
+    #[test]
+    fn each_fault_acts_in_its_window_only() {
+        let mut f = Faults::new(&[
+            fault(FaultKind::SensorFreeze, 0.002, 0.003, 0.0),
+            fault(FaultKind::Spike, 0.010, 0.001, 0.5),
+            fault(FaultKind::Nan, 0.020, 0.001, 0.0),
+            fault(FaultKind::TorqueLoss, 0.030, f64::INFINITY, 0.0),
+            fault(FaultKind::Dropout, 0.040, 0.002, 0.0),
+        ]);
+        let mut seen = Vec::new();
+        for k in 0..50 {
+            let t = k as f64 * 1e-3;
+            let (mut q, mut dq) = (Vector3::repeat(k as f64), Vector3::repeat(-(k as f64)));
+            f.measure(t, &mut q, &mut dq);
+            let mut tau = Vector3::repeat(1.0);
+            f.actuate(t, &mut tau);
+            seen.push((q[1], dq[1], tau[1], f.dropout(t), q[0]));
+        }
+        // Frozen at k = 2's value for k = 2, 3, 4, then free again.
+        assert_eq!(
+            (seen[2].0, seen[4].0, seen[4].1, seen[5].0),
+            (2.0, 2.0, -2.0, 5.0)
+        );
+        assert_eq!(seen[10].0, 10.5);
+        assert_eq!(seen[11].0, 11.0);
+        assert!(seen[20].0.is_nan() && !seen[21].0.is_nan());
+        assert_eq!((seen[29].2, seen[30].2, seen[49].2), (1.0, 0.0, 0.0));
+        assert!(!seen[39].3 && seen[40].3 && seen[41].3 && !seen[42].3);
+        // Joint 1 only.
+        assert!(seen.iter().enumerate().all(|(k, s)| s.4 == k as f64));
+    }
+
+    #[test]
+    fn codes_and_names_round_trip() {
+        for k in FaultKind::ALL {
+            assert_eq!(FaultKind::from_code(k.code()), Some(k));
+            assert_eq!(FaultKind::parse(k.as_str()), Some(k));
+        }
+        assert_eq!(FaultKind::from_code(0), None);
+    }
+}
