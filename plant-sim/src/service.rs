@@ -243,7 +243,11 @@ impl PlantService {
                 let Some(kind) = FaultKind::from_code(req.fault_kind) else {
                     return (self.reply(false, "unknown fault kind"), false);
                 };
-                if req.fault_joint > 2 || !(req.fault_for_s > 0.0) || !req.fault_value.is_finite() {
+                if req.fault_joint > 2
+                    || req.fault_for_s.is_nan()
+                    || req.fault_for_s <= 0.0
+                    || !req.fault_value.is_finite()
+                {
                     return (
                         self.reply(
                             false,
@@ -462,7 +466,7 @@ impl PlantService {
             self.tick = k;
             for mut f in self.injected.drain(..) {
                 // No start given: now.
-                if !(f.at_s >= 0.0) {
+                if f.at_s.is_nan() || f.at_s < 0.0 {
                     f.at_s = hw.t();
                 }
                 if !hw.faults.add(f) {
