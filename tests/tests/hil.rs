@@ -195,7 +195,9 @@ fn run_in_background(sys: &e2e_tests::TestSystem, args: &[&str]) -> std::process
 #[test]
 fn injected_faults_get_their_daemon_reaction_and_then_a_valid_run() {
     let sys = start_with("inject", SystemOptions::default());
-    let cases: [(&[&str], &[&str], &str, u64, u64); 3] = [
+    // (inject flags, run flags, the daemon's reaction, first and last state it may react at)
+    type Case<'a> = (&'a [&'a str], &'a [&'a str], &'a str, u64, u64);
+    let cases: [Case; 3] = [
         (
             &["--fault", "nan", "--joint", "2", "--at", "1.5"],
             &["--sync", "lockstep", "--pace", "realtime"],
