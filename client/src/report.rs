@@ -514,3 +514,102 @@ pub fn summary(runs: &[Run]) -> String {
     }
     s + "(ours, and the ratio to the paper's ITSE)\n"
 }
+
+/// One controller × scenario on the ideal plant and on a plant file.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct PlantRow {
+    pub controller: &'static str,
+    pub scenario: &'static str,
+    pub ideal_itse: Option<f64>,
+    pub ideal_stop_s: Option<f64>,
+    pub plant_itse: Option<f64>,
+    pub plant_stop_s: Option<f64>,
+}
+
+impl PlantRow {
+    /// Realistic over ideal ITSE (both stable).
+    pub fn ratio(&self) -> Option<f64> {
+        Some(self.plant_itse? / self.ideal_itse?)
+    }
+}
+
+/// Every controller on every scenario, ideal beside `desc` (offline, in parallel; the plant
+/// side exactly what plant-sim with that file gives in lockstep).
+pub fn plant_comparison(gains: &GainSets, desc: &hardware::PlantDesc) -> Vec<PlantRow> {
+    use rayon::prelude::*;
+    let pairs: Vec<(ControllerId, ScenarioId)> = ControllerId::ALL
+        .iter()
+        .flat_map(|&c| ScenarioId::ALL.iter().map(move |&s| (c, s)))
+        .collect();
+    pairs
+        .par_iter()
+        .map(|&(c, s)| {
+            let g = &gains[&c].gains;
+            let ideal = closed_loop::simulate(g, &s.scenario(), ControlOptions::default(), false);
+            let real = hardware::closed_loop::simulate(
+                g,
+                &desc.apply(&s.scenario()),
+                desc,
+                ControlOptions::default(),
+                false,
+            );
+            PlantRow {
+                controller: c.as_str(),
+                scenario: s.as_str(),
+                ideal_itse: ideal.metrics.itse,
+                ideal_stop_s: ideal.metrics.stop_s,
+                plant_itse: real.metrics.itse,
+                plant_stop_s: real.metrics.stop_s,
+            }
+        })
+        .collect()
+}
+
+/// The comparison as Markdown: ITSE ideal, on the plant, and the ratio, per controller and
+/// scenario; a run that diverged shows where.
+pub fn plant_markdown(rows: &[PlantRow], desc: &hardware::PlantDesc, label: &str) -> String {
+    let cell = |itse: Option<f64>, stop: Option<f64>| match (itse, stop) {
+        (Some(v), _) => format!("{v:.3e}"),
+        (None, Some(t)) => format!("diverged at {t:.3} s"),
+        (None, None) => "—".into(),
+    };
+    let mut s = format!(
+        "# The {label} gains on a realistic plant\n\nPlant: {}.\n\nITSE on the ideal plant → on this plant (ratio). Metrics are taken on the measured states, as a real system records them.\n\n| controller |",
+        desc.describe()
+    );
+    for sid in ScenarioId::ALL {
+        s += &format!(" {sid} |");
+    }
+    s += " survives |\n|---|";
+    for _ in ScenarioId::ALL {
+        s += "---|";
+    }
+    s += "---|\n";
+    for c in ControllerId::ALL {
+        s += &format!("| {c} |");
+        let mine: Vec<&PlantRow> = rows.iter().filter(|r| r.controller == c.as_str()).collect();
+        for r in &mine {
+            s += &format!(
+                " {} → {}{} |",
+                cell(r.ideal_itse, r.ideal_stop_s),
+                cell(r.plant_itse, r.plant_stop_s),
+                r.ratio()
+                    .map_or(String::new(), |x| format!(" ({})", ratio_label(x)))
+            );
+        }
+        let survives = mine.iter().all(|r| r.plant_itse.is_some());
+        s += &format!(" {} |\n", if survives { "yes" } else { "**no**" });
+    }
+    s
+}
+
+/// A ratio to about three significant digits: 1.23×, 45.6×, 19000×.
+fn ratio_label(x: f64) -> String {
+    if x >= 100.0 {
+        format!("{x:.0}×")
+    } else if x >= 10.0 {
+        format!("{x:.1}×")
+    } else {
+        format!("{x:.2}×")
+    }
+}

@@ -350,7 +350,13 @@ impl PlantDesc {
         let mut s = *scenario;
         if let Some(arm) = self.arm {
             let mut p = arm;
-            p.m[2] *= scenario.plant.m[2] / ArmParams::NOMINAL.m[2];
+            // Table I's end mass takes the scenario's own value as it is (0.11 kg, not
+            // 0.1 × 1.1, which differs in the last bit).
+            p.m[2] = if arm.m[2] == ArmParams::NOMINAL.m[2] {
+                scenario.plant.m[2]
+            } else {
+                arm.m[2] * (scenario.plant.m[2] / ArmParams::NOMINAL.m[2])
+            };
             s.plant = p;
         }
         s
@@ -476,5 +482,10 @@ mod tests {
         assert!((s.plant.m[2] - 0.22).abs() < 1e-12 && s.plant.m[0] == 0.2);
         let s = PlantDesc::ideal().apply(&arm::ScenarioId::MassVariation.scenario());
         assert_eq!(s, arm::ScenarioId::MassVariation.scenario());
+        // The paper's own arm from a file: every scenario exactly as without the file.
+        let paper = PlantDesc::parse("[arm]\nmasses = [0.1, 0.1, 0.1]", "p").unwrap();
+        for id in arm::ScenarioId::ALL {
+            assert_eq!(paper.apply(&id.scenario()), id.scenario(), "{id}");
+        }
     }
 }

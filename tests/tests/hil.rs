@@ -287,3 +287,42 @@ fn injected_faults_get_their_daemon_reaction_and_then_a_valid_run() {
         "{e}"
     );
 }
+
+/// `report --plant` with the paper's arm and every model off: every ratio is exactly 1
+/// (the file's plant is the ideal one, to the bit); with the realistic file, the ratios move.
+#[test]
+fn report_puts_the_plant_beside_the_ideal() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, ideal) in [("paper", true), ("realistic", false)] {
+        let out_dir = dir.path().join(name);
+        let out = bin("fofpidctl")
+            .args(["report", "--quiet", "--plant", &plant_file(name), "--out"])
+            .arg(&out_dir)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: Value =
+            serde_json::from_slice(&std::fs::read(out_dir.join("plant.json")).unwrap()).unwrap();
+        let rows = v["rows"].as_array().unwrap();
+        assert_eq!(rows.len(), 40);
+        let same = rows
+            .iter()
+            .filter(|r| {
+                r["ideal_itse"].as_f64().map(f64::to_bits)
+                    == r["plant_itse"].as_f64().map(f64::to_bits)
+            })
+            .count();
+        if ideal {
+            assert_eq!(same, 40, "{v}");
+        } else {
+            assert_eq!(same, 0, "{v}");
+        }
+        assert!(std::fs::read_to_string(out_dir.join("plant.md"))
+            .unwrap()
+            .contains("| survives |"));
+    }
+}

@@ -27,10 +27,27 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// Also run every controller and scenario on this plant description file (sensors,
+    /// drives, friction, faults) and write plant.md / plant.json: its ITSE beside the ideal
+    /// plant's, and which controllers survive.
+    #[arg(long, value_name = "FILE")]
+    plant: Option<PathBuf>,
 }
 
 pub fn exec(args: Args) -> Result<()> {
     let (sets, label) = report::resolve_gains(&args.gains)?;
+    let desc = match &args.plant {
+        Some(p) => Some(hardware::PlantDesc::read(p)?),
+        None => None,
+    };
+    if desc.as_ref().is_some_and(|d| {
+        d.faults
+            .iter()
+            .flatten()
+            .any(|f| f.kind == hardware::FaultKind::Dropout)
+    }) {
+        anyhow::bail!("the plant file schedules a dropout: that needs the real processes (plant-sim --plant FILE); offline there is no one to miss a state");
+    }
     files::check_dir_writable(&args.out)?;
     let stop = stop_flag()?;
     let runs = report::run_all(&sets, args.via, &stop, args.quiet)?;
@@ -58,5 +75,21 @@ pub fn exec(args: Args) -> Result<()> {
         files.len(),
         args.out.display()
     );
+    if let Some(d) = &desc {
+        let rows = report::plant_comparison(&sets, d);
+        let md = report::plant_markdown(&rows, d, &label);
+        files::write_atomically(&args.out.join("plant.md"), md.as_bytes())?;
+        files::write_atomically(
+            &args.out.join("plant.json"),
+            serde_json::to_string_pretty(&serde_json::json!({
+                "plant": d.describe(),
+                "gains": label,
+                "rows": rows,
+            }))?
+            .as_bytes(),
+        )?;
+        print!("{md}");
+        println!("wrote plant.md and plant.json into {}", args.out.display());
+    }
     Ok(())
 }
