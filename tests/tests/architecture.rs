@@ -1,4 +1,4 @@
-//! The layout's promises, checked: the control core and the arm model stay pure (no IPC, no
+//! The layout's promises, checked: the control core, the arm model and the hardware models stay pure (no IPC, no
 //! clock, no logging in their dependency graph or their code), and the client links no
 //! process crate.
 
@@ -47,7 +47,7 @@ const IMPURE: [&str; 7] = [
 
 #[test]
 fn control_core_and_arm_link_nothing_impure() {
-    for package in ["fofpid-control", "fofpid-arm"] {
+    for package in ["fofpid-control", "fofpid-arm", "fofpid-hardware"] {
         let deps = dependencies(package);
         assert!(deps.iter().any(|d| d == "nalgebra"), "{package}: {deps:?}");
         for d in &deps {
@@ -86,7 +86,7 @@ fn control_core_and_arm_code_read_no_clock_and_log_nothing() {
         "iceoryx2",
     ];
     let mut checked = 0;
-    for dir in ["control/src", "arm/src"] {
+    for dir in ["control/src", "arm/src", "hardware/src"] {
         for entry in std::fs::read_dir(root.join(dir)).expect("source dir") {
             let path = entry.expect("entry").path();
             let text = std::fs::read_to_string(&path).expect("source");
