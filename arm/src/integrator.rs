@@ -67,6 +67,12 @@ impl Plant<f64> {
     pub fn new(params: ArmParams, disturbance: Disturbance) -> Self {
         Plant::lanes(|_| (params, disturbance))
     }
+
+    /// New parameters from the next step on (a payload picked up or dropped), the state and
+    /// time kept.
+    pub fn set_params(&mut self, params: ArmParams) {
+        self.dynamics = Dynamics::lanes(|_| params);
+    }
 }
 
 impl<R: Real> Plant<R> {

@@ -535,7 +535,11 @@ impl PlantRow {
 
 /// Every controller on every scenario, ideal beside `desc` (offline, in parallel; the plant
 /// side exactly what plant-sim with that file gives in lockstep).
-pub fn plant_comparison(gains: &GainSets, desc: &hardware::PlantDesc) -> Vec<PlantRow> {
+pub fn plant_comparison(
+    gains: &GainSets,
+    desc: &hardware::PlantDesc,
+    nominal: Option<arm::ArmParams>,
+) -> Vec<PlantRow> {
     use rayon::prelude::*;
     let pairs: Vec<(ControllerId, ScenarioId)> = ControllerId::ALL
         .iter()
@@ -550,6 +554,7 @@ pub fn plant_comparison(gains: &GainSets, desc: &hardware::PlantDesc) -> Vec<Pla
                 g,
                 &desc.apply(&s.scenario()),
                 desc,
+                nominal,
                 ControlOptions::default(),
                 false,
             );
@@ -567,15 +572,21 @@ pub fn plant_comparison(gains: &GainSets, desc: &hardware::PlantDesc) -> Vec<Pla
 
 /// The comparison as Markdown: ITSE ideal, on the plant, and the ratio, per controller and
 /// scenario; a run that diverged shows where.
-pub fn plant_markdown(rows: &[PlantRow], desc: &hardware::PlantDesc, label: &str) -> String {
+pub fn plant_markdown(
+    rows: &[PlantRow],
+    desc: &hardware::PlantDesc,
+    nominal: Option<arm::ArmParams>,
+    label: &str,
+) -> String {
     let cell = |itse: Option<f64>, stop: Option<f64>| match (itse, stop) {
         (Some(v), _) => format!("{v:.3e}"),
         (None, Some(t)) => format!("diverged at {t:.3} s"),
         (None, None) => "—".into(),
     };
     let mut s = format!(
-        "# The {label} gains on a realistic plant\n\nPlant: {}.\n\nITSE on the ideal plant → on this plant (ratio). Metrics are taken on the measured states, as a real system records them.\n\n| controller |",
-        desc.describe()
+        "# The {label} gains on a realistic plant\n\nPlant: {}.\n\nController's model (feedback linearisation): {}.\n\nITSE on the ideal plant → on this plant (ratio). Metrics are taken on the measured states, as a real system records them.\n\n| controller |",
+        desc.describe(),
+        nominal.map_or("Table I (the nominal arm)".to_string(), |a| format!("m {:?} l {:?} g {}", a.m, a.l, a.g))
     );
     for sid in ScenarioId::ALL {
         s += &format!(" {sid} |");

@@ -2,6 +2,7 @@
 //! linearisation. `new` / `reset` / `step(e, q, dq) -> τ`; `step` does not allocate.
 
 use arm::lanes::Real;
+use arm::ArmParams;
 use nalgebra::Vector3;
 
 use crate::fuzzy::FuzzyPd;
@@ -49,6 +50,12 @@ impl<R: Real> Controller<R> {
 
     pub fn id(&self) -> ControllerId {
         self.id
+    }
+
+    /// The arm model of the feedback linearisation (default Table I's, SPEC §8): a model that
+    /// deliberately differs from the plant's studies model mismatch.
+    pub fn set_model(&mut self, model: ArmParams) {
+        self.fl = FeedbackLinearisation::new(model);
     }
 
     pub fn options(&self) -> ControlOptions {

@@ -82,6 +82,8 @@ pub struct ConfigFile {
     pub phase_us: Option<u64>,
     pub spin_us: Option<u64>,
     pub allow_inject: Option<bool>,
+    /// A plant file whose [arm] is the controllers' model (feedback linearisation).
+    pub nominal: Option<PathBuf>,
     #[serde(default)]
     pub deadlines: DeadlinesFile,
     #[serde(default)]
@@ -104,6 +106,8 @@ pub struct Config {
     pub phase_us: u64,
     pub spin_us: u64,
     pub allow_inject: bool,
+    /// The controllers' model file (`--nominal`); `None`: Table I's arm.
+    pub nominal: Option<PathBuf>,
     pub state_periods: u64,
     pub first_state_ms: u64,
     pub client_ms: u64,
@@ -135,6 +139,7 @@ pub struct Overrides {
     pub phase_us: Option<u64>,
     pub spin_us: Option<u64>,
     pub allow_inject: bool,
+    pub nominal: Option<PathBuf>,
     pub state_periods: Option<u64>,
     pub log_format: Option<LogFormat>,
     pub log_level: Option<String>,
@@ -234,6 +239,7 @@ pub fn resolve(file: Option<(&Path, ConfigFile)>, o: &Overrides) -> Result<Confi
             Ok,
         )?,
         allow_inject: o.allow_inject || f.allow_inject.unwrap_or(false),
+        nominal: o.nominal.clone().or(f.nominal.clone()),
         state_periods: o.state_periods.map_or_else(
             || {
                 origin.range(

@@ -40,6 +40,8 @@ pub enum DaemonError {
     Thread(String),
     #[error(transparent)]
     Config(#[from] svc::ConfigError),
+    #[error(transparent)]
+    Nominal(#[from] hardware::PlantFileError),
 }
 
 /// The daemon, started: the cycle thread running, the supervisor ready to serve.
@@ -57,6 +59,10 @@ pub struct Started {
 /// processes left, and starts the cycle thread at real-time priority.
 pub fn start(cfg: &Config) -> Result<Started, DaemonError> {
     let names = Names::new(&cfg.namespace)?;
+    let nominal = match &cfg.nominal {
+        Some(p) => Some(hardware::PlantDesc::read_nominal(p)?),
+        None => None,
+    };
     let node_name = format!("fofpidd-{}", names.namespace);
     let node = shm_schema::node(&node_name)?;
     let (cleaned, _) = svc::instance::cleanup_dead_nodes(&node);
@@ -124,6 +130,7 @@ pub fn start(cfg: &Config) -> Result<Started, DaemonError> {
             max_gl_memory: cfg.max_gl_memory as u32,
             client_timeout: Duration::from_millis(cfg.client_ms),
             allow_inject: cfg.allow_inject,
+            nominal,
         },
         thread,
     );

@@ -57,6 +57,10 @@ struct Args {
     /// No fresh joint state for this many periods during a run → fault (1-1000) [default: 3].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1000))]
     state_deadline: Option<u64>,
+    /// The controllers' model for feedback linearisation from this plant file's [arm], instead
+    /// of Table I's (model mismatch on purpose).
+    #[arg(long, value_name = "FILE")]
+    nominal: Option<PathBuf>,
     /// Accept `inject` commands (cycle stalls, for watchdog tests); never in production.
     #[arg(long)]
     allow_inject: bool,
@@ -115,11 +119,17 @@ fn configure(args: &Args) -> anyhow::Result<config::Config> {
         phase_us: args.phase_us,
         spin_us: args.spin_us,
         allow_inject: args.allow_inject,
+        nominal: args.nominal.clone(),
         state_periods: args.state_deadline,
         log_format: args.log_format,
         log_level: args.log_level.clone(),
     };
-    Ok(config::resolve(file, &o)?)
+    let cfg = config::resolve(file, &o)?;
+    // Checked before anything starts, and by --check-config.
+    if let Some(p) = &cfg.nominal {
+        hardware::PlantDesc::read_nominal(p)?;
+    }
+    Ok(cfg)
 }
 
 fn run(cfg: &config::Config) -> anyhow::Result<()> {

@@ -32,6 +32,9 @@ pub struct SupervisorConfig {
     pub max_gl_memory: u32,
     pub client_timeout: Duration,
     pub allow_inject: bool,
+    /// The feedback linearisation's arm model for every controller loaded (`--nominal`);
+    /// `None`: Table I's.
+    pub nominal: Option<arm::ArmParams>,
 }
 
 /// The last thing that happened, kept as data and formatted when asked.
@@ -147,7 +150,10 @@ impl Supervisor {
 
     /// Loads a controller before serving (the configuration's `[startup]`).
     pub fn load_at_start(&mut self, gains: &control::GainSet) -> Result<(), String> {
-        let ctrl = Controller::new(&gains.gains, arm::TS, control::ControlOptions::default());
+        let mut ctrl = Controller::new(&gains.gains, arm::TS, control::ControlOptions::default());
+        if let Some(m) = self.cfg.nominal {
+            ctrl.set_model(m);
+        }
         self.load(ctrl).map_err(|m| m.to_string())
     }
 
@@ -387,7 +393,10 @@ impl Supervisor {
             DaemonCommand::Load => match req.decode_load(self.cfg.max_gl_memory) {
                 Err(e) => Err(e.to_string()),
                 Ok((gains, options)) => {
-                    let ctrl = Controller::new(&gains.gains, arm::TS, options);
+                    let mut ctrl = Controller::new(&gains.gains, arm::TS, options);
+                    if let Some(m) = self.cfg.nominal {
+                        ctrl.set_model(m);
+                    }
                     self.load(ctrl).map_err(str::to_string)
                 }
             },

@@ -21,6 +21,9 @@ pub struct HardwarePlant {
     pub desc: PlantDesc,
     /// The file's faults, and any injected during the run.
     pub faults: Faults,
+    /// The scenario's arm, and the payload now on it (kg).
+    base: arm::ArmParams,
+    payload: f64,
 }
 
 impl HardwarePlant {
@@ -32,6 +35,19 @@ impl HardwarePlant {
             actuator: Actuator::new(desc.actuator, TS),
             desc: *desc,
             faults: Faults::new(&desc.faults.iter().flatten().copied().collect::<Vec<_>>()),
+            base: scenario.plant,
+            payload: 0.0,
+        }
+    }
+
+    /// A payload fault starting or ending changes the arm from this period on.
+    fn update_payload(&mut self) {
+        let p = self.faults.payload(self.t());
+        if p != self.payload {
+            self.payload = p;
+            let mut arm = self.base;
+            arm.m[2] += p;
+            self.plant.set_params(arm);
         }
     }
 
@@ -49,6 +65,16 @@ impl HardwarePlant {
         (q, dq)
     }
 
+    /// Whether a fault acts this period.
+    pub fn fault_active(&self) -> bool {
+        self.faults.any_active(self.t())
+    }
+
+    /// Whether the sensors change what is measured (any sensor model or fault on).
+    pub fn measured(&self) -> bool {
+        !self.desc.sensor.is_ideal() || self.faults.iter().next().is_some()
+    }
+
     /// Whether this period's state goes unpublished (a `dropout` fault).
     pub fn dropout(&self) -> bool {
         self.faults.dropout(self.t())
@@ -56,6 +82,7 @@ impl HardwarePlant {
 
     /// Applies command `tau` for one period.
     pub fn step(&mut self, tau: &Vector3<f64>) {
+        self.update_payload();
         let mut applied = self.actuator.step(tau);
         self.faults.actuate(self.t(), &mut applied);
         if !self.desc.friction.is_none() {
@@ -68,6 +95,7 @@ impl HardwarePlant {
 impl HardwarePlant {
     /// One period with the drives off (a zero-torque safe action): friction still acts.
     pub fn step_unpowered(&mut self) {
+        self.update_payload();
         let mut applied = Vector3::zeros();
         if !self.desc.friction.is_none() {
             applied -= self.desc.friction.torque(&self.plant.state().dq);
@@ -76,16 +104,21 @@ impl HardwarePlant {
     }
 }
 
-/// Runs `scenario` (already on the file's arm) with `gains` against `desc`'s hardware.
+/// Runs `scenario` (already on the file's arm) with `gains` against `desc`'s hardware; the
+/// controller's feedback linearisation uses `nominal` (default Table I's arm).
 pub fn simulate(
     gains: &Gains,
     scenario: &Scenario,
     desc: &PlantDesc,
+    nominal: Option<arm::ArmParams>,
     options: ControlOptions,
     record: bool,
 ) -> RunOutcome {
     let mut hw = HardwarePlant::new(desc, scenario);
     let mut ctrl = Controller::<f64>::lanes(std::slice::from_ref(gains), TS, options);
+    if let Some(m) = nominal {
+        ctrl.set_model(m);
+    }
     let mut metrics = MetricsAccumulator::new(TS);
     let mut trajectory = Vec::with_capacity(if record {
         scenario.ticks as usize + 1
@@ -157,6 +190,7 @@ mod tests {
                 &g.gains,
                 &PlantDesc::ideal().apply(&s),
                 &PlantDesc::ideal(),
+                None,
                 ControlOptions::default(),
                 true,
             );
@@ -178,8 +212,8 @@ mod tests {
         .unwrap();
         let g = GainSet::resolve("tuned", ControllerId::FofpdFopid).unwrap();
         let s = desc.apply(&ScenarioId::Tracking.scenario());
-        let a = simulate(&g.gains, &s, &desc, ControlOptions::default(), true);
-        let b = simulate(&g.gains, &s, &desc, ControlOptions::default(), true);
+        let a = simulate(&g.gains, &s, &desc, None, ControlOptions::default(), true);
+        let b = simulate(&g.gains, &s, &desc, None, ControlOptions::default(), true);
         assert_eq!(bits(&a), bits(&b), "same seed, same bits");
         let ideal = control::closed_loop::simulate(
             &g.gains,
@@ -196,5 +230,50 @@ mod tests {
         let step = std::f64::consts::TAU / 4096.0;
         let q = a.trajectory[500].q[0] / step;
         assert!((q - q.round()).abs() < 1e-6, "{q}");
+    }
+}
+
+#[cfg(test)]
+mod mismatch_tests {
+    use super::*;
+    use arm::{ArmParams, ScenarioId};
+    use control::{ControllerId, GainSet};
+
+    fn run(desc: &PlantDesc, nominal: Option<ArmParams>) -> RunOutcome {
+        let g = GainSet::resolve("tuned", ControllerId::FofpdI).unwrap();
+        let s = desc.apply(&ScenarioId::Tracking.scenario());
+        simulate(&g.gains, &s, desc, nominal, ControlOptions::default(), true)
+    }
+
+    #[test]
+    fn table_one_as_the_nominal_file_changes_nothing_and_another_model_does() {
+        let ideal = PlantDesc::ideal();
+        let a = run(&ideal, None);
+        let b = run(&ideal, Some(ArmParams::NOMINAL));
+        assert_eq!(
+            a.metrics.itse.map(f64::to_bits),
+            b.metrics.itse.map(f64::to_bits)
+        );
+        let mut heavy = ArmParams::NOMINAL;
+        heavy.m = [0.12, 0.12, 0.12];
+        let c = run(&ideal, Some(heavy));
+        assert_ne!(a.metrics.itse, c.metrics.itse);
+    }
+
+    #[test]
+    fn a_payload_changes_the_arm_from_its_start_only() {
+        let with = PlantDesc::parse(
+            "[[fault]]\nkind = \"payload\"\nat_s = 2.0\nvalue = 0.05\n",
+            "p",
+        )
+        .unwrap();
+        let a = run(&PlantDesc::ideal(), None);
+        let b = run(&with, None);
+        // Identical up to and including the state at 2 s (the payload acts from that period on).
+        for k in 0..=2000 {
+            assert_eq!(a.trajectory[k].q, b.trajectory[k].q, "k {k}");
+        }
+        assert_ne!(a.trajectory[2001].q, b.trajectory[2001].q);
+        assert!(b.metrics.itse > a.metrics.itse);
     }
 }

@@ -8,6 +8,7 @@
 //! | `nan` | joint N's measured angle is NaN | `fault` (bad state) in the same cycle, safe torque |
 //! | `dropout` | plant-sim publishes no state (all joints) | `fault` (state timeout) after its state deadline |
 //! | `torque-loss` | joint N's drive delivers no torque | nothing it can see; the arm sags under gravity |
+//! | `payload` | `value` kg (default 0.05) more at the end of link 3 | nothing it can see; its model no longer fits |
 //!
 //! `dropout` needs the real processes (offline there is nobody to miss a state): offline runs
 //! refuse it.
@@ -20,15 +21,17 @@ pub enum FaultKind {
     Nan,
     Dropout,
     TorqueLoss,
+    Payload,
 }
 
 impl FaultKind {
-    pub const ALL: [FaultKind; 5] = [
+    pub const ALL: [FaultKind; 6] = [
         FaultKind::SensorFreeze,
         FaultKind::Spike,
         FaultKind::Nan,
         FaultKind::Dropout,
         FaultKind::TorqueLoss,
+        FaultKind::Payload,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -38,6 +41,7 @@ impl FaultKind {
             FaultKind::Nan => "nan",
             FaultKind::Dropout => "dropout",
             FaultKind::TorqueLoss => "torque-loss",
+            FaultKind::Payload => "payload",
         }
     }
 
@@ -58,6 +62,7 @@ impl FaultKind {
     pub fn default_value(self) -> f64 {
         match self {
             FaultKind::Spike => 20.0,
+            FaultKind::Payload => 0.05,
             _ => 0.0,
         }
     }
@@ -87,15 +92,15 @@ impl Fault {
         } else {
             String::new()
         };
-        let joint = if self.kind == FaultKind::Dropout {
+        let joint = if matches!(self.kind, FaultKind::Dropout | FaultKind::Payload) {
             String::new()
         } else {
             format!(" on joint {}", self.joint + 1)
         };
-        let value = if self.kind == FaultKind::Spike {
-            format!(" of {} rad", self.value)
-        } else {
-            String::new()
+        let value = match self.kind {
+            FaultKind::Spike => format!(" of {} rad", self.value),
+            FaultKind::Payload => format!(" of {} kg", self.value),
+            _ => String::new(),
         };
         format!(
             "{}{joint}{value} at {} s{until}",
@@ -148,6 +153,11 @@ impl Faults {
         self.iter().filter(move |f| f.kind == kind && f.active(t))
     }
 
+    /// Whether any fault acts at `t`.
+    pub fn any_active(&self, t: f64) -> bool {
+        self.iter().any(|f| f.active(t))
+    }
+
     /// Whether the plant publishes no state at `t`.
     pub fn dropout(&self, t: f64) -> bool {
         self.active(t, FaultKind::Dropout).next().is_some()
@@ -180,6 +190,11 @@ impl Faults {
                 _ => {}
             }
         }
+    }
+
+    /// The payload at `t`: extra mass at the end of link 3, kg.
+    pub fn payload(&self, t: f64) -> f64 {
+        self.active(t, FaultKind::Payload).map(|f| f.value).sum()
     }
 
     /// The drive faults at `t` on the applied torque.

@@ -344,6 +344,29 @@ impl PlantDesc {
         })
     }
 
+    /// The controller's model from a nominal file (`--nominal FILE`): its `[arm]`, which it
+    /// must have; the file's other sections describe a plant and are refused here.
+    pub fn read_nominal(path: &Path) -> Result<ArmParams, PlantFileError> {
+        let file = path.display().to_string();
+        let d = PlantDesc::read(path)?;
+        let arm = d.arm.ok_or_else(|| PlantFileError::Bad {
+            file: file.clone(),
+            key: "arm",
+            value: "missing".into(),
+            allowed: "a nominal file gives the controller's model: an [arm] section".into(),
+        })?;
+        let other = PlantDesc { arm: None, ..d };
+        if !other.is_ideal() {
+            return Err(PlantFileError::Bad {
+                file,
+                key: "sensor/actuator/friction/fault",
+                value: "given".into(),
+                allowed: "only [arm] in a nominal file (the controller has no sensors or drives of its own)".into(),
+            });
+        }
+        Ok(arm)
+    }
+
     /// The scenario on this plant: the file's arm replaces Table I's, with the scenario's own
     /// change of the end mass (mass variation: ×1.1) applied to it.
     pub fn apply(&self, scenario: &Scenario) -> Scenario {

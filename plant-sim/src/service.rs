@@ -478,6 +478,13 @@ impl PlantService {
                 }
             }
             last_m = hw.measure();
+            let mut hw_flags = 0;
+            if hw.measured() {
+                hw_flags |= STATE_MEASURED;
+            }
+            if hw.fault_active() {
+                hw_flags |= STATE_FAULT_ACTIVE;
+            }
             if hw.dropout() && k < ticks {
                 // A dropout: nothing published this period; the drives hold the last torque.
                 hw.step(&held);
@@ -497,7 +504,7 @@ impl PlantService {
                 k += 1;
                 continue;
             }
-            let published = self.publish(&setup, &last_m, k, round_trip, 0, Cause::None)?;
+            let published = self.publish(&setup, &last_m, k, round_trip, hw_flags, Cause::None)?;
             if k == ticks {
                 break;
             }

@@ -325,6 +325,11 @@ pub const STATE_FINAL: u32 = 1;
 pub const STATE_SAFE: u32 = 2;
 /// The plant aborted the run; this is its last state. `cause` says why.
 pub const STATE_ABORTED: u32 = 4;
+/// The state is what the plant's sensor models measured (a plant file turned some on), not
+/// the true state.
+pub const STATE_MEASURED: u32 = 8;
+/// A fault (scheduled or injected) acts on this tick.
+pub const STATE_FAULT_ACTIVE: u32 = 16;
 
 /// Torque command, published by the daemon in answer to one joint state.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]

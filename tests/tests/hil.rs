@@ -117,7 +117,7 @@ fn a_bad_plant_file_stops_plant_sim_with_the_key_named() {
     );
 }
 
-/// Offline = lockstep also with a scheduled sensor freeze and a scheduled torque loss on top
+/// Offline = lockstep also with a scheduled sensor freeze, torque loss and payload on top
 /// of the realistic sensors and drives; fofpidd sees neither (states stay fresh and finite),
 /// so the run is VALID and only the tracking suffers.
 #[test]
@@ -125,7 +125,7 @@ fn scheduled_faults_are_deterministic_and_invisible_to_the_daemon() {
     let dir = tempfile::tempdir().unwrap();
     let plant = dir.path().join("faulty.toml");
     let mut text = std::fs::read_to_string(plant_file("realistic")).unwrap();
-    text += "\n[[fault]]\nkind = \"sensor-freeze\"\njoint = 2\nat_s = 3.0\nfor_s = 0.2\n\n[[fault]]\nkind = \"torque-loss\"\njoint = 3\nat_s = 6.0\nfor_s = 0.05\n";
+    text += "\n[[fault]]\nkind = \"sensor-freeze\"\njoint = 2\nat_s = 3.0\nfor_s = 0.2\n\n[[fault]]\nkind = \"torque-loss\"\njoint = 3\nat_s = 6.0\nfor_s = 0.05\n\n[[fault]]\nkind = \"payload\"\nat_s = 8.0\nvalue = 0.05\n";
     std::fs::write(&plant, text).unwrap();
     let plant = plant.to_str().unwrap().to_string();
     let sys = start_with(
@@ -325,4 +325,105 @@ fn report_puts_the_plant_beside_the_ideal() {
             .unwrap()
             .contains("| survives |"));
     }
+}
+
+/// A controller model that deliberately differs from the plant (`fofpidd --nominal`), on the
+/// realistic plant: lockstep over IPC = `simulate --plant --nominal`, to the bit.
+#[test]
+fn a_mismatched_nominal_model_is_the_same_offline_and_over_ipc() {
+    let dir = tempfile::tempdir().unwrap();
+    let nominal = dir.path().join("heavy.toml");
+    std::fs::write(&nominal, "[arm]\nmasses = [0.12, 0.12, 0.12]\n").unwrap();
+    let nominal = nominal.to_str().unwrap().to_string();
+    let plant = plant_file("realistic");
+    let sys = start_with(
+        "nominal",
+        SystemOptions {
+            plant_args: vec!["--plant".into(), plant.clone()],
+            daemon_args: vec!["--nominal".into(), nominal.clone()],
+            ..SystemOptions::default()
+        },
+    );
+    let ipc = json_of(&ctl(
+        &sys,
+        &[
+            "run",
+            "--controller",
+            "ob-fofpid",
+            "--scenario",
+            "combined",
+            "--sync",
+            "lockstep",
+            "--pace",
+            "asap",
+            "--json",
+        ],
+    ));
+    let off = json_of(
+        &bin("fofpidctl")
+            .args([
+                "simulate",
+                "--controller",
+                "ob-fofpid",
+                "--scenario",
+                "combined",
+                "--plant",
+                &plant,
+                "--nominal",
+                &nominal,
+                "--json",
+            ])
+            .output()
+            .unwrap(),
+    );
+    assert_eq!(off["nominal"]["masses"][0], 0.12, "{off}");
+    assert_eq!(
+        ipc["itse"].as_f64().map(f64::to_bits),
+        off["itse"].as_f64().map(f64::to_bits),
+        "{ipc} vs {off}"
+    );
+    let matched = json_of(
+        &bin("fofpidctl")
+            .args([
+                "simulate",
+                "--controller",
+                "ob-fofpid",
+                "--scenario",
+                "combined",
+                "--plant",
+                &plant,
+                "--json",
+            ])
+            .output()
+            .unwrap(),
+    );
+    assert_ne!(matched["itse"], off["itse"]);
+    // A nominal file with sensors in it is refused (the controller has none of its own), and
+    // one without an arm says what it lacks.
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(
+        &bad,
+        "[arm]\nmasses = [0.1, 0.1, 0.1]\n[sensor]\ndelay_samples = 1\n",
+    )
+    .unwrap();
+    let out = bin("fofpidd")
+        .arg("--check-config")
+        .arg("--nominal")
+        .arg(&bad)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && e.contains("only [arm] in a nominal file"),
+        "{e}"
+    );
+    let out = bin("fofpidd")
+        .args(["--check-config", "--nominal", &plant])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && e.contains("an [arm] section"),
+        "{e}"
+    );
 }

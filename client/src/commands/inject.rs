@@ -20,6 +20,8 @@ enum FaultArg {
     Dropout,
     /// Joint N's drive delivers no torque.
     TorqueLoss,
+    /// --value kg more at the end of link 3 (default 0.05): the arm no longer fits the model.
+    Payload,
 }
 
 impl FaultArg {
@@ -30,6 +32,7 @@ impl FaultArg {
             FaultArg::Nan => FaultKind::Nan,
             FaultArg::Dropout => FaultKind::Dropout,
             FaultArg::TorqueLoss => FaultKind::TorqueLoss,
+            FaultArg::Payload => FaultKind::Payload,
         }
     }
 }
@@ -54,7 +57,7 @@ pub struct Args {
     /// Duration, seconds (0.001-86400); default: to the end of the run.
     #[arg(long = "for", value_parser = seconds_positive)]
     for_s: Option<f64>,
-    /// Spike size, rad (-1000 to 1000; default 20).
+    /// Spike size in rad (default 20) or payload in kg (default 0.05); -1000 to 1000.
     #[arg(long, value_parser = value)]
     value: Option<f64>,
 }

@@ -32,6 +32,10 @@ pub struct Args {
     /// plant's, and which controllers survive.
     #[arg(long, value_name = "FILE")]
     plant: Option<PathBuf>,
+    /// With --plant: the controller's model (feedback linearisation) from this file's [arm],
+    /// instead of Table I's, to study model mismatch.
+    #[arg(long, value_name = "FILE", requires = "plant")]
+    nominal: Option<PathBuf>,
 }
 
 pub fn exec(args: Args) -> Result<()> {
@@ -48,6 +52,10 @@ pub fn exec(args: Args) -> Result<()> {
     }) {
         anyhow::bail!("the plant file schedules a dropout: that needs the real processes (plant-sim --plant FILE); offline there is no one to miss a state");
     }
+    let nominal = match &args.nominal {
+        Some(p) => Some(hardware::PlantDesc::read_nominal(p)?),
+        None => None,
+    };
     files::check_dir_writable(&args.out)?;
     let stop = stop_flag()?;
     let runs = report::run_all(&sets, args.via, &stop, args.quiet)?;
@@ -76,8 +84,8 @@ pub fn exec(args: Args) -> Result<()> {
         args.out.display()
     );
     if let Some(d) = &desc {
-        let rows = report::plant_comparison(&sets, d);
-        let md = report::plant_markdown(&rows, d, &label);
+        let rows = report::plant_comparison(&sets, d, nominal);
+        let md = report::plant_markdown(&rows, d, nominal, &label);
         files::write_atomically(&args.out.join("plant.md"), md.as_bytes())?;
         files::write_atomically(
             &args.out.join("plant.json"),

@@ -26,6 +26,10 @@ pub struct Args {
     /// the run is what plant-sim with that file and fofpidd give in lockstep, to the bit.
     #[arg(long, value_name = "FILE")]
     plant: Option<PathBuf>,
+    /// The controller's model (feedback linearisation) from this file's [arm] instead of
+    /// Table I's, as fofpidd's --nominal: model mismatch on purpose.
+    #[arg(long, value_name = "FILE")]
+    nominal: Option<PathBuf>,
     #[command(flatten)]
     control: ControlArgs,
 }
@@ -36,9 +40,14 @@ pub fn exec(args: Args) -> Result<()> {
         files::check_writable(p)?;
     }
     let (id, sid) = (args.target.controller, args.target.scenario);
+    let nominal = match &args.nominal {
+        Some(p) => Some(hardware::PlantDesc::read_nominal(p)?),
+        None => None,
+    };
     let desc = match &args.plant {
         Some(p) => Some(hardware::PlantDesc::read(p)?),
-        None => None,
+        // A nominal model alone: the ideal plant, through the same loop.
+        None => nominal.map(|_| hardware::PlantDesc::ideal()),
     };
     if desc.as_ref().is_some_and(|d| {
         d.faults
@@ -57,6 +66,7 @@ pub fn exec(args: Args) -> Result<()> {
             &gains.gains,
             &scen,
             d,
+            nominal,
             args.control.options(),
             args.csv.is_some(),
         ),
@@ -77,6 +87,9 @@ pub fn exec(args: Args) -> Result<()> {
         v["gains"] = json!(gains.origin);
         if let Some(d) = &desc {
             v["plant"] = json!(d.describe());
+        }
+        if let Some(a) = nominal {
+            v["nominal"] = json!({"masses": a.m, "lengths": a.l, "gravity": a.g});
         }
         println!("{v}");
     } else {
