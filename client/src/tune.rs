@@ -83,6 +83,34 @@ pub struct ArmObjective {
     pub path: Option<BatchPath>,
     /// A point is one joint's parameters, used for all three (SPEC §10's tied option).
     pub tie_joints: bool,
+    /// Tune against a plant file's hardware (and the controller's nominal model), one
+    /// candidate at a time; `None`: the specification's ideal plant.
+    pub plant: Option<(hardware::PlantDesc, Option<arm::ArmParams>)>,
+}
+
+/// One job on a plant file's hardware, scored as the ideal path scores it (a run past its
+/// cut-off is `Exceeded`; this path runs it to the end first).
+fn plant_score(
+    desc: &hardware::PlantDesc,
+    nominal: Option<arm::ArmParams>,
+    job: &Job,
+    options: ControlOptions,
+) -> Score {
+    let out = hardware::closed_loop::simulate(
+        &job.gains,
+        &desc.apply(&job.scenario),
+        desc,
+        nominal,
+        options,
+        false,
+    );
+    match (out.metrics.itse, out.metrics.stop_s) {
+        (Some(itse), _) if itse > job.cutoff => Score::Exceeded { partial_itse: itse },
+        (Some(itse), _) => Score::Stable { itse },
+        (None, stop) => Score::Divergent {
+            stop_s: stop.unwrap_or(0.0),
+        },
+    }
 }
 
 impl ArmObjective {
@@ -107,6 +135,7 @@ impl ArmObjective {
             evaluations: AtomicU64::new(0),
             path: Some(BatchPath::best()),
             tie_joints: false,
+            plant: None,
         }
     }
 
@@ -257,18 +286,24 @@ impl Objective for ArmObjective {
     fn eval(&self, x: &[f64], cutoff: f64) -> f64 {
         self.evaluate(std::slice::from_ref(&x.to_vec()), &[cutoff], |jobs| {
             jobs.iter()
-                .map(|j| score(&j.gains, &j.scenario, self.options, j.cutoff))
+                .map(|j| match &self.plant {
+                    Some((desc, nominal)) => plant_score(desc, *nominal, j, self.options),
+                    None => score(&j.gains, &j.scenario, self.options, j.cutoff),
+                })
                 .collect()
         })[0]
     }
 
     fn chunk(&self) -> usize {
+        if self.plant.is_some() {
+            return 1;
+        }
         self.path.map_or(1, BatchPath::lanes)
     }
 
     /// Candidates in SIMD lanes (bit for bit `eval`'s results), or one by one without a path.
     fn eval_many(&self, xs: &[Vec<f64>], cutoffs: &[f64]) -> Vec<f64> {
-        let Some(path) = self.path else {
+        let Some(path) = self.path.filter(|_| self.plant.is_none()) else {
             return xs
                 .iter()
                 .zip(cutoffs)
@@ -500,6 +535,7 @@ mod tests {
             tie_joints,
             restarts: 1,
             path,
+            plant: None,
         };
         let a = tune(&req(None, false), |_| true).unwrap();
         let b = tune(&req(Some(BatchPath::best()), false), |_| true).unwrap();
@@ -538,6 +574,7 @@ mod tests {
             tie_joints: true,
             restarts: 3,
             path: Some(BatchPath::best()),
+            plant: None,
         };
         let a = tune(&req, |_| true).unwrap();
         let b = tune(&req, |_| true).unwrap();
@@ -601,6 +638,8 @@ pub struct TuneRequest {
     pub restarts: usize,
     /// SIMD path for the simulations (`None`: one by one). Every path gives the same result.
     pub path: Option<BatchPath>,
+    /// A plant file's hardware and the controller's nominal model (one by one).
+    pub plant: Option<(hardware::PlantDesc, Option<arm::ArmParams>)>,
 }
 
 /// How `--init` named a gain set: `builtin:tuned/ob-fofpid` → `tuned`, a file → its path.
@@ -636,6 +675,7 @@ pub fn tune(
     let mut obj = ArmObjective::new(req.controller, req.objective.clone(), req.options);
     obj.path = req.path;
     obj.tie_joints = req.tie_joints;
+    obj.plant = req.plant;
     let started = std::time::Instant::now();
     let mut interrupted = false;
     let initial: Vec<Vec<f64>> = req
@@ -683,6 +723,9 @@ pub fn tune(
     let s = req.settings;
     t.insert("tool".into(), "fofpidctl tune (MVPA, SPEC §10)".into());
     t.insert("objective".into(), req.objective.describe().into());
+    if let Some((d, _)) = &req.plant {
+        t.insert("plant".into(), d.describe().into());
+    }
     t.insert("score".into(), outcome.best_f.into());
     t.insert("seed".into(), (s.seed as i64).into());
     t.insert("players".into(), (s.players as i64).into());

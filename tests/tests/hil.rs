@@ -427,3 +427,56 @@ fn a_mismatched_nominal_model_is_the_same_offline_and_over_ipc() {
         "{e}"
     );
 }
+
+/// `tune --plant`: the score it records for its gains is the ITSE `simulate --plant` gives
+/// them, to the bit (the tuner ran the stand-in's loop).
+#[test]
+fn tuning_on_a_plant_file_scores_what_simulate_gives() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("g.toml");
+    let plant = plant_file("realistic");
+    let t = bin("fofpidctl")
+        .args([
+            "tune",
+            "--controller",
+            "fofpd-i",
+            "--players",
+            "10",
+            "--fixtures",
+            "3",
+            "--plant",
+            &plant,
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(t.status.success(), "{}", String::from_utf8_lossy(&t.stderr));
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.contains("plant = \"encoder 4096"), "{text}");
+    let score: f64 = text
+        .lines()
+        .find_map(|l| l.strip_prefix("score = "))
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or_else(|| panic!("{text}"));
+    let sim = json_of(
+        &bin("fofpidctl")
+            .args([
+                "simulate",
+                "--controller",
+                "fofpd-i",
+                "--plant",
+                &plant,
+                "--json",
+                "--gains",
+            ])
+            .arg(&out)
+            .output()
+            .unwrap(),
+    );
+    assert_eq!(
+        sim["itse"].as_f64().map(f64::to_bits),
+        Some(score.to_bits()),
+        "{sim} vs {score:e}"
+    );
+}

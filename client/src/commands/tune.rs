@@ -63,6 +63,13 @@ pub struct Args {
     /// (one by one), `portable`, `avx2` or `avx512`. Every choice gives the same gains.
     #[arg(long, value_enum, default_value_t = Lanes::Auto)]
     lanes: Lanes,
+    /// Tune on this plant description file's hardware (sensors, drives, friction, faults),
+    /// as plant-sim --plant runs it; one candidate at a time (no SIMD lanes).
+    #[arg(long, value_name = "FILE")]
+    plant: Option<PathBuf>,
+    /// With --plant: the controller's model from this file's [arm] (model mismatch).
+    #[arg(long, value_name = "FILE", requires = "plant")]
+    nominal: Option<PathBuf>,
     /// Gain file to write (default tuned-CONTROLLER.toml); checked before tuning starts.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
@@ -137,6 +144,24 @@ pub fn exec(args: Args) -> Result<()> {
         tie_joints: args.tie_joints,
         restarts: args.restarts as usize,
         path: args.lanes.path()?,
+        plant: match &args.plant {
+            None => None,
+            Some(p) => {
+                let d = hardware::PlantDesc::read(p)?;
+                if d.faults
+                    .iter()
+                    .flatten()
+                    .any(|f| f.kind == hardware::FaultKind::Dropout)
+                {
+                    anyhow::bail!("--plant {}: a dropout needs the real processes; tune on a file without one", p.display());
+                }
+                let nominal = match &args.nominal {
+                    Some(n) => Some(hardware::PlantDesc::read_nominal(n)?),
+                    None => None,
+                };
+                Some((d, nominal))
+            }
+        },
     };
     req.settings.validate()?;
     tune::bounds(id, &req.bounds)?;
