@@ -199,6 +199,10 @@ pub struct SweepSpec {
     /// `"abc"` or `"gl:M"`, and the feed-forward: the control options, spelled out.
     pub method: String,
     pub feedforward: bool,
+    /// The plant file's description when the sweep ran on one (`--plant`): shards on
+    /// different plants do not merge.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plant: Option<String>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -440,6 +444,20 @@ pub fn run(
     path: Option<BatchPath>,
     progress: impl Fn(usize, usize) -> bool + Sync,
 ) -> Result<SweepResult> {
+    run_on(spec, gains, shard, path, None, progress)
+}
+
+/// As [`run`], on a plant file's hardware when `plant` is given (one run at a time: the SIMD
+/// lanes are for the ideal plant).
+pub fn run_on(
+    spec: &SweepSpec,
+    gains: &[GainSet],
+    shard: Shard,
+    path: Option<BatchPath>,
+    plant: Option<&hardware::PlantDesc>,
+    progress: impl Fn(usize, usize) -> bool + Sync,
+) -> Result<SweepResult> {
+    let path = path.filter(|_| plant.is_none());
     spec.validate()?;
     let options = spec.options()?;
     let points = shard.range(spec.points());
@@ -465,12 +483,25 @@ pub fn run(
                     cutoff: f64::INFINITY,
                 })
                 .collect();
-            let out: Vec<RunOutcome> = match path {
-                Some(path) => run_batch_with(path, &batch, options, false)
+            let out: Vec<RunOutcome> = match (plant, path) {
+                (Some(desc), _) => batch
+                    .iter()
+                    .map(|j| {
+                        hardware::closed_loop::simulate(
+                            &j.gains,
+                            &desc.apply(&j.scenario),
+                            desc,
+                            None,
+                            options,
+                            false,
+                        )
+                    })
+                    .collect(),
+                (None, Some(path)) => run_batch_with(path, &batch, options, false)
                     .into_iter()
                     .map(|r| r.1)
                     .collect(),
-                None => batch
+                (None, None) => batch
                     .iter()
                     .map(|j| simulate(&j.gains, &j.scenario, options, false))
                     .collect(),
@@ -661,6 +692,7 @@ mod tests {
             ],
             method: "abc".into(),
             feedforward: false,
+            plant: None,
         }
     }
 

@@ -368,19 +368,25 @@ impl PlantDesc {
     }
 
     /// The scenario on this plant: the file's arm replaces Table I's, with the scenario's own
-    /// change of the end mass (mass variation: ×1.1) applied to it.
+    /// changes (mass variation's ×1.1 end mass, a sweep's payload or link masses) applied on
+    /// top, parameter by parameter. A file value equal to Table I's takes the scenario's value
+    /// as it is (0.11 kg, not 0.1 × 1.1, which differs in the last bit).
     pub fn apply(&self, scenario: &Scenario) -> Scenario {
         let mut s = *scenario;
         if let Some(arm) = self.arm {
-            let mut p = arm;
-            // Table I's end mass takes the scenario's own value as it is (0.11 kg, not
-            // 0.1 × 1.1, which differs in the last bit).
-            p.m[2] = if arm.m[2] == ArmParams::NOMINAL.m[2] {
-                scenario.plant.m[2]
-            } else {
-                arm.m[2] * (scenario.plant.m[2] / ArmParams::NOMINAL.m[2])
+            let n = ArmParams::NOMINAL;
+            let on = |file: f64, nominal: f64, scen: f64| {
+                if file == nominal {
+                    scen
+                } else {
+                    file * (scen / nominal)
+                }
             };
-            s.plant = p;
+            s.plant = ArmParams {
+                m: std::array::from_fn(|j| on(arm.m[j], n.m[j], scenario.plant.m[j])),
+                l: std::array::from_fn(|j| on(arm.l[j], n.l[j], scenario.plant.l[j])),
+                g: on(arm.g, n.g, scenario.plant.g),
+            };
         }
         s
     }

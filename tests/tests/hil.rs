@@ -480,3 +480,63 @@ fn tuning_on_a_plant_file_scores_what_simulate_gives() {
         "{sim} vs {score:e}"
     );
 }
+
+/// `sweep --plant`: on the paper's arm with every model off it is the ideal sweep to the bit,
+/// on the realistic file every point moves, and the plant is part of the sweep's definition.
+#[test]
+fn a_sweep_on_a_plant_file_runs_the_stand_ins_loop() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = |name: &str, plant: Option<String>| -> Value {
+        let prefix = dir.path().join(name);
+        let mut cmd = bin("fofpidctl");
+        cmd.args([
+            "sweep",
+            "--controllers",
+            "fofpd-i,ob-fofpid",
+            "--param",
+            "payload",
+            "--from",
+            "-20",
+            "--to",
+            "40",
+            "--points",
+            "4",
+            "--quiet",
+            "--no-plot",
+            "--out",
+        ])
+        .arg(&prefix);
+        if let Some(p) = &plant {
+            cmd.args(["--plant", p]);
+        }
+        let out = cmd.output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&std::fs::read(dir.path().join(format!("{name}.json"))).unwrap())
+            .unwrap()
+    };
+    let ideal = sweep("ideal", None);
+    let paper = sweep("paper", Some(plant_file("paper")));
+    let real = sweep("real", Some(plant_file("realistic")));
+    assert!(
+        real["spec"]["plant"]
+            .as_str()
+            .unwrap()
+            .contains("encoder 4096"),
+        "{real}"
+    );
+    assert!(ideal["spec"].get("plant").is_none());
+    let itse = |v: &Value| -> Vec<Option<u64>> {
+        v["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r["itse"].as_f64().map(f64::to_bits))
+            .collect()
+    };
+    assert_eq!(itse(&ideal), itse(&paper));
+    assert!(itse(&ideal).iter().zip(itse(&real)).all(|(a, b)| *a != b));
+}

@@ -108,6 +108,10 @@ struct RunArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// Run every point on this plant description file's hardware (sensors, drives, friction,
+    /// faults), as plant-sim --plant runs it; one run at a time.
+    #[arg(long, value_name = "FILE")]
+    plant: Option<PathBuf>,
     #[command(flatten)]
     control: ControlArgs,
 }
@@ -162,6 +166,23 @@ fn run(a: RunArgs) -> Result<()> {
     };
     let resolved = sweep::entries(&ids, &a.gains)?;
     let options = a.control.options();
+    let plant = match &a.plant {
+        Some(p) => {
+            let d = hardware::PlantDesc::read(p)?;
+            if d.faults
+                .iter()
+                .flatten()
+                .any(|f| f.kind == hardware::FaultKind::Dropout)
+            {
+                anyhow::bail!(
+                    "--plant {}: a dropout needs the real processes",
+                    p.display()
+                );
+            }
+            Some(d)
+        }
+        None => None,
+    };
     let spec = SweepSpec {
         scenario: a.scenario,
         design,
@@ -171,6 +192,7 @@ fn run(a: RunArgs) -> Result<()> {
             MethodArg::Gl => format!("gl:{}", a.control.gl_memory),
         },
         feedforward: options.feedforward,
+        plant: plant.as_ref().map(|d| d.describe()),
     };
     spec.validate()?;
     let shard = a.shard.unwrap_or(Shard::WHOLE);
@@ -205,7 +227,7 @@ fn run(a: RunArgs) -> Result<()> {
         .build()?;
     let started = std::time::Instant::now();
     let result = pool.install(|| {
-        sweep::run(&spec, &gains, shard, path, |done, _| {
+        sweep::run_on(&spec, &gains, shard, path, plant.as_ref(), |done, _| {
             bar.set_position(done as u64);
             !stop.load(std::sync::atomic::Ordering::Relaxed)
         })
@@ -231,7 +253,11 @@ fn run(a: RunArgs) -> Result<()> {
         shard.range(spec.points()).len(),
         if shard.count > 1 { format!(" of {}, shard {}/{}", spec.points(), shard.index, shard.count) } else { String::new() },
         gains.len(),
-        path.map_or("scalar", |p| p.name()),
+        if plant.is_some() {
+            "the plant file's loop, one at a time"
+        } else {
+            path.map_or("scalar", |p| p.name())
+        },
         wall,
         result.rows.len() as f64 / wall
     );
