@@ -376,6 +376,7 @@ fn free_run(sys: &System, cycles: u64, stop: &AtomicBool) -> Result<crate::colle
         sync: SyncMode::Free,
         pace: Pace::Realtime,
         control: ControlOptions::default(),
+        plant_path: [0; shm_schema::PLANT_PATH_LEN],
     };
     ipc::run(
         sys.connection(),
@@ -395,6 +396,7 @@ fn lockstep_run(sys: &System, cycles: u64, stop: &AtomicBool) -> Result<crate::c
         sync: SyncMode::Lockstep,
         pace: Pace::Realtime,
         control: ControlOptions::default(),
+        plant_path: [0; shm_schema::PLANT_PATH_LEN],
     };
     ipc::run(
         sys.connection(),

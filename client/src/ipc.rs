@@ -19,6 +19,20 @@ pub struct RunSettings {
     pub sync: SyncMode,
     pub pace: Pace,
     pub control: ControlOptions,
+    /// A plant file for this run, as an absolute path plant-sim reads (NUL-padded; all zero:
+    /// the plant's own).
+    pub plant_path: [u8; PLANT_PATH_LEN],
+}
+
+impl RunSettings {
+    pub fn new(sync: SyncMode, pace: Pace, control: ControlOptions) -> Self {
+        RunSettings {
+            sync,
+            pace,
+            control,
+            plant_path: [0; PLANT_PATH_LEN],
+        }
+    }
 }
 
 /// Nothing received for this long ends a run as stalled, even if both peers say they run.
@@ -45,7 +59,10 @@ pub fn run(
     let run_id = timing::monotonic_ns() ^ ((std::process::id() as u64) << 40);
     conn.daemon_ok(DaemonRequest::load(gains, settings.control), "the gain set")?;
     conn.plant_ok(
-        PlantRequest::setup(scenario, run_id, settings.sync, settings.pace),
+        PlantRequest {
+            plant_path: settings.plant_path,
+            ..PlantRequest::setup(scenario, run_id, settings.sync, settings.pace)
+        },
         "the scenario",
     )?;
     // Samples of earlier runs still buffered are not ours.

@@ -133,6 +133,7 @@ pub fn run_all(gains: &GainSets, via: Via, stop: &AtomicBool, quiet: bool) -> Re
                         sync: SyncMode::Lockstep,
                         pace: Pace::Asap,
                         control: ControlOptions::default(),
+                        plant_path: [0; shm_schema::PLANT_PATH_LEN],
                     };
                     let r = ipc::run(sys.connection(), g, &sid.scenario(), settings, true, stop)?;
                     if !r.timing.valid {

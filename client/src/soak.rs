@@ -140,6 +140,7 @@ pub fn soak(
                     sync: SyncMode::Free,
                     pace: Pace::Realtime,
                     control: ControlOptions::default(),
+                    plant_path: [0; shm_schema::PLANT_PATH_LEN],
                 };
                 let run = ipc::run(
                     sys.connection(),

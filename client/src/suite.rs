@@ -36,11 +36,7 @@ pub fn demo(
         gains.origin,
         pace.as_str()
     );
-    let settings = RunSettings {
-        sync: SyncMode::Lockstep,
-        pace,
-        control: ControlOptions::default(),
-    };
+    let settings = RunSettings::new(SyncMode::Lockstep, pace, ControlOptions::default());
     ipc::run(
         sys.connection(),
         &gains.gains,

@@ -40,6 +40,8 @@ pub struct PlantService {
     desc: PlantDesc,
     /// Faults injected since the last tick, for the run in progress.
     injected: Vec<Fault>,
+    /// A plant file the current run's setup asked for (instead of `desc`).
+    run_desc: Option<PlantDesc>,
     state_pub: Publisher<ipc::Service, JointState, ()>,
     torque_sub: Subscriber<ipc::Service, TorqueCommand, ()>,
     server: Server<ipc::Service, PlantRequest, (), PlantReply, ()>,
@@ -93,6 +95,7 @@ impl PlantService {
             cfg,
             desc,
             injected: Vec::with_capacity(16),
+            run_desc: None,
             state: PlantState::Idle,
             setup: None,
             tick: 0,
@@ -205,6 +208,26 @@ impl PlantService {
             }
             PlantCommand::Setup => match req.decode_setup() {
                 Ok(setup) => {
+                    // A plant file for this run only, read now so a bad one refuses the setup.
+                    let end = req
+                        .plant_path
+                        .iter()
+                        .position(|b| *b == 0)
+                        .unwrap_or(PLANT_PATH_LEN);
+                    self.run_desc = None;
+                    if end > 0 {
+                        let path = String::from_utf8_lossy(&req.plant_path[..end]).into_owned();
+                        match PlantDesc::read(std::path::Path::new(&path)) {
+                            Ok(d) => {
+                                tracing::info!("run {}: plant {}", setup.run_id, d.describe());
+                                self.run_desc = Some(d);
+                            }
+                            Err(e) => {
+                                tracing::warn!("refused setup: {e}");
+                                return (self.reply(false, &e.to_string()), false);
+                            }
+                        }
+                    }
                     self.setup = Some(setup);
                     self.state = PlantState::Ready;
                     self.tick = 0;
@@ -444,7 +467,8 @@ impl PlantService {
         };
         // The scenario on the file's arm, with its sensors and drives; fresh every run (the
         // noise starts again from the seed).
-        let mut hw = HardwarePlant::new(&self.desc, &self.desc.apply(&setup.scenario));
+        let desc = self.run_desc.unwrap_or(self.desc);
+        let mut hw = HardwarePlant::new(&desc, &desc.apply(&setup.scenario));
         // Drop torques of earlier runs still in the buffer.
         while let Ok(Some(_)) = self.torque_sub.receive() {}
         self.safe = None;

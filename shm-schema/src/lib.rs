@@ -609,7 +609,13 @@ pub struct PlantRequest {
     pub fault_at_s: f64,
     pub fault_for_s: f64,
     pub fault_value: f64,
+    /// `setup`: an absolute path of a plant file on this machine for this run (NUL-padded
+    /// UTF-8); empty: the plant's own (its --plant, or the ideal plant).
+    pub plant_path: [u8; PLANT_PATH_LEN],
 }
+
+/// Longest plant-file path a setup can carry, bytes.
+pub const PLANT_PATH_LEN: usize = 256;
 
 impl PlantRequest {
     /// A request of `kind` with everything else at its default.
@@ -646,6 +652,7 @@ impl Default for PlantRequest {
             fault_at_s: -1.0,
             fault_for_s: f64::INFINITY,
             fault_value: 0.0,
+            plant_path: [0; PLANT_PATH_LEN],
         }
     }
 }

@@ -540,3 +540,65 @@ fn a_sweep_on_a_plant_file_runs_the_stand_ins_loop() {
     assert_eq!(itse(&ideal), itse(&paper));
     assert!(itse(&ideal).iter().zip(itse(&real)).all(|(a, b)| *a != b));
 }
+
+/// `run --plant FILE`: plant-sim reads the file for that run only; the next run without it is
+/// the plant's own (here the ideal one) again; a bad file refuses the setup, naming the key.
+#[test]
+fn run_with_a_plant_file_for_one_run() {
+    let sys = start_with("runplant", SystemOptions::default());
+    let plant = plant_file("realistic");
+    let args = [
+        "run",
+        "--controller",
+        "tb-fofpid",
+        "--sync",
+        "lockstep",
+        "--pace",
+        "asap",
+        "--json",
+    ];
+    let mut with: Vec<&str> = args.to_vec();
+    with.extend(["--plant", &plant]);
+    let ipc = json_of(&ctl(&sys, &with));
+    let off = json_of(
+        &bin("fofpidctl")
+            .args([
+                "simulate",
+                "--controller",
+                "tb-fofpid",
+                "--plant",
+                &plant,
+                "--json",
+            ])
+            .output()
+            .unwrap(),
+    );
+    assert_eq!(
+        ipc["itse"].as_f64().map(f64::to_bits),
+        off["itse"].as_f64().map(f64::to_bits),
+        "{ipc} vs {off}"
+    );
+    let plain = json_of(&ctl(&sys, &args));
+    let ideal = json_of(
+        &bin("fofpidctl")
+            .args(["simulate", "--controller", "tb-fofpid", "--json"])
+            .output()
+            .unwrap(),
+    );
+    assert_eq!(
+        plain["itse"].as_f64().map(f64::to_bits),
+        ideal["itse"].as_f64().map(f64::to_bits)
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "[actuator]\nlag_ms = 0\n").unwrap();
+    let mut b: Vec<&str> = args.to_vec();
+    let bad_s = bad.to_str().unwrap();
+    b.extend(["--plant", bad_s]);
+    let out = ctl(&sys, &b);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && e.contains("actuator.lag_ms"),
+        "{e}"
+    );
+}

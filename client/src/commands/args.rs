@@ -103,6 +103,7 @@ impl IpcArgs {
             sync: self.sync,
             pace: self.pace,
             control: control.options(),
+            plant_path: [0; shm_schema::PLANT_PATH_LEN],
         })
     }
 }

@@ -33,13 +33,31 @@ pub struct Args {
     /// scenario) to this MCAP file, for Foxglove or PlotJuggler and for `fofpidctl replay`.
     #[arg(long, value_name = "FILE.mcap")]
     mcap: Option<PathBuf>,
+    /// A plant description file for this run: plant-sim (on this machine) reads it at setup
+    /// instead of its own --plant; checked here first.
+    #[arg(long, value_name = "FILE")]
+    plant: Option<PathBuf>,
     #[command(flatten)]
     control: ControlArgs,
 }
 
 pub fn exec(args: Args) -> Result<()> {
     let gains = args.target.gain_set()?;
-    let settings = args.ipc.settings(&args.control)?;
+    let mut settings = args.ipc.settings(&args.control)?;
+    if let Some(p) = &args.plant {
+        hardware::PlantDesc::read(p)?;
+        let abs = std::fs::canonicalize(p)
+            .map_err(|e| anyhow::anyhow!("--plant {}: {e}", p.display()))?;
+        let bytes = abs.to_string_lossy().into_owned().into_bytes();
+        if bytes.len() > shm_schema::PLANT_PATH_LEN {
+            bail!(
+                "--plant {}: the absolute path is longer than {} bytes",
+                abs.display(),
+                shm_schema::PLANT_PATH_LEN
+            );
+        }
+        settings.plant_path[..bytes.len()].copy_from_slice(&bytes);
+    }
     for p in [&args.csv, &args.mcap].into_iter().flatten() {
         files::check_writable(p)?;
     }
