@@ -277,3 +277,33 @@ mod mismatch_tests {
         assert!(b.metrics.itse > a.metrics.itse);
     }
 }
+
+#[cfg(test)]
+mod ideal_property {
+    use super::*;
+    use arm::ScenarioId;
+    use control::{ControllerId, GainSet};
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(12))]
+        /// Any controller, scenario and start: with every model off the stand-in's loop is the
+        /// specification's, sample for sample, to the bit.
+        #[test]
+        fn every_model_off_is_the_ideal_plant(c in 0usize..8, s in 0usize..5, dq0 in prop::array::uniform3(-0.5f64..0.5)) {
+            let id = ControllerId::ALL[c];
+            let g = GainSet::resolve("tuned", id).unwrap();
+            let mut scen = ScenarioId::ALL[s].scenario();
+            scen.ticks = 300;
+            scen.dq0 = dq0;
+            let a = simulate(&g.gains, &scen, &PlantDesc::ideal(), None, ControlOptions::default(), true);
+            let b = control::closed_loop::simulate(&g.gains, &scen, ControlOptions::default(), true);
+            prop_assert_eq!(a.trajectory.len(), b.trajectory.len());
+            for (x, y) in a.trajectory.iter().zip(&b.trajectory) {
+                prop_assert_eq!(x.q.map(f64::to_bits), y.q.map(f64::to_bits));
+                prop_assert_eq!(x.dq.map(f64::to_bits), y.dq.map(f64::to_bits));
+                prop_assert_eq!(x.tau.map(f64::to_bits), y.tau.map(f64::to_bits));
+            }
+        }
+    }
+}

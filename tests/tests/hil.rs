@@ -602,3 +602,75 @@ fn run_with_a_plant_file_for_one_run() {
         "{e}"
     );
 }
+
+/// The faults fofpidd cannot see, injected into one real-time run: the run stays VALID, the
+/// daemon never leaves `running` for `fault`, and the tracking is worse than without them.
+#[test]
+fn injected_faults_the_daemon_cannot_see_leave_the_run_valid() {
+    let sys = start_with("inject2", SystemOptions::default());
+    let run = run_in_background(
+        &sys,
+        &[
+            "run",
+            "--controller",
+            "fofpd-i",
+            "--sync",
+            "lockstep",
+            "--pace",
+            "realtime",
+        ],
+    );
+    std::thread::sleep(std::time::Duration::from_millis(400));
+    for f in [
+        &[
+            "--fault",
+            "sensor-freeze",
+            "--joint",
+            "1",
+            "--at",
+            "2.0",
+            "--for",
+            "0.2",
+        ][..],
+        &[
+            "--fault",
+            "torque-loss",
+            "--joint",
+            "3",
+            "--at",
+            "3.0",
+            "--for",
+            "0.05",
+        ][..],
+        &["--fault", "payload", "--at", "4.0", "--value", "0.05"][..],
+    ] {
+        let mut a = vec!["inject"];
+        a.extend_from_slice(f);
+        let out = ctl(&sys, &a);
+        assert!(
+            out.status.success(),
+            "{f:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let out = run.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["valid"], true, "{v}");
+    let ideal = json_of(
+        &bin("fofpidctl")
+            .args(["simulate", "--controller", "fofpd-i", "--json"])
+            .output()
+            .unwrap(),
+    );
+    assert!(
+        v["itse"].as_f64().unwrap() > ideal["itse"].as_f64().unwrap(),
+        "{v} vs {ideal}"
+    );
+    let st = json_of(&ctl(&sys, &["status", "--json"]));
+    assert_eq!(st["state"], "idle", "{st}");
+}
