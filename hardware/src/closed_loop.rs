@@ -85,6 +85,12 @@ impl HardwarePlant {
         self.update_payload();
         let mut applied = self.actuator.step(tau);
         self.faults.actuate(self.t(), &mut applied);
+        self.step_with(applied);
+    }
+
+    /// Integrates one period with `applied` at the joints, less the friction at the period's
+    /// true velocity.
+    fn step_with(&mut self, mut applied: Vector3<f64>) {
         if !self.desc.friction.is_none() {
             applied -= self.desc.friction.torque(&self.plant.state().dq);
         }
@@ -96,11 +102,7 @@ impl HardwarePlant {
     /// One period with the drives off (a zero-torque safe action): friction still acts.
     pub fn step_unpowered(&mut self) {
         self.update_payload();
-        let mut applied = Vector3::zeros();
-        if !self.desc.friction.is_none() {
-            applied -= self.desc.friction.torque(&self.plant.state().dq);
-        }
-        self.plant.step(&applied);
+        self.step_with(Vector3::zeros());
     }
 }
 

@@ -15,12 +15,19 @@
 
 /// Which fault.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum FaultKind {
+    /// Joint N's measurement holds its value from just before the fault.
     SensorFreeze,
+    /// Joint N's measured angle is off by --value rad (default 20: beyond ±10 rad).
     Spike,
+    /// Joint N's measured angle is NaN.
     Nan,
+    /// plant-sim publishes no state (all joints); the drives hold the last torque.
     Dropout,
+    /// Joint N's drive delivers no torque.
     TorqueLoss,
+    /// --value kg more at the end of link 3 (default 0.05): the arm no longer fits the model.
     Payload,
 }
 

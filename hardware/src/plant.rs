@@ -344,6 +344,26 @@ impl PlantDesc {
         })
     }
 
+    /// A plant file for an offline run (simulate, report, tune, sweep): as [`PlantDesc::read`],
+    /// refusing a scheduled dropout, which needs the real processes (offline there is no one
+    /// to miss a state).
+    pub fn read_offline(path: &Path) -> Result<PlantDesc, PlantFileError> {
+        let d = PlantDesc::read(path)?;
+        if d.faults
+            .iter()
+            .flatten()
+            .any(|f| f.kind == FaultKind::Dropout)
+        {
+            return Err(PlantFileError::Bad {
+                file: path.display().to_string(),
+                key: "fault.kind",
+                value: "\"dropout\"".into(),
+                allowed: "only with the real processes (plant-sim --plant FILE and fofpidd): offline there is no one to miss a state".into(),
+            });
+        }
+        Ok(d)
+    }
+
     /// The controller's model from a nominal file (`--nominal FILE`): its `[arm]`, which it
     /// must have; the file's other sections describe a plant and are refused here.
     pub fn read_nominal(path: &Path) -> Result<ArmParams, PlantFileError> {

@@ -12,6 +12,17 @@ fn plant_file(name: &str) -> String {
     )
 }
 
+/// `fofpidctl simulate ARGS` (offline), its JSON.
+fn simulate(args: &[&str]) -> Value {
+    json_of(
+        &bin("fofpidctl")
+            .arg("simulate")
+            .args(args)
+            .output()
+            .unwrap(),
+    )
+}
+
 fn json_of(out: &std::process::Output) -> Value {
     assert!(
         out.status.success(),
@@ -51,21 +62,15 @@ fn realistic_plant_offline_equals_lockstep_bit_for_bit() {
                 "--json",
             ],
         ));
-        let off = json_of(
-            &bin("fofpidctl")
-                .args([
-                    "simulate",
-                    "--controller",
-                    c,
-                    "--scenario",
-                    s,
-                    "--plant",
-                    &plant,
-                    "--json",
-                ])
-                .output()
-                .unwrap(),
-        );
+        let off = simulate(&[
+            "--controller",
+            c,
+            "--scenario",
+            s,
+            "--plant",
+            &plant,
+            "--json",
+        ]);
         assert_eq!(ipc["valid"], true, "{c}/{s}: {ipc}");
         assert!(
             off["plant"].as_str().unwrap().contains("encoder 4096"),
@@ -80,12 +85,7 @@ fn realistic_plant_offline_equals_lockstep_bit_for_bit() {
         assert_eq!(ipc["joints"], off["joints"], "{c}/{s}");
         assert_eq!(ipc["stop_s"], off["stop_s"], "{c}/{s}");
         // And the models did something: the ideal plant scores differently.
-        let ideal = json_of(
-            &bin("fofpidctl")
-                .args(["simulate", "--controller", c, "--scenario", s, "--json"])
-                .output()
-                .unwrap(),
-        );
+        let ideal = simulate(&["--controller", c, "--scenario", s, "--json"]);
         assert_ne!(ideal["itse"], off["itse"], "{c}/{s}");
     }
 }
@@ -148,19 +148,7 @@ fn scheduled_faults_are_deterministic_and_invisible_to_the_daemon() {
             "--json",
         ],
     ));
-    let off = json_of(
-        &bin("fofpidctl")
-            .args([
-                "simulate",
-                "--controller",
-                "fofpd-i",
-                "--plant",
-                &plant,
-                "--json",
-            ])
-            .output()
-            .unwrap(),
-    );
+    let off = simulate(&["--controller", "fofpd-i", "--plant", &plant, "--json"]);
     assert!(
         off["plant"]
             .as_str()
@@ -359,44 +347,32 @@ fn a_mismatched_nominal_model_is_the_same_offline_and_over_ipc() {
             "--json",
         ],
     ));
-    let off = json_of(
-        &bin("fofpidctl")
-            .args([
-                "simulate",
-                "--controller",
-                "ob-fofpid",
-                "--scenario",
-                "combined",
-                "--plant",
-                &plant,
-                "--nominal",
-                &nominal,
-                "--json",
-            ])
-            .output()
-            .unwrap(),
-    );
+    let off = simulate(&[
+        "--controller",
+        "ob-fofpid",
+        "--scenario",
+        "combined",
+        "--plant",
+        &plant,
+        "--nominal",
+        &nominal,
+        "--json",
+    ]);
     assert_eq!(off["nominal"]["masses"][0], 0.12, "{off}");
     assert_eq!(
         ipc["itse"].as_f64().map(f64::to_bits),
         off["itse"].as_f64().map(f64::to_bits),
         "{ipc} vs {off}"
     );
-    let matched = json_of(
-        &bin("fofpidctl")
-            .args([
-                "simulate",
-                "--controller",
-                "ob-fofpid",
-                "--scenario",
-                "combined",
-                "--plant",
-                &plant,
-                "--json",
-            ])
-            .output()
-            .unwrap(),
-    );
+    let matched = simulate(&[
+        "--controller",
+        "ob-fofpid",
+        "--scenario",
+        "combined",
+        "--plant",
+        &plant,
+        "--json",
+    ]);
     assert_ne!(matched["itse"], off["itse"]);
     // A nominal file with sensors in it is refused (the controller has none of its own), and
     // one without an arm says what it lacks.
@@ -560,31 +536,14 @@ fn run_with_a_plant_file_for_one_run() {
     let mut with: Vec<&str> = args.to_vec();
     with.extend(["--plant", &plant]);
     let ipc = json_of(&ctl(&sys, &with));
-    let off = json_of(
-        &bin("fofpidctl")
-            .args([
-                "simulate",
-                "--controller",
-                "tb-fofpid",
-                "--plant",
-                &plant,
-                "--json",
-            ])
-            .output()
-            .unwrap(),
-    );
+    let off = simulate(&["--controller", "tb-fofpid", "--plant", &plant, "--json"]);
     assert_eq!(
         ipc["itse"].as_f64().map(f64::to_bits),
         off["itse"].as_f64().map(f64::to_bits),
         "{ipc} vs {off}"
     );
     let plain = json_of(&ctl(&sys, &args));
-    let ideal = json_of(
-        &bin("fofpidctl")
-            .args(["simulate", "--controller", "tb-fofpid", "--json"])
-            .output()
-            .unwrap(),
-    );
+    let ideal = simulate(&["--controller", "tb-fofpid", "--json"]);
     assert_eq!(
         plain["itse"].as_f64().map(f64::to_bits),
         ideal["itse"].as_f64().map(f64::to_bits)
@@ -661,12 +620,7 @@ fn injected_faults_the_daemon_cannot_see_leave_the_run_valid() {
     );
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["valid"], true, "{v}");
-    let ideal = json_of(
-        &bin("fofpidctl")
-            .args(["simulate", "--controller", "fofpd-i", "--json"])
-            .output()
-            .unwrap(),
-    );
+    let ideal = simulate(&["--controller", "fofpd-i", "--json"]);
     assert!(
         v["itse"].as_f64().unwrap() > ideal["itse"].as_f64().unwrap(),
         "{v} vs {ideal}"

@@ -8,35 +8,6 @@ use shm_schema::{PlantCommand, PlantRequest};
 
 use super::args::NamespaceArgs;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-enum FaultArg {
-    /// Joint N's measurement holds its value from just before the fault.
-    SensorFreeze,
-    /// Joint N's measured angle is off by --value rad (default 20: beyond ±10 rad).
-    Spike,
-    /// Joint N's measured angle is NaN.
-    Nan,
-    /// plant-sim publishes no state (all joints); the drives hold the last torque.
-    Dropout,
-    /// Joint N's drive delivers no torque.
-    TorqueLoss,
-    /// --value kg more at the end of link 3 (default 0.05): the arm no longer fits the model.
-    Payload,
-}
-
-impl FaultArg {
-    fn kind(self) -> FaultKind {
-        match self {
-            FaultArg::SensorFreeze => FaultKind::SensorFreeze,
-            FaultArg::Spike => FaultKind::Spike,
-            FaultArg::Nan => FaultKind::Nan,
-            FaultArg::Dropout => FaultKind::Dropout,
-            FaultArg::TorqueLoss => FaultKind::TorqueLoss,
-            FaultArg::Payload => FaultKind::Payload,
-        }
-    }
-}
-
 /// Inject a fault into the running plant-sim's current run (set up or in progress), at run
 /// time --at (default: now) for --for seconds (default: to the end of the run). What fofpidd
 /// does about each is in the README ("Use it as a hardware stand-in"); schedule faults for
@@ -47,7 +18,7 @@ pub struct Args {
     target: NamespaceArgs,
     /// Which fault.
     #[arg(long, value_enum)]
-    fault: FaultArg,
+    fault: FaultKind,
     /// Joint 1-3 (ignored by dropout).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=3))]
     joint: u32,
@@ -80,7 +51,7 @@ fn value(s: &str) -> Result<f64, String> {
 }
 
 pub fn exec(args: Args) -> Result<()> {
-    let kind = args.fault.kind();
+    let kind = args.fault;
     let conn = Connection::open(&args.target.namespace)?;
     let req = PlantRequest {
         fault_kind: kind.code(),

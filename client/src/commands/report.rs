@@ -41,17 +41,9 @@ pub struct Args {
 pub fn exec(args: Args) -> Result<()> {
     let (sets, label) = report::resolve_gains(&args.gains)?;
     let desc = match &args.plant {
-        Some(p) => Some(hardware::PlantDesc::read(p)?),
+        Some(p) => Some(hardware::PlantDesc::read_offline(p)?),
         None => None,
     };
-    if desc.as_ref().is_some_and(|d| {
-        d.faults
-            .iter()
-            .flatten()
-            .any(|f| f.kind == hardware::FaultKind::Dropout)
-    }) {
-        anyhow::bail!("the plant file schedules a dropout: that needs the real processes (plant-sim --plant FILE); offline there is no one to miss a state");
-    }
     let nominal = match &args.nominal {
         Some(p) => Some(hardware::PlantDesc::read_nominal(p)?),
         None => None,

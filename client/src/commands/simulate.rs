@@ -45,18 +45,10 @@ pub fn exec(args: Args) -> Result<()> {
         None => None,
     };
     let desc = match &args.plant {
-        Some(p) => Some(hardware::PlantDesc::read(p)?),
+        Some(p) => Some(hardware::PlantDesc::read_offline(p)?),
         // A nominal model alone: the ideal plant, through the same loop.
         None => nominal.map(|_| hardware::PlantDesc::ideal()),
     };
-    if desc.as_ref().is_some_and(|d| {
-        d.faults
-            .iter()
-            .flatten()
-            .any(|f| f.kind == hardware::FaultKind::Dropout)
-    }) {
-        anyhow::bail!("the plant file schedules a dropout: that needs the real processes (plant-sim --plant FILE with fofpidd); offline there is no one to miss a state");
-    }
     let scen = match &desc {
         Some(d) => d.apply(&sid.scenario()),
         None => sid.scenario(),

@@ -167,20 +167,7 @@ fn run(a: RunArgs) -> Result<()> {
     let resolved = sweep::entries(&ids, &a.gains)?;
     let options = a.control.options();
     let plant = match &a.plant {
-        Some(p) => {
-            let d = hardware::PlantDesc::read(p)?;
-            if d.faults
-                .iter()
-                .flatten()
-                .any(|f| f.kind == hardware::FaultKind::Dropout)
-            {
-                anyhow::bail!(
-                    "--plant {}: a dropout needs the real processes",
-                    p.display()
-                );
-            }
-            Some(d)
-        }
+        Some(p) => Some(hardware::PlantDesc::read_offline(p)?),
         None => None,
     };
     let spec = SweepSpec {

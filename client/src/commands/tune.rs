@@ -147,14 +147,7 @@ pub fn exec(args: Args) -> Result<()> {
         plant: match &args.plant {
             None => None,
             Some(p) => {
-                let d = hardware::PlantDesc::read(p)?;
-                if d.faults
-                    .iter()
-                    .flatten()
-                    .any(|f| f.kind == hardware::FaultKind::Dropout)
-                {
-                    anyhow::bail!("--plant {}: a dropout needs the real processes; tune on a file without one", p.display());
-                }
+                let d = hardware::PlantDesc::read_offline(p)?;
                 let nominal = match &args.nominal {
                     Some(n) => Some(hardware::PlantDesc::read_nominal(n)?),
                     None => None,
