@@ -197,22 +197,17 @@ impl<R: Real> Dynamics<R> {
     #[inline(always)]
     fn bias_t(&self, t: &Trig<R>, dq: &Vector3<R>) -> Vector3<R> {
         let c = &self.c;
-        let two = R::splat(2.0);
-        let (w1, w2, w3) = (dq[0], dq[1], dq[2]);
-        let a = c.l1m3l3 * t.s23 + c.l1m23l2 * t.s2;
-        let b = c.m3l1l3 * t.s23 + c.m3l2l3 * t.s3;
-        let e = c.m3l2l3 * t.s3;
-        let w11 = w1 * w1;
-        let u = w2 * w2 + two * (w1 * w2);
-        let v = w3 * w3 + two * (w1 * w3 + w2 * w3);
         let g3 = c.g3 * t.c123;
         let g2 = c.g2 * t.c12 + g3;
-        let g1 = c.g1 * t.c1 + g2;
-        Vector3::new(
-            g1 - (a * u + b * v),
-            g2 + (a * w11 - e * v),
-            g3 + (b * w11 + e * u),
-        )
+        BiasTerms {
+            a: c.l1m3l3 * t.s23 + c.l1m23l2 * t.s2,
+            b: c.m3l1l3 * t.s23 + c.m3l2l3 * t.s3,
+            e: c.m3l2l3 * t.s3,
+            g1: c.g1 * t.c1 + g2,
+            g2,
+            g3,
+        }
+        .at(dq)
     }
 
     /// `D(q)`, and `P + R + G`, from one trigonometric evaluation.
@@ -226,8 +221,40 @@ impl<R: Real> Dynamics<R> {
     /// A `D` that is not positive definite (only possible for non-finite `q`) gives NaN.
     #[inline(always)]
     pub fn acceleration(&self, q: &Vector3<R>, dq: &Vector3<R>, tau: &Vector3<R>) -> Vector3<R> {
-        let (d, h) = self.terms(q, dq);
-        cholesky_solve(&d, &(tau - h))
+        self.acceleration_at(&self.geometry(q), dq, tau)
+    }
+
+    /// The part of [`Dynamics::acceleration`] that depends on the angles alone: `D(q)`
+    /// factorised, and the angle-only coefficients of `P + R + G`. The integrator computes the
+    /// next stage's geometry while this stage's velocity work runs (the next stage's angles do
+    /// not wait for this stage's result), which more than halves the length of the chain of
+    /// dependent operations per stage. The same operations as one whole evaluation.
+    #[inline(always)]
+    pub fn geometry(&self, q: &Vector3<R>) -> Geometry<R> {
+        let t = Trig::new(q);
+        let c = &self.c;
+        let g3 = c.g3 * t.c123;
+        let g2 = c.g2 * t.c12 + g3;
+        Geometry {
+            d: Ldl::of(&self.inertia_t(&t)),
+            a: c.l1m3l3 * t.s23 + c.l1m23l2 * t.s2,
+            b: c.m3l1l3 * t.s23 + c.m3l2l3 * t.s3,
+            e: c.m3l2l3 * t.s3,
+            g1: c.g1 * t.c1 + g2,
+            g2,
+            g3,
+        }
+    }
+
+    /// [`Dynamics::acceleration`] at angles whose [`Dynamics::geometry`] is `g`.
+    #[inline(always)]
+    pub fn acceleration_at(
+        &self,
+        g: &Geometry<R>,
+        dq: &Vector3<R>,
+        tau: &Vector3<R>,
+    ) -> Vector3<R> {
+        g.d.solve(&(tau - g.bias(dq)))
     }
 
     /// Inverse dynamics: `D(q) v + P + R + G` (the feedback-linearising torque, SPEC §8).
@@ -251,38 +278,136 @@ impl Dynamics<f64> {
     }
 }
 
+/// The angle-only coefficients of `P + R + G` (see `bias_t`).
+#[derive(Clone, Copy, Debug)]
+struct BiasTerms<R> {
+    a: R,
+    b: R,
+    e: R,
+    g1: R,
+    g2: R,
+    g3: R,
+}
+
+impl<R: Real> BiasTerms<R> {
+    /// `P + R + G` at joint rates `dq`.
+    #[inline(always)]
+    fn at(&self, dq: &Vector3<R>) -> Vector3<R> {
+        let two = R::splat(2.0);
+        let (w1, w2, w3) = (dq[0], dq[1], dq[2]);
+        let (a, b, e) = (self.a, self.b, self.e);
+        let w11 = w1 * w1;
+        let u = w2 * w2 + two * (w1 * w2);
+        let v = w3 * w3 + two * (w1 * w3 + w2 * w3);
+        Vector3::new(
+            self.g1 - (a * u + b * v),
+            self.g2 + (a * w11 - e * v),
+            self.g3 + (b * w11 + e * u),
+        )
+    }
+}
+
+/// One evaluation's angle-only part ([`Dynamics::geometry`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Geometry<R: Real> {
+    d: Ldl<R>,
+    a: R,
+    b: R,
+    e: R,
+    g1: R,
+    g2: R,
+    g3: R,
+}
+
+impl<R: Real> Geometry<R> {
+    #[inline(always)]
+    fn bias(&self, dq: &Vector3<R>) -> Vector3<R> {
+        BiasTerms {
+            a: self.a,
+            b: self.b,
+            e: self.e,
+            g1: self.g1,
+            g2: self.g2,
+            g3: self.g3,
+        }
+        .at(dq)
+    }
+}
+
+/// The square-root-free Cholesky factorisation `D = L diag(d) Lᵀ` of a symmetric 3 × 3
+/// matrix, unrolled, with the reciprocals of `d`: three reciprocals and no square root on the
+/// critical path (nalgebra's generic decomposition was half of the plant's run time). A
+/// matrix that is not positive definite gives NaN (per lane) in [`Ldl::solve`].
+#[derive(Clone, Copy, Debug)]
+struct Ldl<R: Real> {
+    l21: R,
+    l31: R,
+    l32: R,
+    r1: R,
+    r2: R,
+    r3: R,
+    pd: R::Mask,
+}
+
+impl<R: Real> Ldl<R> {
+    #[inline(always)]
+    fn of(a: &Matrix3<R>) -> Self {
+        let one = R::splat(1.0);
+        let zero = R::splat(0.0);
+        let d1 = a[(0, 0)];
+        let r1 = one / d1;
+        let l21 = a[(1, 0)] * r1;
+        let l31 = a[(2, 0)] * r1;
+        let d2 = a[(1, 1)] - l21 * a[(1, 0)];
+        let r2 = one / d2;
+        let l32 = (a[(2, 1)] - l31 * a[(1, 0)]) * r2;
+        let d3 = a[(2, 2)] - l31 * a[(2, 0)] - l32 * l32 * d2;
+        let r3 = one / d3;
+        // Not positive definite (NaN included: the comparisons are false): NaN.
+        let pd = d1.gt(zero).and(d2.gt(zero)).and(d3.gt(zero));
+        Ldl {
+            l21,
+            l31,
+            l32,
+            r1,
+            r2,
+            r3,
+            pd,
+        }
+    }
+
+    /// `x` with `D x = b`: `L y = b`, then `diag(d) Lᵀ x = y`.
+    #[inline(always)]
+    fn solve(&self, b: &Vector3<R>) -> Vector3<R> {
+        let Ldl {
+            l21,
+            l31,
+            l32,
+            r1,
+            r2,
+            r3,
+            pd,
+        } = *self;
+        let y1 = b[0];
+        let y2 = b[1] - l21 * y1;
+        let y3 = b[2] - l31 * y1 - l32 * y2;
+        let x3 = y3 * r3;
+        let x2 = y2 * r2 - l32 * x3;
+        let x1 = y1 * r1 - l21 * x2 - l31 * x3;
+        let nan = R::splat(f64::NAN);
+        Vector3::new(
+            R::select(pd, x1, nan),
+            R::select(pd, x2, nan),
+            R::select(pd, x3, nan),
+        )
+    }
+}
+
 /// Solves `D x = b` for symmetric positive definite `D` by the square-root-free Cholesky
-/// factorisation `D = L diag(d) Lᵀ`, unrolled for 3 × 3: three reciprocals and no square root
-/// on the critical path (nalgebra's generic decomposition was half of the plant's run time).
-/// A matrix that is not positive definite gives NaN (per lane).
+/// factorisation [`Ldl`]. A matrix that is not positive definite gives NaN (per lane).
 #[inline(always)]
 pub fn cholesky_solve<R: Real>(a: &Matrix3<R>, b: &Vector3<R>) -> Vector3<R> {
-    let one = R::splat(1.0);
-    let zero = R::splat(0.0);
-    let d1 = a[(0, 0)];
-    let r1 = one / d1;
-    let l21 = a[(1, 0)] * r1;
-    let l31 = a[(2, 0)] * r1;
-    let d2 = a[(1, 1)] - l21 * a[(1, 0)];
-    let r2 = one / d2;
-    let l32 = (a[(2, 1)] - l31 * a[(1, 0)]) * r2;
-    let d3 = a[(2, 2)] - l31 * a[(2, 0)] - l32 * l32 * d2;
-    let r3 = one / d3;
-    // L y = b, then diag(d) Lᵀ x = y.
-    let y1 = b[0];
-    let y2 = b[1] - l21 * y1;
-    let y3 = b[2] - l31 * y1 - l32 * y2;
-    let x3 = y3 * r3;
-    let x2 = y2 * r2 - l32 * x3;
-    let x1 = y1 * r1 - l21 * x2 - l31 * x3;
-    // Not positive definite (NaN included: the comparisons are false): NaN.
-    let pd = d1.gt(zero).and(d2.gt(zero)).and(d3.gt(zero));
-    let nan = R::splat(f64::NAN);
-    Vector3::new(
-        R::select(pd, x1, nan),
-        R::select(pd, x2, nan),
-        R::select(pd, x3, nan),
-    )
+    Ldl::of(a).solve(b)
 }
 
 #[cfg(test)]

@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 use crate::dynamics::{ArmParams, Dynamics};
 use crate::lanes::{Mask, Real};
 use crate::math;
-use crate::scenario::Disturbance;
+use crate::scenario::{Disturbance, Scenario};
 use crate::{SUBSTEPS, TORQUE_LIMIT, TS};
 
 /// Joint angles and rates.
@@ -90,19 +90,38 @@ impl<R: Real> Plant<R> {
         }
     }
 
+    /// Lane `i` set up for `scenarios[i]` (its arm, disturbance and start), at tick 0.
+    pub fn of_scenarios(scenarios: &[Scenario]) -> Self {
+        assert_eq!(scenarios.len(), R::LANES, "one scenario per lane");
+        let mut p = Plant::lanes(|i| (scenarios[i].plant, scenarios[i].disturbance));
+        let lanes3 = |f: &dyn Fn(&Scenario) -> [f64; 3]| {
+            Vector3::from_fn(|r, _| R::from_lanes(|i| f(&scenarios[i])[r]))
+        };
+        p.reset(lanes3(&|s| s.q0), lanes3(&|s| s.dq0));
+        p
+    }
+
     /// Puts the arm at `q0` with rates `dq0`, at tick 0.
     pub fn reset(&mut self, q0: Vector3<R>, dq0: Vector3<R>) {
         self.state = PlantState { q: q0, dq: dq0 };
         self.k = 0;
     }
 
+    #[inline]
     pub fn state(&self) -> PlantState<R> {
         self.state
     }
 
     /// Tick index of the current state.
+    #[inline]
     pub fn tick(&self) -> u64 {
         self.k
+    }
+
+    /// New parameters from the next step on, lane `i`'s from `params(i)` (a payload picked up
+    /// or dropped), the state and time kept.
+    pub fn set_lane_params(&mut self, params: impl Fn(usize) -> ArmParams) {
+        self.dynamics = Dynamics::lanes(params);
     }
 
     /// The parameters (of lane 0).
@@ -112,8 +131,15 @@ impl<R: Real> Plant<R> {
 
     /// Integrates one control period `[t_k, t_{k+1}]` with `tau_cmd` held, and returns the
     /// state at `t_{k+1}`.
-    #[inline(always)]
     pub fn step(&mut self, tau_cmd: &Vector3<R>) -> PlantState<R> {
+        self.step_inline(tau_cmd)
+    }
+
+    /// The body of [`Plant::step`], always inlined: a per-ISA stage (the offline engine's
+    /// `#[target_feature]` kernels) compiles it with its own instructions. Everywhere else,
+    /// call `step`.
+    #[inline(always)]
+    pub fn step_inline(&mut self, tau_cmd: &Vector3<R>) -> PlantState<R> {
         let lim = self.torque_limit;
         let clamped = tau_cmd.map(|x| x.clamp(-lim, lim));
         let h = TS / SUBSTEPS as f64;
@@ -134,21 +160,27 @@ impl<R: Real> Plant<R> {
             }
         }
         let dynamics = &self.dynamics;
-        // Applied torque: the command clamped to the actuator limit, then d at the stage time.
-        let f = |q: &Vector3<R>, dq: &Vector3<R>, d: R| {
-            dynamics.acceleration(q, dq, &clamped.add_scalar(d))
-        };
         for j in 0..SUBSTEPS {
-            let k1v = f(&q, &dq, d[2 * j]);
-            let k1x = dq;
-            let k2x = dq + k1v * half;
-            let k2v = f(&(q + k1x * half), &k2x, d[2 * j + 1]);
-            let k3x = dq + k2v * half;
-            let k3v = f(&(q + k2x * half), &k3x, d[2 * j + 1]);
-            let k4x = dq + k3v * full;
-            let k4v = f(&(q + k3x * full), &k4x, d[2 * j + 2]);
-            q += (k1x + k2x * two + k3x * two + k4x) * sixth;
-            dq += (k1v + k2v * two + k3v * two + k4v) * sixth;
+            // The four stages of classic RK4, with the model evaluated at one call site (one
+            // copy of it in the code): stage s starts from the previous stage's slopes,
+            // `x_s = q + kx_{s−1}·c_s`, `v_s = dq + kv_{s−1}·c_s` (c = h/2, h/2, h), and sees
+            // the applied torque, the command clamped to the actuator limit plus d at its time.
+            let mut kx = [Vector3::<R>::zeros(); 4];
+            let mut kv = [Vector3::<R>::zeros(); 4];
+            for s in 0..4 {
+                let (x, v) = if s == 0 {
+                    (q, dq)
+                } else {
+                    let c = if s == 3 { full } else { half };
+                    (q + kx[s - 1] * c, dq + kv[s - 1] * c)
+                };
+                kx[s] = v;
+                // The stage's time: t_k + (2j + ⌈s/2⌉)·h/2.
+                let tau = clamped.add_scalar(d[2 * j + s.div_ceil(2)]);
+                kv[s] = dynamics.acceleration(&x, &v, &tau);
+            }
+            q += (kx[0] + kx[1] * two + kx[2] * two + kx[3]) * sixth;
+            dq += (kv[0] + kv[1] * two + kv[2] * two + kv[3]) * sixth;
         }
         self.state = PlantState { q, dq };
         self.k += 1;

@@ -6,6 +6,9 @@
 //! Comparisons give a mask; value-dependent branches of the scalar code are written as
 //! [`Real::select`], so the batched code has no branches on lane values.
 
+#[cfg(target_arch = "x86_64")]
+pub mod x86;
+
 use core::fmt::Debug;
 use core::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
@@ -82,13 +85,20 @@ pub trait Real:
     fn abs(self) -> Self;
     /// `round_ties_even`.
     fn round(self) -> Self;
+    /// `f64::round`: to the nearest integer, halves away from zero (an encoder's count).
+    fn round_half_away(self) -> Self;
     fn floor(self) -> Self;
     /// Per lane, whether `to_bits() & mask == value`.
     fn bits_eq(self, mask: u64, value: u64) -> Self::Mask;
-    /// Per lane, `f64::to_bits`, modified, and back (for exponent tricks).
-    fn map_bits(self, f: impl Fn(u64) -> u64) -> Self;
     /// Per lane, the bitwise exclusive or of the two representations (sign flips).
     fn xor_bits(self, o: Self) -> Self;
+    /// Integer work on the representations, per lane (exponent tricks): `bits & m`,
+    /// `bits − o.bits` (wrapping), `bits >> N`, `bits << N`, and the value whose bits are `b`.
+    fn bits_and(self, m: u64) -> Self;
+    fn bits_sub(self, o: Self) -> Self;
+    fn bits_shr<const N: i32>(self) -> Self;
+    fn bits_shl<const N: i32>(self) -> Self;
+    fn from_bits_splat(b: u64) -> Self;
     /// Per lane `if self < o { self } else { o }`: x86's `minpd`, one instruction (differs
     /// from `f64::min` only for NaN and signed zeros).
     fn pick_lt(self, o: Self) -> Self;
@@ -115,9 +125,14 @@ pub trait Real:
     /// As `f64::clamp(lo, hi)`: NaN stays NaN.
     #[inline(always)]
     fn clamp(self, lo: f64, hi: f64) -> Self {
-        let (l, h) = (Self::splat(lo), Self::splat(hi));
-        let x = Self::select(self.lt(l), l, self);
-        Self::select(x.gt(h), h, x)
+        self.clamp_to(Self::splat(lo), Self::splat(hi))
+    }
+    /// As `f64::clamp` with bounds per lane (`lo ≤ hi` expected; a NaN bound leaves the
+    /// value where its comparison is false, and never panics).
+    #[inline(always)]
+    fn clamp_to(self, lo: Self, hi: Self) -> Self {
+        let x = Self::select(self.lt(lo), lo, self);
+        Self::select(x.gt(hi), hi, x)
     }
 }
 
@@ -174,6 +189,10 @@ impl Real for f64 {
         f64::round_ties_even(self)
     }
     #[inline(always)]
+    fn round_half_away(self) -> Self {
+        f64::round(self)
+    }
+    #[inline(always)]
     fn floor(self) -> Self {
         f64::floor(self)
     }
@@ -182,12 +201,28 @@ impl Real for f64 {
         self.to_bits() & mask == value
     }
     #[inline(always)]
-    fn map_bits(self, f: impl Fn(u64) -> u64) -> Self {
-        f64::from_bits(f(self.to_bits()))
-    }
-    #[inline(always)]
     fn xor_bits(self, o: Self) -> Self {
         f64::from_bits(self.to_bits() ^ o.to_bits())
+    }
+    #[inline(always)]
+    fn bits_and(self, m: u64) -> Self {
+        f64::from_bits(self.to_bits() & m)
+    }
+    #[inline(always)]
+    fn bits_sub(self, o: Self) -> Self {
+        f64::from_bits(self.to_bits().wrapping_sub(o.to_bits()))
+    }
+    #[inline(always)]
+    fn bits_shr<const N: i32>(self) -> Self {
+        f64::from_bits(self.to_bits() >> N)
+    }
+    #[inline(always)]
+    fn bits_shl<const N: i32>(self) -> Self {
+        f64::from_bits(self.to_bits() << N)
+    }
+    #[inline(always)]
+    fn from_bits_splat(b: u64) -> Self {
+        f64::from_bits(b)
     }
     #[inline(always)]
     fn pick_lt(self, o: Self) -> Self {
@@ -430,6 +465,10 @@ macro_rules! lanes_type {
                 self.map(f64::round_ties_even)
             }
             #[inline(always)]
+            fn round_half_away(self) -> Self {
+                self.map(f64::round)
+            }
+            #[inline(always)]
             fn floor(self) -> Self {
                 self.map(f64::floor)
             }
@@ -452,12 +491,28 @@ macro_rules! lanes_type {
                 $mask(out)
             }
             #[inline(always)]
-            fn map_bits(self, f: impl Fn(u64) -> u64) -> Self {
-                self.map(|a| f64::from_bits(f(a.to_bits())))
-            }
-            #[inline(always)]
             fn xor_bits(self, o: Self) -> Self {
                 self.map2(o, |a, b| f64::from_bits(a.to_bits() ^ b.to_bits()))
+            }
+            #[inline(always)]
+            fn bits_and(self, m: u64) -> Self {
+                self.map(|a| f64::from_bits(a.to_bits() & m))
+            }
+            #[inline(always)]
+            fn bits_sub(self, o: Self) -> Self {
+                self.map2(o, |a, b| f64::from_bits(a.to_bits().wrapping_sub(b.to_bits())))
+            }
+            #[inline(always)]
+            fn bits_shr<const N: i32>(self) -> Self {
+                self.map(|a| f64::from_bits(a.to_bits() >> N))
+            }
+            #[inline(always)]
+            fn bits_shl<const N: i32>(self) -> Self {
+                self.map(|a| f64::from_bits(a.to_bits() << N))
+            }
+            #[inline(always)]
+            fn from_bits_splat(b: u64) -> Self {
+                Self::splat(f64::from_bits(b))
             }
         }
     };

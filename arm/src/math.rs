@@ -123,14 +123,13 @@ pub fn exp<R: Real>(x: R) -> R {
     // exact): kb = k + 2048 > 0 from `big`'s mantissa, h1 = kb/2, h2 = kb − h1, each factor
     // 2^(h − 1024), in plain 64-bit integer steps.
     const BIAS: u64 = (1u64 << 51) - 2048;
-    let f1 = big.map_bits(|b| {
-        let kb = (b & ((1u64 << 52) - 1)) - BIAS;
-        ((kb >> 1) - 1) << 52
-    });
-    let f2 = big.map_bits(|b| {
-        let kb = (b & ((1u64 << 52) - 1)) - BIAS;
-        ((kb - (kb >> 1)) - 1) << 52
-    });
+    let one = R::from_bits_splat(1);
+    let kb = big
+        .bits_and((1u64 << 52) - 1)
+        .bits_sub(R::from_bits_splat(BIAS));
+    let h1 = kb.bits_shr::<1>();
+    let f1 = h1.bits_sub(one).bits_shl::<52>();
+    let f2 = kb.bits_sub(h1).bits_sub(one).bits_shl::<52>();
     let v = y * f1 * f2;
     let v = R::select(x.gt(s(709.782712893383973096)), s(f64::INFINITY), v);
     let v = R::select(x.lt(s(-745.13321910194110842)), s(0.0), v);

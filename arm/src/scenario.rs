@@ -155,9 +155,7 @@ impl Scenario {
 
     /// A plant set up for this scenario, at tick 0.
     pub fn plant(&self) -> crate::Plant {
-        let mut p = crate::Plant::new(self.plant, self.disturbance);
-        p.reset(self.q0(), self.dq0());
-        p
+        crate::Plant::of_scenarios(std::slice::from_ref(self))
     }
 }
 

@@ -8,8 +8,8 @@
 //! daemon manages), and the telemetry adds the torque the daemon computed for each state.
 
 use arm::reference;
-use control::closed_loop::Sample;
 use control::metrics::{MetricsAccumulator, RunMetrics, Verdict};
+use engine::Sample;
 use nalgebra::Vector3;
 use shm_schema::{
     figure, Cause, JointState, Pace, SyncMode, Telemetry, TimingSummary, WireEnum, STATE_ABORTED,

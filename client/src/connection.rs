@@ -169,3 +169,24 @@ impl Connection {
         )
     }
 }
+
+/// The `load` of `gains` with `options`: the controller's code and gain table, and the
+/// options' wire form.
+pub fn load_request(gains: &control::Gains, options: control::ControlOptions) -> DaemonRequest {
+    let (method, gl_memory) = match options.method {
+        control::FractionalMethod::Oustaloup => (shm_schema::Method::Oustaloup, 0),
+        control::FractionalMethod::GrunwaldLetnikov { memory } => (
+            shm_schema::Method::GrunwaldLetnikov,
+            u32::try_from(memory).unwrap_or(u32::MAX),
+        ),
+    };
+    DaemonRequest::load(
+        gains.controller().code(),
+        gains.table(),
+        shm_schema::wire::LoadOptions {
+            method,
+            gl_memory,
+            feedforward: options.feedforward,
+        },
+    )
+}

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use control::closed_loop::Sample;
+use engine::Sample;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 

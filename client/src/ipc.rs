@@ -57,7 +57,10 @@ pub fn run(
     let status = conn.daemon_status()?;
     conn.plant_status()?;
     let run_id = timing::monotonic_ns() ^ ((std::process::id() as u64) << 40);
-    conn.daemon_ok(DaemonRequest::load(gains, settings.control), "the gain set")?;
+    conn.daemon_ok(
+        crate::connection::load_request(gains, settings.control),
+        "the gain set",
+    )?;
     conn.plant_ok(
         PlantRequest {
             plant_path: settings.plant_path,

@@ -7,8 +7,7 @@ use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use shm_schema::{
-    figure, DaemonReply, DaemonState, PlantReply, Telemetry, WireEnum, TELEMETRY_FAULT,
-    TELEMETRY_STALE,
+    figure, DaemonReply, DaemonState, PlantReply, Telemetry, TELEMETRY_FAULT, TELEMETRY_STALE,
 };
 use timing::{Summary, TimingHistogram};
 
@@ -196,7 +195,7 @@ impl Monitor {
 
     pub fn controller(&self) -> &'static str {
         self.daemon
-            .and_then(|d| control::ControllerId::from_wire(d.controller))
+            .and_then(|d| control::ControllerId::from_code(d.controller))
             .map_or("none", |c| c.as_str())
     }
 

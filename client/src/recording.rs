@@ -16,7 +16,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use arm::ScenarioId;
-use control::closed_loop;
 use control::operators::FractionalMethod;
 use control::{ControlOptions, ControllerId, GainSet};
 use serde_json::{json, Value};
@@ -701,7 +700,13 @@ pub fn replay(rec: &Recording) -> Result<ReplayReport> {
     let set = GainSet::from_flat(run.controller, &run.gains)?;
     let mut scenario = run.scenario.scenario();
     scenario.ticks = run.ticks;
-    let off = closed_loop::simulate(&set.gains, &scenario, run.options, true);
+    let off = engine::simulate(
+        &set.gains,
+        &scenario,
+        &engine::Rig::IDEAL,
+        run.options,
+        true,
+    );
     let run_id = rec
         .topic(TELEMETRY_TOPIC)
         .last()

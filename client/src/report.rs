@@ -8,9 +8,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
 use arm::{kinematics, reference, ScenarioId};
-use control::closed_loop::{self, Sample};
 use control::metrics::RunMetrics;
 use control::{ControlOptions, ControllerId, GainSet};
+use engine::{Job, Rig, Sample};
 use serde_json::{json, Value};
 use shm_schema::{Pace, SyncMode};
 
@@ -86,15 +86,15 @@ pub fn run_all(gains: &GainSets, via: Via, stop: &AtomicBool, quiet: bool) -> Re
                 if stop.load(std::sync::atomic::Ordering::Relaxed) {
                     return Err(ClientError::Interrupted("before all runs finished".into()));
                 }
-                let jobs: Vec<closed_loop::Job> = ScenarioId::ALL
+                let jobs: Vec<Job> = ScenarioId::ALL
                     .iter()
-                    .map(|sid| closed_loop::Job {
+                    .map(|sid| Job {
                         gains: gains[&id].gains,
                         scenario: sid.scenario(),
                         cutoff: f64::INFINITY,
                     })
                     .collect();
-                let out = closed_loop::run_batch(&jobs, ControlOptions::default(), true);
+                let out = engine::run_batch(&jobs, &Rig::IDEAL, ControlOptions::default(), true);
                 bar.inc(jobs.len() as u64);
                 Ok(ScenarioId::ALL
                     .iter()
@@ -124,8 +124,13 @@ pub fn run_all(gains: &GainSets, via: Via, stop: &AtomicBool, quiet: bool) -> Re
             }
             let (metrics, trajectory) = match &system {
                 None => {
-                    let o =
-                        closed_loop::simulate(g, &sid.scenario(), ControlOptions::default(), true);
+                    let o = engine::simulate(
+                        g,
+                        &sid.scenario(),
+                        &Rig::IDEAL,
+                        ControlOptions::default(),
+                        true,
+                    );
                     (o.metrics, o.trajectory)
                 }
                 Some(sys) => {
@@ -550,15 +555,13 @@ pub fn plant_comparison(
         .par_iter()
         .map(|&(c, s)| {
             let g = &gains[&c].gains;
-            let ideal = closed_loop::simulate(g, &s.scenario(), ControlOptions::default(), false);
-            let real = hardware::closed_loop::simulate(
-                g,
-                &desc.apply(&s.scenario()),
-                desc,
+            let o = ControlOptions::default();
+            let ideal = engine::simulate(g, &s.scenario(), &Rig::IDEAL, o, false);
+            let rig = Rig {
+                hardware: Some(*desc),
                 nominal,
-                ControlOptions::default(),
-                false,
-            );
+            };
+            let real = engine::simulate(g, &s.scenario(), &rig, o, false);
             PlantRow {
                 controller: c.as_str(),
                 scenario: s.as_str(),

@@ -5,8 +5,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use arm::{kinematics, ArmParams};
-use control::closed_loop::Sample;
 use control::metrics::RunMetrics;
+use engine::Sample;
 use serde_json::{json, Value};
 
 use crate::collect::{Percentiles, RunTiming};

@@ -7,8 +7,8 @@
 use std::fmt::Write as _;
 
 use arm::{Disturbance, Scenario, ScenarioId};
-use control::closed_loop::{run_batch_with, simulate, BatchPath, Job, RunOutcome};
 use control::{ControlOptions, ControllerId, GainSet};
+use engine::{run_batch_with, simulate, BatchPath, Job, Rig, RunOutcome};
 use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -447,8 +447,7 @@ pub fn run(
     run_on(spec, gains, shard, path, None, progress)
 }
 
-/// As [`run`], on a plant file's hardware when `plant` is given (one run at a time: the SIMD
-/// lanes are for the ideal plant).
+/// As [`run`], on a plant file's hardware when `plant` is given (in SIMD lanes too).
 pub fn run_on(
     spec: &SweepSpec,
     gains: &[GainSet],
@@ -457,8 +456,11 @@ pub fn run_on(
     plant: Option<&hardware::PlantDesc>,
     progress: impl Fn(usize, usize) -> bool + Sync,
 ) -> Result<SweepResult> {
-    let path = path.filter(|_| plant.is_none());
     spec.validate()?;
+    let rig = Rig {
+        hardware: plant.copied(),
+        nominal: None,
+    };
     let options = spec.options()?;
     let points = shard.range(spec.points());
     // Controller-major, so a batch holds one structure.
@@ -483,27 +485,14 @@ pub fn run_on(
                     cutoff: f64::INFINITY,
                 })
                 .collect();
-            let out: Vec<RunOutcome> = match (plant, path) {
-                (Some(desc), _) => batch
-                    .iter()
-                    .map(|j| {
-                        hardware::closed_loop::simulate(
-                            &j.gains,
-                            &desc.apply(&j.scenario),
-                            desc,
-                            None,
-                            options,
-                            false,
-                        )
-                    })
-                    .collect(),
-                (None, Some(path)) => run_batch_with(path, &batch, options, false)
+            let out: Vec<RunOutcome> = match path {
+                Some(path) => run_batch_with(path, &batch, &rig, options, false)
                     .into_iter()
                     .map(|r| r.1)
                     .collect(),
-                (None, None) => batch
+                None => batch
                     .iter()
-                    .map(|j| simulate(&j.gains, &j.scenario, options, false))
+                    .map(|j| simulate(&j.gains, &j.scenario, &rig, options, false))
                     .collect(),
             };
             let n = done.fetch_add(chunk.len(), std::sync::atomic::Ordering::Relaxed) + chunk.len();

@@ -3,8 +3,8 @@
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use arm::{Scenario, ScenarioId};
-use control::closed_loop::{run_batch_with, score, BatchPath, Job, Score};
 use control::{ControlOptions, ControllerId, GainSet};
+use engine::{run_batch_with, score, BatchPath, Job, Rig, Score};
 
 use crate::mvpa::{Bounds, Objective};
 use crate::{ClientError, Result};
@@ -83,34 +83,9 @@ pub struct ArmObjective {
     pub path: Option<BatchPath>,
     /// A point is one joint's parameters, used for all three (SPEC §10's tied option).
     pub tie_joints: bool,
-    /// Tune against a plant file's hardware (and the controller's nominal model), one
-    /// candidate at a time; `None`: the specification's ideal plant.
-    pub plant: Option<(hardware::PlantDesc, Option<arm::ArmParams>)>,
-}
-
-/// One job on a plant file's hardware, scored as the ideal path scores it (a run past its
-/// cut-off is `Exceeded`; this path runs it to the end first).
-fn plant_score(
-    desc: &hardware::PlantDesc,
-    nominal: Option<arm::ArmParams>,
-    job: &Job,
-    options: ControlOptions,
-) -> Score {
-    let out = hardware::closed_loop::simulate(
-        &job.gains,
-        &desc.apply(&job.scenario),
-        desc,
-        nominal,
-        options,
-        false,
-    );
-    match (out.metrics.itse, out.metrics.stop_s) {
-        (Some(itse), _) if itse > job.cutoff => Score::Exceeded { partial_itse: itse },
-        (Some(itse), _) => Score::Stable { itse },
-        (None, stop) => Score::Divergent {
-            stop_s: stop.unwrap_or(0.0),
-        },
-    }
+    /// What the candidates run against: the specification's ideal plant, or a plant file's
+    /// hardware (and the controller's nominal model); in SIMD lanes either way.
+    pub rig: Rig,
 }
 
 impl ArmObjective {
@@ -135,7 +110,7 @@ impl ArmObjective {
             evaluations: AtomicU64::new(0),
             path: Some(BatchPath::best()),
             tie_joints: false,
-            plant: None,
+            rig: Rig::IDEAL,
         }
     }
 
@@ -286,24 +261,18 @@ impl Objective for ArmObjective {
     fn eval(&self, x: &[f64], cutoff: f64) -> f64 {
         self.evaluate(std::slice::from_ref(&x.to_vec()), &[cutoff], |jobs| {
             jobs.iter()
-                .map(|j| match &self.plant {
-                    Some((desc, nominal)) => plant_score(desc, *nominal, j, self.options),
-                    None => score(&j.gains, &j.scenario, self.options, j.cutoff),
-                })
+                .map(|j| score(&j.gains, &j.scenario, &self.rig, self.options, j.cutoff))
                 .collect()
         })[0]
     }
 
     fn chunk(&self) -> usize {
-        if self.plant.is_some() {
-            return 1;
-        }
         self.path.map_or(1, BatchPath::lanes)
     }
 
     /// Candidates in SIMD lanes (bit for bit `eval`'s results), or one by one without a path.
     fn eval_many(&self, xs: &[Vec<f64>], cutoffs: &[f64]) -> Vec<f64> {
-        let Some(path) = self.path.filter(|_| self.plant.is_none()) else {
+        let Some(path) = self.path else {
             return xs
                 .iter()
                 .zip(cutoffs)
@@ -311,7 +280,7 @@ impl Objective for ArmObjective {
                 .collect();
         };
         self.evaluate(xs, cutoffs, |jobs| {
-            run_batch_with(path, jobs, self.options, false)
+            run_batch_with(path, jobs, &self.rig, self.options, false)
                 .into_iter()
                 .map(|(s, _)| s)
                 .collect()
@@ -638,7 +607,7 @@ pub struct TuneRequest {
     pub restarts: usize,
     /// SIMD path for the simulations (`None`: one by one). Every path gives the same result.
     pub path: Option<BatchPath>,
-    /// A plant file's hardware and the controller's nominal model (one by one).
+    /// A plant file's hardware and the controller's nominal model.
     pub plant: Option<(hardware::PlantDesc, Option<arm::ArmParams>)>,
 }
 
@@ -675,7 +644,12 @@ pub fn tune(
     let mut obj = ArmObjective::new(req.controller, req.objective.clone(), req.options);
     obj.path = req.path;
     obj.tie_joints = req.tie_joints;
-    obj.plant = req.plant;
+    if let Some((desc, nominal)) = req.plant {
+        obj.rig = Rig {
+            hardware: Some(desc),
+            nominal,
+        };
+    }
     let started = std::time::Instant::now();
     let mut interrupted = false;
     let initial: Vec<Vec<f64>> = req

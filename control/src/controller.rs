@@ -67,17 +67,8 @@ impl<R: Real> Controller<R> {
         self.joints.iter_mut().for_each(JointController::reset);
     }
 
-    /// Controller outputs `v` (joint acceleration commands) for error `e = q − θr`.
-    #[inline(always)]
-    pub fn accelerations(&mut self, e: &Vector3<R>) -> Vector3<R> {
-        let f = &self.fuzzy;
-        let [a, b, c] = &mut self.joints;
-        Vector3::new(a.step(f, e[0]), b.step(f, e[1]), c.step(f, e[2]))
-    }
-
     /// Torque command for this tick. `ddr` is the reference acceleration, used only when
-    /// feed-forward is on.
-    #[inline(always)]
+    /// feed-forward is on. This is the daemon's cycle and the offline engine's scalar path.
     pub fn step(
         &mut self,
         e: &Vector3<R>,
@@ -85,10 +76,40 @@ impl<R: Real> Controller<R> {
         dq: &Vector3<R>,
         ddr: &Vector3<R>,
     ) -> Vector3<R> {
-        let mut v = self.accelerations(e);
+        self.step_with(
+            e,
+            q,
+            dq,
+            ddr,
+            |j, f, e| j.step(f, e),
+            |fl, q, dq, v| fl.torque(q, dq, v),
+        )
+    }
+
+    /// [`Controller::step`] with its two stages passed in: `joint` (one joint's law, called for
+    /// joints 1, 2, 3 in order) and `torque` (the feedback linearisation), so the offline
+    /// engine's SIMD lanes run the same sequence with stages compiled for their vector unit.
+    #[inline]
+    pub fn step_with(
+        &mut self,
+        e: &Vector3<R>,
+        q: &Vector3<R>,
+        dq: &Vector3<R>,
+        ddr: &Vector3<R>,
+        mut joint: impl FnMut(&mut JointController<R>, &FuzzyPd, R) -> R,
+        torque: impl FnOnce(
+            &FeedbackLinearisation<R>,
+            &Vector3<R>,
+            &Vector3<R>,
+            &Vector3<R>,
+        ) -> Vector3<R>,
+    ) -> Vector3<R> {
+        let f = &self.fuzzy;
+        let [a, b, c] = &mut self.joints;
+        let mut v = Vector3::new(joint(a, f, e[0]), joint(b, f, e[1]), joint(c, f, e[2]));
         if self.options.feedforward {
             v += ddr;
         }
-        self.fl.torque(q, dq, &v)
+        torque(&self.fl, q, dq, &v)
     }
 }

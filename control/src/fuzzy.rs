@@ -59,6 +59,109 @@ pub struct FuzzyPd {
     defuzzify: fn(&FuzzyPd, &[f64; SETS]) -> f64,
 }
 
+/// A firing strength some output set always reaches: each input is within half a set spacing
+/// of a centre, where its membership is at least 0.5 (the neighbours cross there), and the
+/// rule of the two nearest sets fires the smaller of the two (the exact minimum is 0.50006).
+pub const FIRES: f64 = 0.49;
+
+/// The output sets that can decide the aggregate in each block when set `s*` fires at least
+/// [`FIRES`]: `PRUNE[s*][c]` = (near, far) bitmasks over the sets of block `c`; `PRUNE[SETS]`:
+/// every set. Set s cannot decide the aggregate at point n when `μ_s(y_n) ≤ min(FIRES,
+/// μ_s*(y_n))`: its term `min(w_s, μ_s(y_n)) ≤ μ_s(y_n)` is then at most s*'s term, which the
+/// maximum already holds. Computed from the membership table by [`prune_table`] (a test
+/// checks this copy); written out so that each case is compiled with its sets fixed.
+const PRUNE: [[(u8, u8); BLOCKS]; SETS + 1] = [
+    [
+        (1, 127),
+        (3, 127),
+        (7, 127),
+        (15, 127),
+        (31, 127),
+        (63, 127),
+        (63, 127),
+    ],
+    [
+        (3, 126),
+        (3, 126),
+        (2, 126),
+        (6, 126),
+        (14, 126),
+        (30, 126),
+        (30, 62),
+    ],
+    [
+        (7, 124),
+        (7, 124),
+        (7, 124),
+        (6, 124),
+        (4, 124),
+        (12, 60),
+        (12, 28),
+    ],
+    [
+        (15, 120),
+        (15, 120),
+        (15, 120),
+        (15, 120),
+        (14, 56),
+        (12, 24),
+        (8, 8),
+    ],
+    [
+        (31, 112),
+        (31, 112),
+        (31, 112),
+        (31, 48),
+        (31, 16),
+        (30, 24),
+        (28, 24),
+    ],
+    [
+        (63, 96),
+        (63, 96),
+        (63, 32),
+        (63, 48),
+        (63, 56),
+        (63, 60),
+        (62, 60),
+    ],
+    [
+        (127, 64),
+        (127, 96),
+        (127, 112),
+        (127, 120),
+        (127, 124),
+        (127, 126),
+        (127, 126),
+    ],
+    [(127, 127); BLOCKS],
+];
+
+/// [`PRUNE`] from the output membership table.
+#[cfg(test)]
+fn prune_table(out_mf: &[[f64; POINTS]; SETS]) -> [[(u8, u8); BLOCKS]; SETS + 1] {
+    let needed = |s_star: usize, n: usize| -> u8 {
+        let bound = FIRES.min(out_mf[s_star][n]);
+        (0..SETS)
+            .filter(|&s| s == s_star || out_mf[s][n] > bound)
+            .fold(0u8, |m, s| m | 1 << s)
+    };
+    let mut prune = [[(0x7f_u8, 0x7f_u8); BLOCKS]; SETS + 1];
+    for (s_star, row) in prune.iter_mut().enumerate().take(SETS) {
+        for (c, cell) in row.iter_mut().enumerate() {
+            *cell = (BLOCK * c..BLOCK * (c + 1))
+                .filter(|&n| n < POINTS / 2)
+                .fold((0, 0), |(near, far), n| {
+                    (
+                        near | needed(s_star, n),
+                        far | needed(s_star, POINTS - 1 - n),
+                    )
+                });
+        }
+    }
+    prune
+}
+
 impl Default for FuzzyPd {
     fn default() -> Self {
         Self::new()
@@ -150,8 +253,14 @@ impl FuzzyPd {
     /// rule strengths run across the lanes; the aggregation and the centroid then run lane by
     /// lane, vectorised over the output grid, where the table is contiguous. A NaN input gives
     /// NaN.
-    #[inline(always)]
     pub fn eval<R: Real>(&self, a: R, b: R) -> R {
+        self.eval_inline(a, b)
+    }
+
+    /// The body of [`FuzzyPd::eval`], always inlined: for a per-ISA stage that compiles it
+    /// with its own instructions. Everywhere else, call `eval`.
+    #[inline(always)]
+    pub fn eval_inline<R: Real>(&self, a: R, b: R) -> R {
         let w = self.rule_strengths(a, b);
         let u = R::from_lanes(
             #[inline(always)]
@@ -186,29 +295,27 @@ fn defuzzify<B: isa::Block>(f: &FuzzyPd, w: &[f64; SETS]) -> f64 {
         B::splat(w[5]),
         B::splat(w[6]),
     ];
-    /// max_s min(w_s, μ_s) over one block, the seven sets written out.
-    #[inline(always)]
-    fn aggregate<B: isa::Block>(ws: &[B; SETS], mu: &[F64x8; SETS]) -> B {
-        let a = ws[0].min(B::load(&mu[0])).max(B::zero());
-        let a = ws[1].min(B::load(&mu[1])).max(a);
-        let a = ws[2].min(B::load(&mu[2])).max(a);
-        let a = ws[3].min(B::load(&mu[3])).max(a);
-        let a = ws[4].min(B::load(&mu[4])).max(a);
-        let a = ws[5].min(B::load(&mu[5])).max(a);
-        ws[6].min(B::load(&mu[6])).max(a)
+    // The set that fires most: at least FIRES (unless an input is NaN, whose result is NaN
+    // anyway), which bounds every point's aggregate from below and rules out the sets whose
+    // memberships lie under that bound there (`PRUNE`). One case per such set, each with its
+    // sets fixed at compile time (straight-line code; the case is the one branch).
+    let mut s_star = 0;
+    for s in 1..SETS {
+        if w[s] > w[s_star] {
+            s_star = s;
+        }
     }
-    let mut num = B::zero();
-    let mut den = B::zero();
-    for c in 0..BLOCKS {
-        let near = aggregate(&ws, &f.near[c]);
-        let far = aggregate(&ws, &f.far[c]);
-        num = num.add(
-            B::load(&f.near_y[c])
-                .mul(near)
-                .add(B::load(&f.far_y[c]).mul(far)),
-        );
-        den = den.add(near.add(far));
-    }
+    let case = if w[s_star] >= FIRES { s_star } else { SETS };
+    let (num, den) = match case {
+        0 => sums::<B, 0>(f, &ws),
+        1 => sums::<B, 1>(f, &ws),
+        2 => sums::<B, 2>(f, &ws),
+        3 => sums::<B, 3>(f, &ws),
+        4 => sums::<B, 4>(f, &ws),
+        5 => sums::<B, 5>(f, &ws),
+        6 => sums::<B, 6>(f, &ws),
+        _ => sums::<B, 7>(f, &ws),
+    };
     let mid = POINTS / 2;
     let mut agg_mid = 0.0f64;
     for (s, &x) in w.iter().enumerate() {
@@ -221,6 +328,48 @@ fn defuzzify<B: isa::Block>(f: &FuzzyPd, w: &[f64; SETS]) -> f64 {
     } else {
         num / den
     }
+}
+
+/// `max_s min(w_s, μ_s)` over one block, for the sets of `mask` (the others cannot change it;
+/// a maximum is exact in any order, so this is the maximum over all seven).
+#[inline(always)]
+fn aggregate<B: isa::Block>(ws: &[B; SETS], mu: &[F64x8; SETS], mask: u8) -> B {
+    let mut a = B::zero();
+    for s in 0..SETS {
+        if mask & (1 << s) != 0 {
+            a = ws[s].min(B::load(&mu[s])).max(a);
+        }
+    }
+    a
+}
+
+/// The centroid's two sums over the blocks, with `PRUNE[CASE]`'s sets, each block's masks a
+/// constant (the block loop is written out so they are).
+#[inline(always)]
+fn sums<B: isa::Block, const CASE: usize>(f: &FuzzyPd, ws: &[B; SETS]) -> (B, B) {
+    let mut num = B::zero();
+    let mut den = B::zero();
+    macro_rules! block {
+        ($c:literal) => {
+            let (near_sets, far_sets) = PRUNE[CASE][$c];
+            let near = aggregate(ws, &f.near[$c], near_sets);
+            let far = aggregate(ws, &f.far[$c], far_sets);
+            num = num.add(
+                B::load(&f.near_y[$c])
+                    .mul(near)
+                    .add(B::load(&f.far_y[$c]).mul(far)),
+            );
+            den = den.add(near.add(far));
+        };
+    }
+    block!(0);
+    block!(1);
+    block!(2);
+    block!(3);
+    block!(4);
+    block!(5);
+    block!(6);
+    (num, den)
 }
 
 /// [`defuzzify`] compiled once per vector unit, picked at run time, each over the eight pairs
@@ -492,18 +641,45 @@ mod tests {
         assert!(f.eval(1.0, f64::NAN).is_nan());
     }
 
-    /// The blocked, vectorised sums are the straightforward per-point definition (pair `n`
-    /// into partial sum `n mod 8`), written out plainly here.
+    #[test]
+    fn the_written_out_prune_table_is_the_computed_one() {
+        assert_eq!(PRUNE, prune_table(&FuzzyPd::new().out_mf));
+    }
+
+    /// Some output set always fires at least [`FIRES`] (what the centroid's pruning rests
+    /// on), over the whole universe and past it.
+    #[test]
+    fn some_set_always_fires_at_least_the_bound() {
+        let f = FuzzyPd::new();
+        let mut worst = f64::INFINITY;
+        for i in 0..=600 {
+            for j in 0..=600 {
+                let (a, b) = (-12.0 + 0.04 * i as f64, -12.0 + 0.04 * j as f64);
+                let w = f.rule_strengths(a, b);
+                worst = worst.min(w.iter().fold(0.0f64, |m, &x| m.max(x)));
+            }
+        }
+        assert!((FIRES..0.51).contains(&worst), "{worst}");
+    }
+
+    /// The blocked, vectorised, pruned sums are the straightforward per-point definition over
+    /// all seven sets (pair `n` into partial sum `n mod 8`), written out plainly here, on a
+    /// grid over the universe and past it.
     #[test]
     fn blocked_centroid_is_the_plain_definition() {
         let f = FuzzyPd::new();
-        for (a, b) in [
-            (3.0, -2.0),
-            (10.0, 10.0),
-            (0.3, 0.1),
-            (-7.5, 2.25),
-            (0.0, 0.0),
-        ] {
+        let inputs: Vec<(f64, f64)> = (0..=84)
+            .flat_map(|i| (0..=84).map(move |j| (-10.5 + 0.25 * i as f64, -10.5 + 0.25 * j as f64)))
+            .chain([
+                (3.0, -2.0),
+                (10.0, 10.0),
+                (0.3, 0.1),
+                (-7.5, 2.25),
+                (0.0, 0.0),
+                (1e-9, -3e-12),
+            ])
+            .collect();
+        for (a, b) in inputs {
             let w = f.rule_strengths(a, b);
             let agg: Vec<f64> = (0..POINTS)
                 .map(|n| (0..SETS).fold(0.0f64, |m, s| w[s].min(f.out_mf[s][n]).max(m)))

@@ -186,6 +186,18 @@ impl Gains {
             .collect()
     }
 
+    /// The table form of [`GainSet::from_table`]: per joint the parameters in Table III's
+    /// order, unused slots 0. `N` must hold the structure's parameters (8 hold every one).
+    pub fn table<const N: usize>(&self) -> [[f64; N]; 3] {
+        let mut out = [[0.0; N]; 3];
+        for (j, row) in out.iter_mut().enumerate() {
+            for (slot, (_, v)) in row.iter_mut().zip(self.joint(j)) {
+                *slot = v;
+            }
+        }
+        out
+    }
+
     /// The ranges every gain set must satisfy: fractional orders strictly inside (0, 1)
     /// (SPEC §9), scaling gains finite with |value| ≤ [`MAX_GAIN`].
     pub fn validate(&self) -> Result<(), RangeError> {
@@ -396,6 +408,32 @@ impl GainSet {
             Ok::<f64, ControlError>(x[j * names.len() + p])
         })?;
         GainSet::new(gains, "values")
+    }
+
+    /// The set of the controller with code `controller` ([`ControllerId::code`]) from its
+    /// table: per joint, the parameters in Table III's order, the rest of the row unused (the
+    /// fixed-size form a payload or a recording carries); range-checked, `origin` naming it
+    /// in errors.
+    pub fn from_table<const N: usize>(
+        controller: u32,
+        table: &[[f64; N]; 3],
+        origin: &str,
+    ) -> Result<GainSet, ControlError> {
+        let id = ControllerId::from_code(controller)
+            .ok_or(ControlError::UnknownCode { code: controller })?;
+        let names = id.param_names();
+        if names.len() > N {
+            return Err(ControlError::ParamCount {
+                controller: id,
+                expected: 3 * names.len(),
+                got: 3 * N,
+            });
+        }
+        let gains = Gains::from_lookup(id, |j, name| {
+            let p = names.iter().position(|n| *n == name).unwrap_or(0);
+            Ok::<f64, ControlError>(table[j][p])
+        })?;
+        GainSet::new(gains, origin)
     }
 
     /// All parameters as one vector: joint 1's, then joint 2's, then joint 3's.

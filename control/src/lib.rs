@@ -1,14 +1,13 @@
 //! The pure control core of the fractional-order fuzzy PID controllers for the three-link
 //! arm: the Mamdani fuzzy PD ([`fuzzy`]), Oustaloup and Grünwald–Letnikov fractional operators
 //! ([`oustaloup`], [`operators`]), the eight controller structures ([`structures`]), feedback
-//! linearisation ([`linearisation`]), typed gain sets ([`gains`]), metrics ([`metrics`]) and the
-//! offline closed loop ([`closed_loop`]).
+//! linearisation ([`linearisation`]), typed gain sets ([`gains`]) and metrics ([`metrics`]).
+//! The offline closed loop that runs them against the arm is the `fofpid-engine` crate.
 //!
 //! No IPC, no clock reads, no logging: it depends on the arm model and nalgebra (plus serde and
 //! toml for gain files) and nothing else, so the same code runs in the daemon's 1 kHz cycle,
 //! the offline simulator and the tuner. `tests/tests/architecture.rs` fails if that changes.
 
-pub mod closed_loop;
 pub mod controller;
 pub mod fuzzy;
 pub mod gains;
@@ -32,6 +31,8 @@ pub enum ControlError {
         structures::valid_controllers()
     )]
     UnknownController { given: String },
+    #[error("controller code {code} unknown; valid: {}", ControllerId::codes())]
+    UnknownCode { code: u32 },
     #[error("{file}: cannot read: {message}")]
     Io { file: String, message: String },
     #[error("{file}: {message}")]

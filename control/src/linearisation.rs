@@ -29,8 +29,13 @@ impl<R: Real> FeedbackLinearisation<R> {
 
     /// The torque command for acceleration command `v` at state `(q, dq)`. This is the one
     /// place the command limit is enforced on the controller side.
-    #[inline(always)]
     pub fn torque(&self, q: &Vector3<R>, dq: &Vector3<R>, v: &Vector3<R>) -> Vector3<R> {
+        self.torque_inline(q, dq, v)
+    }
+
+    /// The body of [`FeedbackLinearisation::torque`], always inlined: for a per-ISA stage.
+    #[inline(always)]
+    pub fn torque_inline(&self, q: &Vector3<R>, dq: &Vector3<R>, v: &Vector3<R>) -> Vector3<R> {
         let lim = self.limit;
         self.model.inverse(q, dq, v).map(|x| x.clamp(-lim, lim))
     }

@@ -76,6 +76,28 @@ impl ControllerId {
         }
     }
 
+    /// Its number in fixed-size forms (payloads, recordings): the index in [`Self::ALL`].
+    pub fn code(self) -> u32 {
+        ControllerId::ALL
+            .iter()
+            .position(|c| *c == self)
+            .unwrap_or(0) as u32
+    }
+
+    /// The controller of number `code` ([`ControllerId::code`]).
+    pub fn from_code(code: u32) -> Option<ControllerId> {
+        ControllerId::ALL.get(code as usize).copied()
+    }
+
+    /// `0 fofpd-i, 1 iofpd-i, …`: every code, for messages.
+    pub fn codes() -> String {
+        ControllerId::ALL
+            .iter()
+            .map(|c| format!("{} {}", c.code(), c.as_str()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
     /// The name the paper's tables use.
     pub fn paper_name(self) -> &'static str {
         match self {
@@ -316,8 +338,16 @@ impl<R: Real> JointController<R> {
     }
 
     /// Controller output `u` (a joint acceleration command) for error `e`.
-    #[inline(always)]
     pub fn step(&mut self, f: &FuzzyPd, e: R) -> R {
+        self.step_with(e, |a, b| f.eval(a, b))
+    }
+
+    /// [`JointController::step`] with the fuzzy map `fuzzy(a, b)` = `F(a, b)` passed in, always
+    /// inlined: a per-ISA stage compiles the law with its own instructions and calls its own
+    /// compiled fuzzy map. Everywhere else, call `step`.
+    #[inline(always)]
+    pub fn step_with(&mut self, e: R, mut fuzzy: impl FnMut(R, R) -> R) -> R {
+        let f = &mut fuzzy;
         match &mut self.law {
             Law::PdPlusI {
                 kp,
@@ -328,7 +358,7 @@ impl<R: Real> JointController<R> {
                 i,
             } => {
                 let de = d.step(e);
-                *ko * f.eval(*kp * e, *kd * de) + *ki * i.step(e)
+                *ko * f(*kp * e, *kd * de) + *ki * i.step(e)
             }
             Law::OneBlock {
                 kp,
@@ -338,7 +368,7 @@ impl<R: Real> JointController<R> {
                 d,
                 i,
             } => {
-                let y = f.eval(*kp * e, *kd * d.step(e));
+                let y = f(*kp * e, *kd * d.step(e));
                 *ko * y + *ki * i.step(y)
             }
             Law::TwoBlock {
@@ -352,8 +382,8 @@ impl<R: Real> JointController<R> {
                 i,
             } => {
                 let de = d.step(e);
-                let y1 = f.eval(*kp1 * e, *kd1 * de);
-                let y2 = f.eval(*kp2 * e, *kd2 * de);
+                let y1 = f(*kp1 * e, *kd1 * de);
+                let y2 = f(*kp2 * e, *kd2 * de);
                 *ko * y1 + *ki * i.step(y2)
             }
             Law::PdPid {
@@ -366,7 +396,7 @@ impl<R: Real> JointController<R> {
                 d2,
                 i,
             } => {
-                let y = f.eval(*kp1 * e, *kd1 * d1.step(e));
+                let y = f(*kp1 * e, *kd1 * d1.step(e));
                 *kp2 * y + *ki * i.step(y) + *kd2 * d2.step(y)
             }
         }

@@ -152,7 +152,7 @@ impl Engine {
                     self.tell(FromCycle::Retired(old));
                 }
                 let sh = &self.links.shared;
-                sh.controller.store(id.to_wire(), Ordering::Relaxed);
+                sh.controller.store(id.code(), Ordering::Relaxed);
                 sh.set_state(DaemonState::Idle);
                 self.tell(FromCycle::Done(Ok(())));
             }

@@ -15,6 +15,7 @@
 pub mod config;
 pub mod cycle;
 pub mod engine;
+pub mod load;
 pub mod messages;
 pub mod supervisor;
 pub mod trigger;

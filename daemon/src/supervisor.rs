@@ -390,8 +390,8 @@ impl Supervisor {
                 tracing::debug!("status for run {} (lease {:?})", req.run_id, self.lease);
                 Ok(())
             }
-            DaemonCommand::Load => match req.decode_load(self.cfg.max_gl_memory) {
-                Err(e) => Err(e.to_string()),
+            DaemonCommand::Load => match crate::load::decode(req, self.cfg.max_gl_memory) {
+                Err(e) => Err(e),
                 Ok((gains, options)) => {
                     let mut ctrl = Controller::new(&gains.gains, arm::TS, options);
                     if let Some(m) = self.cfg.nominal {

@@ -8,6 +8,7 @@
 //! period, so it belongs inside the integrator's stages: [`Friction::torque`] is what they
 //! subtract.
 
+use arm::lanes::Real;
 use nalgebra::Vector3;
 
 /// Everything off by default: the applied torque is the command.
@@ -27,20 +28,24 @@ impl ActuatorConfig {
     }
 }
 
+/// The drives of one arm, or of one arm per lane (`R`), all with one configuration.
 #[derive(Clone, Debug)]
-pub struct Actuator {
+pub struct Actuator<R: Real = f64> {
     cfg: ActuatorConfig,
     period: f64,
+    /// `1 − e^{−T/T_m}` of the lag (computed once: the same value every period).
+    lag_gain: Option<f64>,
     /// Previous output of the rate limiter, and of the lag.
-    last_cmd: Option<Vector3<f64>>,
-    lagged: Vector3<f64>,
+    last_cmd: Option<Vector3<R>>,
+    lagged: Vector3<R>,
 }
 
-impl Actuator {
+impl<R: Real> Actuator<R> {
     pub fn new(cfg: ActuatorConfig, period: f64) -> Self {
         Actuator {
             cfg,
             period,
+            lag_gain: cfg.lag_s.map(|tm| 1.0 - (-period / tm).exp()),
             last_cmd: None,
             lagged: Vector3::zeros(),
         }
@@ -55,7 +60,8 @@ impl Actuator {
     }
 
     /// The torque the joints get this period for command `cmd`.
-    pub fn step(&mut self, cmd: &Vector3<f64>) -> Vector3<f64> {
+    #[inline]
+    pub fn step(&mut self, cmd: &Vector3<R>) -> Vector3<R> {
         if self.cfg.is_ideal() {
             return *cmd;
         }
@@ -68,14 +74,14 @@ impl Actuator {
         if let Some(rate) = self.cfg.rate_limit {
             let prev = self.last_cmd.unwrap_or_else(Vector3::zeros);
             for j in 0..3 {
-                let d = rate[j] * self.period;
-                u[j] = u[j].clamp(prev[j] - d, prev[j] + d);
+                let d = R::splat(rate[j] * self.period);
+                u[j] = u[j].clamp_to(prev[j] - d, prev[j] + d);
             }
         }
         self.last_cmd = Some(u);
-        if let Some(tm) = self.cfg.lag_s {
-            let a = 1.0 - (-self.period / tm).exp();
-            self.lagged += (u - self.lagged) * a;
+        if let Some(a) = self.lag_gain {
+            let a = R::splat(a);
+            self.lagged += (u - self.lagged).map(|x| x * a);
             return self.lagged;
         }
         u
@@ -95,16 +101,13 @@ impl Friction {
     }
 
     /// The friction torque at velocity `dq` (to subtract from the applied torque).
-    pub fn torque(&self, dq: &Vector3<f64>) -> Vector3<f64> {
+    #[inline]
+    pub fn torque<R: Real>(&self, dq: &Vector3<R>) -> Vector3<R> {
+        let (one, zero) = (R::splat(1.0), R::zero());
         Vector3::from_fn(|j, _| {
-            let s = if dq[j] > 0.0 {
-                1.0
-            } else if dq[j] < 0.0 {
-                -1.0
-            } else {
-                0.0
-            };
-            self.viscous[j] * dq[j] + self.coulomb[j] * s
+            let v = dq[j];
+            let s = R::select(v.gt(zero), one, R::select(v.lt(zero), -one, zero));
+            R::splat(self.viscous[j]) * v + R::splat(self.coulomb[j]) * s
         })
     }
 }
@@ -119,7 +122,7 @@ mod tests {
     #[test]
     fn lag_step_response_is_first_order() {
         let tm = 0.002;
-        let mut a = Actuator::new(
+        let mut a = Actuator::<f64>::new(
             ActuatorConfig {
                 lag_s: Some(tm),
                 ..Default::default()
@@ -142,7 +145,7 @@ mod tests {
 
     #[test]
     fn limits_clamp_the_level_and_the_slope() {
-        let mut a = Actuator::new(
+        let mut a = Actuator::<f64>::new(
             ActuatorConfig {
                 torque_limit: Some([50.0, 50.0, 5.0]),
                 rate_limit: Some([10_000.0, 10_000.0, 10_000.0]),
@@ -176,7 +179,7 @@ mod tests {
     proptest! {
         #[test]
         fn an_ideal_actuator_changes_nothing(tau in prop::array::uniform3(-500.0f64..500.0)) {
-            let mut a = Actuator::new(ActuatorConfig::default(), T);
+            let mut a = Actuator::<f64>::new(ActuatorConfig::default(), T);
             let out = a.step(&Vector3::from(tau));
             prop_assert_eq!(out.map(f64::to_bits), Vector3::from(tau).map(f64::to_bits));
         }

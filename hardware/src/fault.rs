@@ -13,6 +13,9 @@
 //! `dropout` needs the real processes (offline there is nobody to miss a state): offline runs
 //! refuse it.
 
+use arm::lanes::Real;
+use nalgebra::Vector3;
+
 /// Which fault.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
@@ -121,14 +124,25 @@ impl Fault {
 pub const MAX_FAULTS: usize = 16;
 
 /// The faults of a run, applied in schedule order; fixed capacity (no allocation per tick).
-#[derive(Clone, Debug, Default)]
-pub struct Faults {
+/// One list for one arm or for one arm per lane (`R`): every lane sees the same faults at the
+/// same times.
+#[derive(Clone, Debug)]
+pub struct Faults<R: Real = f64> {
     list: [Option<Fault>; MAX_FAULTS],
     /// Per joint, the measurement held by an active freeze.
-    frozen: [Option<(f64, f64)>; 3],
+    frozen: [Option<(R, R)>; 3],
 }
 
-impl Faults {
+impl<R: Real> Default for Faults<R> {
+    fn default() -> Self {
+        Faults {
+            list: [None; MAX_FAULTS],
+            frozen: [None; 3],
+        }
+    }
+}
+
+impl<R: Real> Faults<R> {
     pub fn new(faults: &[Fault]) -> Self {
         let mut f = Faults::default();
         for x in faults.iter().take(MAX_FAULTS) {
@@ -156,27 +170,26 @@ impl Faults {
         self.iter().any(|f| f.kind == kind)
     }
 
+    #[inline]
     fn active(&self, t: f64, kind: FaultKind) -> impl Iterator<Item = &Fault> {
         self.iter().filter(move |f| f.kind == kind && f.active(t))
     }
 
     /// Whether any fault acts at `t`.
+    #[inline]
     pub fn any_active(&self, t: f64) -> bool {
         self.iter().any(|f| f.active(t))
     }
 
     /// Whether the plant publishes no state at `t`.
+    #[inline]
     pub fn dropout(&self, t: f64) -> bool {
         self.active(t, FaultKind::Dropout).next().is_some()
     }
 
     /// The sensor faults at `t` on measurement `(q, dq)`.
-    pub fn measure(
-        &mut self,
-        t: f64,
-        q: &mut nalgebra::Vector3<f64>,
-        dq: &mut nalgebra::Vector3<f64>,
-    ) {
+    #[inline]
+    pub fn measure(&mut self, t: f64, q: &mut Vector3<R>, dq: &mut Vector3<R>) {
         let mut freeze = [false; 3];
         for f in self.active(t, FaultKind::SensorFreeze) {
             freeze[f.joint] = true;
@@ -192,22 +205,24 @@ impl Faults {
         }
         for f in self.list.iter().flatten().filter(|f| f.active(t)) {
             match f.kind {
-                FaultKind::Spike => q[f.joint] += f.value,
-                FaultKind::Nan => q[f.joint] = f64::NAN,
+                FaultKind::Spike => q[f.joint] += R::splat(f.value),
+                FaultKind::Nan => q[f.joint] = R::splat(f64::NAN),
                 _ => {}
             }
         }
     }
 
     /// The payload at `t`: extra mass at the end of link 3, kg.
+    #[inline]
     pub fn payload(&self, t: f64) -> f64 {
         self.active(t, FaultKind::Payload).map(|f| f.value).sum()
     }
 
     /// The drive faults at `t` on the applied torque.
-    pub fn actuate(&self, t: f64, tau: &mut nalgebra::Vector3<f64>) {
+    #[inline]
+    pub fn actuate(&self, t: f64, tau: &mut Vector3<R>) {
         for f in self.active(t, FaultKind::TorqueLoss) {
-            tau[f.joint] = 0.0;
+            tau[f.joint] = R::zero();
         }
     }
 }
@@ -215,7 +230,6 @@ impl Faults {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::Vector3;
 
     fn fault(kind: FaultKind, at: f64, dur: f64, value: f64) -> Fault {
         Fault {
@@ -229,7 +243,7 @@ mod tests {
 
     #[test]
     fn each_fault_acts_in_its_window_only() {
-        let mut f = Faults::new(&[
+        let mut f = Faults::<f64>::new(&[
             fault(FaultKind::SensorFreeze, 0.002, 0.003, 0.0),
             fault(FaultKind::Spike, 0.010, 0.001, 0.5),
             fault(FaultKind::Nan, 0.020, 0.001, 0.0),

@@ -3,21 +3,22 @@
 //! bits: [`sensor`] (encoder quantisation, velocity by differencing or a noisy tachometer,
 //! seeded Gaussian noise, a delay of k samples) and [`actuator`] (torque and rate limits, a
 //! first-order motor lag, viscous and Coulomb friction); [`plant`] reads them, with the arm,
-//! from a plant description file; [`closed_loop`] runs a scenario against them offline.
+//! from a plant description file; [`stand_in`] puts them around the arm: the plant side
+//! that plant-sim runs and the offline engine runs between the controller's steps.
 //!
 //! Every model is off by default, and a model that is off returns its input unchanged, to the
 //! bit: with everything off the plant is the ideal one of the specification.
 
 pub mod actuator;
-pub mod closed_loop;
 pub mod fault;
 pub mod noise;
 pub mod plant;
 pub mod sensor;
+pub mod stand_in;
 
 pub use actuator::{Actuator, ActuatorConfig, Friction};
-pub use closed_loop::HardwarePlant;
 pub use fault::{Fault, FaultKind, Faults};
 pub use noise::Gaussian;
 pub use plant::{PlantDesc, PlantFileError};
 pub use sensor::{Sensor, SensorConfig, Velocity};
+pub use stand_in::HardwarePlant;

@@ -7,6 +7,7 @@
 //! 4. delay: the controller at `k` sees the measurement of `k − d` (the first one until
 //!    `d` samples exist).
 
+use arm::lanes::Real;
 use nalgebra::Vector3;
 
 use crate::Gaussian;
@@ -48,19 +49,22 @@ impl SensorConfig {
 /// The longest delay, samples.
 pub const MAX_DELAY: usize = 100;
 
+/// The sensors of one arm, or of one arm per lane (`R`): every lane has the same
+/// configuration and so the same noise draws (the noise does not depend on the state), which
+/// are drawn once and given to every lane.
 #[derive(Clone, Debug)]
-pub struct Sensor {
+pub struct Sensor<R: Real = f64> {
     cfg: SensorConfig,
     noise: Gaussian,
     period: f64,
-    last_q: Option<Vector3<f64>>,
-    /// Ring of the last `delay + 1` measurements.
-    ring: [(Vector3<f64>, Vector3<f64>); MAX_DELAY + 1],
+    last_q: Option<Vector3<R>>,
+    /// Ring of the last `delay + 1` measurements (allocated in `new`, never in `step`).
+    ring: Vec<(Vector3<R>, Vector3<R>)>,
     len: usize,
     head: usize,
 }
 
-impl Sensor {
+impl<R: Real> Sensor<R> {
     /// `period`: the control period, s. `cfg.delay` is capped at [`MAX_DELAY`].
     pub fn new(cfg: SensorConfig, period: f64) -> Self {
         let cfg = SensorConfig {
@@ -72,7 +76,7 @@ impl Sensor {
             cfg,
             period,
             last_q: None,
-            ring: [(Vector3::zeros(), Vector3::zeros()); MAX_DELAY + 1],
+            ring: vec![(Vector3::zeros(), Vector3::zeros()); cfg.delay + 1],
             len: 0,
             head: 0,
         }
@@ -87,30 +91,31 @@ impl Sensor {
     }
 
     /// The measurement the controller gets for true state `(q, dq)` of this period.
-    pub fn step(&mut self, q: &Vector3<f64>, dq: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    #[inline]
+    pub fn step(&mut self, q: &Vector3<R>, dq: &Vector3<R>) -> (Vector3<R>, Vector3<R>) {
         if self.cfg.is_ideal() {
             return (*q, *dq);
         }
         let mut qm = *q;
         if self.cfg.position_sigma > 0.0 {
             for j in 0..3 {
-                qm[j] += self.cfg.position_sigma * self.noise.sample();
+                qm[j] += R::splat(self.cfg.position_sigma * self.noise.sample());
             }
         }
         if let Some(n) = self.cfg.counts_per_rev {
-            let step = std::f64::consts::TAU / n as f64;
-            qm = qm.map(|x| (x / step).round() * step);
+            let step = R::splat(std::f64::consts::TAU / n as f64);
+            qm = qm.map(|x| (x / step).round_half_away() * step);
         }
         let dqm = match self.cfg.velocity {
             Velocity::Exact => *dq,
             Velocity::Differencing => match self.last_q {
-                Some(prev) => (qm - prev) / self.period,
+                Some(prev) => (qm - prev).map(|x| x / R::splat(self.period)),
                 None => Vector3::zeros(),
             },
             Velocity::Tachometer { sigma } => {
                 let mut v = *dq;
                 for j in 0..3 {
-                    v[j] += sigma * self.noise.sample();
+                    v[j] += R::splat(sigma * self.noise.sample());
                 }
                 v
             }
@@ -143,7 +148,7 @@ mod tests {
 
     #[test]
     fn quantisation_steps_are_visible() {
-        let mut s = Sensor::new(
+        let mut s = Sensor::<f64>::new(
             SensorConfig {
                 counts_per_rev: Some(4096),
                 ..Default::default()
@@ -169,7 +174,7 @@ mod tests {
     #[test]
     fn delay_is_exactly_k_samples() {
         for d in [1usize, 3, 7] {
-            let mut s = Sensor::new(
+            let mut s = Sensor::<f64>::new(
                 SensorConfig {
                     delay: d,
                     ..Default::default()
@@ -186,7 +191,7 @@ mod tests {
 
     #[test]
     fn differencing_gives_the_slope_of_the_measured_positions() {
-        let mut s = Sensor::new(
+        let mut s = Sensor::<f64>::new(
             SensorConfig {
                 velocity: Velocity::Differencing,
                 ..Default::default()
@@ -207,7 +212,7 @@ mod tests {
             seed: 42,
             ..Default::default()
         };
-        let (mut a, mut b) = (Sensor::new(cfg, T), Sensor::new(cfg, T));
+        let (mut a, mut b) = (Sensor::<f64>::new(cfg, T), Sensor::<f64>::new(cfg, T));
         let mut sq = 0.0;
         for _ in 0..20_000 {
             let x = a.step(&v(0.5, 0.5, 0.5), &v(0.0, 0.0, 0.0));
@@ -218,7 +223,7 @@ mod tests {
         let sigma = (sq / 20_000.0).sqrt();
         assert!((sigma - 1e-3).abs() < 3e-5, "{sigma}");
         a.reset();
-        let mut c = Sensor::new(cfg, T);
+        let mut c = Sensor::<f64>::new(cfg, T);
         assert_eq!(
             a.step(&v(0.5, 0.5, 0.5), &v(0.0, 0.0, 0.0)),
             c.step(&v(0.5, 0.5, 0.5), &v(0.0, 0.0, 0.0))
@@ -229,7 +234,7 @@ mod tests {
         /// Off means the true state, to the bit.
         #[test]
         fn an_ideal_sensor_changes_nothing(q in prop::array::uniform3(-10.0f64..10.0), dq in prop::array::uniform3(-50.0f64..50.0)) {
-            let mut s = Sensor::new(SensorConfig::default(), T);
+            let mut s = Sensor::<f64>::new(SensorConfig::default(), T);
             let (qm, dqm) = s.step(&Vector3::from(q), &Vector3::from(dq));
             prop_assert_eq!(qm.map(f64::to_bits), Vector3::from(q).map(f64::to_bits));
             prop_assert_eq!(dqm.map(f64::to_bits), Vector3::from(dq).map(f64::to_bits));

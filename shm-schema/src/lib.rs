@@ -13,8 +13,9 @@
 //!
 //! Type names carry the protocol version, so a peer built from another version fails to open
 //! a service ([`TransportError::IncompatiblePeer`]); every command and reply also carries
-//! [`PROTOCOL_VERSION`]. Enumerations travel as `u32` with one encoding, [`WireEnum`]; gains,
-//! scenarios and options are converted to and from their wire form in [`wire`], and nowhere else.
+//! [`PROTOCOL_VERSION`]. Enumerations travel as `u32` with one encoding, [`WireEnum`];
+//! scenarios and options are converted to and from their wire form in [`wire`], and nowhere
+//! else; controllers and gains in the controller's own fixed-size form (see [`wire`]).
 
 use core::fmt;
 use core::str::FromStr;
@@ -78,8 +79,6 @@ pub enum WireError {
         value: String,
         allowed: String,
     },
-    #[error("gains: {0}")]
-    Gains(#[from] control::ControlError),
 }
 
 /// Defines a `#[repr(u32)]` enum with its wire codes and command-line names.
@@ -412,13 +411,13 @@ pub struct DaemonRequest {
     /// [`DaemonCommand`].
     pub kind: u32,
     pub run_id: u64,
-    /// Controller code ([`WireEnum`] of `ControllerId`).
+    /// Controller code (control's `ControllerId::code`).
     pub controller: u32,
     /// [`Method`].
     pub method: u32,
     pub gl_memory: u32,
     pub feedforward: u32,
-    /// Per joint, the parameters in the structure's Table III order ([`wire`]).
+    /// Per joint, the parameters in the structure's Table III order (control's `Gains::table`).
     pub gains: [[f64; MAX_PARAMS]; 3],
     /// [`SyncMode`] of the run.
     pub sync: u32,

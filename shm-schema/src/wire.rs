@@ -1,27 +1,13 @@
-//! The one place where the domain's types become payload fields and back: controller and
-//! scenario codes, gain vectors, control options, scenarios and timing summaries. Decoding
-//! checks every field, so a peer's bad command is refused with the field named.
+//! The one place where the domain's types become payload fields and back: scenario codes,
+//! scenarios, a load's options and timing summaries. Decoding checks every field, so a peer's
+//! bad command is refused with the field named. The controller and its gains travel in the
+//! controller's own fixed-size form (`control`'s `ControllerId::code` and `Gains::table`,
+//! checked by `GainSet::from_table`), so this crate, and plant-sim with it, links no
+//! controller code.
 
 use arm::{ArmParams, Disturbance, Scenario, ScenarioId};
-use control::{ControlOptions, ControllerId, FractionalMethod, GainSet, Gains};
 
 use crate::*;
-
-impl WireEnum for ControllerId {
-    const WHAT: &'static str = "controller";
-    fn all() -> &'static [Self] {
-        &ControllerId::ALL
-    }
-    fn to_wire(self) -> u32 {
-        ControllerId::ALL
-            .iter()
-            .position(|c| *c == self)
-            .unwrap_or(0) as u32
-    }
-    fn label(self) -> &'static str {
-        self.as_str()
-    }
-}
 
 impl WireEnum for ScenarioId {
     const WHAT: &'static str = "scenario";
@@ -36,76 +22,42 @@ impl WireEnum for ScenarioId {
     }
 }
 
-/// Per joint, the parameters in Table III's order, unused slots 0.
-pub fn encode_gains(gains: &Gains) -> [[f64; MAX_PARAMS]; 3] {
-    let mut out = [[0.0; MAX_PARAMS]; 3];
-    for (j, row) in out.iter_mut().enumerate() {
-        for (slot, (_, v)) in row.iter_mut().zip(gains.joint(j)) {
-            *slot = v;
-        }
-    }
-    out
-}
-
-/// The gain set of controller code `controller` from its wire vector, range-checked.
-pub fn decode_gains(
-    controller: u32,
-    values: &[[f64; MAX_PARAMS]; 3],
-) -> Result<GainSet, WireError> {
-    let id = ControllerId::decode(controller)?;
-    let names = id.param_names();
-    let gains = Gains::from_lookup(id, |j, name| {
-        let p = names.iter().position(|n| *n == name).unwrap_or(0);
-        Ok::<f64, WireError>(values[j][p])
-    })?;
-    Ok(GainSet::new(gains, "wire")?)
-}
-
-/// `(method, gl_memory)` of the options.
-pub fn encode_method(m: FractionalMethod) -> (u32, u32) {
-    match m {
-        FractionalMethod::Oustaloup => (Method::Oustaloup.to_wire(), 0),
-        FractionalMethod::GrunwaldLetnikov { memory } => (
-            Method::GrunwaldLetnikov.to_wire(),
-            u32::try_from(memory).unwrap_or(u32::MAX),
-        ),
-    }
+/// A `load`'s options: how the fractional operators are realised, and feed-forward.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LoadOptions {
+    pub method: Method,
+    /// Grünwald–Letnikov memory, samples (with `Method::GrunwaldLetnikov`).
+    pub gl_memory: u32,
+    pub feedforward: bool,
 }
 
 impl DaemonRequest {
-    /// `load` of a controller with its gains and options.
-    pub fn load(gains: &Gains, options: ControlOptions) -> Self {
-        let (method, gl_memory) = encode_method(options.method);
+    /// `load` of the controller of code `controller` with its gain `table` (control's
+    /// `ControllerId::code` and `Gains::table`) and `options`.
+    pub fn load(controller: u32, table: [[f64; MAX_PARAMS]; 3], options: LoadOptions) -> Self {
         DaemonRequest {
             kind: DaemonCommand::Load.to_wire(),
-            controller: gains.controller().to_wire(),
-            method,
-            gl_memory,
+            controller,
+            method: options.method.to_wire(),
+            gl_memory: options.gl_memory,
             feedforward: options.feedforward as u32,
-            gains: encode_gains(gains),
+            gains: table,
             ..Default::default()
         }
     }
 
-    /// The gains and options of a `load`, every field checked; a Grünwald–Letnikov memory
-    /// must lie in `1..=max_gl_memory` (each sample of memory is kept and summed every cycle).
-    pub fn decode_load(&self, max_gl_memory: u32) -> Result<(GainSet, ControlOptions), WireError> {
-        let gains = decode_gains(self.controller, &self.gains)?;
-        let method = match Method::decode(self.method)? {
-            Method::Oustaloup => FractionalMethod::Oustaloup,
-            Method::GrunwaldLetnikov => {
-                if !(1..=max_gl_memory).contains(&self.gl_memory) {
-                    return Err(WireError::Field {
-                        field: "gl_memory",
-                        value: self.gl_memory.to_string(),
-                        allowed: format!("1..={max_gl_memory} samples"),
-                    });
-                }
-                FractionalMethod::GrunwaldLetnikov {
-                    memory: self.gl_memory as usize,
-                }
-            }
-        };
+    /// The options of a `load`, every field checked; a Grünwald–Letnikov memory must lie in
+    /// `1..=max_gl_memory` (each sample of memory is kept and summed every cycle). The
+    /// controller and gains are the controller's to check (`GainSet::from_table`).
+    pub fn decode_load_options(&self, max_gl_memory: u32) -> Result<LoadOptions, WireError> {
+        let method = Method::decode(self.method)?;
+        if method == Method::GrunwaldLetnikov && !(1..=max_gl_memory).contains(&self.gl_memory) {
+            return Err(WireError::Field {
+                field: "gl_memory",
+                value: self.gl_memory.to_string(),
+                allowed: format!("1..={max_gl_memory} samples"),
+            });
+        }
         let feedforward = match self.feedforward {
             0 => false,
             1 => true,
@@ -117,13 +69,11 @@ impl DaemonRequest {
                 })
             }
         };
-        Ok((
-            gains,
-            ControlOptions {
-                method,
-                feedforward,
-            },
-        ))
+        Ok(LoadOptions {
+            method,
+            gl_memory: self.gl_memory,
+            feedforward,
+        })
     }
 }
 
@@ -258,44 +208,28 @@ mod tests {
     use super::*;
 
     #[test]
-    fn gains_and_options_round_trip_for_every_controller() {
-        for id in ControllerId::ALL {
-            let g = GainSet::resolve("paper", id).unwrap();
-            let opts = ControlOptions {
-                method: FractionalMethod::GrunwaldLetnikov { memory: 300 },
-                feedforward: true,
-            };
-            let req = DaemonRequest::load(&g.gains, opts);
-            let (back, o) = req.decode_load(1000).unwrap();
-            assert_eq!(back.gains, g.gains, "{id}");
-            assert_eq!(o, opts);
-            assert_eq!(ControllerId::decode(id.to_wire()), Ok(id));
-        }
-    }
-
-    #[test]
-    fn bad_loads_name_the_field() {
-        let g = GainSet::resolve("paper", ControllerId::FofpdI).unwrap();
-        let mut req = DaemonRequest::load(&g.gains, ControlOptions::default());
-        req.gains[1][4] = 1.5; // L2 mu
-        let e = req.decode_load(10).unwrap_err().to_string();
-        assert!(e.contains("[L2]") && e.contains("`mu`"), "{e}");
-        let mut req = DaemonRequest::load(&g.gains, ControlOptions::default());
-        req.controller = 9;
-        assert!(req
-            .decode_load(10)
+    fn load_options_round_trip_and_bad_ones_name_the_field() {
+        let opts = LoadOptions {
+            method: Method::GrunwaldLetnikov,
+            gl_memory: 300,
+            feedforward: true,
+        };
+        let req = DaemonRequest::load(3, [[1.5; MAX_PARAMS]; 3], opts);
+        assert_eq!(req.decode_load_options(1000), Ok(opts));
+        assert_eq!((req.controller, req.gains[2][7]), (3, 1.5));
+        let e = req.decode_load_options(10).unwrap_err().to_string();
+        assert!(e.contains("gl_memory") && e.contains("1..=10"), "{e}");
+        let mut bad = req;
+        bad.method = 7;
+        assert!(bad
+            .decode_load_options(1000)
             .unwrap_err()
             .to_string()
-            .contains("controller code 9"));
-        req.controller = 0;
-        req.method = Method::GrunwaldLetnikov.to_wire();
-        req.gl_memory = 11;
-        let e = req.decode_load(10).unwrap_err().to_string();
-        assert!(e.contains("gl_memory") && e.contains("1..=10"), "{e}");
-        req.method = 0;
-        req.feedforward = 2;
-        assert!(req
-            .decode_load(10)
+            .contains("method code 7"));
+        let mut bad = req;
+        bad.feedforward = 2;
+        assert!(bad
+            .decode_load_options(1000)
             .unwrap_err()
             .to_string()
             .contains("feedforward"));

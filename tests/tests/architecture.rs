@@ -47,7 +47,12 @@ const IMPURE: [&str; 7] = [
 
 #[test]
 fn control_core_and_arm_link_nothing_impure() {
-    for package in ["fofpid-control", "fofpid-arm", "fofpid-hardware"] {
+    for package in [
+        "fofpid-control",
+        "fofpid-arm",
+        "fofpid-hardware",
+        "fofpid-engine",
+    ] {
         let deps = dependencies(package);
         assert!(deps.iter().any(|d| d == "nalgebra"), "{package}: {deps:?}");
         for d in &deps {
@@ -57,6 +62,18 @@ fn control_core_and_arm_link_nothing_impure() {
             );
         }
     }
+}
+
+#[test]
+fn plant_sim_links_no_controller_code() {
+    let deps = dependencies("plant-sim");
+    for never in ["fofpid-control", "fofpid-engine"] {
+        assert!(
+            !deps.iter().any(|d| d == never),
+            "plant-sim links `{never}`; the hardware stand-in must not link controller code"
+        );
+    }
+    assert!(deps.iter().any(|d| d == "fofpid-hardware"));
 }
 
 #[test]
@@ -86,9 +103,8 @@ fn control_core_and_arm_code_read_no_clock_and_log_nothing() {
         "iceoryx2",
     ];
     let mut checked = 0;
-    for dir in ["control/src", "arm/src", "hardware/src"] {
-        for entry in std::fs::read_dir(root.join(dir)).expect("source dir") {
-            let path = entry.expect("entry").path();
+    for dir in ["control/src", "arm/src", "hardware/src", "engine/src"] {
+        for path in rust_files(&root.join(dir)) {
             let text = std::fs::read_to_string(&path).expect("source");
             // Tests may print; the code above them may not.
             let code = text.split("#[cfg(test)]").next().unwrap_or("");
@@ -102,5 +118,19 @@ fn control_core_and_arm_code_read_no_clock_and_log_nothing() {
             checked += 1;
         }
     }
-    assert!(checked >= 12, "only {checked} files found");
+    assert!(checked >= 16, "only {checked} files found");
+}
+
+/// The `.rs` files under `dir`, recursively.
+fn rust_files(dir: &Path) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(dir).expect("source dir") {
+        let path = entry.expect("entry").path();
+        if path.is_dir() {
+            out.extend(rust_files(&path));
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            out.push(path);
+        }
+    }
+    out
 }

@@ -4,7 +4,6 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args as ClapArgs;
-use control::closed_loop;
 use fofpidctl::{files, results};
 use serde_json::json;
 
@@ -46,29 +45,23 @@ pub fn exec(args: Args) -> Result<()> {
     };
     let desc = match &args.plant {
         Some(p) => Some(hardware::PlantDesc::read_offline(p)?),
-        // A nominal model alone: the ideal plant, through the same loop.
-        None => nominal.map(|_| hardware::PlantDesc::ideal()),
+        None => None,
     };
-    let scen = match &desc {
-        Some(d) => d.apply(&sid.scenario()),
-        None => sid.scenario(),
+    let rig = engine::Rig {
+        hardware: desc,
+        nominal,
     };
-    let out = match &desc {
-        Some(d) => hardware::closed_loop::simulate(
-            &gains.gains,
-            &scen,
-            d,
-            nominal,
-            args.control.options(),
-            args.csv.is_some(),
-        ),
-        None => closed_loop::simulate(
-            &gains.gains,
-            &scen,
-            args.control.options(),
-            args.csv.is_some(),
-        ),
-    };
+    // The scenario on the rig's arm (for the trajectory's end-effector positions).
+    let scen = rig.scenario(&sid.scenario());
+    let out = engine::simulate(
+        &gains.gains,
+        &sid.scenario(),
+        &rig,
+        args.control.options(),
+        args.csv.is_some(),
+    );
+    // A nominal model alone runs on the ideal plant, and says so.
+    let desc = desc.or_else(|| nominal.map(|_| hardware::PlantDesc::ideal()));
     if let Some(path) = &args.csv {
         results::write_trajectory_csv(path, &out.trajectory, &scen.plant)?;
     }

@@ -5,7 +5,7 @@ use clap::Args as ClapArgs;
 use control::ControllerId;
 use fofpidctl::collect::Percentiles;
 use fofpidctl::connection::Connection;
-use shm_schema::{figure, DaemonReply, PlantReply, WireEnum};
+use shm_schema::{figure, DaemonReply, PlantReply};
 
 use super::args::NamespaceArgs;
 
@@ -34,7 +34,7 @@ pub fn exec(args: Args) -> Result<()> {
 
 fn print_status(d: &DaemonReply, p: Option<&PlantReply>, json: bool) {
     let state = d.state().map_or("unknown", |s| s.as_str());
-    let controller = ControllerId::from_wire(d.controller).map_or("none", |c| c.as_str());
+    let controller = ControllerId::from_code(d.controller).map_or("none", |c| c.as_str());
     let trigger = d.trigger().map_or("?", |t| t.as_str());
     let message = d.message();
     if json {

@@ -234,17 +234,22 @@ fn run(a: RunArgs) -> Result<()> {
     }
     write(&result, &csv, &json, plot.then_some(png.as_path()))?;
     let divergent = result.rows.iter().filter(|r| r.divergent).count();
+    let how = format!(
+        "{}{}",
+        path.map_or("scalar", |p| p.name()),
+        if plant.is_some() {
+            ", the plant file's loop"
+        } else {
+            ""
+        }
+    );
     println!(
         "sweep: {} runs ({} points{} × {} controllers, {}) in {:.3} s, {:.0} runs/s; {divergent} divergent",
         result.rows.len(),
         shard.range(spec.points()).len(),
         if shard.count > 1 { format!(" of {}, shard {}/{}", spec.points(), shard.index, shard.count) } else { String::new() },
         gains.len(),
-        if plant.is_some() {
-            "the plant file's loop, one at a time"
-        } else {
-            path.map_or("scalar", |p| p.name())
-        },
+        how,
         wall,
         result.rows.len() as f64 / wall
     );

@@ -5,8 +5,8 @@ use std::sync::atomic::Ordering;
 
 use anyhow::Result;
 use clap::Args as ClapArgs;
-use control::closed_loop::BatchPath;
 use control::{ControllerId, GainSet};
+use engine::BatchPath;
 use fofpidctl::files;
 use fofpidctl::mvpa::Settings;
 use fofpidctl::tune::{self, ObjectiveKind, TuneRequest};
@@ -60,11 +60,12 @@ pub struct Args {
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1000))]
     restarts: u64,
     /// How candidates are simulated: `auto` (the fastest SIMD path of this CPU), `scalar`
-    /// (one by one), `portable`, `avx2` or `avx512`. Every choice gives the same gains.
+    /// (one by one), `portable`, `avx2`, `avx2x8` or `avx512`. Every choice gives the same
+    /// gains.
     #[arg(long, value_enum, default_value_t = Lanes::Auto)]
     lanes: Lanes,
     /// Tune on this plant description file's hardware (sensors, drives, friction, faults),
-    /// as plant-sim --plant runs it; one candidate at a time (no SIMD lanes).
+    /// as plant-sim --plant runs it (in SIMD lanes, like the ideal plant).
     #[arg(long, value_name = "FILE")]
     plant: Option<PathBuf>,
     /// With --plant: the controller's model from this file's [arm] (model mismatch).
@@ -90,6 +91,8 @@ pub enum Lanes {
     Scalar,
     Portable,
     Avx2,
+    /// AVX2 with eight lanes: two groups of four in flight.
+    Avx2x8,
     Avx512,
 }
 
@@ -101,6 +104,7 @@ impl Lanes {
             Lanes::Scalar => return Ok(None),
             Lanes::Portable => BatchPath::Portable,
             Lanes::Avx2 => BatchPath::Avx2,
+            Lanes::Avx2x8 => BatchPath::Avx2x8,
             Lanes::Avx512 => BatchPath::Avx512,
         };
         if !BatchPath::available().contains(&want) {

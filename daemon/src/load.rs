@@ -1,0 +1,84 @@
+//! A `load` request into what the cycle runs: the options as shm-schema checks them, the
+//! controller and its gains as the controller checks its own table form.
+
+use control::{ControlOptions, FractionalMethod, GainSet};
+use shm_schema::{DaemonRequest, Method};
+
+/// The gain set and options of a `load`, every field checked; a Grünwald–Letnikov memory must
+/// lie in `1..=max_gl_memory`. The error names the field and what is allowed.
+pub fn decode(
+    req: &DaemonRequest,
+    max_gl_memory: u32,
+) -> Result<(GainSet, ControlOptions), String> {
+    let gains = GainSet::from_table(req.controller, &req.gains, "wire")
+        .map_err(|e| format!("gains: {e}"))?;
+    let o = req
+        .decode_load_options(max_gl_memory)
+        .map_err(|e| e.to_string())?;
+    let method = match o.method {
+        Method::Oustaloup => FractionalMethod::Oustaloup,
+        Method::GrunwaldLetnikov => FractionalMethod::GrunwaldLetnikov {
+            memory: o.gl_memory as usize,
+        },
+    };
+    Ok((
+        gains,
+        ControlOptions {
+            method,
+            feedforward: o.feedforward,
+        },
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use control::ControllerId;
+    use shm_schema::wire::LoadOptions;
+
+    fn request(g: &GainSet, method: Method, gl_memory: u32, feedforward: bool) -> DaemonRequest {
+        let o = LoadOptions {
+            method,
+            gl_memory,
+            feedforward,
+        };
+        DaemonRequest::load(g.controller().code(), g.gains.table(), o)
+    }
+
+    #[test]
+    fn gains_and_options_round_trip_for_every_controller() {
+        for id in ControllerId::ALL {
+            let g = GainSet::resolve("paper", id).unwrap();
+            let (back, o) =
+                decode(&request(&g, Method::GrunwaldLetnikov, 300, true), 1000).unwrap();
+            assert_eq!(back.gains, g.gains, "{id}");
+            assert_eq!(
+                o,
+                ControlOptions {
+                    method: FractionalMethod::GrunwaldLetnikov { memory: 300 },
+                    feedforward: true
+                }
+            );
+            assert_eq!(ControllerId::from_code(id.code()), Some(id));
+        }
+    }
+
+    #[test]
+    fn bad_loads_name_the_field() {
+        let g = GainSet::resolve("paper", ControllerId::FofpdI).unwrap();
+        let mut req = request(&g, Method::Oustaloup, 0, false);
+        req.gains[1][4] = 1.5; // L2 mu
+        let e = decode(&req, 10).unwrap_err();
+        assert!(e.contains("[L2]") && e.contains("`mu`"), "{e}");
+        let mut req = request(&g, Method::Oustaloup, 0, false);
+        req.controller = 9;
+        let e = decode(&req, 10).unwrap_err();
+        assert!(
+            e.contains("controller code 9") && e.contains("6 fofpd-fopid"),
+            "{e}"
+        );
+        let req = request(&g, Method::GrunwaldLetnikov, 11, false);
+        let e = decode(&req, 10).unwrap_err();
+        assert!(e.contains("gl_memory") && e.contains("1..=10"), "{e}");
+    }
+}

@@ -1,0 +1,186 @@
+//! Many runs at once: jobs of one controller structure and one run length advance together in
+//! SIMD lanes (structure of arrays), each lane bit for bit the scalar run, each with its own
+//! early cut-off. Both plant sides run in lanes; the lanes of a batch share the rig (one plant
+//! file, one noise realisation, as the scalar runs of the same jobs would).
+
+use control::ControlOptions;
+use control::Gains;
+
+use crate::run::{Rig, RunOutcome, Score};
+
+/// One run of a batch: a controller's gains, its scenario, and (for scoring) its cut-off.
+#[derive(Clone, Debug)]
+pub struct Job {
+    pub gains: Gains,
+    pub scenario: arm::Scenario,
+    pub cutoff: f64,
+}
+
+/// How a batch is computed: the lane width and the instructions. Every path gives the same
+/// bits (no fused multiply-adds anywhere, the same operations in the same order per lane);
+/// only the speed differs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum BatchPath {
+    /// 4 × f64 in plain Rust (SSE2 pairs on x86-64), on any CPU.
+    Portable,
+    /// 4 × f64 in 256-bit AVX2 registers.
+    Avx2,
+    /// 8 × f64 in AVX2: two independent groups of four in flight.
+    Avx2x8,
+    /// 8 × f64 in 512-bit AVX-512 registers.
+    Avx512,
+}
+
+impl BatchPath {
+    pub const ALL: [BatchPath; 4] = [
+        BatchPath::Portable,
+        BatchPath::Avx2,
+        BatchPath::Avx2x8,
+        BatchPath::Avx512,
+    ];
+
+    /// Runs per batch.
+    pub fn lanes(self) -> usize {
+        match self {
+            BatchPath::Portable | BatchPath::Avx2 => 4,
+            BatchPath::Avx2x8 | BatchPath::Avx512 => 8,
+        }
+    }
+
+    /// The name on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            BatchPath::Portable => "portable",
+            BatchPath::Avx2 => "avx2",
+            BatchPath::Avx2x8 => "avx2x8",
+            BatchPath::Avx512 => "avx512",
+        }
+    }
+
+    /// The name with the lane width, for messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            BatchPath::Portable => "portable (4 × f64)",
+            BatchPath::Avx2 => "avx2 (4 × f64)",
+            BatchPath::Avx2x8 => "avx2 (8 × f64: two groups of 4)",
+            BatchPath::Avx512 => "avx512 (8 × f64)",
+        }
+    }
+
+    /// Whether this CPU runs the path.
+    pub fn runs_here(self) -> bool {
+        match self {
+            BatchPath::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            BatchPath::Avx2 | BatchPath::Avx2x8 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            BatchPath::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// The paths this CPU can run, portable first.
+    pub fn available() -> Vec<BatchPath> {
+        BatchPath::ALL
+            .into_iter()
+            .filter(|p| p.runs_here())
+            .collect()
+    }
+
+    /// The fastest path on this CPU.
+    pub fn best() -> BatchPath {
+        *Self::available().last().expect("portable is always there")
+    }
+
+    /// One group of exactly `self.lanes()` jobs.
+    fn run(
+        self,
+        jobs: &[Job],
+        rig: &Rig,
+        options: ControlOptions,
+        record: bool,
+    ) -> Vec<(Score, RunOutcome)> {
+        use crate::kernels::*;
+        let out = match self {
+            BatchPath::Portable => portable_x4::run(jobs, rig, options, record),
+            #[cfg(target_arch = "x86_64")]
+            BatchPath::Avx2 => avx2_x4::run(jobs, rig, options, record),
+            #[cfg(target_arch = "x86_64")]
+            BatchPath::Avx2x8 => avx2_x8::run(jobs, rig, options, record),
+            #[cfg(target_arch = "x86_64")]
+            BatchPath::Avx512 => avx512_x8::run(jobs, rig, options, record),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => None,
+        };
+        // A path this CPU does not run (only a caller that did not check `runs_here` asks for
+        // one) runs as portable groups of four: the same results.
+        out.unwrap_or_else(|| {
+            jobs.chunks(4)
+                .flat_map(|g| {
+                    BatchPath::Portable
+                        .run(&pad(g, 4), rig, options, record)
+                        .into_iter()
+                        .take(g.len())
+                })
+                .collect()
+        })
+    }
+}
+
+/// `group` padded to `n` jobs with copies of its first.
+fn pad(group: &[Job], n: usize) -> Vec<Job> {
+    (0..n)
+        .map(|l| group[l.min(group.len() - 1)].clone())
+        .collect()
+}
+
+/// Which SIMD path the batches take on this machine.
+pub fn batch_path() -> &'static str {
+    BatchPath::best().name()
+}
+
+/// Runs `jobs` on `rig` in SIMD lanes on the fastest path of this CPU ([`BatchPath::best`]).
+/// Each result is bit for bit the scalar one.
+pub fn run_batch(
+    jobs: &[Job],
+    rig: &Rig,
+    options: ControlOptions,
+    record: bool,
+) -> Vec<(Score, RunOutcome)> {
+    run_batch_with(BatchPath::best(), jobs, rig, options, record)
+}
+
+/// Runs `jobs` on `path`, `path.lanes()` at a time (the last group padded with copies of its
+/// first job, whose results are dropped). Jobs of different structures or lengths are grouped
+/// apart; the results come back in the order of `jobs`.
+pub fn run_batch_with(
+    path: BatchPath,
+    jobs: &[Job],
+    rig: &Rig,
+    options: ControlOptions,
+    record: bool,
+) -> Vec<(Score, RunOutcome)> {
+    let mut out: Vec<Option<(Score, RunOutcome)>> = (0..jobs.len()).map(|_| None).collect();
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (i, j) in jobs.iter().enumerate() {
+        match groups.iter_mut().find(|g| {
+            let f = &jobs[g[0]];
+            f.gains.controller() == j.gains.controller() && f.scenario.ticks == j.scenario.ticks
+        }) {
+            Some(g) => g.push(i),
+            None => groups.push(vec![i]),
+        }
+    }
+    let n = path.lanes();
+    for g in groups {
+        for chunk in g.chunks(n) {
+            let group: Vec<Job> = chunk.iter().map(|&i| jobs[i].clone()).collect();
+            let results = path.run(&pad(&group, n), rig, options, record);
+            for (l, r) in results.into_iter().enumerate().take(chunk.len()) {
+                out[chunk[l]] = Some(r);
+            }
+        }
+    }
+    out.into_iter().map(|r| r.expect("every job ran")).collect()
+}

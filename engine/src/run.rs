@@ -1,0 +1,301 @@
+//! The loop, once: per tick the plant side is measured, the controller steps, every lane's
+//! sample goes to the metrics and to a visitor, the plant side steps. The same function runs
+//! one scalar run (`R = f64`, the functions fofpidd and plant-sim call) and a batch of runs in
+//! SIMD lanes (`R` = 4 or 8 × f64, with per-ISA stages).
+
+use arm::lanes::Real;
+use arm::{reference, ArmParams, Plant, Scenario, TS};
+use control::metrics::{MetricsAccumulator, RunMetrics, Verdict};
+use control::{ControlOptions, Controller, Gains};
+use hardware::{HardwarePlant, PlantDesc};
+use nalgebra::Vector3;
+
+use crate::batch::Job;
+use crate::kernels::Kernels;
+
+/// One sample of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    pub k: u64,
+    pub t: f64,
+    pub theta_r: Vector3<f64>,
+    /// The state as measured (the true state on the ideal plant).
+    pub q: Vector3<f64>,
+    pub dq: Vector3<f64>,
+    pub e: Vector3<f64>,
+    /// Torque command computed at this sample (NaN at the final measurement).
+    pub tau: Vector3<f64>,
+}
+
+/// A finished run: its metrics and, if asked for, every sample.
+#[derive(Clone, Debug)]
+pub struct RunOutcome {
+    pub metrics: RunMetrics,
+    pub trajectory: Vec<Sample>,
+}
+
+/// Outcome of a run scored for the tuner.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Score {
+    Stable {
+        itse: f64,
+    },
+    Divergent {
+        stop_s: f64,
+    },
+    /// The ITSE passed the cut-off at some sample; the run was not finished.
+    Exceeded {
+        partial_itse: f64,
+    },
+}
+
+/// What the controller runs against: the plant side, and the controller's model of it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Rig {
+    /// The hardware stand-in's plant (sensors, drives, friction, faults; a plant file), or
+    /// `None` for the specification's ideal arm. The metrics are taken on what the controller
+    /// measures, as a real system records them.
+    pub hardware: Option<PlantDesc>,
+    /// The feedback linearisation's model, or `None` for Table I's (SPEC §8).
+    pub nominal: Option<ArmParams>,
+}
+
+impl Rig {
+    /// The specification's ideal arm and model.
+    pub const IDEAL: Rig = Rig {
+        hardware: None,
+        nominal: None,
+    };
+
+    /// The stand-in's plant of `desc`.
+    pub fn hardware(desc: PlantDesc) -> Rig {
+        Rig {
+            hardware: Some(desc),
+            nominal: None,
+        }
+    }
+
+    /// `scenario` on this rig's arm: a plant file's arm with the scenario's own changes
+    /// ([`PlantDesc::apply`]); the loop runs this, so give it the scenario as it is.
+    pub fn scenario(&self, scenario: &Scenario) -> Scenario {
+        match &self.hardware {
+            Some(d) => d.apply(scenario),
+            None => *scenario,
+        }
+    }
+}
+
+/// The plant side of the loop: measured once per tick, then stepped with the tick's torque
+/// (with the kernels' plant step, for the lanes' instruction set).
+pub trait PlantSide<R: Real> {
+    fn measure(&mut self) -> (Vector3<R>, Vector3<R>);
+    fn step(&mut self, tau: &Vector3<R>, kernels: &Kernels<R>);
+}
+
+/// The ideal arm: measured exactly.
+impl<R: Real> PlantSide<R> for Plant<R> {
+    #[inline(always)]
+    fn measure(&mut self) -> (Vector3<R>, Vector3<R>) {
+        let s = self.state();
+        (s.q, s.dq)
+    }
+    #[inline(always)]
+    fn step(&mut self, tau: &Vector3<R>, kernels: &Kernels<R>) {
+        kernels.integrate(self, tau);
+    }
+}
+
+/// The stand-in's plant, exactly as plant-sim runs it.
+impl<R: Real> PlantSide<R> for HardwarePlant<R> {
+    #[inline(always)]
+    fn measure(&mut self) -> (Vector3<R>, Vector3<R>) {
+        HardwarePlant::measure(self)
+    }
+    #[inline(always)]
+    fn step(&mut self, tau: &Vector3<R>, kernels: &Kernels<R>) {
+        self.step_by(tau, |p, applied| kernels.integrate(p, applied));
+    }
+}
+
+/// What the loop tells its caller after every sample of every active lane: `(lane, sample,
+/// verdict, metrics so far)`; returning false stops that lane. One indirect call per lane and
+/// tick, so the loop is compiled once per lane type whoever visits.
+pub type Visit<'a> = dyn FnMut(usize, &Sample, Verdict, &MetricsAccumulator) -> bool + 'a;
+
+/// The loop itself, for `R::LANES` runs of one length (one for `f64`). A lane that stopped
+/// (its visitor said so, it diverged, or it reached its last sample) is still computed, its
+/// part of the vectors, but no longer looked at; the loop ends when every lane has stopped.
+/// Returns each lane's metrics at its stop. Always inlined into [`lanes`]: the loop is small
+/// (its stages are the kernels' out-of-line functions), and in a batch it must be compiled
+/// with the lanes' instructions, like everything else that touches them.
+#[inline(always)]
+fn drive<R: Real, P: PlantSide<R>>(
+    plant: &mut P,
+    ctrl: &mut Controller<R>,
+    kernels: &Kernels<R>,
+    ticks: u64,
+    visit: &mut Visit<'_>,
+) -> Vec<MetricsAccumulator> {
+    let mut metrics: Vec<MetricsAccumulator> =
+        (0..R::LANES).map(|_| MetricsAccumulator::new(TS)).collect();
+    let mut active = vec![true; R::LANES];
+    let lane = |v: &Vector3<R>, i: usize| Vector3::new(v[0].lane(i), v[1].lane(i), v[2].lane(i));
+    for k in 0..=ticks {
+        let (q, dq) = plant.measure();
+        let t = k as f64 * TS;
+        let theta_r = reference::theta(t);
+        let e = q - theta_r.map(R::splat);
+        let last = k == ticks;
+        let tau = if last {
+            Vector3::repeat(R::splat(f64::NAN))
+        } else {
+            kernels.control(ctrl, &e, &q, &dq, &reference::ddtheta(t).map(R::splat))
+        };
+        for i in 0..R::LANES {
+            if !active[i] {
+                continue;
+            }
+            let sample = Sample {
+                k,
+                t,
+                theta_r,
+                q: lane(&q, i),
+                dq: lane(&dq, i),
+                e: lane(&e, i),
+                tau: lane(&tau, i),
+            };
+            let m = &mut metrics[i];
+            let verdict = m.push(
+                &sample.e,
+                &sample.q,
+                &sample.dq,
+                (!last).then_some(&sample.tau),
+            );
+            if !visit(i, &sample, verdict, m) || verdict == Verdict::Diverged || last {
+                active[i] = false;
+            }
+        }
+        if !active.iter().any(|a| *a) {
+            break;
+        }
+        plant.step(&tau, kernels);
+    }
+    metrics
+}
+
+/// The scoring visit of one lane: stop at divergence or once the ITSE passes `cutoff`.
+fn score_visit(
+    stop: &mut Option<Score>,
+    cutoff: f64,
+    s: &Sample,
+    verdict: Verdict,
+    m: &MetricsAccumulator,
+) -> bool {
+    if verdict == Verdict::Diverged {
+        *stop = Some(Score::Divergent { stop_s: s.t });
+    } else if m.partial_itse() > cutoff {
+        *stop = Some(Score::Exceeded {
+            partial_itse: m.partial_itse(),
+        });
+    }
+    stop.is_none()
+}
+
+/// `R::LANES` jobs (one structure, one length) on `rig`: each lane's score against its
+/// cut-off and its outcome (with every sample when `record`). One instantiation per lane
+/// type: the scalar one behind [`simulate`] and [`score`], and one inside each batch path's
+/// `#[target_feature]` entry ([`crate::kernels`]).
+#[inline(always)]
+pub(crate) fn lanes<R: Real>(
+    jobs: &[Job],
+    rig: &Rig,
+    options: ControlOptions,
+    record: bool,
+    kernels: &Kernels<R>,
+) -> Vec<(Score, RunOutcome)> {
+    assert_eq!(jobs.len(), R::LANES, "one job per lane");
+    let ticks = jobs[0].scenario.ticks;
+    assert!(
+        jobs.iter().all(|j| j.scenario.ticks == ticks),
+        "one run length per batch"
+    );
+    let gains: Vec<Gains> = jobs.iter().map(|j| j.gains).collect();
+    let scenarios: Vec<Scenario> = jobs.iter().map(|j| rig.scenario(&j.scenario)).collect();
+    let mut ctrl = Controller::<R>::lanes(&gains, TS, options);
+    if let Some(m) = rig.nominal {
+        ctrl.set_model(m);
+    }
+    let mut stops: Vec<Option<Score>> = vec![None; R::LANES];
+    let mut trajectories: Vec<Vec<Sample>> = (0..R::LANES)
+        .map(|_| Vec::with_capacity(if record { ticks as usize + 1 } else { 0 }))
+        .collect();
+    let mut visit = |i: usize, s: &Sample, verdict: Verdict, m: &MetricsAccumulator| {
+        if record {
+            trajectories[i].push(*s);
+        }
+        score_visit(&mut stops[i], jobs[i].cutoff, s, verdict, m)
+    };
+    let metrics = match &rig.hardware {
+        None => drive(
+            &mut Plant::<R>::of_scenarios(&scenarios),
+            &mut ctrl,
+            kernels,
+            ticks,
+            &mut visit,
+        ),
+        Some(desc) => drive(
+            &mut HardwarePlant::<R>::lanes(desc, &scenarios),
+            &mut ctrl,
+            kernels,
+            ticks,
+            &mut visit,
+        ),
+    };
+    (0..R::LANES)
+        .map(|i| {
+            let score = stops[i].unwrap_or(Score::Stable {
+                itse: metrics[i].partial_itse(),
+            });
+            let outcome = RunOutcome {
+                metrics: metrics[i].finish(),
+                trajectory: std::mem::take(&mut trajectories[i]),
+            };
+            (score, outcome)
+        })
+        .collect()
+}
+
+/// One run of `scenario` with `gains` on `rig`, to its end (or its divergence); `record`
+/// keeps every sample.
+pub fn simulate(
+    gains: &Gains,
+    scenario: &Scenario,
+    rig: &Rig,
+    options: ControlOptions,
+    record: bool,
+) -> RunOutcome {
+    let job = Job {
+        gains: *gains,
+        scenario: *scenario,
+        cutoff: f64::INFINITY,
+    };
+    let mut out = lanes::<f64>(&[job], rig, options, record, &Kernels::scalar());
+    out.swap_remove(0).1
+}
+
+/// The ITSE of a run on `rig`, stopping early once it exceeds `cutoff` (ITSE only grows, so
+/// such a run can never come in under it).
+pub fn score(
+    gains: &Gains,
+    scenario: &Scenario,
+    rig: &Rig,
+    options: ControlOptions,
+    cutoff: f64,
+) -> Score {
+    let job = Job {
+        gains: *gains,
+        scenario: *scenario,
+        cutoff,
+    };
+    lanes::<f64>(&[job], rig, options, false, &Kernels::scalar())[0].0
+}
