@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use std::process::{Child, Command};
 use std::time::Duration;
 
-pub use fofpidctl::launch::{Logs, System, SystemOptions, DAEMON, PLANT};
+pub use ops::launch::{Logs, System, SystemOptions, DAEMON, PLANT};
 
 /// The directory of the workspace binaries built in the same profile as the running test.
 /// Each binary's own package has an integration test, which makes cargo build it first.

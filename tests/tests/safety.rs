@@ -61,8 +61,7 @@ fn protocol_mismatch_and_nan_state() {
         &[1.0, 0.1, -1.0, -1.0, 0.5, 0.5].repeat(3),
     )
     .unwrap();
-    let load =
-        fofpidctl::connection::load_request(&gains.gains, control::ControlOptions::default());
+    let load = ops::connection::load_request(&gains.gains, control::ControlOptions::default());
     let r = ask(&client, load);
     assert_eq!(r.ok, 1, "{}", message(&r.message));
     // An out-of-range order is refused with the joint and field named.
@@ -234,20 +233,17 @@ fn huge_states_and_malformed_commands_are_refused_with_a_reason() {
     assert!(r.ok == 0 && m.contains("--allow-inject"), "{m}");
     // Bad loads: a controller code out of range, a GL memory beyond the limit.
     let gains = control::GainSet::resolve("paper", control::ControllerId::FofpdI).unwrap();
-    let mut load =
-        fofpidctl::connection::load_request(&gains.gains, control::ControlOptions::default());
+    let mut load = ops::connection::load_request(&gains.gains, control::ControlOptions::default());
     load.controller = 8;
     assert!(message(&ask(&daemon, load).message).contains("controller code 8"));
-    let mut load =
-        fofpidctl::connection::load_request(&gains.gains, control::ControlOptions::default());
+    let mut load = ops::connection::load_request(&gains.gains, control::ControlOptions::default());
     load.method = Method::GrunwaldLetnikov.to_wire();
     load.gl_memory = 10_000_000;
     let m = message(&ask(&daemon, load).message);
     assert!(m.contains("gl_memory") && m.contains("1..=10000"), "{m}");
 
     // A huge (finite) joint angle faults the run with a zero torque.
-    let load =
-        fofpidctl::connection::load_request(&gains.gains, control::ControlOptions::default());
+    let load = ops::connection::load_request(&gains.gains, control::ControlOptions::default());
     assert_eq!(ask(&daemon, load).ok, 1);
     let run_id = 77;
     let start = DaemonRequest {

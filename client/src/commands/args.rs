@@ -93,13 +93,13 @@ pub struct IpcArgs {
 }
 
 impl IpcArgs {
-    pub fn settings(&self, control: &ControlArgs) -> Result<fofpidctl::ipc::RunSettings> {
+    pub fn settings(&self, control: &ControlArgs) -> Result<ops::ipc::RunSettings> {
         if self.sync == SyncMode::Free && self.pace == Pace::Asap {
             anyhow::bail!(
                 "--pace asap needs --sync lockstep: a free-running plant keeps its own 1 kHz clock"
             );
         }
-        Ok(fofpidctl::ipc::RunSettings {
+        Ok(ops::ipc::RunSettings {
             sync: self.sync,
             pace: self.pace,
             control: control.options(),

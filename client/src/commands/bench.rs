@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Result};
 use clap::Args as ClapArgs;
-use fofpidctl::bench::{self, BenchOptions, Couplings, Load, OsFloor};
+use ops::bench::{self, BenchOptions, Couplings, Load, OsFloor};
 use shm_schema::Trigger;
 
 use super::args::stop_flag;
@@ -69,7 +69,7 @@ pub fn exec(args: Args) -> Result<()> {
             "--cpu and --plant-cpu are both {cpu}: the two ends of each round trip share a CPU"
         );
     }
-    fofpidctl::files::check_dir_writable(&args.out)?;
+    research::files::check_dir_writable(&args.out)?;
     let stop = stop_flag()?;
     let command_line = std::env::args().collect::<Vec<_>>().join(" ");
     let opts = BenchOptions {

@@ -29,7 +29,7 @@ pub struct Args {
 pub fn exec(args: Args) -> Result<()> {
     let gains = GainSet::resolve(&args.gains, args.controller)?;
     let stop = stop_flag()?;
-    let out = fofpidctl::suite::demo(&gains, args.scenario, args.pace, &stop)?;
+    let out = ops::suite::demo(&gains, args.scenario, args.pace, &stop)?;
     let target = TargetArgs {
         controller: args.controller,
         scenario: args.scenario,

@@ -2,8 +2,8 @@
 
 use anyhow::{bail, Result};
 use clap::Args as ClapArgs;
-use fofpidctl::connection::Connection;
 use hardware::FaultKind;
+use ops::connection::Connection;
 use shm_schema::{PlantCommand, PlantRequest};
 
 use super::args::NamespaceArgs;

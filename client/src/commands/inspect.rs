@@ -3,7 +3,7 @@
 use anyhow::{bail, Result};
 use clap::Args as ClapArgs;
 use control::fuzzy::FuzzyPd;
-use fofpidctl::inspect;
+use research::inspect;
 use serde_json::json;
 
 use super::args::parse_list;

@@ -5,7 +5,7 @@ use std::time::Duration;
 
 use anyhow::{bail, Result};
 use clap::Args as ClapArgs;
-use fofpidctl::recording::{self, Recording};
+use ops::recording::{self, Recording};
 
 use super::args::{stop_flag, NamespaceArgs};
 
@@ -36,7 +36,7 @@ fn duration_s(s: &str) -> Result<f64, String> {
 }
 
 pub fn record(args: RecordArgs) -> Result<()> {
-    fofpidctl::files::check_writable(&args.out)?;
+    research::files::check_writable(&args.out)?;
     let stop = stop_flag()?;
     let s = recording::record(
         &args.target.namespace,

@@ -4,8 +4,9 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args as ClapArgs;
-use fofpidctl::files;
-use fofpidctl::report::{self, Via};
+use ops::launch::{System, SystemOptions};
+use research::files;
+use research::report::{self, Via};
 
 use super::args::stop_flag;
 
@@ -50,13 +51,16 @@ pub fn exec(args: Args) -> Result<()> {
     };
     files::check_dir_writable(&args.out)?;
     let stop = stop_flag()?;
-    let runs = report::run_all(&sets, args.via, &stop, args.quiet)?;
-    let matches = match args.via {
-        Via::Ipc => Some(report::same_numbers(
-            &runs,
-            &report::run_all(&sets, Via::Offline, &stop, true)?,
-        )),
-        Via::Offline => None,
+    let (runs, matches) = match args.via {
+        Via::Offline => (report::run_all(&sets, None, &stop, args.quiet)?, None),
+        Via::Ipc => {
+            let sys = System::start(SystemOptions::default())?;
+            let mut runner = ops::suite::report_runner(&sys, &stop);
+            let runs = report::run_all(&sets, Some(&mut runner), &stop, args.quiet)?;
+            let offline = report::run_all(&sets, None, &stop, true)?;
+            let matches = report::same_numbers(&runs, &offline);
+            (runs, Some(matches))
+        }
     };
     let files = report::write(&args.out, &runs, &sets, &label, args.via, matches)?;
     print!("{}", report::summary(&runs));

@@ -5,10 +5,11 @@ use std::path::PathBuf;
 use anyhow::{bail, Result};
 use clap::Args as ClapArgs;
 use control::GainSet;
-use fofpidctl::collect::IpcRun;
-use fofpidctl::connection::Connection;
-use fofpidctl::recording::{self, RunInfo};
-use fofpidctl::{files, ipc, results};
+use ops::collect::IpcRun;
+use ops::connection::Connection;
+use ops::ipc;
+use ops::recording::{self, RunInfo};
+use research::{files, results};
 use serde_json::json;
 
 use super::args::{stop_flag, ControlArgs, IpcArgs, TargetArgs};
@@ -130,7 +131,7 @@ pub fn print_run(run: &IpcRun, target: &TargetArgs, gains: &GainSet) {
         target.controller, target.scenario, gains.origin
     );
     print!("{}", results::metrics_table(&title, &run.metrics));
-    print!("{}", results::run_timing_table(&run.timing));
+    print!("{}", ops::collect::run_timing_table(&run.timing));
     for p in &run.problems {
         println!("  problem: {p}");
     }

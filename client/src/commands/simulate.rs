@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args as ClapArgs;
-use fofpidctl::{files, results};
+use research::{files, results};
 use serde_json::json;
 
 use super::args::{ControlArgs, TargetArgs};

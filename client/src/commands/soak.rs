@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args as ClapArgs;
 use control::{ControllerId, GainSet};
-use fofpidctl::soak::{self, SoakRequest};
+use ops::soak::{self, SoakRequest};
 
 use super::args::{stop_flag, GAINS_HELP};
 
@@ -41,7 +41,7 @@ pub struct Args {
 pub fn exec(args: Args) -> Result<()> {
     let gains = GainSet::resolve(&args.gains, args.controller)?;
     if let Some(p) = &args.out {
-        fofpidctl::files::check_writable(p)?;
+        research::files::check_writable(p)?;
     }
     let stop = stop_flag()?;
     let bar = indicatif::ProgressBar::new(args.minutes * 60);
@@ -61,7 +61,7 @@ pub fn exec(args: Args) -> Result<()> {
     bar.finish_and_clear();
     let json = serde_json::to_string_pretty(&r)?;
     if let Some(p) = &args.out {
-        fofpidctl::files::write_or_rescue(p, json.as_bytes())?;
+        research::files::write_or_rescue(p, json.as_bytes())?;
     }
     if args.json {
         println!("{json}");

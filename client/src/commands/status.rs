@@ -3,8 +3,8 @@
 use anyhow::Result;
 use clap::Args as ClapArgs;
 use control::ControllerId;
-use fofpidctl::collect::Percentiles;
-use fofpidctl::connection::Connection;
+use ops::collect::Percentiles;
+use ops::connection::Connection;
 use shm_schema::{figure, DaemonReply, PlantReply};
 
 use super::args::NamespaceArgs;
@@ -85,7 +85,7 @@ fn print_status(d: &DaemonReply, p: Option<&PlantReply>, json: bool) {
         .zip(d.timing.iter())
         .map(|(n, s)| (*n, Some(Percentiles::from(*s))))
         .collect();
-    print!("{}", fofpidctl::results::timing_table(&rows));
+    print!("{}", ops::collect::timing_table(&rows));
     match p {
         Some(p) => {
             let msg = p.message();

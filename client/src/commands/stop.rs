@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use clap::Args as ClapArgs;
-use fofpidctl::connection::Connection;
+use ops::connection::Connection;
 
 use super::args::NamespaceArgs;
 

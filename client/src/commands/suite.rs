@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use clap::Args as ClapArgs;
-use fofpidctl::connection::Connection;
+use ops::connection::Connection;
 
 use super::args::{stop_flag, ControlArgs, IpcArgs, GAINS_HELP};
 
@@ -24,7 +24,7 @@ pub fn exec(args: Args) -> Result<()> {
     let conn = Connection::open(&args.ipc.target.namespace)?;
     println!(
         "{}",
-        fofpidctl::suite::suite(&conn, &args.gains, settings, &stop)?
+        ops::suite::suite(&conn, &args.gains, settings, &stop)?
     );
     Ok(())
 }

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use clap::{Args as ClapArgs, Subcommand};
 use control::ControllerId;
-use fofpidctl::files;
-use fofpidctl::sweep::{self, Design, Param, Range, Shard, SweepResult, SweepSpec};
+use research::files;
+use research::sweep::{self, Design, Param, Range, Shard, SweepResult, SweepSpec};
 
 use super::args::{ControlArgs, MethodArg};
 use super::tune::Lanes;
@@ -117,11 +117,13 @@ struct RunArgs {
 }
 
 fn parse_range(s: &str) -> Result<Range, String> {
-    s.parse().map_err(|e: fofpidctl::ClientError| e.to_string())
+    s.parse()
+        .map_err(|e: research::ResearchError| e.to_string())
 }
 
 fn parse_shard(s: &str) -> Result<Shard, String> {
-    s.parse().map_err(|e: fofpidctl::ClientError| e.to_string())
+    s.parse()
+        .map_err(|e: research::ResearchError| e.to_string())
 }
 
 fn with_ext(prefix: &Path, ext: &str) -> PathBuf {
@@ -270,7 +272,7 @@ fn write(result: &SweepResult, csv: &Path, json: &Path, png: Option<&Path>) -> R
     files::write_or_rescue(csv, result.to_csv().as_bytes())?;
     files::write_or_rescue(json, result.to_json().as_bytes())?;
     if let Some(png) = png {
-        fofpidctl::figures::write_sweep(png, result)?;
+        research::figures::write_sweep(png, result)?;
     }
     Ok(())
 }
@@ -289,7 +291,7 @@ fn merge(m: MergeArgs) -> Result<()> {
         .map(|p| {
             let name = p.display().to_string();
             let text = std::fs::read_to_string(p)
-                .map_err(|e| fofpidctl::ClientError::io("cannot read shard", &name, e))?;
+                .map_err(|e| ops::OpsError::io("cannot read shard", &name, e))?;
             Ok((name.clone(), SweepResult::from_json(&name, &text)?))
         })
         .collect::<Result<Vec<_>>>()?;

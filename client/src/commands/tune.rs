@@ -7,9 +7,9 @@ use anyhow::Result;
 use clap::Args as ClapArgs;
 use control::{ControllerId, GainSet};
 use engine::BatchPath;
-use fofpidctl::files;
-use fofpidctl::mvpa::Settings;
-use fofpidctl::tune::{self, ObjectiveKind, TuneRequest};
+use research::files;
+use research::mvpa::Settings;
+use research::tune::{self, ObjectiveKind, TuneRequest};
 
 use super::args::{stop_flag, ControlArgs};
 
@@ -123,7 +123,8 @@ impl Lanes {
 }
 
 fn parse_objective(s: &str) -> Result<ObjectiveKind, String> {
-    s.parse().map_err(|e: fofpidctl::ClientError| e.to_string())
+    s.parse()
+        .map_err(|e: research::ResearchError| e.to_string())
 }
 
 pub fn exec(args: Args) -> Result<()> {

@@ -30,9 +30,9 @@ pub struct TopArgs {
 pub fn top(args: TopArgs) -> Result<()> {
     let stop = stop_flag()?;
     if args.plain || !std::io::stdout().is_terminal() {
-        fofpidctl::top::plain(&args.target.namespace, args.count, &stop)?;
+        ops::top::plain(&args.target.namespace, args.count, &stop)?;
     } else {
-        fofpidctl::top::interactive(&args.target.namespace, &stop)?;
+        ops::top::interactive(&args.target.namespace, &stop)?;
     }
     Ok(())
 }
@@ -55,7 +55,7 @@ pub struct ExporterArgs {
 
 pub fn exporter(args: ExporterArgs) -> Result<()> {
     let stop = stop_flag()?;
-    fofpidctl::exporter::serve(
+    ops::exporter::serve(
         &args.target.namespace,
         args.listen,
         Duration::from_millis(args.refresh_ms),

@@ -21,8 +21,8 @@ use control::{ControlOptions, ControllerId, GainSet};
 use serde_json::{json, Value};
 use shm_schema::{JointState, Names, Pace, SyncMode, Telemetry, TorqueCommand};
 
-use crate::files;
-use crate::{ClientError, Result};
+use crate::{OpsError, Result};
+use research::files;
 
 pub const TELEMETRY_TOPIC: &str = "/fofpid/telemetry";
 pub const STATE_TOPIC: &str = "/fofpid/joint_state";
@@ -268,10 +268,10 @@ impl RunInfo {
     fn from_metadata(m: &BTreeMap<String, String>) -> Result<RunInfo> {
         let get = |k: &str| {
             m.get(k)
-                .ok_or_else(|| ClientError::invalid("fofpid.run metadata", format!("has no `{k}`")))
+                .ok_or_else(|| OpsError::invalid("fofpid.run metadata", format!("has no `{k}`")))
         };
         let bad = |k: &str, v: &str| {
-            ClientError::invalid("fofpid.run metadata", format!("`{k}` = `{v}` is not valid"))
+            OpsError::invalid("fofpid.run metadata", format!("`{k}` = `{v}` is not valid"))
         };
         let parse = |k: &'static str| -> Result<String> { get(k).cloned() };
         let controller: ControllerId = {
@@ -341,8 +341,8 @@ pub struct Recorder {
     pub summary: RecordingSummary,
 }
 
-fn mcap_error(path: &Path, e: mcap::McapError) -> ClientError {
-    ClientError::invalid(path.display().to_string(), format!("MCAP: {e}"))
+fn mcap_error(path: &Path, e: mcap::McapError) -> OpsError {
+    OpsError::invalid(path.display().to_string(), format!("MCAP: {e}"))
 }
 
 impl Recorder {
@@ -350,7 +350,7 @@ impl Recorder {
         let tmp = files::temp_beside(path)?;
         let file = tmp
             .reopen()
-            .map_err(|e| ClientError::io("cannot open", tmp.path(), e))?;
+            .map_err(|e| OpsError::io("cannot open", tmp.path(), e))?;
         let opts = mcap::WriteOptions::new()
             .compression(None)
             .profile("")
@@ -445,7 +445,7 @@ impl Recorder {
         inner
             .flush()
             .and_then(|_| inner.get_ref().sync_all())
-            .map_err(|e| ClientError::io("cannot write", self.tmp.path(), e))?;
+            .map_err(|e| OpsError::io("cannot write", self.tmp.path(), e))?;
         drop(inner);
         files::persist(self.tmp, &self.path)?;
         Ok(self.summary)
@@ -557,7 +557,7 @@ pub fn record_during<T>(
                 Err(e) => {
                     let msg = e.to_string();
                     let _ = ready_tx.send(Err(e));
-                    return Err(ClientError::invalid("recording", msg));
+                    return Err(OpsError::invalid("recording", msg));
                 }
             };
             while !done.load(Ordering::Relaxed) {
@@ -582,7 +582,7 @@ pub fn record_during<T>(
             Err(_) => {
                 return Err(match recorder.join() {
                     Ok(Err(e)) => e,
-                    _ => ClientError::invalid("recording", "the recorder thread ended"),
+                    _ => OpsError::invalid("recording", "the recorder thread ended"),
                 })
             }
         }
@@ -600,7 +600,7 @@ pub fn record_during<T>(
         let _ = info_tx.send(info);
         let summary = recorder
             .join()
-            .map_err(|_| ClientError::invalid("recording", "the recorder thread panicked"))??;
+            .map_err(|_| OpsError::invalid("recording", "the recorder thread panicked"))??;
         Ok((value, summary))
     })
 }
@@ -619,7 +619,7 @@ pub struct Recording {
 
 impl Recording {
     pub fn read(path: &Path) -> Result<Recording> {
-        let buf = std::fs::read(path).map_err(|e| ClientError::io("cannot read", path, e))?;
+        let buf = std::fs::read(path).map_err(|e| OpsError::io("cannot read", path, e))?;
         let mut r = Recording::default();
         let stream = mcap::MessageStream::new(&buf).map_err(|e| mcap_error(path, e))?;
         for m in stream {
@@ -631,7 +631,7 @@ impl Recording {
                     .or_insert_with(|| (s.name.clone(), s.encoding.clone()));
             }
             let v: Value = serde_json::from_slice(&m.data).map_err(|e| {
-                ClientError::invalid(path.display().to_string(), format!("{topic}: {e}"))
+                OpsError::invalid(path.display().to_string(), format!("{topic}: {e}"))
             })?;
             r.messages
                 .entry(topic)
@@ -653,7 +653,7 @@ impl Recording {
 
     pub fn run(&self) -> Result<RunInfo> {
         let m = self.metadata.get("fofpid.run").ok_or_else(|| {
-            ClientError::invalid(
+            OpsError::invalid(
                 "replay",
                 "the recording has no `fofpid.run` metadata: `fofpidctl record` does not know the gains of the runs it sees; record the run with `fofpidctl run --mcap FILE` to replay it",
             )
@@ -689,7 +689,7 @@ fn same(a: f64, b: f64) -> bool {
 pub fn replay(rec: &Recording) -> Result<ReplayReport> {
     let run = rec.run()?;
     if run.sync != SyncMode::Lockstep {
-        return Err(ClientError::invalid(
+        return Err(OpsError::invalid(
             "replay",
             format!(
                 "the recorded run is {}-coupled: only lockstep runs are deterministic (in free coupling the plant integrates on its own clock)",

@@ -60,7 +60,7 @@ pub fn interactive(namespace: &str, stop: &AtomicBool) -> Result<()> {
             last_refresh = Instant::now();
         }
         if let Err(e) = terminal.draw(|f| draw(f, &m)) {
-            break Err(crate::ClientError::invalid("top", format!("terminal: {e}")));
+            break Err(crate::OpsError::invalid("top", format!("terminal: {e}")));
         }
         match event::poll(Duration::from_millis(100)) {
             Ok(true) => {
@@ -73,7 +73,7 @@ pub fn interactive(namespace: &str, stop: &AtomicBool) -> Result<()> {
                 }
             }
             Ok(false) => {}
-            Err(e) => break Err(crate::ClientError::invalid("top", format!("terminal: {e}"))),
+            Err(e) => break Err(crate::OpsError::invalid("top", format!("terminal: {e}"))),
         }
     };
     ratatui::restore();

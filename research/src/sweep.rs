@@ -13,12 +13,12 @@ use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::{ClientError, Result};
+use crate::{ResearchError, Result};
 
 /// What a sweep varies, relative to its base scenario.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-#[derive(clap::ValueEnum)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Param {
     /// Payload (the end mass m3), % change from the base scenario's.
     Payload,
@@ -98,7 +98,7 @@ impl Param {
         if v.is_finite() && (lo..=hi).contains(&v) {
             Ok(())
         } else {
-            Err(ClientError::invalid(
+            Err(ResearchError::invalid(
                 what,
                 format!(
                     "{} must be in [{lo}, {hi}] ({}), got {v}",
@@ -111,13 +111,13 @@ impl Param {
 }
 
 impl std::str::FromStr for Param {
-    type Err = ClientError;
+    type Err = ResearchError;
     fn from_str(s: &str) -> Result<Self> {
         Param::ALL
             .into_iter()
             .find(|p| p.as_str() == s)
             .ok_or_else(|| {
-                ClientError::invalid(
+                ResearchError::invalid(
                     format!("parameter `{s}`"),
                     "valid: payload, link-mass, disturbance, offset",
                 )
@@ -134,11 +134,11 @@ pub struct Range {
 }
 
 impl std::str::FromStr for Range {
-    type Err = ClientError;
+    type Err = ResearchError;
     /// `NAME=LO:HI`, e.g. `payload=-50:100`.
     fn from_str(s: &str) -> Result<Self> {
         let bad = || {
-            ClientError::invalid(
+            ResearchError::invalid(
                 format!("--vary `{s}`"),
                 "expected NAME=LO:HI, e.g. payload=-50:100",
             )
@@ -159,7 +159,7 @@ impl Range {
         self.param.check("--vary", self.lo)?;
         self.param.check("--vary", self.hi)?;
         if self.lo > self.hi {
-            return Err(ClientError::invalid(
+            return Err(ResearchError::invalid(
                 "--vary",
                 format!("{}: LO {} > HI {}", self.param.as_str(), self.lo, self.hi),
             ));
@@ -225,7 +225,7 @@ impl SweepSpec {
                 param.check("--from", *from)?;
                 param.check("--to", *to)?;
                 if !(1..=MAX_POINTS).contains(points) {
-                    return Err(ClientError::invalid(
+                    return Err(ResearchError::invalid(
                         "--points",
                         format!("must be 1-{MAX_POINTS}, got {points}"),
                     ));
@@ -233,13 +233,13 @@ impl SweepSpec {
             }
             Design::MonteCarlo { samples, vary, .. } => {
                 if !(1..=MAX_POINTS).contains(samples) {
-                    return Err(ClientError::invalid(
+                    return Err(ResearchError::invalid(
                         "--monte-carlo",
                         format!("must be 1-{MAX_POINTS}, got {samples}"),
                     ));
                 }
                 if vary.is_empty() {
-                    return Err(ClientError::invalid(
+                    return Err(ResearchError::invalid(
                         "--vary",
                         "a Monte Carlo sweep needs at least one NAME=LO:HI",
                     ));
@@ -247,7 +247,7 @@ impl SweepSpec {
                 for (i, r) in vary.iter().enumerate() {
                     r.validate()?;
                     if vary[..i].iter().any(|q| q.param == r.param) {
-                        return Err(ClientError::invalid(
+                        return Err(ResearchError::invalid(
                             "--vary",
                             format!(
                                 "{} is given twice; give each parameter once",
@@ -259,7 +259,7 @@ impl SweepSpec {
             }
         }
         if self.controllers.is_empty() {
-            return Err(ClientError::invalid(
+            return Err(ResearchError::invalid(
                 "--controllers",
                 "name at least one controller",
             ));
@@ -326,7 +326,7 @@ impl SweepSpec {
         } else if let Some(m) = self.method.strip_prefix("gl:").and_then(|m| m.parse().ok()) {
             control::FractionalMethod::GrunwaldLetnikov { memory: m }
         } else {
-            return Err(ClientError::invalid(
+            return Err(ResearchError::invalid(
                 "sweep method",
                 format!("`{}`: expected abc or gl:MEMORY", self.method),
             ));
@@ -346,9 +346,9 @@ pub struct Shard {
 }
 
 impl std::str::FromStr for Shard {
-    type Err = ClientError;
+    type Err = ResearchError;
     fn from_str(s: &str) -> Result<Self> {
-        let bad = |why: &str| ClientError::invalid(format!("--shard `{s}`"), why);
+        let bad = |why: &str| ResearchError::invalid(format!("--shard `{s}`"), why);
         let (i, n) = s
             .split_once('/')
             .ok_or_else(|| bad("expected I/N, e.g. 0/3 (I counts from 0)"))?;
@@ -423,11 +423,11 @@ pub fn entries(
                 }
             }
             Err(match last {
-                Some(e) => ClientError::invalid(
+                Some(e) => ResearchError::invalid(
                     format!("--gains {}", sets.join(",")),
                     format!("no set has {id}: {e}"),
                 ),
-                None => ClientError::invalid("--gains", "name at least one gain set"),
+                None => ResearchError::invalid("--gains", "name at least one gain set"),
             })
         })
         .collect()
@@ -541,7 +541,7 @@ fn sort_rows(spec: &SweepSpec, rows: &mut [Row]) {
 /// Combines shards into the whole sweep: every shard of one spec and one count, each once.
 pub fn merge(parts: Vec<(String, SweepResult)>) -> Result<SweepResult> {
     let Some((first_name, first)) = parts.first() else {
-        return Err(ClientError::invalid(
+        return Err(ResearchError::invalid(
             "sweep merge",
             "give the shard files to merge",
         ));
@@ -551,14 +551,14 @@ pub fn merge(parts: Vec<(String, SweepResult)>) -> Result<SweepResult> {
     let mut seen = vec![None::<&str>; count];
     for (name, p) in &parts {
         if p.spec != spec {
-            return Err(ClientError::invalid(
+            return Err(ResearchError::invalid(
                 name,
                 format!("a different sweep from {first_name} (the specs differ)"),
             ));
         }
         let s = p.shard.unwrap_or(Shard::WHOLE);
         if s.count != count {
-            return Err(ClientError::invalid(
+            return Err(ResearchError::invalid(
                 name,
                 format!(
                     "shard of {} but {first_name} is a shard of {count}",
@@ -567,7 +567,7 @@ pub fn merge(parts: Vec<(String, SweepResult)>) -> Result<SweepResult> {
             ));
         }
         if let Some(other) = seen[s.index] {
-            return Err(ClientError::invalid(
+            return Err(ResearchError::invalid(
                 name,
                 format!("shard {}/{count} again (also in {other})", s.index),
             ));
@@ -575,7 +575,7 @@ pub fn merge(parts: Vec<(String, SweepResult)>) -> Result<SweepResult> {
         seen[s.index] = Some(name);
         let want = s.range(spec.points()).len() * spec.controllers.len();
         if p.rows.len() != want {
-            return Err(ClientError::invalid(
+            return Err(ResearchError::invalid(
                 name,
                 format!(
                     "{} rows, shard {}/{count} has {want}: truncated or edited",
@@ -592,7 +592,7 @@ pub fn merge(parts: Vec<(String, SweepResult)>) -> Result<SweepResult> {
         .map(|(i, _)| format!("{i}/{count}"))
         .collect();
     if !missing.is_empty() {
-        return Err(ClientError::invalid(
+        return Err(ResearchError::invalid(
             "sweep merge",
             format!("missing shards: {}", missing.join(", ")),
         ));
@@ -624,7 +624,7 @@ impl SweepResult {
 
     pub fn from_json(name: &str, text: &str) -> Result<SweepResult> {
         serde_json::from_str(text)
-            .map_err(|e| ClientError::invalid(name, format!("not a sweep JSON file: {e}")))
+            .map_err(|e| ResearchError::invalid(name, format!("not a sweep JSON file: {e}")))
     }
 
     /// One row per controller and point: `point,PARAM…,controller,gains,itse,divergent,stop_s`.

@@ -8,7 +8,7 @@ use std::io::Write;
 use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
 
-use crate::{ClientError, Result};
+use crate::{ResearchError, Result};
 
 fn dir_of(path: &Path) -> PathBuf {
     match path.parent() {
@@ -27,14 +27,14 @@ pub fn temp_beside(path: &Path) -> Result<tempfile::NamedTempFile> {
         .prefix(".fofpid-")
         .suffix(&suffix)
         .tempfile_in(&dir)
-        .map_err(|e| ClientError::io("cannot create a file in", dir, e))
+        .map_err(|e| ResearchError::io("cannot create a file in", dir, e))
 }
 
 pub fn persist(tmp: tempfile::NamedTempFile, path: &Path) -> Result<()> {
     // Readable like a file made by `>`; the temporary file itself was private (0600).
     let _ = std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(0o644));
     tmp.persist(path)
-        .map_err(|e| ClientError::io("cannot write", path, e.error))?;
+        .map_err(|e| ResearchError::io("cannot write", path, e.error))?;
     Ok(())
 }
 
@@ -43,7 +43,7 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
     let mut tmp = temp_beside(path)?;
     tmp.write_all(bytes)
         .and_then(|_| tmp.as_file().sync_all())
-        .map_err(|e| ClientError::io("cannot write", tmp.path().to_path_buf(), e))?;
+        .map_err(|e| ResearchError::io("cannot write", tmp.path().to_path_buf(), e))?;
     persist(tmp, path)
 }
 
@@ -64,7 +64,7 @@ pub fn write_or_rescue(path: &Path, bytes: &[u8]) -> Result<()> {
         .ok()
         .filter(|p| write_atomically(p, bytes).is_ok());
     Err(match kept {
-        Some(p) => ClientError::invalid(
+        Some(p) => ResearchError::invalid(
             first.to_string(),
             format!("the result was kept in {}", p.display()),
         ),
@@ -85,7 +85,7 @@ pub fn write_via(path: &Path, render: impl FnOnce(&Path) -> Result<()>) -> Resul
 /// exist and take a new file, and `path` must not be a directory.
 pub fn check_writable(path: &Path) -> Result<()> {
     if path.is_dir() {
-        return Err(ClientError::invalid(
+        return Err(ResearchError::invalid(
             path.display().to_string(),
             "is a directory; give a file name",
         ));
@@ -96,7 +96,7 @@ pub fn check_writable(path: &Path) -> Result<()> {
 
 /// Fails now if `dir` cannot be made and written into.
 pub fn check_dir_writable(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| ClientError::io("cannot create", dir, e))?;
+    std::fs::create_dir_all(dir).map_err(|e| ResearchError::io("cannot create", dir, e))?;
     check_writable(&dir.join("check.tmp"))
 }
 

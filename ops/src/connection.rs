@@ -9,7 +9,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use shm_schema::*;
 
-use crate::{ClientError, Result};
+use crate::{OpsError, Result};
 
 /// An open connection to one namespace's daemon and plant.
 pub struct Connection {
@@ -38,7 +38,7 @@ where
         detail: format!("request not sent: {e:?}"),
     })?;
     if pending.number_of_server_connections() == 0 {
-        return Err(ClientError::NotRunning {
+        return Err(OpsError::NotRunning {
             who,
             namespace: namespace.to_string(),
             service,
@@ -53,7 +53,7 @@ where
             return Ok(*r.payload());
         }
         if Instant::now() > deadline {
-            return Err(ClientError::NoAnswer {
+            return Err(OpsError::NoAnswer {
                 who,
                 namespace: namespace.to_string(),
                 timeout_s: REPLY_TIMEOUT.as_secs(),
@@ -65,7 +65,7 @@ where
 
 fn check_protocol(version: u32, who: &'static str) -> Result<()> {
     if version != PROTOCOL_VERSION {
-        return Err(ClientError::Protocol { who, version });
+        return Err(OpsError::Protocol { who, version });
     }
     Ok(())
 }
@@ -124,7 +124,7 @@ impl Connection {
     pub fn daemon_ok(&self, req: DaemonRequest, what: &'static str) -> Result<DaemonReply> {
         let r = self.daemon(req)?;
         if r.ok == 0 {
-            return Err(ClientError::Refused {
+            return Err(OpsError::Refused {
                 who: "fofpidd",
                 what,
                 message: r.message(),
@@ -137,7 +137,7 @@ impl Connection {
     pub fn plant_ok(&self, req: PlantRequest, what: &'static str) -> Result<PlantReply> {
         let r = self.plant(req)?;
         if r.ok == 0 {
-            return Err(ClientError::Refused {
+            return Err(OpsError::Refused {
                 who: "plant-sim",
                 what,
                 message: r.message(),

@@ -8,7 +8,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use crate::connection::Connection;
-use crate::{ClientError, Result};
+use crate::{OpsError, Result};
 
 /// Where the children's output goes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -80,7 +80,7 @@ pub struct System {
 /// The directory of the running executable, where `cargo build` puts the workspace binaries.
 pub fn exe_dir() -> Result<PathBuf> {
     let exe = std::env::current_exe()
-        .map_err(|e| ClientError::io("cannot locate", "the running executable", e))?;
+        .map_err(|e| OpsError::io("cannot locate", "the running executable", e))?;
     Ok(exe.parent().map(Path::to_path_buf).unwrap_or_default())
 }
 
@@ -100,7 +100,7 @@ impl System {
                 tempfile::Builder::new()
                     .prefix("fofpid-logs-")
                     .tempdir()
-                    .map_err(|e| ClientError::io("cannot create", std::env::temp_dir(), e))?,
+                    .map_err(|e| OpsError::io("cannot create", std::env::temp_dir(), e))?,
             ),
             Logs::Inherit => None,
         };
@@ -135,7 +135,7 @@ impl System {
     fn spawn(&mut self, name: &'static str, args: Vec<String>) -> Result<()> {
         let exe = self.bin_dir.join(name);
         if !exe.exists() {
-            return Err(ClientError::Launch {
+            return Err(OpsError::Launch {
                 what: name.into(),
                 message: format!(
                     "{} not found; build the whole workspace first: `cargo build --release`",
@@ -154,17 +154,17 @@ impl System {
                     .write(true)
                     .create_new(true)
                     .open(&log)
-                    .map_err(|e| ClientError::io("cannot create", &log, e))?;
+                    .map_err(|e| OpsError::io("cannot create", &log, e))?;
                 let err = file
                     .try_clone()
-                    .map_err(|e| ClientError::io("cannot open", &log, e))?;
+                    .map_err(|e| OpsError::io("cannot open", &log, e))?;
                 cmd.stdout(file).stderr(err);
             }
             None => {
                 cmd.stdout(Stdio::null()).stderr(Stdio::inherit());
             }
         }
-        let child = cmd.spawn().map_err(|e| ClientError::Launch {
+        let child = cmd.spawn().map_err(|e| OpsError::Launch {
             what: name.into(),
             message: e.to_string(),
         })?;
@@ -184,7 +184,7 @@ impl System {
                         .or(p.err())
                         .map(|e| e.to_string())
                         .unwrap_or_default();
-                    return Err(ClientError::Launch {
+                    return Err(OpsError::Launch {
                         what: "plant-sim and fofpidd".into(),
                         message: format!(
                             "not answering within {} s: {why}{}",
@@ -198,7 +198,7 @@ impl System {
             for i in 0..self.kids.len() {
                 if let Ok(Some(status)) = self.kids[i].child.try_wait() {
                     self.failed = true;
-                    return Err(ClientError::Launch {
+                    return Err(OpsError::Launch {
                         what: self.kids[i].name.into(),
                         message: format!("exited during start-up ({status}){}", self.log_hint()),
                     });
@@ -259,7 +259,7 @@ impl System {
             .kids
             .iter()
             .position(|k| k.name == name)
-            .ok_or_else(|| ClientError::invalid(name, "not a child of this system"))?;
+            .ok_or_else(|| OpsError::invalid(name, "not a child of this system"))?;
         let mut kid = self.kids.remove(i);
         let _ = kid.child.kill();
         let _ = kid.child.wait();

@@ -10,7 +10,7 @@
 
 use rand::{RngExt, SeedableRng};
 
-use crate::{ClientError, Result};
+use crate::{ResearchError, Result};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
@@ -51,7 +51,7 @@ pub struct Bounds {
 impl Bounds {
     pub fn new(lo: Vec<f64>, hi: Vec<f64>) -> Result<Self> {
         if lo.len() != hi.len() || lo.is_empty() {
-            return Err(ClientError::invalid(
+            return Err(ResearchError::invalid(
                 "bounds",
                 format!(
                     "need equal, non-zero lengths (got {} and {})",
@@ -63,7 +63,7 @@ impl Bounds {
         if let Some(i) =
             (0..lo.len()).find(|&i| !(lo[i].is_finite() && hi[i].is_finite() && lo[i] <= hi[i]))
         {
-            return Err(ClientError::invalid(
+            return Err(ResearchError::invalid(
                 "bounds",
                 format!("bound {i}: [{}, {}] is not a finite interval", lo[i], hi[i]),
             ));
@@ -118,7 +118,7 @@ impl Default for Settings {
 impl Settings {
     pub fn validate(&self) -> Result<()> {
         if self.teams < 2 {
-            return Err(ClientError::invalid(
+            return Err(ResearchError::invalid(
                 "--teams",
                 format!(
                     "must be at least 2 (team competition needs an opponent), got {}",
@@ -127,7 +127,7 @@ impl Settings {
             ));
         }
         if self.players < self.teams || !self.players.is_multiple_of(self.teams) {
-            return Err(ClientError::invalid(
+            return Err(ResearchError::invalid(
                 "--players",
                 format!(
                     "{} must be a multiple of --teams ({})",
@@ -248,14 +248,14 @@ pub fn minimize_from<O: Objective>(
     // 1. Initialise, and partition into teams once.
     let mut x: Vec<Vec<f64>> = (0..n).map(|_| bounds.draw(&mut rng)).collect();
     if initial.len() > n {
-        return Err(ClientError::invalid(
+        return Err(ResearchError::invalid(
             "--init",
             format!("{} initial points for {n} players", initial.len()),
         ));
     }
     for (slot, p) in x.iter_mut().zip(initial) {
         if p.len() != dim {
-            return Err(ClientError::invalid(
+            return Err(ResearchError::invalid(
                 "--init",
                 format!("an initial point has {} values, the box {dim}", p.len()),
             ));

@@ -5,8 +5,8 @@
 //! `cargo run --release -p fofpidctl --example rescore_shipped [-- --write]`
 //! (used once, when a change to the arithmetic moves results by a few ulps).
 use control::{ControlOptions, GainSet};
-use fofpidctl::mvpa::Objective;
-use fofpidctl::tune::{ArmObjective, ObjectiveKind};
+use research::mvpa::Objective;
+use research::tune::{ArmObjective, ObjectiveKind};
 
 fn main() -> anyhow::Result<()> {
     let write = std::env::args().any(|a| a == "--write");
@@ -60,7 +60,7 @@ fn main() -> anyhow::Result<()> {
                     "{}: score key not rewritten",
                     path.display()
                 );
-                fofpidctl::files::write_atomically(&path, text.as_bytes())?;
+                research::files::write_atomically(&path, text.as_bytes())?;
             }
         }
     }

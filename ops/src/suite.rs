@@ -5,14 +5,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use arm::ScenarioId;
 use control::{ControlOptions, ControllerId, GainSet};
-use indicatif::{ProgressBar, ProgressStyle};
 use shm_schema::{Pace, SyncMode};
 
 use crate::collect::IpcRun;
 use crate::connection::Connection;
 use crate::ipc::{self, RunSettings};
 use crate::launch::{System, SystemOptions};
-use crate::{ClientError, Result};
+use crate::{OpsError, Result};
 
 /// Starts `plant-sim` and `fofpidd` in a private namespace, runs one scenario in lockstep,
 /// and stops both children (also on Ctrl-C). Says on stderr what it runs.
@@ -47,22 +46,6 @@ pub fn demo(
     )
 }
 
-/// A progress bar over `total` runs (hidden when `quiet`).
-pub fn runs_bar(total: u64, quiet: bool) -> ProgressBar {
-    let bar = if quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(total)
-    };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} runs  {msg}  [{elapsed_precise}, ETA {eta}]",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar
-}
-
 /// All 8 controllers × 5 scenarios over IPC; returns the Markdown table.
 pub fn suite(
     conn: &Connection,
@@ -71,7 +54,7 @@ pub fn suite(
     stop: &AtomicBool,
 ) -> Result<String> {
     let total = (ControllerId::ALL.len() * ScenarioId::ALL.len()) as u64;
-    let bar = runs_bar(total, false);
+    let bar = research::progress::runs_bar(total, false);
     let mut rows = Vec::new();
     for id in ControllerId::ALL {
         let set = GainSet::resolve(gains, id)?;
@@ -80,7 +63,7 @@ pub fn suite(
             bar.set_message(format!("{id} / {sid}"));
             if stop.load(Ordering::Relaxed) {
                 bar.abandon_with_message("interrupted");
-                return Err(ClientError::Interrupted(format!(
+                return Err(OpsError::Interrupted(format!(
                     "after {} of {total} runs",
                     bar.position()
                 )));
@@ -117,5 +100,35 @@ fn cell(run: &IpcRun) -> String {
         (Some(x), _) => format!("{x:.3e}"),
         (None, Some(t)) => format!("div. @ {t:.3}"),
         _ => "n/a".into(),
+    }
+}
+
+/// `report --via ipc`'s runs: each one lockstep over iceoryx2, paced as fast as possible,
+/// against `sys`; a run that is not VALID is an error naming why.
+pub fn report_runner<'a>(
+    sys: &'a System,
+    stop: &'a AtomicBool,
+) -> impl FnMut(
+    &control::Gains,
+    &arm::Scenario,
+) -> research::Result<(control::metrics::RunMetrics, Vec<engine::Sample>)>
+       + 'a {
+    move |g, scenario| {
+        let settings = RunSettings {
+            sync: SyncMode::Lockstep,
+            pace: Pace::Asap,
+            control: ControlOptions::default(),
+            plant_path: [0; shm_schema::PLANT_PATH_LEN],
+        };
+        let what = format!("{} / {} over IPC", g.controller(), scenario.id);
+        let r = ipc::run(sys.connection(), g, scenario, settings, true, stop)
+            .map_err(|e| research::ResearchError::Run(format!("{what}: {e}")))?;
+        if !r.timing.valid {
+            return Err(research::ResearchError::invalid(
+                what,
+                format!("the run is invalid: {}", r.problems.join("; ")),
+            ));
+        }
+        Ok((r.metrics, r.trajectory))
     }
 }

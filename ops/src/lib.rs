@@ -1,42 +1,37 @@
-//! `fofpidctl`'s library: everything the client does, as functions the subcommands (in the
-//! binary, `src/commands/`) call and tests can use.
+//! Operations against a running system, over iceoryx2: everything `fofpidctl` does that talks
+//! to `fofpidd` and `plant-sim`.
 //!
-//! - Over iceoryx2: [`connection`] (commands with a one-second answer limit), [`collect`] (the
-//!   pure collector that turns telemetry and states into a run's result), [`ipc`] (a scenario
-//!   run: set-up, the polling loop around the collector), [`launch`] (starting `plant-sim` and
+//! - [`connection`] (commands with a one-second answer limit), [`collect`] (the pure
+//!   collector that turns telemetry and states into a run's result), [`ipc`] (a scenario run:
+//!   set-up, the polling loop around the collector), [`launch`] (starting `plant-sim` and
 //!   `fofpidd` as child processes, for `demo`, the benchmark, `report --via ipc` and tests);
-//!   [`monitor`] (what a running system publishes, folded for [`top`] and [`exporter`]).
-//! - Offline: [`tune`] with [`mvpa`], [`report`] with [`figures`] and [`paper`] (the paper's
-//!   tables), [`inspect`].
-//! - Output: [`results`] (tables, JSON, CSV) and [`files`] (atomic writes); [`recording`]
-//!   (MCAP recordings and their offline replay); [`bench`] (latency against the machine's floors).
+//! - [`suite`] (demo and suites of runs), [`soak`] (long runs that watch the resources);
+//! - [`monitor`] (what a running system publishes, folded for [`top`] and [`exporter`]);
+//! - [`recording`] (MCAP recordings and their offline replay);
+//! - [`bench`] (latency against the machine's floors, a module per phase).
+//!
+//! The offline research tools are `fofpid-research`; this crate uses its files, tables and
+//! plotting helpers.
 
 pub mod bench;
 pub mod collect;
 pub mod connection;
 pub mod exporter;
-pub mod figures;
-pub mod files;
-pub mod inspect;
 pub mod ipc;
 pub mod launch;
 pub mod monitor;
-pub mod mvpa;
-pub mod paper;
 pub mod recording;
-pub mod report;
-pub mod results;
 pub mod soak;
 pub mod suite;
-pub mod sweep;
 pub mod top;
-pub mod tune;
 
 use std::path::PathBuf;
 
-/// Everything that can go wrong in the client's library; the binary reports it.
+/// Everything that can go wrong in an operation; the binary reports it.
 #[derive(Debug, thiserror::Error)]
-pub enum ClientError {
+pub enum OpsError {
+    #[error(transparent)]
+    Research(#[from] research::ResearchError),
     #[error(transparent)]
     Transport(#[from] shm_schema::TransportError),
     #[error(transparent)]
@@ -84,9 +79,9 @@ pub enum ClientError {
     Interrupted(String),
 }
 
-impl ClientError {
+impl OpsError {
     pub fn io(action: &'static str, path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        ClientError::Io {
+        OpsError::Io {
             action,
             path: path.into(),
             source,
@@ -94,11 +89,11 @@ impl ClientError {
     }
 
     pub fn invalid(what: impl Into<String>, message: impl Into<String>) -> Self {
-        ClientError::Invalid {
+        OpsError::Invalid {
             what: what.into(),
             message: message.into(),
         }
     }
 }
 
-pub type Result<T, E = ClientError> = std::result::Result<T, E>;
+pub type Result<T, E = OpsError> = std::result::Result<T, E>;

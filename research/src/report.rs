@@ -7,20 +7,18 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
-use arm::{kinematics, reference, ScenarioId};
+use arm::{kinematics, reference, Scenario, ScenarioId};
 use control::metrics::RunMetrics;
-use control::{ControlOptions, ControllerId, GainSet};
+use control::{ControlOptions, ControllerId, GainSet, Gains};
 use engine::{Job, Rig, Sample};
 use serde_json::{json, Value};
-use shm_schema::{Pace, SyncMode};
 
 use crate::figures::{self, Series};
-use crate::ipc::{self, RunSettings};
-use crate::launch::{System, SystemOptions};
-use crate::{paper, results, ClientError, Result};
+use crate::{paper, results, ResearchError, Result};
 
 /// How the runs are made.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Via {
     /// In this process, the closed loop of `simulate`.
     Offline,
@@ -28,6 +26,10 @@ pub enum Via {
     /// check that the numbers equal the offline ones).
     Ipc,
 }
+
+/// A run made outside this process (`report --via ipc`: lockstep over iceoryx2, which the
+/// operations crate supplies): the metrics and every sample of `gains` on `scenario`.
+pub type Runner<'a> = dyn FnMut(&Gains, &Scenario) -> Result<(RunMetrics, Vec<Sample>)> + 'a;
 
 /// Gain sets by controller.
 pub type GainSets = BTreeMap<ControllerId, GainSet>;
@@ -60,7 +62,7 @@ pub fn resolve_gains(specs: &[String]) -> Result<(GainSets, String)> {
         .map(|c| c.as_str())
         .collect();
     if !missing.is_empty() {
-        return Err(ClientError::invalid(
+        return Err(ResearchError::invalid(
             format!("--gains {}", specs.join(" ")),
             format!("has no gain set for {}; add a built-in set or files for them (e.g. --gains tuned --gains paper)", missing.join(", ")),
         ));
@@ -68,15 +70,16 @@ pub fn resolve_gains(specs: &[String]) -> Result<(GainSets, String)> {
     Ok((out, specs.join(" + ")))
 }
 
-/// Runs all 40, with a progress bar.
-pub fn run_all(gains: &GainSets, via: Via, stop: &AtomicBool, quiet: bool) -> Result<Vec<Run>> {
+/// Runs all 40, with a progress bar: in this process (offline), or one by one with `runner`.
+pub fn run_all(
+    gains: &GainSets,
+    runner: Option<&mut Runner<'_>>,
+    stop: &AtomicBool,
+    quiet: bool,
+) -> Result<Vec<Run>> {
     let total = (ControllerId::ALL.len() * ScenarioId::ALL.len()) as u64;
-    let bar = crate::suite::runs_bar(total, quiet);
-    let system = match via {
-        Via::Ipc => Some(System::start(SystemOptions::default())?),
-        Via::Offline => None,
-    };
-    if system.is_none() {
+    let bar = crate::progress::runs_bar(total, quiet);
+    let Some(runner) = runner else {
         // Offline: a controller's five scenarios as one SIMD batch, the controllers in
         // parallel; bit for bit the scalar runs.
         use rayon::prelude::*;
@@ -84,7 +87,9 @@ pub fn run_all(gains: &GainSets, via: Via, stop: &AtomicBool, quiet: bool) -> Re
             .par_iter()
             .map(|&id| {
                 if stop.load(std::sync::atomic::Ordering::Relaxed) {
-                    return Err(ClientError::Interrupted("before all runs finished".into()));
+                    return Err(ResearchError::Interrupted(
+                        "before all runs finished".into(),
+                    ));
                 }
                 let jobs: Vec<Job> = ScenarioId::ALL
                     .iter()
@@ -110,46 +115,19 @@ pub fn run_all(gains: &GainSets, via: Via, stop: &AtomicBool, quiet: bool) -> Re
             .collect::<Result<_>>()?;
         bar.finish_and_clear();
         return Ok(per.into_iter().flatten().collect());
-    }
+    };
     let mut runs = Vec::new();
     for id in ControllerId::ALL {
         let g = &gains[&id].gains;
         for sid in ScenarioId::ALL {
             bar.set_message(format!("{id} / {sid}"));
             if stop.load(std::sync::atomic::Ordering::Relaxed) {
-                return Err(ClientError::Interrupted(format!(
+                return Err(ResearchError::Interrupted(format!(
                     "after {} of {total} runs",
                     runs.len()
                 )));
             }
-            let (metrics, trajectory) = match &system {
-                None => {
-                    let o = engine::simulate(
-                        g,
-                        &sid.scenario(),
-                        &Rig::IDEAL,
-                        ControlOptions::default(),
-                        true,
-                    );
-                    (o.metrics, o.trajectory)
-                }
-                Some(sys) => {
-                    let settings = RunSettings {
-                        sync: SyncMode::Lockstep,
-                        pace: Pace::Asap,
-                        control: ControlOptions::default(),
-                        plant_path: [0; shm_schema::PLANT_PATH_LEN],
-                    };
-                    let r = ipc::run(sys.connection(), g, &sid.scenario(), settings, true, stop)?;
-                    if !r.timing.valid {
-                        return Err(ClientError::invalid(
-                            format!("{id} / {sid} over IPC"),
-                            format!("the run is invalid: {}", r.problems.join("; ")),
-                        ));
-                    }
-                    (r.metrics, r.trajectory)
-                }
-            };
+            let (metrics, trajectory) = runner(g, &sid.scenario())?;
             runs.push(Run {
                 controller: id,
                 scenario: sid,
@@ -404,7 +382,7 @@ pub fn write(
 ) -> Result<Vec<PathBuf>> {
     let runs_dir = dir.join("runs");
     std::fs::create_dir_all(&runs_dir)
-        .map_err(|e| ClientError::io("cannot create", runs_dir, e))?;
+        .map_err(|e| ResearchError::io("cannot create", runs_dir, e))?;
     let mut written = Vec::new();
     for r in runs {
         let p = dir.join(csv_name(r));
@@ -419,7 +397,7 @@ pub fn write(
     written.push(md);
     let js = dir.join("results.json");
     let text = serde_json::to_string_pretty(&results_json(runs, gains_label, via))
-        .map_err(|e| ClientError::invalid("results.json", e.to_string()))?;
+        .map_err(|e| ResearchError::invalid("results.json", e.to_string()))?;
     crate::files::write_atomically(&js, text.as_bytes())?;
     written.push(js);
     for sid in ScenarioId::ALL {

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use shm_schema::{DaemonState, PlantState};
 
 use crate::monitor::Monitor;
-use crate::{ClientError, Result};
+use crate::{OpsError, Result};
 
 /// Histogram bucket bounds, seconds: 1 µs to 10 ms, 1-2-5 steps.
 pub const BUCKETS_S: [f64; 13] = [
@@ -165,7 +165,7 @@ pub fn serve(
     stop: &AtomicBool,
 ) -> Result<()> {
     let server = tiny_http::Server::http(listen).map_err(|e| {
-        ClientError::invalid(format!("--listen {listen}"), format!("cannot listen: {e}"))
+        OpsError::invalid(format!("--listen {listen}"), format!("cannot listen: {e}"))
     })?;
     let addr = server
         .server_addr()

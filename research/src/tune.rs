@@ -7,7 +7,7 @@ use control::{ControlOptions, ControllerId, GainSet};
 use engine::{run_batch_with, score, BatchPath, Job, Rig, Score};
 
 use crate::mvpa::{Bounds, Objective};
-use crate::{ClientError, Result};
+use crate::{ResearchError, Result};
 
 /// Score of a divergent run: `1e6 · (2 − stop_s/10)`, worse than any stable run, better the
 /// longer it survived.
@@ -31,9 +31,9 @@ pub enum ObjectiveKind {
 }
 
 impl std::str::FromStr for ObjectiveKind {
-    type Err = ClientError;
+    type Err = ResearchError;
     fn from_str(s: &str) -> Result<Self> {
-        let bad = |why: String| ClientError::invalid(format!("--objective `{s}`"), why);
+        let bad = |why: String| ResearchError::invalid(format!("--objective `{s}`"), why);
         let (kind, list) = s.split_once(':').unwrap_or((s, "all"));
         let scenarios = || -> Result<Vec<ScenarioId>> {
             if list == "all" {
@@ -308,13 +308,13 @@ pub fn bounds(controller: ControllerId, spec: &str) -> Result<(Bounds, String)> 
             .collect(),
         path => {
             let text = std::fs::read_to_string(path)
-                .map_err(|e| ClientError::io("cannot read bounds file", path, e))?;
+                .map_err(|e| ResearchError::io("cannot read bounds file", path, e))?;
             let table: toml::Table = text
                 .parse()
-                .map_err(|e: toml::de::Error| ClientError::invalid(path, e.to_string()))?;
+                .map_err(|e: toml::de::Error| ResearchError::invalid(path, e.to_string()))?;
             for k in table.keys() {
                 if !names.contains(&k.as_str()) {
-                    return Err(ClientError::invalid(
+                    return Err(ResearchError::invalid(
                         path,
                         format!(
                             "unknown parameter `{k}`; {controller} has {}",
@@ -332,7 +332,7 @@ pub fn bounds(controller: ControllerId, spec: &str) -> Result<(Bounds, String)> 
                         let num = |x: &toml::Value| x.as_float().or(x.as_integer().map(|i| i as f64));
                         match a.and_then(|a| Some((num(&a[0])?, num(&a[1])?))) {
                             Some((lo, hi)) if lo <= hi && (!ControllerId::is_order(n) || (lo > 0.0 && hi < 1.0)) => Ok((lo, hi)),
-                            _ => Err(ClientError::invalid(path, format!("`{n}` must be [lo, hi] with lo <= hi (orders strictly inside (0, 1))"))),
+                            _ => Err(ResearchError::invalid(path, format!("`{n}` must be [lo, hi] with lo <= hi (orders strictly inside (0, 1))"))),
                         }
                     }
                 })

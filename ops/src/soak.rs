@@ -244,7 +244,7 @@ pub fn print(r: &SoakReport) {
     );
     print!(
         "{}",
-        crate::results::timing_table(&[
+        crate::collect::timing_table(&[
             ("wake-up latency", Some(r.wake_latency)),
             ("compute", Some(r.compute)),
             ("state age", Some(r.state_age)),

@@ -477,6 +477,54 @@ impl Collector {
     }
 }
 
+/// The timing table `run` and `status` print: p50 / p99 / p99.9 / max in µs.
+pub fn timing_table(rows: &[(&str, Option<Percentiles>)]) -> String {
+    let mut s = format!(
+        "  {:<16} {:>9} {:>9} {:>9} {:>9} {:>8}\n",
+        "timing (µs)", "p50", "p99", "p99.9", "max", "count"
+    );
+    for (name, p) in rows {
+        match p {
+            Some(p) if p.count > 0 => {
+                s += &format!(
+                    "  {:<16} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>8}\n",
+                    name, p.p50_us, p.p99_us, p.p999_us, p.max_us, p.count
+                )
+            }
+            _ => s += &format!("  {:<16} {:>9}\n", name, "n/a"),
+        }
+    }
+    s
+}
+
+/// The timing section of a `run`.
+pub fn run_timing_table(t: &RunTiming) -> String {
+    let mut s = format!(
+        "  coupling {} / pace {} / trigger {} / SCHED_FIFO {}; wall time {:.2} s\n",
+        t.sync,
+        t.pace,
+        t.trigger,
+        if t.realtime { "on" } else { "off" },
+        t.wall_s
+    );
+    s += &timing_table(&[
+        ("wake-up latency", Some(t.wake_latency)),
+        ("compute", Some(t.compute)),
+        ("state age", Some(t.state_age)),
+        ("round trip", t.round_trip),
+    ]);
+    s += &format!(
+        "  overruns {}  missing telemetry samples {}  missed states {}  stale cycles {}  late commands {}  missing commands {}\n",
+        t.overruns, t.missing_samples, t.missed_states, t.stale_cycles, t.late_commands, t.missing_commands
+    );
+    s += if t.valid {
+        "  run VALID\n"
+    } else {
+        "  run INVALID: it does not count\n"
+    };
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -32,10 +32,12 @@ use shm_schema::{JointState, Names, Pace, SyncMode, TorqueCommand, Trigger, STAT
 use timing::poll::{StatePoller, Wait};
 use timing::{monotonic_ns, sleep_until_ns, TimingHistogram};
 
-use crate::files;
 use crate::ipc::{self, RunSettings};
 use crate::launch::{exe_dir, System, SystemOptions};
-use crate::{ClientError, Result};
+use crate::{OpsError, Result};
+use research::files;
+
+mod plot;
 
 /// Which couplings of the product to measure.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -440,7 +442,7 @@ fn cyclictest(
     cycles: u64,
     stop: &AtomicBool,
 ) -> Result<(Histogram<u64>, String)> {
-    let tool_error = |message: String| ClientError::Tool {
+    let tool_error = |message: String| OpsError::Tool {
         tool: "cyclictest",
         message,
     };
@@ -448,7 +450,7 @@ fn cyclictest(
         .prefix("fofpid-cyclictest-")
         .suffix(".json")
         .tempfile()
-        .map_err(|e| ClientError::io("cannot create", std::env::temp_dir(), e))?;
+        .map_err(|e| OpsError::io("cannot create", std::env::temp_dir(), e))?;
     let mut child = Command::new("cyclictest")
         .args([
             "-t1".to_string(),
@@ -495,7 +497,7 @@ fn cyclictest(
         return Err(tool_error(format!("failed ({status}): {}", err.trim())));
     }
     let text = std::fs::read_to_string(tmp.path())
-        .map_err(|e| ClientError::io("cannot read", tmp.path(), e))?;
+        .map_err(|e| OpsError::io("cannot read", tmp.path(), e))?;
     let (h, version) = parse_cyclictest_json(&text)?;
     Ok((
         h,
@@ -509,11 +511,11 @@ fn cyclictest(
 /// The histogram in cyclictest's `--json` output (1 µs buckets, values recorded at the bucket)
 /// and its version. Cycles beyond the histogram's range count at the reported maximum.
 pub fn parse_cyclictest_json(text: &str) -> Result<(Histogram<u64>, String)> {
-    let bad = |what: &str| ClientError::Tool {
+    let bad = |what: &str| OpsError::Tool {
         tool: "cyclictest",
         message: format!("its --json output has no {what}"),
     };
-    let v: serde_json::Value = serde_json::from_str(text).map_err(|e| ClientError::Tool {
+    let v: serde_json::Value = serde_json::from_str(text).map_err(|e| OpsError::Tool {
         tool: "cyclictest",
         message: format!("its --json output does not parse: {e}"),
     })?;
@@ -604,7 +606,7 @@ fn ipc_floor(opts: &BenchOptions, cycles: u64, stop: &AtomicBool) -> Result<(His
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .spawn()
-        .map_err(|e| ClientError::Launch {
+        .map_err(|e| OpsError::Launch {
             what: format!("{} bench-echo", exe.display()),
             message: e.to_string(),
         })?;
@@ -624,7 +626,7 @@ fn ipc_floor(opts: &BenchOptions, cycles: u64, stop: &AtomicBool) -> Result<(His
         })
         .join()
         .unwrap_or_else(|_| {
-            Err(ClientError::invalid(
+            Err(OpsError::invalid(
                 "iceoryx2 floor",
                 "the ping thread panicked",
             ))
@@ -676,7 +678,7 @@ fn ping(
         };
         state_pub
             .send_copy(s)
-            .map_err(|e| ClientError::invalid("iceoryx2 floor", format!("send failed: {e:?}")))?;
+            .map_err(|e| OpsError::invalid("iceoryx2 floor", format!("send failed: {e:?}")))?;
         Ok(publish_ns)
     };
     // Wait for the echo to connect: its first answer to a probe.
@@ -694,7 +696,7 @@ fn ping(
             std::thread::sleep(Duration::from_micros(200));
         }
         if Instant::now() > connect_until || stop.load(Ordering::Relaxed) {
-            return Err(ClientError::invalid(
+            return Err(OpsError::invalid(
                 "iceoryx2 floor",
                 "fofpidctl bench-echo did not answer within 10 s",
             ));
@@ -767,7 +769,7 @@ pub fn echo(
     loop {
         if let Some(s) = state_sub
             .receive()
-            .map_err(|e| ClientError::invalid("bench-echo", format!("receive failed: {e:?}")))?
+            .map_err(|e| OpsError::invalid("bench-echo", format!("receive failed: {e:?}")))?
         {
             let s = *s.payload();
             let read_ns = monotonic_ns();
@@ -780,7 +782,7 @@ pub fn echo(
             };
             torque_pub
                 .send_copy(c)
-                .map_err(|e| ClientError::invalid("bench-echo", format!("send failed: {e:?}")))?;
+                .map_err(|e| OpsError::invalid("bench-echo", format!("send failed: {e:?}")))?;
             answered += 1;
             if s.flags & STATE_FINAL != 0 {
                 return Ok(answered);
@@ -1149,7 +1151,7 @@ pub fn json(r: &BenchReport) -> serde_json::Value {
 /// Writes every output into `dir` (each file atomically) and returns their paths. A file that
 /// cannot be written is reported after the others are written.
 pub fn write(r: &BenchReport, dir: &Path) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).map_err(|e| ClientError::io("cannot create", dir, e))?;
+    std::fs::create_dir_all(dir).map_err(|e| OpsError::io("cannot create", dir, e))?;
     let mut written = Vec::new();
     let mut failed = Vec::new();
     let mut put = |name: String, bytes: Vec<u8>| {
@@ -1176,7 +1178,7 @@ pub fn write(r: &BenchReport, dir: &Path) -> Result<Vec<PathBuf>> {
     );
     let png = dir.join("bench.png");
     if !r.figures.is_empty() {
-        match crate::figures::write_latency(&png, &r.figures) {
+        match plot::write_latency(&png, &r.figures) {
             Ok(()) => written.push(png),
             Err(e) => failed.push(e.to_string()),
         }
@@ -1184,7 +1186,7 @@ pub fn write(r: &BenchReport, dir: &Path) -> Result<Vec<PathBuf>> {
     if failed.is_empty() {
         Ok(written)
     } else {
-        Err(ClientError::invalid(
+        Err(OpsError::invalid(
             "bench outputs",
             format!("written: {}; failed: {}", written.len(), failed.join("; ")),
         ))
@@ -1194,16 +1196,16 @@ pub fn write(r: &BenchReport, dir: &Path) -> Result<Vec<PathBuf>> {
 /// Reads a benchmark's histograms back from `dir` (`KEY.hdr`, V2), e.g. to merge runs.
 pub fn read_histograms(dir: &Path) -> Result<Vec<(String, Histogram<u64>)>> {
     let mut out = Vec::new();
-    let entries = std::fs::read_dir(dir).map_err(|e| ClientError::io("cannot read", dir, e))?;
+    let entries = std::fs::read_dir(dir).map_err(|e| OpsError::io("cannot read", dir, e))?;
     let mut paths: Vec<PathBuf> = entries
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "hdr"))
         .collect();
     paths.sort();
     for p in paths {
-        let bytes = std::fs::read(&p).map_err(|e| ClientError::io("cannot read", &p, e))?;
+        let bytes = std::fs::read(&p).map_err(|e| OpsError::io("cannot read", &p, e))?;
         let h = timing::export::from_v2(&bytes)
-            .map_err(|m| ClientError::invalid(p.display().to_string(), m))?;
+            .map_err(|m| OpsError::invalid(p.display().to_string(), m))?;
         let key = p
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
