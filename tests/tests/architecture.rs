@@ -1,6 +1,6 @@
-//! The layout's promises, checked: the control core, the arm model and the hardware models stay pure (no IPC, no
-//! clock, no logging in their dependency graph or their code), and the client links no
-//! process crate.
+//! The layout's promises, checked: the control core, the arm model, the hardware models and the
+//! offline engine stay pure (no IPC, no clock, no logging in their dependency graph or their
+//! code), and every process crate links what the README's table says and never the rest.
 
 use std::path::Path;
 use std::process::Command;
@@ -64,28 +64,109 @@ fn control_core_and_arm_link_nothing_impure() {
     }
 }
 
-#[test]
-fn plant_sim_links_no_controller_code() {
-    let deps = dependencies("plant-sim");
-    for never in ["fofpid-control", "fofpid-engine"] {
-        assert!(
-            !deps.iter().any(|d| d == never),
-            "plant-sim links `{never}`; the hardware stand-in must not link controller code"
-        );
-    }
-    assert!(deps.iter().any(|d| d == "fofpid-hardware"));
-}
+/// The README's table: each process crate (and each library an outside program may bind),
+/// what it links and what it must never link (`cargo tree -e normal`).
+const LAYOUT: [(&str, &[&str], &[&str]); 5] = [
+    (
+        "fofpidd",
+        &[
+            "fofpid-control",
+            "fofpid-arm",
+            "fofpid-hardware",
+            "fofpid-timing",
+            "shm-schema",
+            "fofpid-svc",
+            "iceoryx2",
+        ],
+        &[
+            "fofpid-engine",
+            "fofpid-research",
+            "fofpid-ops",
+            "plant-sim",
+            "fofpidctl",
+        ],
+    ),
+    (
+        "plant-sim",
+        &[
+            "fofpid-arm",
+            "fofpid-hardware",
+            "fofpid-timing",
+            "shm-schema",
+            "fofpid-svc",
+            "iceoryx2",
+        ],
+        &[
+            "fofpid-control",
+            "fofpid-engine",
+            "fofpid-research",
+            "fofpid-ops",
+            "fofpidd",
+            "fofpidctl",
+        ],
+    ),
+    (
+        "fofpidctl",
+        &[
+            "fofpid-research",
+            "fofpid-ops",
+            "fofpid-engine",
+            "fofpid-control",
+            "fofpid-arm",
+            "fofpid-hardware",
+            "shm-schema",
+            "iceoryx2",
+        ],
+        &["fofpidd", "plant-sim"],
+    ),
+    // The research tools, with no IPC in their tree (so they can be bound to Python).
+    (
+        "fofpid-research",
+        &[
+            "fofpid-engine",
+            "fofpid-control",
+            "fofpid-arm",
+            "fofpid-hardware",
+        ],
+        &[
+            "iceoryx2",
+            "shm-schema",
+            "fofpid-svc",
+            "fofpid-ops",
+            "fofpid-timing",
+        ],
+    ),
+    // The offline loop: only the offline tools link it.
+    (
+        "fofpid-engine",
+        &["fofpid-control", "fofpid-arm", "fofpid-hardware"],
+        &[
+            "iceoryx2",
+            "shm-schema",
+            "fofpid-svc",
+            "fofpid-timing",
+            "fofpid-research",
+        ],
+    ),
+];
 
 #[test]
-fn client_links_no_process_crate() {
-    let deps = dependencies("fofpidctl");
-    for process in ["fofpidd", "plant-sim"] {
-        assert!(
-            !deps.iter().any(|d| d == process),
-            "fofpidctl links the process crate `{process}`"
-        );
+fn every_process_crate_links_what_the_readme_says_and_never_the_rest() {
+    for (package, links, never) in LAYOUT {
+        let deps = dependencies(package);
+        for l in links {
+            assert!(
+                deps.iter().any(|d| d == l),
+                "{package} no longer links `{l}`: update the README's table (and this one)"
+            );
+        }
+        for n in never {
+            assert!(
+                !deps.iter().any(|d| d.starts_with(n)),
+                "{package} links `{n}`, which the README's table says it never does"
+            );
+        }
     }
-    assert!(deps.iter().any(|d| d == "fofpid-control"));
 }
 
 #[test]
