@@ -88,9 +88,14 @@ impl BatchPath {
             .collect()
     }
 
-    /// The fastest path on this CPU.
+    /// The fastest path on this CPU: the widest registers, one group in flight (on the CPUs
+    /// measured, two AVX2 groups of four were slower than one: the register file is too small
+    /// for both; see the README's engine section).
     pub fn best() -> BatchPath {
-        *Self::available().last().expect("portable is always there")
+        [BatchPath::Avx512, BatchPath::Avx2, BatchPath::Portable]
+            .into_iter()
+            .find(|p| p.runs_here())
+            .unwrap_or(BatchPath::Portable)
     }
 
     /// One group of exactly `self.lanes()` jobs.

@@ -28,6 +28,27 @@ pub fn init_font() -> Result<()> {
     }
 }
 
+/// Draws a `size` PNG at `path` (atomically): `draw` renders into an RGB buffer, which the
+/// `png` crate encodes (no image library to build for it).
+pub fn write_png(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(DrawingArea<BitMapBackend<'_>, Shift>) -> Result<()>,
+) -> Result<()> {
+    let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
+    draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area())?;
+    let mut bytes = Vec::new();
+    {
+        let mut encoder = png::Encoder::new(&mut bytes, size.0, size.1);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        let mut w = encoder.write_header().map_err(|e| figure_error(path, e))?;
+        w.write_image_data(&rgb)
+            .map_err(|e| figure_error(path, e))?;
+    }
+    crate::files::write_atomically(path, &bytes)
+}
+
 /// One controller's run, as the figures need it.
 pub struct Series<'a> {
     pub label: String,
@@ -409,14 +430,8 @@ pub fn write_scenario(
     init_font()?;
     let png = dir.join(format!("{stem}.png"));
     let svg = dir.join(format!("{stem}.svg"));
-    write_via(&png, |tmp| {
-        scenario_figure(
-            BitMapBackend::new(tmp, (2100, 2000)).into_drawing_area(),
-            title,
-            series,
-            desired,
-        )
-        .map_err(|e| figure_error(&png, e))
+    write_png(&png, (2100, 2000), |area| {
+        scenario_figure(area, title, series, desired).map_err(|e| figure_error(&png, e))
     })?;
     write_via(&svg, |tmp| {
         scenario_figure(
@@ -500,12 +515,8 @@ pub fn write_convergence(dir: &Path, histories: &[(String, Vec<f64>)]) -> Result
     init_font()?;
     let png = dir.join("convergence.png");
     let svg = dir.join("convergence.svg");
-    write_via(&png, |tmp| {
-        convergence_figure(
-            BitMapBackend::new(tmp, (1200, 700)).into_drawing_area(),
-            histories,
-        )
-        .map_err(|e| figure_error(&png, e))
+    write_png(&png, (1200, 700), |area| {
+        convergence_figure(area, histories).map_err(|e| figure_error(&png, e))
     })?;
     write_via(&svg, |tmp| {
         convergence_figure(
@@ -522,12 +533,8 @@ pub fn write_convergence(dir: &Path, histories: &[(String, Vec<f64>)]) -> Result
 /// keep the curve below 1).
 pub fn write_sweep(png: &Path, result: &crate::sweep::SweepResult) -> Result<()> {
     init_font()?;
-    write_via(png, |tmp| {
-        sweep_figure(
-            BitMapBackend::new(tmp, (1200, 700)).into_drawing_area(),
-            result,
-        )
-        .map_err(|e| figure_error(png, e))
+    write_png(png, (1200, 700), |area| {
+        sweep_figure(area, result).map_err(|e| figure_error(png, e))
     })
 }
 

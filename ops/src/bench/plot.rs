@@ -7,9 +7,8 @@ use std::path::Path;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use research::figures::{
-    figure_error, init_font, number_label, percentile_label, DrawResult, PALETTE,
+    figure_error, init_font, number_label, percentile_label, write_png, DrawResult, PALETTE,
 };
-use research::files::write_via;
 
 use super::{Figure, FREE_STATE_AGE};
 
@@ -18,12 +17,8 @@ use super::{Figure, FREE_STATE_AGE};
 /// floor (floors dashed, in the colour of the figure judged against them).
 pub fn write_latency(png: &Path, figures: &[Figure]) -> research::Result<()> {
     init_font()?;
-    write_via(png, |tmp| {
-        latency_figure(
-            BitMapBackend::new(tmp, (1200, 750)).into_drawing_area(),
-            figures,
-        )
-        .map_err(|e| figure_error(png, e))
+    write_png(png, (1200, 750), |area| {
+        latency_figure(area, figures).map_err(|e| figure_error(png, e))
     })
 }
 
