@@ -28,16 +28,30 @@ done
 
 dir=$(mktemp -d)   # private: 0700, never a predictable shared path
 ns="fofpid-slurm-$$"
+veth=""
 cleanup() {
   ip netns pids "$ns" 2>/dev/null | xargs -r kill 2>/dev/null
   sleep 0.5
   ip netns pids "$ns" 2>/dev/null | xargs -r kill -9 2>/dev/null
   ip netns del "$ns" 2>/dev/null
+  ip link del "$veth" 2>/dev/null
   rm -rf "$dir"
 }
 trap cleanup EXIT
 ip netns add "$ns" 2>/dev/null || skip "cannot make a network namespace (ip netns add)"
 ip netns exec "$ns" ip link set lo up || skip "cannot bring up loopback in the namespace"
+# Slurm resolves its listening address with AI_ADDRCONFIG, which finds none on loopback alone:
+# give the namespace one interface with a private address, its peer left down on the host, so
+# nothing goes in or out.
+veth="fsl$$"
+if ip link add "$veth" type veth peer name "${veth}n" 2>/dev/null; then
+  ip link set "${veth}n" netns "$ns" &&
+    ip netns exec "$ns" ip addr add 10.254.0.1/24 dev "${veth}n" &&
+    ip netns exec "$ns" ip link set "${veth}n" up ||
+    skip "cannot give the namespace an interface"
+else
+  skip "cannot make a veth pair for the namespace (ip link add type veth)"
+fi
 in_ns() { ip netns exec "$ns" "$@"; }
 
 # munge: its own key, socket and files under $dir (the daemons' own checks want the key 0400).
@@ -51,11 +65,14 @@ in_ns munged --force --key-file="$dir/munge/munge.key" --socket="$sock" \
   --seed-file="$dir/munge/munged.seed" \
   || skip "munged did not start: $(tail -n 3 "$dir/log/munged.log" 2>/dev/null)"
 
-node=fofpidnode
+# The node is this host (slurmctld accepts only its own name as the controller), reached on
+# loopback inside the namespace.
+node=$(hostname -s)
 cpus=$(nproc)
 mem=$(awk '/MemTotal/ {print int($2 / 1024 / 2)}' /proc/meminfo)
 cat >"$dir/slurm.conf" <<EOF
 ClusterName=fofpid
+MailProg=/bin/true
 SlurmctldHost=$node(127.0.0.1)
 SlurmUser=root
 SlurmdUser=root
@@ -83,6 +100,11 @@ SchedulerType=sched/backfill
 NodeName=$node NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$mem State=UNKNOWN
 PartitionName=test Nodes=$node Default=YES MaxTime=60 State=UP
 EOF
+# slurmd initialises a cgroup plugin whatever the plugins above: name the one this machine
+# mounts (v2 where /sys/fs/cgroup is cgroup2, else v1), constraining nothing.
+if [ "$(stat -f -c %T /sys/fs/cgroup 2>/dev/null)" = cgroup2fs ]; then cg=cgroup/v2; else cg=cgroup/v1; fi
+printf 'CgroupPlugin=%s\nCgroupMountpoint=/sys/fs/cgroup\nConstrainCores=no\nConstrainRAMSpace=no\nConstrainDevices=no\n' \
+  "$cg" >"$dir/cgroup.conf"
 export SLURM_CONF="$dir/slurm.conf"
 in_ns env SLURM_CONF="$SLURM_CONF" slurmctld -f "$SLURM_CONF" \
   || skip "slurmctld did not start: $(tail -n 3 "$dir/log/slurmctld.log" 2>/dev/null)"
@@ -91,13 +113,13 @@ in_ns env SLURM_CONF="$SLURM_CONF" slurmd -f "$SLURM_CONF" -N "$node" \
 # Every wait has a deadline: the node must come up within 60 s.
 up=""
 for _ in $(seq 1 60); do
-  if in_ns env SLURM_CONF="$SLURM_CONF" sinfo -h -N -o '%T' 2>/dev/null | grep -qE '^(idle|mixed|allocated)'; then
+  if in_ns env SLURM_CONF="$SLURM_CONF" timeout 5 sinfo -h -N -o '%T' 2>/dev/null | grep -qE '^(idle|mixed|allocated)'; then
     up=yes
     break
   fi
   sleep 1
 done
-[ -n "$up" ] || skip "the node did not come up within 60 s: $(in_ns env SLURM_CONF="$SLURM_CONF" sinfo -h -N 2>&1 | head -1); slurmd: $(tail -n 2 "$dir/log/slurmd.log" 2>/dev/null)"
+[ -n "$up" ] || skip "the node did not come up within 60 s: $(in_ns env SLURM_CONF="$SLURM_CONF" timeout 5 sinfo -h -N 2>&1 | head -1); slurmctld: $(tail -n 2 "$dir/log/slurmctld.log" 2>/dev/null); slurmd: $(tail -n 2 "$dir/log/slurmd.log" 2>/dev/null)"
 echo "slurm: single-node cluster up ($(slurmctld -V), $cpus CPUs, node $node)"
 
 sweep=(--controllers fofpd-fopid,fofpd-i --gains tuned --param payload --from -50 --to 100 --points 36 --no-plot)
