@@ -517,37 +517,45 @@ impl PlantRow {
     }
 }
 
-/// Every controller on every scenario, ideal beside `desc` (offline, in parallel; the plant
-/// side exactly what plant-sim with that file gives in lockstep).
+/// Every controller on every scenario, ideal beside `desc` (offline: a controller's five
+/// scenarios as one SIMD batch on each plant side, the controllers in parallel; the plant side
+/// exactly what plant-sim with that file gives in lockstep).
 pub fn plant_comparison(
     gains: &GainSets,
     desc: &hardware::PlantDesc,
     nominal: Option<arm::ArmParams>,
 ) -> Vec<PlantRow> {
     use rayon::prelude::*;
-    let pairs: Vec<(ControllerId, ScenarioId)> = ControllerId::ALL
-        .iter()
-        .flat_map(|&c| ScenarioId::ALL.iter().map(move |&s| (c, s)))
-        .collect();
-    pairs
+    let o = ControlOptions::default();
+    let rig = Rig {
+        hardware: Some(*desc),
+        nominal,
+    };
+    ControllerId::ALL
         .par_iter()
-        .map(|&(c, s)| {
-            let g = &gains[&c].gains;
-            let o = ControlOptions::default();
-            let ideal = engine::simulate(g, &s.scenario(), &Rig::IDEAL, o, false);
-            let rig = Rig {
-                hardware: Some(*desc),
-                nominal,
-            };
-            let real = engine::simulate(g, &s.scenario(), &rig, o, false);
-            PlantRow {
-                controller: c.as_str(),
-                scenario: s.as_str(),
-                ideal_itse: ideal.metrics.itse,
-                ideal_stop_s: ideal.metrics.stop_s,
-                plant_itse: real.metrics.itse,
-                plant_stop_s: real.metrics.stop_s,
-            }
+        .flat_map_iter(|&c| {
+            let jobs: Vec<Job> = ScenarioId::ALL
+                .iter()
+                .map(|s| Job {
+                    gains: gains[&c].gains,
+                    scenario: s.scenario(),
+                    cutoff: f64::INFINITY,
+                })
+                .collect();
+            let ideal = engine::run_batch(&jobs, &Rig::IDEAL, o, false);
+            let real = engine::run_batch(&jobs, &rig, o, false);
+            ScenarioId::ALL
+                .iter()
+                .zip(ideal.into_iter().zip(real))
+                .map(|(s, ((_, ideal), (_, real)))| PlantRow {
+                    controller: c.as_str(),
+                    scenario: s.as_str(),
+                    ideal_itse: ideal.metrics.itse,
+                    ideal_stop_s: ideal.metrics.stop_s,
+                    plant_itse: real.metrics.itse,
+                    plant_stop_s: real.metrics.stop_s,
+                })
+                .collect::<Vec<_>>()
         })
         .collect()
 }

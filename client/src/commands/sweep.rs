@@ -102,14 +102,15 @@ struct RunArgs {
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
     threads: Option<u64>,
     /// How runs are simulated: `auto` (the fastest SIMD path of this CPU), `scalar` (one by
-    /// one), `portable`, `avx2`, `avx512`. Every choice gives the same bits.
+    /// one), `portable`, `avx2`, `avx2x8` (two groups of four) or `avx512`, on the ideal plant
+    /// or --plant's. Every choice gives the same bits.
     #[arg(long, value_enum, default_value_t = Lanes::Auto)]
     lanes: Lanes,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
     /// Run every point on this plant description file's hardware (sensors, drives, friction,
-    /// faults), as plant-sim --plant runs it; one run at a time.
+    /// faults), as plant-sim --plant runs it, in SIMD lanes like the ideal plant.
     #[arg(long, value_name = "FILE")]
     plant: Option<PathBuf>,
     #[command(flatten)]
