@@ -196,6 +196,12 @@ impl<R: Real> Dynamics<R> {
     /// Gravity is `G3 = g3 c123`, `G2 = g2 c12 + G3`, `G1 = g1 c1 + G2`.
     #[inline(always)]
     fn bias_t(&self, t: &Trig<R>, dq: &Vector3<R>) -> Vector3<R> {
+        self.bias_terms(t).at(dq)
+    }
+
+    /// The angle-only coefficients of `P + R + G` (see [`Dynamics::bias_t`]).
+    #[inline(always)]
+    fn bias_terms(&self, t: &Trig<R>) -> BiasTerms<R> {
         let c = &self.c;
         let g3 = c.g3 * t.c123;
         let g2 = c.g2 * t.c12 + g3;
@@ -207,7 +213,6 @@ impl<R: Real> Dynamics<R> {
             g2,
             g3,
         }
-        .at(dq)
     }
 
     /// `D(q)`, and `P + R + G`, from one trigonometric evaluation.
@@ -225,24 +230,14 @@ impl<R: Real> Dynamics<R> {
     }
 
     /// The part of [`Dynamics::acceleration`] that depends on the angles alone: `D(q)`
-    /// factorised, and the angle-only coefficients of `P + R + G`. The integrator computes the
-    /// next stage's geometry while this stage's velocity work runs (the next stage's angles do
-    /// not wait for this stage's result), which more than halves the length of the chain of
-    /// dependent operations per stage. The same operations as one whole evaluation.
+    /// factorised, and the angle-only coefficients of `P + R + G` (the same operations as
+    /// one whole evaluation, split where the joint rates come in).
     #[inline(always)]
     pub fn geometry(&self, q: &Vector3<R>) -> Geometry<R> {
         let t = Trig::new(q);
-        let c = &self.c;
-        let g3 = c.g3 * t.c123;
-        let g2 = c.g2 * t.c12 + g3;
         Geometry {
             d: Ldl::of(&self.inertia_t(&t)),
-            a: c.l1m3l3 * t.s23 + c.l1m23l2 * t.s2,
-            b: c.m3l1l3 * t.s23 + c.m3l2l3 * t.s3,
-            e: c.m3l2l3 * t.s3,
-            g1: c.g1 * t.c1 + g2,
-            g2,
-            g3,
+            bias: self.bias_terms(&t),
         }
     }
 
@@ -254,7 +249,7 @@ impl<R: Real> Dynamics<R> {
         dq: &Vector3<R>,
         tau: &Vector3<R>,
     ) -> Vector3<R> {
-        g.d.solve(&(tau - g.bias(dq)))
+        g.d.solve(&(tau - g.bias.at(dq)))
     }
 
     /// Inverse dynamics: `D(q) v + P + R + G` (the feedback-linearising torque, SPEC §8).
@@ -311,27 +306,7 @@ impl<R: Real> BiasTerms<R> {
 #[derive(Clone, Copy, Debug)]
 pub struct Geometry<R: Real> {
     d: Ldl<R>,
-    a: R,
-    b: R,
-    e: R,
-    g1: R,
-    g2: R,
-    g3: R,
-}
-
-impl<R: Real> Geometry<R> {
-    #[inline(always)]
-    fn bias(&self, dq: &Vector3<R>) -> Vector3<R> {
-        BiasTerms {
-            a: self.a,
-            b: self.b,
-            e: self.e,
-            g1: self.g1,
-            g2: self.g2,
-            g3: self.g3,
-        }
-        .at(dq)
-    }
+    bias: BiasTerms<R>,
 }
 
 /// The square-root-free Cholesky factorisation `D = L diag(d) Lᵀ` of a symmetric 3 × 3

@@ -156,6 +156,13 @@ macro_rules! stages {
                 )
             }
 
+            /// The kernels, whether or not this CPU runs them (see `kernels`).
+            const KERNELS: Kernels<R> = Kernels {
+                name: $label,
+                controller,
+                plant: |p, tau| unsafe { plant(p, tau) },
+            };
+
             $(#[target_feature(enable = $feature)])?
             unsafe fn lanes(
                 jobs: &[Job],
@@ -163,12 +170,7 @@ macro_rules! stages {
                 options: ControlOptions,
                 record: bool,
             ) -> Vec<(Score, RunOutcome)> {
-                let k = Kernels {
-                    name: $label,
-                    controller,
-                    plant: |p, tau| unsafe { plant(p, tau) },
-                };
-                crate::run::lanes::<R>(jobs, rig, options, record, &k)
+                crate::run::lanes::<R>(jobs, rig, options, record, &KERNELS)
             }
 
             /// `R::LANES` jobs on these kernels, if this CPU has their instructions: the loop
@@ -190,11 +192,7 @@ macro_rules! stages {
                         return None;
                     }
                 )?
-                Some(Kernels {
-                    name: $label,
-                    controller,
-                    plant: |p, tau| unsafe { plant(p, tau) },
-                })
+                Some(KERNELS)
             }
         }
     };
