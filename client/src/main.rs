@@ -60,7 +60,7 @@ fn main() -> ExitCode {
     // SAFETY: setting a signal's disposition to its default at start-up, before any thread.
     unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     let cli = Cli::parse();
-    svc::log::init(cli.log_format, &cli.log_level);
+    svc::log::init(cli.log_format, &cli.log_level, "fofpidctl");
     let result = match cli.command {
         Command::Run(a) => run::exec(a),
         Command::Suite(a) => suite::exec(a),
