@@ -30,6 +30,9 @@ use crate::engine::{Engine, EngineConfig, Links, Ports};
 use crate::messages::Shared;
 use crate::supervisor::{Supervisor, SupervisorConfig, SupervisorLinks};
 
+/// How the read-back names the thread that runs the 1 kHz cycle.
+pub const CYCLE_THREAD: &str = "cycle thread";
+
 /// What can stop the daemon.
 #[derive(Debug, thiserror::Error)]
 pub enum DaemonError {
@@ -48,17 +51,23 @@ pub enum DaemonError {
 /// The daemon, started: the cycle thread running, the supervisor ready to serve.
 pub struct Started {
     pub supervisor: Supervisor,
-    /// What real-time set-up could not do (one line each).
-    pub warnings: Vec<String>,
-    pub fifo: bool,
-    pub pinned: bool,
+    /// The real-time set-up in force, read back once the cycle thread ran its part.
+    pub rt: svc::rt::Readback,
     /// Dead iceoryx2 nodes cleaned on start.
     pub cleaned: usize,
 }
 
+/// What the process did before [`start`]: `mlockall` (if asked) and the
+/// `/dev/cpu_dma_latency` request (if asked).
+pub struct ProcessRt<'a> {
+    pub lock: Option<Result<(), std::io::Error>>,
+    pub dma: Option<&'a Result<svc::rt::CpuDmaLatency, String>>,
+}
+
 /// Opens the services (refusing a second instance in the namespace), cleans what dead
-/// processes left, and starts the cycle thread at real-time priority.
-pub fn start(cfg: &Config) -> Result<Started, DaemonError> {
+/// processes left, starts the cycle thread at real-time priority and reads back what
+/// real-time set-up is in force.
+pub fn start(cfg: &Config, process: ProcessRt<'_>) -> Result<Started, DaemonError> {
     let names = Names::new(&cfg.namespace)?;
     let nominal = match &cfg.nominal {
         Some(p) => Some(hardware::PlantDesc::read_nominal(p)?),
@@ -101,10 +110,10 @@ pub fn start(cfg: &Config) -> Result<Started, DaemonError> {
     let thread = std::thread::Builder::new()
         .name("fofpidd-cycle".into())
         .spawn(move || {
-            let (rt, warnings) = svc::rt::apply_to_thread(priority, cpu);
+            let applied = svc::rt::apply_to_thread(priority, cpu);
             match Ports::open(&thread_names) {
                 Ok(ports) => {
-                    let _ = ready_tx.send(Ok((rt, warnings)));
+                    let _ = ready_tx.send(Ok(applied));
                     Engine::new(ports, links, engine_cfg).run();
                 }
                 Err(e) => {
@@ -113,9 +122,20 @@ pub fn start(cfg: &Config) -> Result<Started, DaemonError> {
             }
         })
         .map_err(|e| DaemonError::Thread(format!("cannot start the cycle thread: {e}")))?;
-    let (rt, warnings) = ready_rx
+    let mut applied = ready_rx
         .recv_timeout(Duration::from_secs(10))
         .map_err(|_| DaemonError::Thread("the cycle thread did not start within 10 s".into()))??;
+    applied.lock = process.lock;
+    let rt = svc::rt::Readback::read(
+        svc::rt::RtRequest {
+            priority,
+            lock_memory: cfg.lock_memory,
+            cpu,
+        },
+        &applied,
+        cfg.cpu_dma_latency_us.map(|us| us as u32),
+        process.dma,
+    );
     let supervisor = Supervisor::new(
         node,
         server,
@@ -127,7 +147,7 @@ pub fn start(cfg: &Config) -> Result<Started, DaemonError> {
         },
         SupervisorConfig {
             trigger: cfg.trigger(),
-            realtime: rt.fifo,
+            rt: rt.to_wire(CYCLE_THREAD),
             max_gl_memory: cfg.max_gl_memory as u32,
             client_timeout: Duration::from_millis(cfg.client_ms),
             allow_inject: cfg.allow_inject,
@@ -137,9 +157,7 @@ pub fn start(cfg: &Config) -> Result<Started, DaemonError> {
     );
     Ok(Started {
         supervisor,
-        warnings,
-        fifo: rt.fifo,
-        pinned: rt.pinned,
+        rt,
         cleaned,
     })
 }

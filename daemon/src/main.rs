@@ -64,7 +64,8 @@ struct Args {
     /// Accept `inject` commands (cycle stalls, for watchdog tests); never in production.
     #[arg(long)]
     allow_inject: bool,
-    /// Log lines as text (timestamps; colour only on a terminal) or JSON [default: text].
+    /// Log lines on stderr as text (timestamps; colour only on a terminal) or JSON [default: text];
+    /// when stderr is the systemd journal, its native protocol instead (levels as priorities).
     #[arg(long, value_enum)]
     log_format: Option<LogFormat>,
     /// Log level: error, warn, info, debug or trace [default: info]; RUST_LOG overrides it.
@@ -93,8 +94,8 @@ fn main() -> ExitCode {
             }
         }
     }
-    svc::log::init(cfg.log_format, &cfg.log_level);
-    match run(&cfg) {
+    let sink = svc::log::init(cfg.log_format, &cfg.log_level, "fofpidd");
+    match run(&cfg, sink) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             tracing::error!("{e:#}");
@@ -132,29 +133,20 @@ fn configure(args: &Args) -> anyhow::Result<config::Config> {
     Ok(cfg)
 }
 
-fn run(cfg: &config::Config) -> anyhow::Result<()> {
+fn run(cfg: &config::Config, sink: svc::log::Sink) -> anyhow::Result<()> {
     let stop = svc::signals::install().context("installing the signal handler")?;
-    let mut locked = false;
-    if cfg.lock_memory {
-        match svc::rt::lock_memory() {
-            Ok(()) => locked = true,
-            Err(w) => tracing::warn!("real-time set-up: {w}"),
-        }
-    }
+    let lock = cfg.lock_memory.then(svc::rt::lock_memory);
     // Held for the life of the process; released by the kernel when the file closes.
-    let _dma =
-        cfg.cpu_dma_latency_us
-            .and_then(|us| match svc::rt::hold_cpu_dma_latency(us as u32) {
-                Ok(g) => Some(g),
-                Err(w) => {
-                    tracing::warn!("real-time set-up: {w}");
-                    None
-                }
-            });
-    let mut started = fofpidd::start(cfg)?;
-    for w in &started.warnings {
-        tracing::warn!("real-time set-up: {w}");
-    }
+    let dma = cfg
+        .cpu_dma_latency_us
+        .map(|us| svc::rt::hold_cpu_dma_latency(us as u32));
+    let mut started = fofpidd::start(
+        cfg,
+        fofpidd::ProcessRt {
+            lock,
+            dma: dma.as_ref(),
+        },
+    )?;
     if started.cleaned > 0 {
         tracing::info!(
             "cleaned {} dead iceoryx2 node(s) left by killed processes",
@@ -170,20 +162,18 @@ fn run(cfg: &config::Config) -> anyhow::Result<()> {
             .map_err(anyhow::Error::msg)
             .with_context(|| format!("loading {controller} with {gains} at start"))?;
     }
+    svc::rt::log_readback(&started.rt, fofpidd::CYCLE_THREAD);
     tracing::info!(
-        "fofpidd serving namespace `{}`: trigger {}, SCHED_FIFO {}, mlockall {}, cpu_dma_latency {}, pinned {}, state deadline {} periods, watchdog {}",
+        "fofpidd serving namespace `{}`: trigger {}, state deadline {} periods, watchdog {}, log to {sink}; {}",
         cfg.namespace,
         cfg.trigger,
-        started.fifo,
-        locked,
-        _dma.as_ref().map_or("off".to_string(), |g| format!("{} µs", g.us)),
-        started.pinned,
         cfg.state_periods,
         started
             .supervisor
             .notifier()
             .watchdog()
-            .map_or("off".to_string(), |d| format!("{} ms", d.as_millis()))
+            .map_or("off".to_string(), |d| format!("{} ms", d.as_millis())),
+        started.rt.summary(fofpidd::CYCLE_THREAD),
     );
     started.supervisor.serve(&stop)?;
     tracing::info!("fofpidd stopped");

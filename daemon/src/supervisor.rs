@@ -28,7 +28,8 @@ const POLL: Duration = Duration::from_millis(1);
 #[derive(Clone, Debug)]
 pub struct SupervisorConfig {
     pub trigger: Trigger,
-    pub realtime: bool,
+    /// The real-time set-up in force, as read back at start.
+    pub rt: RtState,
     pub max_gl_memory: u32,
     pub client_timeout: Duration,
     pub allow_inject: bool,
@@ -144,8 +145,27 @@ impl Supervisor {
         &self.notifier
     }
 
+    /// The loaded controller's name, `none` without one.
+    fn controller_name(&self) -> &'static str {
+        ControllerId::from_code(self.shared.controller.load(Ordering::Relaxed))
+            .map_or("none", |c| c.as_str())
+    }
+
+    /// systemd's STATUS: the state, the last event, and the real-time set-up in force
+    /// (marked degraded when part of it was refused).
     fn status_line(&self) -> String {
-        format!("{}: {}", self.shared.state(), self.event.describe())
+        let rt = &self.cfg.rt;
+        format!(
+            "{}: {} | {}{}",
+            self.shared.state(),
+            self.event.describe(),
+            if rt.complete != 0 {
+                ""
+            } else {
+                "real-time DEGRADED: "
+            },
+            rt.summary()
+        )
     }
 
     /// Loads a controller before serving (the configuration's `[startup]`).
@@ -243,12 +263,15 @@ impl Supervisor {
                     self.fault = record;
                 }
                 let line = self.event.describe();
+                // Fields for the journal (RUN_ID, CAUSE, STATE, CONTROLLER) and JSON lines.
+                let (cause, state) = (record.cause().as_str(), self.shared.state().as_str());
+                let controller = self.controller_name();
                 if fault {
-                    tracing::error!("{line}");
+                    tracing::error!(run_id, cause, state, controller, "{line}");
                 } else if record.cause() == Cause::None {
-                    tracing::info!("{line}");
+                    tracing::info!(run_id, cause, state, controller, "{line}");
                 } else {
-                    tracing::warn!("{line}");
+                    tracing::warn!(run_id, cause, state, controller, "{line}");
                 }
                 self.notifier.status(&self.status_line());
             }
@@ -290,7 +313,7 @@ impl Supervisor {
         self.hist.iter_mut().for_each(TimingHistogram::reset);
         self.fault = FaultRecord::default();
         self.event = Event::Loaded(id);
-        tracing::info!("loaded {id}");
+        tracing::info!(controller = id.as_str(), "loaded {id}");
         self.notifier.status(&self.status_line());
         Ok(())
     }
@@ -346,7 +369,8 @@ impl Supervisor {
             cycles: sh.cycles.load(Ordering::Relaxed),
             overruns: sh.overruns.load(Ordering::Relaxed),
             trigger: self.cfg.trigger.to_wire(),
-            realtime: self.cfg.realtime as u32,
+            realtime: self.cfg.rt.realtime() as u32,
+            rt: self.cfg.rt,
             timing: std::array::from_fn(|i| self.hist[i].summary().into()),
             fault: self.fault,
             heartbeat: sh.heartbeat.load(Ordering::Relaxed),
@@ -410,7 +434,12 @@ impl Supervisor {
                     if r.is_ok() {
                         self.lease = Some((req.run_id, Instant::now()));
                         self.event = Event::Running { run_id: req.run_id };
-                        tracing::info!("running run {} ({sync})", req.run_id);
+                        tracing::info!(
+                            run_id = req.run_id,
+                            controller = self.controller_name(),
+                            "running run {} ({sync})",
+                            req.run_id
+                        );
                         self.notifier.status(&self.status_line());
                     }
                     r.map_err(str::to_string)

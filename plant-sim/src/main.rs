@@ -49,7 +49,8 @@ struct Cli {
     /// No torque for this long engages the safe action, ms (1-1000) [default: 3].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1000))]
     torque_deadline_ms: Option<u64>,
-    /// Log lines as text or JSON [default: text].
+    /// Log lines on stderr as text or JSON [default: text]; when stderr is the systemd
+    /// journal, its native protocol instead (levels as priorities).
     #[arg(long, value_enum)]
     log_format: Option<LogFormat>,
     /// Log level: error, warn, info, debug or trace [default: info]; RUST_LOG overrides it.
@@ -170,18 +171,19 @@ fn run(cli: Cli) -> Result<()> {
     }
 }
 
+/// How the read-back names the thread that runs the plant's loop.
+const PLANT_THREAD: &str = "plant thread";
+
 fn serve(cfg: config::Config) -> Result<()> {
-    svc::log::init(cfg.log_format, &cfg.log_level);
+    let sink = svc::log::init(cfg.log_format, &cfg.log_level, "plant-sim");
     let names = shm_schema::Names::new(&cfg.namespace)?;
     let stop = svc::signals::install().context("installing the signal handler")?;
-    let (rt, warnings) = svc::rt::apply(svc::rt::RtRequest {
+    let request = svc::rt::RtRequest {
         priority: cfg.priority,
         lock_memory: cfg.lock_memory,
         cpu: cfg.cpu.map(usize::from),
-    });
-    for w in &warnings {
-        tracing::warn!("real-time set-up: {w}");
-    }
+    };
+    let rt = svc::rt::Readback::read(request, &svc::rt::apply(request), None, None);
     let desc = match &cfg.plant {
         Some(p) => hardware::PlantDesc::read(p)?,
         None => hardware::PlantDesc::ideal(),
@@ -194,16 +196,18 @@ fn serve(cfg: config::Config) -> Result<()> {
             return Err(e.into());
         }
     };
+    service.set_rt(rt.to_wire(PLANT_THREAD));
+    svc::rt::log_readback(&rt, PLANT_THREAD);
     tracing::info!(
-        "plant-sim serving namespace `{}`: safe action {}, torque deadline {} ms, SCHED_FIFO {}, watchdog {}",
+        "plant-sim serving namespace `{}`: safe action {}, torque deadline {} ms, watchdog {}, log to {sink}; {}",
         names.namespace,
         cfg.safe_action,
         cfg.torque_ms,
-        rt.fifo,
         service
             .notifier()
             .watchdog()
-            .map_or("off".to_string(), |d| format!("{} ms", d.as_millis()))
+            .map_or("off".to_string(), |d| format!("{} ms", d.as_millis())),
+        rt.summary(PLANT_THREAD),
     );
     service.serve(&stop)?;
     tracing::info!("plant-sim stopped");

@@ -59,6 +59,8 @@ pub struct PlantService {
     shutdown: bool,
     message: String,
     notifier: Notifier,
+    /// The real-time set-up in force (read back at start), for replies and STATUS.
+    rt: RtState,
     loops: u64,
     /// When commands were last looked at during a run.
     last_poll_ns: u64,
@@ -107,6 +109,7 @@ impl PlantService {
             shutdown: false,
             message: String::new(),
             notifier: Notifier::from_env(),
+            rt: RtState::default(),
             loops: 0,
             last_poll_ns: 0,
         })
@@ -116,16 +119,35 @@ impl PlantService {
         &self.notifier
     }
 
+    /// The real-time set-up in force, as the process read it back (for `status` and STATUS).
+    pub fn set_rt(&mut self, rt: RtState) {
+        self.rt = rt;
+    }
+
+    /// systemd's STATUS: `what`, then the real-time set-up in force (marked degraded when
+    /// part of it was refused).
+    fn status_line(&self, what: &str) -> String {
+        format!(
+            "{what} | {}{}",
+            if self.rt.complete != 0 {
+                ""
+            } else {
+                "real-time DEGRADED: "
+            },
+            self.rt.summary()
+        )
+    }
+
     /// Serves until `stop` (a signal) or a `shutdown` command.
     pub fn serve(&mut self, stop: &AtomicBool) -> Result<(), PlantError> {
-        self.notifier.ready("idle");
+        self.notifier.ready(&self.status_line("idle"));
         while !stop.load(Ordering::Relaxed) && !self.shutdown {
             let start = self.poll_commands()?;
             self.beat();
             if start {
-                self.notifier.status("running");
+                self.notifier.status(&self.status_line("running"));
                 self.run(stop)?;
-                self.notifier.status(&self.message);
+                self.notifier.status(&self.status_line(&self.message));
             } else {
                 sleep_until_ns(monotonic_ns() + IDLE_POLL_NS);
             }
@@ -172,6 +194,7 @@ impl PlantService {
             safe: self.safe.map_or(0, SafeAction::to_wire),
             pid: std::process::id(),
             fault: self.fault,
+            rt: self.rt,
             ..Default::default()
         };
         set_message(
@@ -380,6 +403,9 @@ impl PlantService {
             ..Default::default()
         };
         tracing::warn!(
+            run_id,
+            cause = cause.as_str(),
+            tick = k,
             "run {run_id}, tick {k}: safe action `{action}` engaged: {} ({:.1} ms without a torque)",
             cause.describe(),
             waited_ns as f64 / 1e6
@@ -638,7 +664,13 @@ impl PlantService {
                 if self.state == PlantState::Running {
                     self.state = PlantState::Done;
                 }
-                tracing::warn!("{}", self.message);
+                tracing::warn!(
+                    run_id = setup.run_id,
+                    cause = cause.as_str(),
+                    tick = k,
+                    "{}",
+                    self.message
+                );
             }
         }
         self.lease = None;

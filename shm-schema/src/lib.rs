@@ -28,7 +28,7 @@ pub use services::*;
 
 /// Version of every payload below. Bump it with any change of layout or meaning.
 /// v2: fault causes, safe actions, leases and fault records.
-pub const PROTOCOL_VERSION: u32 = 3;
+pub const PROTOCOL_VERSION: u32 = 4;
 /// Default namespace prefix of the service names.
 pub const DEFAULT_NAMESPACE: &str = "fofpid";
 /// Parameter slots per joint in a gain vector (the largest structures have 8).
@@ -486,7 +486,7 @@ pub mod figure {
 
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.DaemonReply.v3")]
+#[type_name("fofpid.DaemonReply.v4")]
 pub struct DaemonReply {
     pub protocol: u32,
     /// 1 when the command was carried out.
@@ -514,6 +514,8 @@ pub struct DaemonReply {
     /// CLOCK_MONOTONIC ns when the daemon entered `state` (as its supervisor saw it, ±1 ms).
     pub state_since_ns: u64,
     pub message: [u8; MESSAGE_LEN],
+    /// The real-time set-up in force (the cycle thread's), read back after set-up.
+    pub rt: RtState,
 }
 
 /// When and why a run ended early, as the side that noticed measured it.
@@ -573,6 +575,7 @@ impl Default for DaemonReply {
             _reserved: 0,
             state_since_ns: 0,
             message: [0; MESSAGE_LEN],
+            rt: RtState::default(),
         }
     }
 }
@@ -658,7 +661,7 @@ impl Default for PlantRequest {
 
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.PlantReply.v2")]
+#[type_name("fofpid.PlantReply.v3")]
 pub struct PlantReply {
     pub protocol: u32,
     pub ok: u32,
@@ -679,6 +682,8 @@ pub struct PlantReply {
     /// The last time the safe action engaged or a run was aborted.
     pub fault: FaultRecord,
     pub message: [u8; MESSAGE_LEN],
+    /// The real-time set-up in force (the plant loop's thread), read back after set-up.
+    pub rt: RtState,
 }
 
 impl PlantReply {
@@ -705,14 +710,118 @@ impl Default for PlantReply {
             pid: 0,
             fault: FaultRecord::default(),
             message: [0; MESSAGE_LEN],
+            rt: RtState::default(),
         }
     }
 }
 
+/// Length of [`RtState`]'s text of what was refused.
+pub const RT_PROBLEMS_LEN: usize = 768;
+
+/// What real-time set-up is in force in a service, as it read it back from the kernel after
+/// set-up (never what was asked for alone): the thread that runs its loop, memory locking,
+/// affinity, the CPU-latency request, and the limits that decided them.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[repr(C)]
+#[type_name("fofpid.RtState.v1")]
+pub struct RtState {
+    /// 1 once the service has read its set-up back.
+    pub known: u32,
+    /// The loop thread's `SCHED_*` policy, Linux's numbers (0 other, 1 fifo, 2 rr, 3 batch,
+    /// 5 idle, 6 deadline).
+    pub policy: i32,
+    /// Its real-time priority (0 outside FIFO/RR).
+    pub priority: i32,
+    /// The priority the configuration asked for (0: none).
+    pub requested_priority: i32,
+    /// 1 when `mlockall` was asked for.
+    pub lock_requested: u32,
+    /// 1 when `mlockall(MCL_CURRENT | MCL_FUTURE)` is in force.
+    pub memory_locked: u32,
+    /// Locked memory (`VmLck`), KiB.
+    pub locked_kib: u64,
+    /// The CPUs the loop thread may run on, bit `i` for CPU `i` (the first 64).
+    pub affinity: u64,
+    /// `/dev/cpu_dma_latency` held at this many µs; -1 when not held.
+    pub dma_latency_us: i32,
+    /// 1 when everything asked for is in force.
+    pub complete: u32,
+    /// `RLIMIT_RTPRIO`, `u64::MAX` unlimited.
+    pub rlimit_rtprio: u64,
+    /// `RLIMIT_MEMLOCK`, bytes, `u64::MAX` unlimited.
+    pub rlimit_memlock: u64,
+    /// Bit 0: CAP_SYS_NICE, bit 1: CAP_IPC_LOCK (effective).
+    pub caps: u32,
+    /// Threads of the process.
+    pub threads: u32,
+    /// One line: what is in force.
+    pub summary: [u8; MESSAGE_LEN],
+    /// What was asked for and is not in force, each with the limit that refused it, one per
+    /// line; empty when complete.
+    pub problems: [u8; RT_PROBLEMS_LEN],
+}
+
+impl Default for RtState {
+    fn default() -> Self {
+        RtState {
+            known: 0,
+            policy: 0,
+            priority: 0,
+            requested_priority: 0,
+            lock_requested: 0,
+            memory_locked: 0,
+            locked_kib: 0,
+            affinity: 0,
+            dma_latency_us: -1,
+            complete: 0,
+            rlimit_rtprio: 0,
+            rlimit_memlock: 0,
+            caps: 0,
+            threads: 0,
+            summary: [0; MESSAGE_LEN],
+            problems: [0; RT_PROBLEMS_LEN],
+        }
+    }
+}
+
+impl RtState {
+    /// Whether the loop thread runs SCHED_FIFO or SCHED_RR.
+    pub fn realtime(&self) -> bool {
+        self.known != 0 && matches!(self.policy, 1 | 2)
+    }
+    pub fn summary(&self) -> String {
+        message(&self.summary)
+    }
+    /// What was refused, one item each.
+    pub fn problems(&self) -> Vec<String> {
+        message(&self.problems)
+            .lines()
+            .filter(|l| !l.is_empty())
+            .map(str::to_string)
+            .collect()
+    }
+    /// `SCHED_FIFO`, `SCHED_OTHER`, …
+    pub fn policy_name(&self) -> &'static str {
+        match self.policy {
+            0 => "SCHED_OTHER",
+            1 => "SCHED_FIFO",
+            2 => "SCHED_RR",
+            3 => "SCHED_BATCH",
+            5 => "SCHED_IDLE",
+            6 => "SCHED_DEADLINE",
+            _ => "unknown",
+        }
+    }
+    /// The CPUs of [`RtState::affinity`].
+    pub fn cpus(&self) -> Vec<usize> {
+        (0..64).filter(|c| self.affinity & (1 << c) != 0).collect()
+    }
+}
+
 /// Writes `text` into a fixed message field, cut at a character boundary.
-pub fn set_message(field: &mut [u8; MESSAGE_LEN], text: &str) {
-    *field = [0; MESSAGE_LEN];
-    let mut end = text.len().min(MESSAGE_LEN);
+pub fn set_message<const N: usize>(field: &mut [u8; N], text: &str) {
+    *field = [0; N];
+    let mut end = text.len().min(N);
     while !text.is_char_boundary(end) {
         end -= 1;
     }
@@ -720,8 +829,8 @@ pub fn set_message(field: &mut [u8; MESSAGE_LEN], text: &str) {
 }
 
 /// Reads a fixed message field.
-pub fn message(field: &[u8; MESSAGE_LEN]) -> String {
-    let end = field.iter().position(|b| *b == 0).unwrap_or(MESSAGE_LEN);
+pub fn message<const N: usize>(field: &[u8; N]) -> String {
+    let end = field.iter().position(|b| *b == 0).unwrap_or(N);
     String::from_utf8_lossy(&field[..end]).into_owned()
 }
 

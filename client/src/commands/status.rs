@@ -5,7 +5,7 @@ use clap::Args as ClapArgs;
 use control::ControllerId;
 use ops::collect::Percentiles;
 use ops::connection::Connection;
-use shm_schema::{figure, DaemonReply, PlantReply};
+use shm_schema::{figure, DaemonReply, PlantReply, RtState};
 
 use super::args::NamespaceArgs;
 
@@ -16,7 +16,10 @@ pub struct Args {
     #[command(flatten)]
     target: NamespaceArgs,
     /// Print one JSON object (`state`, `controller`, `cycles`, `overruns`, `trigger`,
-    /// `realtime`, `message`, `timing`, `plant`).
+    /// `realtime`, `rt`, `message`, `timing`, `plant` with its own `rt`). `rt` is the
+    /// real-time set-up each service read back from the kernel: `policy`, `priority`,
+    /// `requested_priority`, `memory_locked`, `locked_kib`, `cpus`, `cpu_dma_latency_us`,
+    /// `complete`, `limits` and `problems` (what was refused, with the limit that refused it).
     #[arg(long)]
     json: bool,
 }
@@ -55,6 +58,7 @@ fn print_status(d: &DaemonReply, p: Option<&PlantReply>, json: bool) {
             "overruns": d.overruns,
             "trigger": trigger,
             "realtime": d.realtime != 0,
+            "rt": rt_json(&d.rt),
             "message": message,
             "timing": t,
             "plant": p.map(|p| serde_json::json!({
@@ -63,6 +67,7 @@ fn print_status(d: &DaemonReply, p: Option<&PlantReply>, json: bool) {
                 "late": p.late,
                 "missing": p.missing,
                 "message": p.message(),
+                "rt": rt_json(&p.rt),
             })),
         });
         println!("{v}");
@@ -72,14 +77,12 @@ fn print_status(d: &DaemonReply, p: Option<&PlantReply>, json: bool) {
         "fofpidd: {state}, controller {controller}, {} cycles, {} overruns",
         d.cycles, d.overruns
     );
-    let mut line = format!(
-        "  trigger {trigger} (free coupling), SCHED_FIFO {}",
-        if d.realtime != 0 { "on" } else { "off" }
-    );
+    let mut line = format!("  trigger {trigger} (free coupling)");
     if !message.is_empty() {
         line += &format!("; {message}");
     }
     println!("{line}");
+    print_rt(&d.rt);
     let rows: Vec<(&str, Option<Percentiles>)> = figure::NAMES
         .iter()
         .zip(d.timing.iter())
@@ -104,4 +107,53 @@ fn print_status(d: &DaemonReply, p: Option<&PlantReply>, json: bool) {
         }
         None => println!("plant-sim: not answering"),
     }
+    if let Some(p) = p {
+        print_rt(&p.rt);
+    }
+}
+
+/// The real-time set-up a service read back, and what of the request was refused and why.
+fn print_rt(rt: &RtState) {
+    if rt.known == 0 {
+        println!("  real-time set-up: not reported");
+        return;
+    }
+    let degraded = if rt.complete != 0 { "" } else { "DEGRADED: " };
+    println!("  real-time set-up: {degraded}{}", rt.summary());
+    for p in rt.problems() {
+        println!("    refused: {p}");
+    }
+}
+
+fn rt_json(rt: &RtState) -> serde_json::Value {
+    if rt.known == 0 {
+        return serde_json::Value::Null;
+    }
+    let limit = |v: u64| {
+        if v == u64::MAX {
+            serde_json::json!("unlimited")
+        } else {
+            serde_json::json!(v)
+        }
+    };
+    serde_json::json!({
+        "policy": rt.policy_name(),
+        "priority": rt.priority,
+        "requested_priority": rt.requested_priority,
+        "lock_requested": rt.lock_requested != 0,
+        "memory_locked": rt.memory_locked != 0,
+        "locked_kib": rt.locked_kib,
+        "cpus": rt.cpus(),
+        "cpu_dma_latency_us": (rt.dma_latency_us >= 0).then_some(rt.dma_latency_us),
+        "threads": rt.threads,
+        "complete": rt.complete != 0,
+        "limits": {
+            "rtprio": limit(rt.rlimit_rtprio),
+            "memlock_bytes": limit(rt.rlimit_memlock),
+            "cap_sys_nice": rt.caps & 1 != 0,
+            "cap_ipc_lock": rt.caps & 2 != 0,
+        },
+        "summary": rt.summary(),
+        "problems": rt.problems(),
+    })
 }

@@ -38,7 +38,7 @@ pub(super) fn measure(
             let node = shm_schema::node(&format!("fofpidctl-bench-{}", std::process::id()))?;
             let state_pub = shm_schema::joint_state_publisher(&node, &names)?;
             let torque_sub = shm_schema::torque_subscriber(&node, &names)?;
-            let (_, warnings) = svc::rt::apply_to_thread(priority, Some(cpu));
+            let warnings = svc::rt::apply_to_thread_problems(priority, Some(cpu));
             for w in warnings {
                 tracing::warn!("iceoryx2 floor: {w}");
             }
@@ -177,7 +177,7 @@ pub fn echo(
     let state_sub = shm_schema::joint_state_subscriber(&node, &names)?;
     let torque_pub = shm_schema::torque_publisher(&node, &names)?;
     let _ = svc::rt::lock_memory();
-    let (_, warnings) = svc::rt::apply_to_thread(priority, Some(cpu));
+    let warnings = svc::rt::apply_to_thread_problems(priority, Some(cpu));
     for w in warnings {
         tracing::warn!("bench-echo: {w}");
     }

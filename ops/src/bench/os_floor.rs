@@ -159,7 +159,7 @@ pub(super) fn builtin_sleeper(
         s.spawn(move || {
             let _ = svc::rt::lock_memory();
             let _dma = svc::rt::hold_cpu_dma_latency(0);
-            let (_, warnings) = svc::rt::apply_to_thread(priority, Some(cpu));
+            let warnings = svc::rt::apply_to_thread_problems(priority, Some(cpu));
             for w in warnings {
                 tracing::warn!("built-in sleeper: {w}");
             }
