@@ -74,6 +74,10 @@ impl Connection {
     pub fn open(namespace: &str) -> Result<Self> {
         let names = Names::new(namespace)?;
         let node = node(&format!("fofpidctl-{}", std::process::id()))?;
+        // A peer of another user could not answer: say so now, not after a timeout.
+        let ns = &names.namespace;
+        shm_schema::check_peer_user(&format!("fofpidd-{ns}"), "fofpidd", ns)?;
+        shm_schema::check_peer_user(&format!("plant-sim-{ns}"), "plant-sim", ns)?;
         Ok(Connection {
             daemon: daemon_client(&node, &names)?,
             plant: plant_client(&node, &names)?,

@@ -4,7 +4,7 @@
 
 use core::time::Duration;
 
-use iceoryx2::node::{Node, NodeCreationFailure};
+use iceoryx2::node::{Node, NodeCreationFailure, NodeView};
 use iceoryx2::port::client::Client;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::publisher::PublisherCreateError;
@@ -57,6 +57,14 @@ pub enum TransportError {
     },
     #[error("service `{service}`: a peer uses an incompatible protocol ({what}); this program speaks protocol v{PROTOCOL_VERSION}: run matching versions of fofpidd, plant-sim and fofpidctl")]
     IncompatiblePeer { service: String, what: &'static str },
+    #[error("permission denied: {who} in namespace `{namespace}` runs as user `{owner}` (pid {pid}), and iceoryx2 0.10 keeps each process's files for its owner alone (0600), so it cannot answer user `{me}`: run fofpidctl as that user (`sudo -u {owner} fofpidctl ...`; see \"Run it as a service\" in the README)")]
+    PeerUser {
+        who: &'static str,
+        namespace: String,
+        pid: u32,
+        owner: String,
+        me: String,
+    },
     #[error("service `{service}`: permission denied; run as the services' user or group")]
     ServicePermission { service: String },
     #[error("service `{service}` is already served by another process (another instance is running in this namespace)")]
@@ -234,6 +242,51 @@ pub fn node(name: &str) -> Result<Node<ipc::Service>, TransportError> {
                 kind,
             },
         })
+}
+
+/// The pid of another live process whose iceoryx2 node is named `name`, if there is one.
+pub fn node_pid(name: &str) -> Option<u32> {
+    let me = std::process::id();
+    let mut found = None;
+    let _ = Node::<ipc::Service>::list(iceoryx2::config::Config::global_config(), |state| {
+        if let iceoryx2::node::NodeState::Alive(view) = &state {
+            if let Some(d) = view.details() {
+                if d.name().as_str() == name && d.process_id().value() as u32 != me {
+                    found = Some(d.process_id().value() as u32);
+                    return CallbackProgression::Stop;
+                }
+            }
+        }
+        CallbackProgression::Continue
+    });
+    found
+}
+
+/// Refuses at once when `who`'s node (`node_name`) belongs to a process of another user:
+/// iceoryx2 0.10 creates every file for its owner alone, so the peer could not open this
+/// process's request segment and would never answer (root included: its own files are
+/// root's, 0600). Without the check the only symptom is a timeout.
+pub fn check_peer_user(
+    node_name: &str,
+    who: &'static str,
+    namespace: &str,
+) -> Result<(), TransportError> {
+    use std::os::unix::fs::MetadataExt;
+    let Some(pid) = node_pid(node_name) else {
+        return Ok(());
+    };
+    // SAFETY: geteuid has no preconditions.
+    let me = unsafe { libc::geteuid() };
+    match std::fs::metadata(format!("/proc/{pid}")) {
+        Ok(m) if m.uid() != me => Err(TransportError::PeerUser {
+            who,
+            namespace: namespace.to_string(),
+            pid,
+            owner: user_name(m.uid()),
+            me: user_name(me),
+        }),
+        _ => Ok(()),
+    }
 }
 
 /// Where iceoryx2 keeps its files (its config's root path).
