@@ -1,0 +1,131 @@
+#!/usr/bin/env bash
+# The services under a real systemd: boots a minimal Debian root with systemd-nspawn, installs
+# the binaries with the README's own "Run it as a service" steps (read from README.md, so the
+# test and the documentation cannot drift apart), and runs scripts/systemd-e2e-inside.sh in it
+# as a boot-time unit: READY, status against `ps -L`, a VALID run as the service user, restart
+# after kill -9, watchdog restart after SIGSTOP, journald priorities and fields, root's access
+# error, stop time. Writes results.jsonl (one check per line) and the container's journal to
+# OUT_DIR, prints a table, exits 1 if a check failed.
+#
+# usage: scripts/systemd-e2e.sh BIN_DIR [OUT_DIR]
+#   BIN_DIR holds fofpidd, plant-sim, fofpidctl (e.g. target/release).
+# It skips (exit 0, saying why on a line that starts with SKIP) where it cannot run: not
+# root, no debootstrap or systemd-nspawn, no Debian mirror. The Debian root is cached as a
+# tarball under target/systemd-e2e/ (keyed by suite and package list; FOFPID_E2E_CACHE moves
+# it); every run unpacks a fresh copy into a private temporary directory.
+set -euo pipefail
+
+repo=$(cd "$(dirname "$0")/.." && pwd)
+bin=$(cd "${1:?usage: systemd-e2e.sh BIN_DIR [OUT_DIR]}" && pwd)
+out=${2:-}
+suite=bookworm
+mirror=${FOFPID_E2E_MIRROR:-http://deb.debian.org/debian}
+packages=systemd,systemd-sysv,dbus,sudo,procps
+boot_timeout=${FOFPID_E2E_TIMEOUT:-300}
+
+skip() {
+  echo "SKIP systemd e2e: $*"
+  exit 0
+}
+
+[ "$(id -u)" = 0 ] || skip "needs root (debootstrap and systemd-nspawn)"
+command -v debootstrap >/dev/null || skip "debootstrap is not installed (apt-get install debootstrap)"
+command -v systemd-nspawn >/dev/null || skip "systemd-nspawn is not installed (apt-get install systemd-container)"
+for b in fofpidd plant-sim fofpidctl; do
+  [ -x "$bin/$b" ] || { echo "error: $bin/$b is missing (cargo build --release)" >&2; exit 2; }
+done
+
+cache=${FOFPID_E2E_CACHE:-$repo/target/systemd-e2e}
+mkdir -p "$cache"
+key="$suite-minbase-$(printf '%s' "$packages" | sha256sum | cut -c1-12)"
+tarball="$cache/$key.tar"
+
+work=$(mktemp -d /var/tmp/fofpid-systemd-e2e.XXXXXX)
+cleanup() { rm -rf "$work"; }
+trap cleanup EXIT
+
+t0=$(date +%s.%N)
+if [ ! -s "$tarball" ]; then
+  echo "building the Debian root ($suite, minbase + $packages) into $tarball ..."
+  if ! debootstrap --variant=minbase --include="$packages" "$suite" "$work/build" "$mirror" \
+    >"$work/debootstrap.log" 2>&1; then
+    tail -5 "$work/debootstrap.log"
+    skip "debootstrap of $suite from $mirror failed (no mirror reachable?)"
+  fi
+  # Nothing of the host is in it; the tarball is written whole, then renamed.
+  tar -C "$work/build" -cf "$tarball.part.$$" .
+  mv "$tarball.part.$$" "$tarball"
+  rm -rf "$work/build"
+fi
+root="$work/root"
+mkdir -p "$root"
+tar -C "$root" -xf "$tarball"
+t_root=$(date +%s.%N)
+
+# What the README's install steps need inside: the repository's deploy/ and README.md, and the
+# binaries where `cargo build --release` would have put them.
+mkdir -p "$root/src/target/release" "$root/out"
+cp -a "$repo/deploy" "$repo/README.md" "$root/src/"
+install -m 755 "$bin/fofpidd" "$bin/plant-sim" "$bin/fofpidctl" "$root/src/target/release/"
+install -m 755 "$repo/scripts/systemd-e2e-inside.sh" "$root/src/e2e-inside.sh"
+
+# The README's steps, verbatim but for `sudo` (the unit runs as root), the build (done) and
+# the operator's group membership (no operator logs in here).
+awk '/^## Run it as a service/{s=1} s&&/^```sh/{c=1; next} c&&/^```/{exit} c' "$repo/README.md" \
+  | grep -v -e '^cargo build' -e 'usermod' | sed -e 's/^sudo //' -e 's/&& sudo /\&\& /g' \
+  >"$root/src/install-steps.sh"
+grep -q 'systemctl' "$root/src/install-steps.sh" \
+  || { echo "error: no install steps found under \"Run it as a service\" in README.md" >&2; exit 2; }
+
+cat >"$root/etc/systemd/system/fofpid-e2e.service" <<'EOF'
+[Unit]
+Description=fofpid systemd e2e checks
+After=multi-user.target
+[Service]
+Type=oneshot
+WorkingDirectory=/src
+ExecStart=/src/e2e-inside.sh /out
+ExecStopPost=/bin/systemctl --no-block poweroff
+StandardOutput=journal+console
+TimeoutStartSec=240
+[Install]
+WantedBy=multi-user.target
+EOF
+ln -sf /etc/systemd/system/fofpid-e2e.service \
+  "$root/etc/systemd/system/multi-user.target.wants/fofpid-e2e.service"
+
+mkdir -p "$work/out"
+echo "booting $suite under systemd-nspawn (root ready in $(awk "BEGIN{printf \"%.1f\", $t_root - $t0}") s) ..."
+set +e
+timeout "$boot_timeout" systemd-nspawn -q -D "$root" -b --register=no --keep-unit \
+  --console=read-only --bind="$work/out:/out" >"$work/console.log" 2>&1 </dev/null &
+wait $!
+rc=$?
+set -e
+t_end=$(date +%s.%N)
+if [ -n "$out" ]; then
+  mkdir -p "$out"
+  cp -a "$work/out/." "$out/" 2>/dev/null || true
+  cp "$work/console.log" "$out/console.log"
+fi
+if [ ! -s "$work/out/results.jsonl" ]; then
+  tail -30 "$work/console.log"
+  if grep -q -e 'Failed to' -e 'not supported' "$work/console.log" && ! grep -q 'Reached target' "$work/console.log"; then
+    skip "systemd-nspawn could not boot the root here (exit $rc; see the console above)"
+  fi
+  echo "error: the checks wrote no results (nspawn exit $rc)" >&2
+  exit 1
+fi
+python3 - "$work/out/results.jsonl" "$(awk "BEGIN{print $t_end - $t0}")" <<'EOF'
+import json, sys
+rows = [json.loads(l) for l in open(sys.argv[1]) if l.strip()]
+w = max(len(r["check"]) for r in rows)
+bad = [r for r in rows if not r["ok"]]
+for r in rows:
+    ms = f'{r["ms"]:8.1f} ms' if r.get("ms") is not None else " " * 11
+    print(f'{"ok  " if r["ok"] else "FAIL"} {r["check"]:<{w}} {ms}  {r.get("detail", "")}')
+done = any(r["check"] == "finished" for r in rows)
+print(f"{len(rows) - len(bad)}/{len(rows)} checks passed, {float(sys.argv[2]):.0f} s in all"
+      + ("" if done else "; the checks did not finish"))
+sys.exit(1 if bad or not done else 0)
+EOF
