@@ -6,7 +6,12 @@
 #   control/gains/tuned/fofpd-fopid.toml is then refined (`refine`): it contains ob-fofpid as the
 #                                case Kd2 = 0, Kp2 = Ko, so ob-fofpid's tuned gains, refined
 #                                and mapped onto it, seed longer fofpd-fopid runs (same SPEC sign box)
-# Usage: scripts/tune-shipped.sh [tuned|robust|refine|all]   (a full `all` takes about 40 min on 2 cores)
+#   control/gains/hardware/ID.toml  for the hardware stand-in: tracking on deploy/plants/realistic.toml
+#                                (4096-count encoders, noise, delay, lag, friction), the mean over two
+#                                noise seeds (the file's 1 and 2), with a tuned derivative filter
+#                                cut-off, started from the tuned set; all eight controllers
+# Usage: scripts/tune-shipped.sh [tuned|robust|refine|hardware|all]
+#   (a full `all` takes about 70 min on 2 cores; `hardware` about 30)
 # The seeds and settings are recorded in each file; the result does not depend on the thread count.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -25,6 +30,13 @@ if [[ $what == robust || $what == all ]]; then
   for c in fofpd-fopid tb-fofpid ob-fofpid fofpd-i; do
     $ctl tune --controller "$c" --players 40 --teams 5 --fixtures 30 --seed 1 --bounds signs \
       --init tuned --objective worst-ratio:all --out "control/gains/robust/$c.toml" --history "control/gains/robust/$c.history.csv" --quiet
+  done
+fi
+if [[ $what == hardware || $what == all ]]; then
+  for c in fofpd-fopid ob-fofpid tb-fofpid fofpd-i iofpd-iopid ob-iofpid tb-iofpid iofpd-i; do
+    $ctl tune --controller "$c" --players 40 --teams 5 --fixtures 150 --seed 1 --bounds signs \
+      --init tuned --objective tracking --plant deploy/plants/realistic.toml --seeds 2 --over-seeds mean \
+      --tune-filter --out "control/gains/hardware/$c.toml" --history "control/gains/hardware/$c.history.csv" --quiet
   done
 fi
 if [[ $what == refine || $what == all ]]; then

@@ -7,13 +7,16 @@ use commands::*;
 
 /// fofpidctl: drive, measure and tune the fractional-order fuzzy PID arm controller.
 ///
-/// Offline (in this process): simulate, tune, sweep, report, fuzzy, fuzzy-surface, oustaloup.
+/// Offline (in this process): simulate, tune, sweep, report, sim-to-real, fuzzy,
+/// fuzzy-surface, oustaloup.
 /// Over iceoryx2 against a running `plant-sim` and `fofpidd`: run, suite, status, stop,
 /// record, top, exporter, inject; replay re-runs a recording offline.
 /// With a system of their own: demo, bench, report --via ipc.
 ///
 /// Gain sets: `tuned` (the default: MVPA on the paper's objective), `robust` (MVPA on all five
-/// scenarios, FO structures), `paper` (Table III), or a TOML gain file.
+/// scenarios, FO structures), `hardware` (MVPA on deploy/plants/realistic.toml's sensors and
+/// drives, with derivative filters), `paper` (Table III), or a TOML gain file (`./NAME` for a
+/// file that shares a built-in set's name).
 #[derive(Parser, Debug)]
 #[command(name = "fofpidctl", version, about, long_about)]
 pub struct Cli {
@@ -37,6 +40,7 @@ enum Command {
     Tune(tune::Args),
     Sweep(sweep::Args),
     Report(report::Args),
+    SimToReal(sim_to_real::Args),
     #[command(alias = "bench-latency")]
     Bench(bench::Args),
     #[command(hide = true)]
@@ -70,6 +74,7 @@ fn main() -> ExitCode {
         Command::Tune(a) => tune::exec(a),
         Command::Sweep(a) => sweep::exec(a),
         Command::Report(a) => report::exec(a),
+        Command::SimToReal(a) => sim_to_real::exec(a),
         Command::Bench(a) => bench::exec(a),
         Command::BenchEcho(a) => bench::echo(a),
         Command::Simulate(a) => simulate::exec(a),

@@ -37,9 +37,19 @@ pub trait JointGains: Copy + PartialEq + Serialize + DeserializeOwned {
     const NAMES: &'static [&'static str];
     /// The value of parameter `name`, if the structure has it.
     fn param(&self, name: &str) -> Option<f64>;
-    /// Builds the struct by asking for each parameter by name.
+    /// Builds the struct by asking for each parameter by name (no filter).
     fn from_lookup<E>(f: impl FnMut(&'static str) -> Result<f64, E>) -> Result<Self, E>;
+    /// The derivative filter's cut-off, rad/s, if it has one.
+    fn filter(&self) -> Option<f64>;
+    fn set_filter(&mut self, cutoff: Option<f64>);
 }
+
+/// The optional parameter of every structure, beyond Table III: a first-order low-pass on
+/// its derivative paths (the fuzzy PD's `D^μ e` input and FOFPD-FOPID's `D^μ2 y`), cut-off
+/// in rad/s. Absent, the derivative is unfiltered, as in the paper.
+pub const FILTER_CUTOFF: &str = "derivative_cutoff_rad_s";
+/// The cut-offs a filter may have, rad/s: above 1, below the Nyquist rate of 1 kHz (π·1000).
+pub const FILTER_RANGE: (f64, f64) = (1.0, 3000.0);
 
 macro_rules! joint_gains {
     ($(#[$meta:meta])* $name:ident { $($key:literal => $field:ident),+ $(,)? }) => {
@@ -48,6 +58,10 @@ macro_rules! joint_gains {
         #[serde(deny_unknown_fields)]
         pub struct $name {
             $(#[serde(rename = $key)] pub $field: f64,)+
+            /// The derivative paths' low-pass cut-off, rad/s ([`FILTER_CUTOFF`]); `None`:
+            /// no filter, as in the paper.
+            #[serde(rename = "derivative_cutoff_rad_s", default, skip_serializing_if = "Option::is_none")]
+            pub filter: Option<f64>,
         }
 
         impl JointGains for $name {
@@ -55,11 +69,18 @@ macro_rules! joint_gains {
             fn param(&self, name: &str) -> Option<f64> {
                 match name {
                     $($key => Some(self.$field),)+
+                    FILTER_CUTOFF => self.filter,
                     _ => None,
                 }
             }
             fn from_lookup<E>(mut f: impl FnMut(&'static str) -> Result<f64, E>) -> Result<Self, E> {
-                Ok($name { $($field: f($key)?,)+ })
+                Ok($name { $($field: f($key)?,)+ filter: None })
+            }
+            fn filter(&self) -> Option<f64> {
+                self.filter
+            }
+            fn set_filter(&mut self, cutoff: Option<f64>) {
+                self.filter = cutoff;
             }
         }
     };
@@ -201,7 +222,42 @@ impl Gains {
     /// The ranges every gain set must satisfy: fractional orders strictly inside (0, 1)
     /// (SPEC §9), scaling gains finite with |value| ≤ [`MAX_GAIN`].
     pub fn validate(&self) -> Result<(), RangeError> {
-        (0..3).try_for_each(|j| check_joint(j, self.joint(j)))
+        (0..3).try_for_each(|j| {
+            check_joint(j, self.joint(j))?;
+            check_filter(j, self.filter_cutoff(j))
+        })
+    }
+
+    /// Joint `joint`'s derivative filter cut-off, rad/s, if it has one.
+    pub fn filter_cutoff(&self, joint: usize) -> Option<f64> {
+        with_joints!(self, j => j.get(joint)?.filter())
+    }
+
+    /// The cut-offs of the three joints (`None`: no filter).
+    pub fn filters(&self) -> [Option<f64>; 3] {
+        [0, 1, 2].map(|j| self.filter_cutoff(j))
+    }
+
+    /// These gains with the derivative filters `cutoffs` (rad/s, per joint).
+    pub fn with_filters(mut self, cutoffs: [Option<f64>; 3]) -> Gains {
+        with_joints!(&mut self, j => {
+            for (g, c) in j.iter_mut().zip(cutoffs) {
+                g.set_filter(c);
+            }
+        });
+        self
+    }
+}
+
+fn check_filter(joint: usize, cutoff: Option<f64>) -> Result<(), RangeError> {
+    match cutoff {
+        Some(v) if !(v >= FILTER_RANGE.0 && v <= FILTER_RANGE.1) => Err(RangeError {
+            joint: JOINTS[joint],
+            field: FILTER_CUTOFF,
+            value: v,
+            allowed: "a cut-off from 1 to 3000 rad/s (below the Nyquist rate of the 1 kHz cycle)",
+        }),
+        _ => Ok(()),
     }
 }
 
@@ -367,6 +423,7 @@ fn joints_of<T: JointGains>(
             }
         })?;
         check_joint(j, T::NAMES.iter().filter_map(|n| Some((*n, g.param(n)?))))
+            .and_then(|()| check_filter(j, g.filter()))
             .map_err(|e| ControlError::range(file, e))?;
         Ok(g)
     };
@@ -546,6 +603,9 @@ impl GainSet {
                 // `{:?}` prints the shortest text that reads back to the same f64.
                 let _ = writeln!(s, "{name} = {v:?}");
             }
+            if let Some(c) = self.gains.filter_cutoff(j) {
+                let _ = writeln!(s, "{FILTER_CUTOFF} = {c:?}");
+            }
         }
         s
     }
@@ -595,6 +655,32 @@ mod tests {
             GainSet::from_flat(ControllerId::FofpdI, &[1.0; 5]),
             Err(ControlError::ParamCount { expected: 18, .. })
         ));
+    }
+
+    /// A filter cut-off in a file is read, written back and range-checked by joint and name;
+    /// without one the set is the paper's structure exactly.
+    #[test]
+    fn derivative_filters_in_files() {
+        let g = GainSet::resolve("tuned", ControllerId::ObFofpid).unwrap();
+        assert_eq!(g.gains.filters(), [None; 3]);
+        assert!(!g.to_toml().contains(FILTER_CUTOFF));
+        let f = GainSet::new(g.gains.with_filters([Some(120.0); 3]), "x").unwrap();
+        let text = f.to_toml();
+        assert_eq!(text.matches("derivative_cutoff_rad_s = 120.0").count(), 3);
+        let back = GainSet::parse(&text, "x", None).unwrap();
+        assert_eq!(back.gains, f.gains);
+        let bad = text.replacen(
+            "derivative_cutoff_rad_s = 120.0",
+            "derivative_cutoff_rad_s = 0.5",
+            1,
+        );
+        let e = GainSet::parse(&bad, "f.toml", None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("f.toml") && e.contains("[L1]") && e.contains(FILTER_CUTOFF),
+            "{e}"
+        );
     }
 
     fn paper_text(id: ControllerId) -> String {

@@ -61,12 +61,48 @@ pub enum Verdict {
     Diverged,
 }
 
+/// The ITSE `∫ t |e|² dt` by the trapezoid over samples `k = 0, 1, …` (SPEC §9): the one
+/// place its formula lives (the metrics, the true-state figure and the sensor floor use it).
+#[derive(Clone, Copy, Debug)]
+pub struct Itse {
+    ts: f64,
+    k: u64,
+    sum: f64,
+    prev_term: f64,
+}
+
+impl Itse {
+    pub fn new(ts: f64) -> Self {
+        Itse {
+            ts,
+            k: 0,
+            sum: 0.0,
+            prev_term: 0.0,
+        }
+    }
+
+    /// Adds the next sample's error.
+    #[inline]
+    pub fn push(&mut self, e: &Vector3<f64>) {
+        let t = self.k as f64 * self.ts;
+        let term = t * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+        if self.k > 0 {
+            self.sum += self.ts * (self.prev_term + term) / 2.0;
+        }
+        self.prev_term = term;
+        self.k += 1;
+    }
+
+    pub fn value(&self) -> f64 {
+        self.sum
+    }
+}
+
 /// Streaming metrics: feed samples `k = 0, 1, …` with `push`, then `finish`.
 #[derive(Clone, Debug)]
 pub struct MetricsAccumulator {
     ts: f64,
-    itse: f64,
-    prev_term: f64,
+    itse: Itse,
     joints: [JointAcc; 3],
     next_k: u64,
     stop: Option<f64>,
@@ -83,8 +119,7 @@ impl MetricsAccumulator {
         };
         MetricsAccumulator {
             ts,
-            itse: 0.0,
-            prev_term: 0.0,
+            itse: Itse::new(ts),
             joints: [j; 3],
             next_k: 0,
             stop: None,
@@ -117,11 +152,7 @@ impl MetricsAccumulator {
             self.stop = Some(t);
             return Verdict::Diverged;
         }
-        let term = t * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
-        if k > 0 {
-            self.itse += self.ts * (self.prev_term + term) / 2.0;
-        }
-        self.prev_term = term;
+        self.itse.push(e);
         for (i, acc) in self.joints.iter_mut().enumerate() {
             let ei = e[i];
             if k == 0 {
@@ -150,7 +181,7 @@ impl MetricsAccumulator {
 
     /// ITSE accumulated so far (it only grows, so it bounds the final value from below).
     pub fn partial_itse(&self) -> f64 {
-        self.itse
+        self.itse.value()
     }
 
     pub fn finish(&self) -> RunMetrics {
@@ -181,7 +212,7 @@ impl MetricsAccumulator {
             }
         });
         RunMetrics {
-            itse: Some(self.itse),
+            itse: Some(self.itse.value()),
             divergent: false,
             stop_s: None,
             joints,

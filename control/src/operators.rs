@@ -183,6 +183,66 @@ impl<R: Real> Derivative<R> {
     }
 }
 
+/// First-order low-pass `ω/(s + ω)` by Tustin: `y_k = a y_{k−1} + b (x_k + x_{k−1})`,
+/// `a = (2 − ω Ts)/(2 + ω Ts)`, `b = ω Ts/(2 + ω Ts)` (unit gain at DC). What a hardware
+/// engineer puts after a derivative of quantised, noisy positions; not in the paper.
+#[derive(Clone, Copy, Debug)]
+pub struct LowPass<R: Real = f64> {
+    a: R,
+    b: R,
+    x1: R,
+    y1: R,
+}
+
+impl<R: Real> LowPass<R> {
+    /// Cut-off `omega` rad/s per lane, at sample time `ts`.
+    pub fn lanes(omega: R, ts: f64) -> Self {
+        let wt = omega * R::splat(ts);
+        let two = R::splat(2.0);
+        LowPass {
+            a: (two - wt) / (two + wt),
+            b: wt / (two + wt),
+            x1: R::splat(0.0),
+            y1: R::splat(0.0),
+        }
+    }
+    pub fn reset(&mut self) {
+        self.x1 = R::splat(0.0);
+        self.y1 = R::splat(0.0);
+    }
+    #[inline(always)]
+    pub fn step(&mut self, x: R) -> R {
+        let y = self.a * self.y1 + self.b * (x + self.x1);
+        self.x1 = x;
+        self.y1 = y;
+        y
+    }
+}
+
+/// A derivative path: `D^μ` (or `d/dt`), then the optional low-pass of its output.
+#[derive(Clone, Debug)]
+pub struct DerivativePath<R: Real = f64> {
+    pub d: Derivative<R>,
+    pub filter: Option<LowPass<R>>,
+}
+
+impl<R: Real> DerivativePath<R> {
+    pub fn reset(&mut self) {
+        self.d.reset();
+        if let Some(f) = &mut self.filter {
+            f.reset();
+        }
+    }
+    #[inline(always)]
+    pub fn step(&mut self, x: R) -> R {
+        let y = self.d.step(x);
+        match &mut self.filter {
+            Some(f) => f.step(y),
+            None => y,
+        }
+    }
+}
+
 /// `I^λ` for the FO structures, or `∫dt` for the IO twins.
 // Inline for the same reason as `Derivative`.
 #[allow(clippy::large_enum_variant)]

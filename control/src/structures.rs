@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::fuzzy::FuzzyPd;
 use crate::gains::{Gains, JointGains, PdPidFo, PdPidIo, PdiFo, PdiIo, TwoBlockFo, TwoBlockIo};
-use crate::operators::{Derivative, FractionalMethod, Integral};
+use crate::operators::{Derivative, DerivativePath, FractionalMethod, Integral, LowPass};
 use crate::ControlError;
 
 /// The four block structures.
@@ -209,7 +209,7 @@ enum Law<R: Real> {
         kd: R,
         ki: R,
         ko: R,
-        d: Derivative<R>,
+        d: DerivativePath<R>,
         i: Integral<R>,
     },
     OneBlock {
@@ -217,7 +217,7 @@ enum Law<R: Real> {
         kd: R,
         ki: R,
         ko: R,
-        d: Derivative<R>,
+        d: DerivativePath<R>,
         i: Integral<R>,
     },
     TwoBlock {
@@ -227,7 +227,7 @@ enum Law<R: Real> {
         kd2: R,
         ki: R,
         ko: R,
-        d: Derivative<R>,
+        d: DerivativePath<R>,
         i: Integral<R>,
     },
     PdPid {
@@ -236,8 +236,8 @@ enum Law<R: Real> {
         kd1: R,
         kd2: R,
         ki: R,
-        d1: Derivative<R>,
-        d2: Derivative<R>,
+        d1: DerivativePath<R>,
+        d2: DerivativePath<R>,
         i: Integral<R>,
     },
 }
@@ -268,12 +268,22 @@ impl<R: Real> JointController<R> {
             })
         };
         let fo = id.is_fractional();
-        let der = |order: &str| {
-            if fo {
+        // The derivative filter: on in every lane or in none (a batch shares its structure).
+        let cutoffs: Vec<Option<f64>> = gains.iter().map(|g| g.filter_cutoff(joint)).collect();
+        assert!(
+            cutoffs.iter().all(|c| c.is_some() == cutoffs[0].is_some()),
+            "the lanes of a batch all filter their derivatives or none does"
+        );
+        let filter = cutoffs[0]
+            .is_some()
+            .then(|| LowPass::lanes(R::from_lanes(|l| cutoffs[l].unwrap_or(1.0)), ts));
+        let der = |order: &str| DerivativePath {
+            d: if fo {
                 Derivative::fractional(p(order), ts, method)
             } else {
                 Derivative::integer(ts)
-            }
+            },
+            filter,
         };
         let int = |order: &str| {
             if fo {
@@ -464,6 +474,7 @@ mod tests {
             kd: 0.01,
             ki: 0.0,
             ko: 1.0,
+            filter: None,
         };
         let mut c = JointController::new(
             &Gains::ObIofpid([j; 3]),
@@ -475,5 +486,31 @@ mod tests {
         assert_eq!(u0, f.eval(1.0, 0.01 * 500.0));
         let u1 = c.step(&f, 0.4);
         assert!((u1 - f.eval(0.8, 0.01 * (-100.0))).abs() < 1e-12);
+    }
+
+    /// The derivative filter is `ω/(s + ω)` by Tustin: unit gain at DC, a step's response
+    /// rising monotonically to it, and nothing at all when absent.
+    #[test]
+    fn derivative_filter_is_a_unit_low_pass() {
+        use crate::operators::LowPass;
+        let mut f = LowPass::<f64>::lanes(100.0, 1e-3);
+        let ys: Vec<f64> = (0..2000).map(|_| f.step(1.0)).collect();
+        assert!(ys.windows(2).all(|w| w[1] >= w[0]), "monotone");
+        assert!((ys[1999] - 1.0).abs() < 1e-12, "DC gain {}", ys[1999]);
+        // About one time constant (10 ms): 1 − e^−1.
+        assert!((ys[9] - 0.632).abs() < 0.03, "{}", ys[9]);
+        let g = crate::GainSet::resolve("tuned", ControllerId::FofpdFopid)
+            .unwrap()
+            .gains;
+        let run = |g: &Gains| {
+            let mut c = JointController::new(g, 0, 1e-3, FractionalMethod::Oustaloup);
+            let f = FuzzyPd::new();
+            (0..50)
+                .map(|k| c.step(&f, (k as f64 * 0.1).sin() * 1e-3))
+                .collect::<Vec<_>>()
+        };
+        let plain = run(&g);
+        assert_eq!(plain, run(&g.with_filters([None; 3])));
+        assert_ne!(plain, run(&g.with_filters([Some(200.0); 3])));
     }
 }

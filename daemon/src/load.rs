@@ -10,7 +10,10 @@ pub fn decode(
     req: &DaemonRequest,
     max_gl_memory: u32,
 ) -> Result<(GainSet, ControlOptions), String> {
+    // 0 is no filter; anything else is a cut-off, checked with the gains.
+    let filters = req.filters.map(|c| (c != 0.0).then_some(c));
     let gains = GainSet::from_table(req.controller, &req.gains, "wire")
+        .and_then(|g| GainSet::new(g.gains.with_filters(filters), "wire"))
         .map_err(|e| format!("gains: {e}"))?;
     let o = req
         .decode_load_options(max_gl_memory)
@@ -42,7 +45,12 @@ mod tests {
             gl_memory,
             feedforward,
         };
-        DaemonRequest::load(g.controller().code(), g.gains.table(), o)
+        DaemonRequest::load(
+            g.controller().code(),
+            g.gains.table(),
+            g.gains.filters().map(|c| c.unwrap_or(0.0)),
+            o,
+        )
     }
 
     #[test]
@@ -61,6 +69,25 @@ mod tests {
             );
             assert_eq!(ControllerId::from_code(id.code()), Some(id));
         }
+    }
+
+    /// The derivative filters travel with the gains, and a bad cut-off is refused by name.
+    #[test]
+    fn filters_round_trip_and_are_checked() {
+        let g = GainSet::resolve("tuned", ControllerId::FofpdFopid).unwrap();
+        let g = GainSet::new(g.gains.with_filters([Some(150.0), None, Some(2999.5)]), "x").unwrap();
+        let (back, _) = decode(&request(&g, Method::Oustaloup, 0, false), 10).unwrap();
+        assert_eq!(back.gains, g.gains);
+        assert_eq!(back.gains.filters(), [Some(150.0), None, Some(2999.5)]);
+        let mut req = request(&g, Method::Oustaloup, 0, false);
+        req.filters[1] = 5000.0;
+        let e = decode(&req, 10).unwrap_err();
+        assert!(
+            e.contains("[L2]") && e.contains("derivative_cutoff_rad_s") && e.contains("3000"),
+            "{e}"
+        );
+        req.filters[1] = f64::NAN;
+        assert!(decode(&req, 10).is_err());
     }
 
     #[test]

@@ -5,7 +5,7 @@
 
 use arm::lanes::Real;
 use arm::{reference, ArmParams, Plant, Scenario, TS};
-use control::metrics::{MetricsAccumulator, RunMetrics, Verdict};
+use control::metrics::{Itse, MetricsAccumulator, RunMetrics, Verdict};
 use control::{ControlOptions, Controller, Gains};
 use hardware::{HardwarePlant, PlantDesc};
 use nalgebra::Vector3;
@@ -30,7 +30,12 @@ pub struct Sample {
 /// A finished run: its metrics and, if asked for, every sample.
 #[derive(Clone, Debug)]
 pub struct RunOutcome {
+    /// On the states as measured (what a real system records; the true states on the ideal
+    /// arm).
     pub metrics: RunMetrics,
+    /// On a plant file's rig: the ITSE of the arm's true states, what the arm did (to the
+    /// run's stop; `None` on the ideal arm, where it is `metrics.itse`, or if it diverged).
+    pub true_itse: Option<f64>,
     pub trajectory: Vec<Sample>,
 }
 
@@ -89,6 +94,8 @@ impl Rig {
 /// (with the kernels' plant step, for the lanes' instruction set).
 pub trait PlantSide<R: Real> {
     fn measure(&mut self) -> (Vector3<R>, Vector3<R>);
+    /// The arm's true angles now (before `measure` shapes them).
+    fn truth(&self) -> Vector3<R>;
     fn step(&mut self, tau: &Vector3<R>, kernels: &Kernels<R>);
 }
 
@@ -98,6 +105,10 @@ impl<R: Real> PlantSide<R> for Plant<R> {
     fn measure(&mut self) -> (Vector3<R>, Vector3<R>) {
         let s = self.state();
         (s.q, s.dq)
+    }
+    #[inline(always)]
+    fn truth(&self) -> Vector3<R> {
+        self.state().q
     }
     #[inline(always)]
     fn step(&mut self, tau: &Vector3<R>, kernels: &Kernels<R>) {
@@ -110,6 +121,10 @@ impl<R: Real> PlantSide<R> for HardwarePlant<R> {
     #[inline(always)]
     fn measure(&mut self) -> (Vector3<R>, Vector3<R>) {
         HardwarePlant::measure(self)
+    }
+    #[inline(always)]
+    fn truth(&self) -> Vector3<R> {
+        self.state().q
     }
     #[inline(always)]
     fn step(&mut self, tau: &Vector3<R>, kernels: &Kernels<R>) {
@@ -135,12 +150,15 @@ fn drive<R: Real, P: PlantSide<R>>(
     kernels: &Kernels<R>,
     ticks: u64,
     visit: &mut Visit<'_>,
+    truth: Option<&mut [Itse]>,
 ) -> Vec<MetricsAccumulator> {
     let mut metrics: Vec<MetricsAccumulator> =
         (0..R::LANES).map(|_| MetricsAccumulator::new(TS)).collect();
     let mut active = vec![true; R::LANES];
     let lane = |v: &Vector3<R>, i: usize| Vector3::new(v[0].lane(i), v[1].lane(i), v[2].lane(i));
+    let mut truth = truth;
     for k in 0..=ticks {
+        let q_true = truth.is_some().then(|| plant.truth());
         let (q, dq) = plant.measure();
         let t = k as f64 * TS;
         let theta_r = reference::theta(t);
@@ -164,6 +182,9 @@ fn drive<R: Real, P: PlantSide<R>>(
                 e: lane(&e, i),
                 tau: lane(&tau, i),
             };
+            if let (Some(acc), Some(qt)) = (truth.as_deref_mut(), &q_true) {
+                acc[i].push(&(lane(qt, i) - theta_r));
+            }
             let m = &mut metrics[i];
             let verdict = m.push(
                 &sample.e,
@@ -235,6 +256,7 @@ pub(crate) fn lanes<R: Real>(
         }
         score_visit(&mut stops[i], jobs[i].cutoff, s, verdict, m)
     };
+    let mut truth = vec![Itse::new(TS); R::LANES];
     let metrics = match &rig.hardware {
         None => drive(
             &mut Plant::<R>::of_scenarios(&scenarios),
@@ -242,6 +264,7 @@ pub(crate) fn lanes<R: Real>(
             kernels,
             ticks,
             &mut visit,
+            None,
         ),
         Some(desc) => drive(
             &mut HardwarePlant::<R>::lanes(desc, &scenarios),
@@ -249,6 +272,7 @@ pub(crate) fn lanes<R: Real>(
             kernels,
             ticks,
             &mut visit,
+            Some(&mut truth),
         ),
     };
     (0..R::LANES)
@@ -256,8 +280,10 @@ pub(crate) fn lanes<R: Real>(
             let score = stops[i].unwrap_or(Score::Stable {
                 itse: metrics[i].partial_itse(),
             });
+            let metrics = metrics[i].finish();
             let outcome = RunOutcome {
-                metrics: metrics[i].finish(),
+                true_itse: (rig.hardware.is_some() && !metrics.divergent).then(|| truth[i].value()),
+                metrics,
                 trajectory: std::mem::take(&mut trajectories[i]),
             };
             (score, outcome)
@@ -298,4 +324,21 @@ pub fn score(
         cutoff,
     };
     lanes::<f64>(&[job], rig, options, false, &Kernels::scalar())[0].0
+}
+
+/// The sensor floor of a plant file: the ITSE of the reference itself as `desc`'s sensors
+/// measure it (quantisation, noise with the file's seed, delay, velocity by differencing),
+/// against the reference, over `scenario`'s length. What an exact tracker would be scored at
+/// through those sensors: no controller measured through them can be expected to do much
+/// better.
+pub fn sensor_floor(desc: &PlantDesc, scenario: &Scenario) -> f64 {
+    let mut sensor = hardware::sensor::Sensor::<f64>::new(desc.sensor, TS);
+    let mut itse = Itse::new(TS);
+    for k in 0..=scenario.ticks {
+        let t = k as f64 * TS;
+        let r = reference::theta(t);
+        let (q, _) = sensor.step(&r, &reference::dtheta(t));
+        itse.push(&(q - r));
+    }
+    itse.value()
 }

@@ -132,6 +132,17 @@ impl PlantDesc {
         PlantDesc::default()
     }
 
+    /// The seed of the file's noise (`seed`).
+    pub fn seed(&self) -> u64 {
+        self.sensor.seed
+    }
+
+    /// The same plant with another noise realisation.
+    pub fn with_seed(mut self, seed: u64) -> Self {
+        self.sensor.seed = seed;
+        self
+    }
+
     pub fn is_ideal(&self) -> bool {
         self.arm.is_none()
             && self.faults.iter().all(Option::is_none)

@@ -187,6 +187,7 @@ pub fn load_request(gains: &control::Gains, options: control::ControlOptions) ->
     DaemonRequest::load(
         gains.controller().code(),
         gains.table(),
+        gains.filters().map(|c| c.unwrap_or(0.0)),
         shm_schema::wire::LoadOptions {
             method,
             gl_memory,

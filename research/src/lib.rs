@@ -17,6 +17,7 @@ pub mod paper;
 pub mod progress;
 pub mod report;
 pub mod results;
+pub mod sim_to_real;
 pub mod sweep;
 pub mod tune;
 

@@ -506,14 +506,24 @@ pub struct PlantRow {
     pub scenario: &'static str,
     pub ideal_itse: Option<f64>,
     pub ideal_stop_s: Option<f64>,
+    /// On the plant: the ITSE of the measured states (what a real system records).
     pub plant_itse: Option<f64>,
     pub plant_stop_s: Option<f64>,
+    /// On the plant: the ITSE of the arm's true states (what it did).
+    pub plant_true_itse: Option<f64>,
+    /// The plant file's sensor floor for the scenario ([`engine::sensor_floor`]).
+    pub sensor_floor: f64,
 }
 
 impl PlantRow {
     /// Realistic over ideal ITSE (both stable).
     pub fn ratio(&self) -> Option<f64> {
         Some(self.plant_itse? / self.ideal_itse?)
+    }
+
+    /// Measured ITSE over the sensor floor.
+    pub fn floor_ratio(&self) -> Option<f64> {
+        Some(self.plant_itse? / self.sensor_floor)
     }
 }
 
@@ -554,6 +564,8 @@ pub fn plant_comparison(
                     ideal_stop_s: ideal.metrics.stop_s,
                     plant_itse: real.metrics.itse,
                     plant_stop_s: real.metrics.stop_s,
+                    plant_true_itse: real.true_itse,
+                    sensor_floor: engine::sensor_floor(desc, &s.scenario()),
                 })
                 .collect::<Vec<_>>()
         })
@@ -574,7 +586,7 @@ pub fn plant_markdown(
         (None, None) => "—".into(),
     };
     let mut s = format!(
-        "# The {label} gains on a realistic plant\n\nPlant: {}.\n\nController's model (feedback linearisation): {}.\n\nITSE on the ideal plant → on this plant (ratio). Metrics are taken on the measured states, as a real system records them.\n\n| controller |",
+        "# The {label} gains on a realistic plant\n\nPlant: {}.\n\nController's model (feedback linearisation): {}.\n\nEach cell: ITSE on the ideal plant → on this plant, on the measured states as a real system records them (ratio to ideal; ratio to the sensor floor, the ITSE of the reference itself through this plant's sensors), then the ITSE of the arm's true states.\n\n| controller |",
         desc.describe(),
         nominal.map_or("Table I (the nominal arm)".to_string(), |a| format!("m {:?} l {:?} g {}", a.m, a.l, a.g))
     );
@@ -585,17 +597,30 @@ pub fn plant_markdown(
     for _ in ScenarioId::ALL {
         s += "---|";
     }
-    s += "---|\n";
+    s += "---|\n| sensor floor |";
+    for sid in ScenarioId::ALL {
+        let floor = rows
+            .iter()
+            .find(|r| r.scenario == sid.as_str())
+            .map(|r| r.sensor_floor);
+        s += &format!(" {} |", floor.map_or("—".into(), |f| format!("{f:.3e}")));
+    }
+    s += " |\n";
     for c in ControllerId::ALL {
         s += &format!("| {c} |");
         let mine: Vec<&PlantRow> = rows.iter().filter(|r| r.controller == c.as_str()).collect();
         for r in &mine {
             s += &format!(
-                " {} → {}{} |",
+                " {} → {}{}{} |",
                 cell(r.ideal_itse, r.ideal_stop_s),
                 cell(r.plant_itse, r.plant_stop_s),
-                r.ratio()
-                    .map_or(String::new(), |x| format!(" ({})", ratio_label(x)))
+                match (r.ratio(), r.floor_ratio()) {
+                    (Some(x), Some(f)) =>
+                        format!(" ({}; {} floor)", ratio_label(x), ratio_label(f)),
+                    _ => String::new(),
+                },
+                r.plant_true_itse
+                    .map_or(String::new(), |t| format!(", true {t:.3e}"))
             );
         }
         let survives = mine.iter().all(|r| r.plant_itse.is_some());

@@ -78,3 +78,46 @@ pub fn trajectory_csv(samples: &[Sample], params: &ArmParams) -> String {
 pub fn write_trajectory_csv(path: &Path, samples: &[Sample], params: &ArmParams) -> Result<()> {
     crate::files::write_or_rescue(path, trajectory_csv(samples, params).as_bytes())
 }
+
+/// On a plant file: the ITSE on the measured states (what a real system records), on the
+/// arm's true states (what it did), and the sensor floor (the reference itself through the
+/// file's sensors), each figure beside the floor as a ratio. `None` where the run diverged.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct PlantFigures {
+    pub measured_itse: Option<f64>,
+    pub true_itse: Option<f64>,
+    pub sensor_floor: f64,
+}
+
+impl PlantFigures {
+    pub fn measured_over_floor(&self) -> Option<f64> {
+        Some(self.measured_itse? / self.sensor_floor)
+    }
+    pub fn true_over_floor(&self) -> Option<f64> {
+        Some(self.true_itse? / self.sensor_floor)
+    }
+
+    pub fn json(&self) -> Value {
+        json!({
+            "measured_itse": self.measured_itse,
+            "true_itse": self.true_itse,
+            "sensor_floor": self.sensor_floor,
+            "measured_over_floor": self.measured_over_floor(),
+            "true_over_floor": self.true_over_floor(),
+        })
+    }
+
+    /// `measured 1.556e-4 (5.0× the floor), true 1.2e-4 (3.9×); sensor floor 3.1e-5`.
+    pub fn line(&self) -> String {
+        let f = |v: Option<f64>, r: Option<f64>| match (v, r) {
+            (Some(v), Some(r)) => format!("{v:.3e} ({r:.2}× the floor)"),
+            _ => "—".into(),
+        };
+        format!(
+            "ITSE measured {}, true {}; sensor floor {:.3e}",
+            f(self.measured_itse, self.measured_over_floor()),
+            f(self.true_itse, self.true_over_floor()),
+            self.sensor_floor
+        )
+    }
+}

@@ -84,9 +84,39 @@ pub struct ArmObjective {
     /// A point is one joint's parameters, used for all three (SPEC §10's tied option).
     pub tie_joints: bool,
     /// What the candidates run against: the specification's ideal plant, or a plant file's
-    /// hardware (and the controller's nominal model); in SIMD lanes either way.
-    pub rig: Rig,
+    /// hardware (and the controller's nominal model) with one noise realisation per rig
+    /// (`--seeds K`: the file's seed, seed + 1, …); in SIMD lanes either way.
+    pub rigs: Vec<Rig>,
+    /// How the scores of several rigs combine.
+    pub over_seeds: OverSeeds,
+    /// A derivative filter cut-off (rad/s, one for all joints) as the point's last
+    /// coordinate (`--tune-filter`).
+    pub tune_filter: bool,
 }
+
+/// How `tune --plant FILE --seeds K` combines the K noise realisations' scores.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum OverSeeds {
+    /// Their mean.
+    #[default]
+    Mean,
+    /// The worst of them.
+    Worst,
+}
+
+impl OverSeeds {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            OverSeeds::Mean => "mean",
+            OverSeeds::Worst => "worst",
+        }
+    }
+}
+
+/// The box of `--tune-filter`'s cut-off, rad/s: from well below the loop's bandwidth to the
+/// largest cut-off a gain file accepts (just under the 1 kHz cycle's Nyquist rate).
+pub const FILTER_BOX: (f64, f64) = (20.0, 3000.0);
 
 impl ArmObjective {
     pub fn new(controller: ControllerId, kind: ObjectiveKind, options: ControlOptions) -> Self {
@@ -110,17 +140,31 @@ impl ArmObjective {
             evaluations: AtomicU64::new(0),
             path: Some(BatchPath::best()),
             tie_joints: false,
-            rig: Rig::IDEAL,
+            rigs: vec![Rig::IDEAL],
+            over_seeds: OverSeeds::Mean,
+            tune_filter: false,
         }
     }
 
     /// The gain set of a point (three joints' parameters, or one joint's when tied).
     pub fn gains(&self, x: &[f64]) -> Result<GainSet> {
-        if self.tie_joints {
+        let (x, cutoff) = match (self.tune_filter, x.split_last()) {
+            (true, Some((c, rest))) => (rest, Some(*c)),
+            _ => (x, None),
+        };
+        let set = if self.tie_joints {
             let three: Vec<f64> = (0..3).flat_map(|_| x.iter().copied()).collect();
-            return Ok(GainSet::from_flat(self.controller, &three)?);
+            GainSet::from_flat(self.controller, &three)?
+        } else {
+            GainSet::from_flat(self.controller, x)?
+        };
+        match cutoff {
+            Some(c) => Ok(GainSet::new(
+                set.gains.with_filters([Some(c); 3]),
+                "values",
+            )?),
+            None => Ok(set),
         }
-        Ok(GainSet::from_flat(self.controller, x)?)
     }
 }
 
@@ -132,13 +176,15 @@ impl ArmObjective {
         &self,
         xs: &[Vec<f64>],
         cutoffs: &[f64],
-        run: impl Fn(&[Job]) -> Vec<Score>,
+        run: impl Fn(&[Job], &Rig) -> Vec<Score>,
     ) -> Vec<f64> {
         self.evaluations
             .fetch_add(xs.len() as u64, Ordering::Relaxed);
         struct Lane {
             gains: Option<control::Gains>,
             total: f64,
+            /// Per rig (noise seed): the sum of its scenarios' ITSE.
+            per_rig: Vec<f64>,
             /// Worst ratio to the paper on the constraint scenarios (`TrackingWithin`).
             worst: f64,
             survived: f64,
@@ -153,6 +199,7 @@ impl ArmObjective {
                     done: gains.is_none().then_some(f64::INFINITY),
                     gains,
                     total: 0.0,
+                    per_rig: vec![0.0; self.rigs.len()],
                     worst: 0.0,
                     survived: 0.0,
                     divergent: false,
@@ -161,7 +208,18 @@ impl ArmObjective {
             .collect();
         let ratio = matches!(self.kind, ObjectiveKind::WorstRatio(_));
         let within = matches!(self.kind, ObjectiveKind::TrackingWithin(_));
-        for (k, (s, reference)) in self.scenarios.iter().enumerate() {
+        // Several rigs only with the sums (`tune` refuses the others): the mean is the sum
+        // over every rig and scenario over the number of rigs, the worst the largest of the
+        // rigs' sums. One rig is the plain objective, to the bit.
+        let n_rigs = self.rigs.len() as f64;
+        let worst = self.over_seeds == OverSeeds::Worst;
+        let steps = self.rigs.iter().enumerate().flat_map(|(r, rig)| {
+            self.scenarios
+                .iter()
+                .enumerate()
+                .map(move |(k, sc)| (r, rig, k, sc))
+        });
+        for (r, rig, k, (s, reference)) in steps {
             let open: Vec<usize> = (0..lanes.len())
                 .filter(|&i| lanes[i].done.is_none())
                 .collect();
@@ -183,8 +241,10 @@ impl ArmObjective {
                         reference * (cutoffs[i] - 1.0).max(1.0)
                     } else if ratio {
                         cutoffs[i] * reference
+                    } else if worst {
+                        cutoffs[i] - l.per_rig[r]
                     } else {
-                        cutoffs[i] - l.total
+                        cutoffs[i] * n_rigs - l.total
                     };
                     Some(Job {
                         gains: l.gains?,
@@ -193,7 +253,7 @@ impl ArmObjective {
                     })
                 })
                 .collect();
-            for (&i, score) in open.iter().zip(run(&jobs)) {
+            for (&i, score) in open.iter().zip(run(&jobs, rig)) {
                 let l = &mut lanes[i];
                 match score {
                     Score::Stable { itse } if within => {
@@ -214,6 +274,7 @@ impl ArmObjective {
                     }
                     Score::Stable { itse } => {
                         l.survived += s.ticks as f64 * arm::TS;
+                        l.per_rig[r] += itse;
                         l.total = if ratio {
                             l.total.max(itse / reference)
                         } else {
@@ -224,8 +285,10 @@ impl ArmObjective {
                         self.stable.fetch_add(1, Ordering::Relaxed);
                         l.done = Some(if ratio {
                             partial_itse / reference
+                        } else if worst {
+                            l.per_rig[r] + partial_itse
                         } else {
-                            l.total + partial_itse
+                            (l.total + partial_itse) / n_rigs
                         });
                     }
                     Score::Exceeded { .. } => l.survived += s.ticks as f64 * arm::TS,
@@ -241,13 +304,17 @@ impl ArmObjective {
             .map(|l| {
                 l.done.unwrap_or_else(|| {
                     if l.divergent {
-                        divergence_penalty(l.survived / self.scenarios.len() as f64)
+                        divergence_penalty(l.survived / (self.scenarios.len() as f64 * n_rigs))
                     } else {
                         self.stable.fetch_add(1, Ordering::Relaxed);
                         if within && l.worst > 1.0 {
                             1.0 + l.worst
-                        } else {
+                        } else if ratio || within {
                             l.total
+                        } else if worst {
+                            l.per_rig.iter().fold(0.0, |a: f64, &b| a.max(b))
+                        } else {
+                            l.total / n_rigs
                         }
                     }
                 })
@@ -259,9 +326,9 @@ impl ArmObjective {
 impl Objective for ArmObjective {
     /// One candidate on the scalar path.
     fn eval(&self, x: &[f64], cutoff: f64) -> f64 {
-        self.evaluate(std::slice::from_ref(&x.to_vec()), &[cutoff], |jobs| {
+        self.evaluate(std::slice::from_ref(&x.to_vec()), &[cutoff], |jobs, rig| {
             jobs.iter()
-                .map(|j| score(&j.gains, &j.scenario, &self.rig, self.options, j.cutoff))
+                .map(|j| score(&j.gains, &j.scenario, rig, self.options, j.cutoff))
                 .collect()
         })[0]
     }
@@ -279,8 +346,8 @@ impl Objective for ArmObjective {
                 .map(|(x, &c)| self.eval(x, c))
                 .collect();
         };
-        self.evaluate(xs, cutoffs, |jobs| {
-            run_batch_with(path, jobs, &self.rig, self.options, false)
+        self.evaluate(xs, cutoffs, |jobs, rig| {
+            run_batch_with(path, jobs, rig, self.options, false)
                 .into_iter()
                 .map(|(s, _)| s)
                 .collect()
@@ -421,6 +488,107 @@ mod tests {
         }
     }
 
+    /// The shipped `hardware` sets, re-scored on deploy/plants/realistic.toml with the noise
+    /// seeds and filter their record names, give their recorded scores to the last bit.
+    #[test]
+    fn shipped_hardware_sets_reproduce_their_recorded_scores() {
+        let file = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../deploy/plants/realistic.toml"
+        );
+        let desc = hardware::PlantDesc::read_offline(std::path::Path::new(file)).unwrap();
+        let ids = control::gains::builtin_controllers("hardware");
+        assert_eq!(ids.len(), 8);
+        for id in ids {
+            let g = GainSet::resolve("hardware", id).unwrap();
+            let t = g.tuning.as_ref().expect("a [tuning] record");
+            assert_eq!(t["plant"].as_str(), Some(desc.describe().as_str()), "{id}");
+            let seeds: Vec<u64> = t["noise_seeds"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_integer().unwrap() as u64)
+                .collect();
+            let mut obj = ArmObjective::new(
+                id,
+                t["objective"].as_str().unwrap().parse().unwrap(),
+                ControlOptions::default(),
+            );
+            obj.tune_filter = true;
+            obj.rigs = seeds
+                .iter()
+                .map(|&s| Rig::hardware(desc.with_seed(s)))
+                .collect();
+            let cutoff = g.gains.filter_cutoff(0).expect("a tuned filter");
+            assert!(
+                g.gains.filters().iter().all(|c| *c == Some(cutoff)),
+                "{id}: tied"
+            );
+            let mut x = g.flat();
+            x.push(cutoff);
+            let now = obj.eval(&x, f64::INFINITY);
+            let recorded = t["score"].as_float().unwrap();
+            assert_eq!(
+                now.to_bits(),
+                recorded.to_bits(),
+                "{id}: now {now:e}, recorded {recorded:e}"
+            );
+        }
+    }
+
+    /// Over several noise seeds the objective is the mean (or the worst) of the single-seed
+    /// objectives; one seed is the plain objective; cut-offs stop a candidate as before.
+    #[test]
+    fn seeds_combine_as_mean_or_worst() {
+        let file = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../deploy/plants/realistic.toml"
+        );
+        let desc = hardware::PlantDesc::read_offline(std::path::Path::new(file)).unwrap();
+        let g = GainSet::resolve("tuned", ControllerId::ObFofpid).unwrap();
+        let x = g.flat();
+        let one = |seed: u64| {
+            let mut o = ArmObjective::new(
+                ControllerId::ObFofpid,
+                ObjectiveKind::Tracking,
+                ControlOptions::default(),
+            );
+            o.rigs = vec![Rig::hardware(desc.with_seed(seed))];
+            o.eval(&x, f64::INFINITY)
+        };
+        let (a, b) = (one(1), one(2));
+        assert_ne!(a, b, "two noise realisations, two scores");
+        let mut o = ArmObjective::new(
+            ControllerId::ObFofpid,
+            ObjectiveKind::Tracking,
+            ControlOptions::default(),
+        );
+        o.rigs = vec![
+            Rig::hardware(desc.with_seed(1)),
+            Rig::hardware(desc.with_seed(2)),
+        ];
+        assert_eq!(
+            o.eval(&x, f64::INFINITY).to_bits(),
+            ((a + b) / 2.0).to_bits()
+        );
+        assert_eq!(
+            o.eval_many(std::slice::from_ref(&x), &[f64::INFINITY])[0].to_bits(),
+            ((a + b) / 2.0).to_bits()
+        );
+        // A cut-off below the mean stops it; the partial score is at least the cut-off.
+        let cut = (a + b) / 4.0;
+        assert!(o.eval(&x, cut) >= cut);
+        o.over_seeds = OverSeeds::Worst;
+        assert_eq!(o.eval(&x, f64::INFINITY).to_bits(), a.max(b).to_bits());
+        // With a filter as the last coordinate the score changes, and the file says so.
+        o.over_seeds = OverSeeds::Mean;
+        o.tune_filter = true;
+        let mut xf = x.clone();
+        xf.push(200.0);
+        assert_ne!(o.eval(&xf, f64::INFINITY), (a + b) / 2.0);
+        assert_eq!(o.gains(&xf).unwrap().gains.filters(), [Some(200.0); 3]);
+    }
+
     /// The batched objective gives exactly the scalar one's values on every path, for random
     /// candidates (stable, divergent, invalid) against tight and open cut-offs.
     #[test]
@@ -505,6 +673,9 @@ mod tests {
             restarts: 1,
             path,
             plant: None,
+            seeds: 1,
+            over_seeds: OverSeeds::Mean,
+            tune_filter: false,
         };
         let a = tune(&req(None, false), |_| true).unwrap();
         let b = tune(&req(Some(BatchPath::best()), false), |_| true).unwrap();
@@ -544,6 +715,9 @@ mod tests {
             restarts: 3,
             path: Some(BatchPath::best()),
             plant: None,
+            seeds: 1,
+            over_seeds: OverSeeds::Mean,
+            tune_filter: false,
         };
         let a = tune(&req, |_| true).unwrap();
         let b = tune(&req, |_| true).unwrap();
@@ -609,6 +783,12 @@ pub struct TuneRequest {
     pub path: Option<BatchPath>,
     /// A plant file's hardware and the controller's nominal model.
     pub plant: Option<(hardware::PlantDesc, Option<arm::ArmParams>)>,
+    /// With `plant`: this many noise realisations (the file's seed, seed + 1, …), combined by
+    /// `over_seeds`.
+    pub seeds: usize,
+    pub over_seeds: OverSeeds,
+    /// Tune a derivative filter cut-off (rad/s, one for all joints) with the gains.
+    pub tune_filter: bool,
 }
 
 /// How `--init` named a gain set: `builtin:tuned/ob-fofpid` → `tuned`, a file → its path.
@@ -641,14 +821,40 @@ pub fn tune(
     } else {
         b
     };
+    let b = if req.tune_filter {
+        let mut lo = b.lo.clone();
+        let mut hi = b.hi.clone();
+        lo.push(FILTER_BOX.0);
+        hi.push(FILTER_BOX.1);
+        Bounds::new(lo, hi)?
+    } else {
+        b
+    };
+    let seeds = req.seeds.max(1);
+    if seeds > 1
+        && (req.plant.is_none()
+            || matches!(
+                req.objective,
+                ObjectiveKind::WorstRatio(_) | ObjectiveKind::TrackingWithin(_)
+            ))
+    {
+        return Err(ResearchError::invalid(
+            format!("--seeds {seeds}"),
+            "several noise seeds need --plant FILE and the objective tracking or sum[:SCENARIOS]",
+        ));
+    }
     let mut obj = ArmObjective::new(req.controller, req.objective.clone(), req.options);
     obj.path = req.path;
     obj.tie_joints = req.tie_joints;
+    obj.tune_filter = req.tune_filter;
+    obj.over_seeds = req.over_seeds;
     if let Some((desc, nominal)) = req.plant {
-        obj.rig = Rig {
-            hardware: Some(desc),
-            nominal,
-        };
+        obj.rigs = (0..seeds as u64)
+            .map(|r| Rig {
+                hardware: Some(desc.with_seed(desc.seed().wrapping_add(r))),
+                nominal,
+            })
+            .collect();
     }
     let started = std::time::Instant::now();
     let mut interrupted = false;
@@ -657,11 +863,21 @@ pub fn tune(
         .iter()
         .map(|g| {
             let x = g.flat();
-            if req.tie_joints {
+            let mut x = if req.tie_joints {
                 x[..per_joint].to_vec()
             } else {
                 x
+            };
+            if req.tune_filter {
+                // A set without a filter starts with the box's widest cut-off.
+                x.push(
+                    g.gains
+                        .filter_cutoff(0)
+                        .unwrap_or(FILTER_BOX.1)
+                        .clamp(FILTER_BOX.0, FILTER_BOX.1),
+                );
             }
+            x
         })
         .collect();
     let restarts = req.restarts.max(1);
@@ -699,6 +915,15 @@ pub fn tune(
     t.insert("objective".into(), req.objective.describe().into());
     if let Some((d, _)) = &req.plant {
         t.insert("plant".into(), d.describe().into());
+        t.insert(
+            "noise_seeds".into(),
+            toml::Value::Array(
+                (0..seeds as u64)
+                    .map(|r| (d.seed().wrapping_add(r) as i64).into())
+                    .collect(),
+            ),
+        );
+        t.insert("over_seeds".into(), req.over_seeds.as_str().into());
     }
     t.insert("score".into(), outcome.best_f.into());
     t.insert("seed".into(), (s.seed as i64).into());
@@ -746,7 +971,7 @@ pub fn tune(
     t.insert("wall_s".into(), wall_s.into());
     t.insert(
         "command".into(),
-        format!(
+        (format!(
             "fofpidctl tune --controller {} --players {} --teams {} --fixtures {} --seed {} --bounds {} --objective {}{}{}{}",
             req.controller,
             s.players,
@@ -757,8 +982,12 @@ pub fn tune(
             req.objective.describe(),
             req.init.iter().map(|g| format!(" --init {}", init_name(&g.origin))).collect::<String>(),
             if req.tie_joints { " --tie-joints" } else { "" },
-            if restarts > 1 { format!(" --restarts {restarts}") } else { String::new() }
-        )
+            if restarts > 1 { format!(" --restarts {restarts}") } else { String::new() },
+        ) + &if req.plant.is_some() {
+            format!(" --plant FILE --seeds {seeds} --over-seeds {}", req.over_seeds.as_str())
+        } else {
+            String::new()
+        } + if req.tune_filter { " --tune-filter" } else { "" })
         .into(),
     );
     gains.source = Some("fofpidctl tune".into());

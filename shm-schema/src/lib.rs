@@ -405,7 +405,7 @@ pub const TELEMETRY_ABORTED: u32 = 16;
 
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.DaemonRequest.v2")]
+#[type_name("fofpid.DaemonRequest.v3")]
 pub struct DaemonRequest {
     pub protocol: u32,
     /// [`DaemonCommand`].
@@ -419,6 +419,9 @@ pub struct DaemonRequest {
     pub feedforward: u32,
     /// Per joint, the parameters in the structure's Table III order (control's `Gains::table`).
     pub gains: [[f64; MAX_PARAMS]; 3],
+    /// Per joint, the derivative filter's cut-off in rad/s (control's `Gains::filters`); 0:
+    /// no filter.
+    pub filters: [f64; 3],
     /// [`SyncMode`] of the run.
     pub sync: u32,
     pub _reserved: u32,
@@ -456,6 +459,7 @@ impl Default for DaemonRequest {
             gl_memory: 0,
             feedforward: 0,
             gains: [[0.0; MAX_PARAMS]; 3],
+            filters: [0.0; 3],
             sync: SyncMode::Lockstep as u32,
             _reserved: 0,
             arg: 0,

@@ -33,8 +33,14 @@ pub struct LoadOptions {
 
 impl DaemonRequest {
     /// `load` of the controller of code `controller` with its gain `table` (control's
-    /// `ControllerId::code` and `Gains::table`) and `options`.
-    pub fn load(controller: u32, table: [[f64; MAX_PARAMS]; 3], options: LoadOptions) -> Self {
+    /// `ControllerId::code` and `Gains::table`), derivative filter cut-offs `filters` (rad/s,
+    /// 0 for none) and `options`.
+    pub fn load(
+        controller: u32,
+        table: [[f64; MAX_PARAMS]; 3],
+        filters: [f64; 3],
+        options: LoadOptions,
+    ) -> Self {
         DaemonRequest {
             kind: DaemonCommand::Load.to_wire(),
             controller,
@@ -42,6 +48,7 @@ impl DaemonRequest {
             gl_memory: options.gl_memory,
             feedforward: options.feedforward as u32,
             gains: table,
+            filters,
             ..Default::default()
         }
     }
@@ -214,7 +221,7 @@ mod tests {
             gl_memory: 300,
             feedforward: true,
         };
-        let req = DaemonRequest::load(3, [[1.5; MAX_PARAMS]; 3], opts);
+        let req = DaemonRequest::load(3, [[1.5; MAX_PARAMS]; 3], [0.0; 3], opts);
         assert_eq!(req.decode_load_options(1000), Ok(opts));
         assert_eq!((req.controller, req.gains[2][7]), (3, 1.5));
         let e = req.decode_load_options(10).unwrap_err().to_string();

@@ -229,3 +229,37 @@ fn inspection_commands() {
         .unwrap();
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--theta"));
 }
+
+/// `--gains hardware` is the built-in set even where a directory of that name exists (the
+/// repository's root has `hardware/`); `./hardware` would be the path.
+#[test]
+fn a_builtin_set_name_wins_over_a_directory_of_that_name() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+    assert!(std::path::Path::new(root).join("hardware").is_dir());
+    let v = run_json(bin("fofpidctl").current_dir(root).args([
+        "simulate",
+        "--controller",
+        "ob-fofpid",
+        "--gains",
+        "hardware",
+        "--json",
+    ]));
+    assert_eq!(v["gains"], "builtin:hardware/ob-fofpid", "{v}");
+    let out = bin("fofpidctl")
+        .current_dir(root)
+        .args([
+            "simulate",
+            "--controller",
+            "ob-fofpid",
+            "--gains",
+            "./hardware",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("./hardware"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -42,10 +42,24 @@ fn realistic_plant_offline_equals_lockstep_bit_for_bit() {
             ..SystemOptions::default()
         },
     );
-    for (c, s) in [
-        ("fofpd-fopid", "tracking"),
-        ("fofpd-i", "combined"),
-        ("tb-iofpid", "mass-variation"),
+    // A gain set with derivative filters (a different cut-off per joint): the daemon runs
+    // them as the offline loop does.
+    let dir = tempfile::tempdir().unwrap();
+    let filtered = dir.path().join("filtered.toml");
+    let g = control::GainSet::resolve("tuned", control::ControllerId::FofpdFopid).unwrap();
+    let g = control::GainSet::new(
+        g.gains
+            .with_filters([Some(150.0), Some(300.0), Some(600.0)]),
+        "test",
+    )
+    .unwrap();
+    std::fs::write(&filtered, g.to_toml()).unwrap();
+    let filtered = filtered.to_str().unwrap();
+    for (c, s, gains) in [
+        ("fofpd-fopid", "tracking", "tuned"),
+        ("fofpd-i", "combined", "tuned"),
+        ("tb-iofpid", "mass-variation", "tuned"),
+        ("fofpd-fopid", "tracking", filtered),
     ] {
         let ipc = json_of(&ctl(
             &sys,
@@ -55,6 +69,8 @@ fn realistic_plant_offline_equals_lockstep_bit_for_bit() {
                 c,
                 "--scenario",
                 s,
+                "--gains",
+                gains,
                 "--sync",
                 "lockstep",
                 "--pace",
@@ -67,10 +83,33 @@ fn realistic_plant_offline_equals_lockstep_bit_for_bit() {
             c,
             "--scenario",
             s,
+            "--gains",
+            gains,
             "--plant",
             &plant,
             "--json",
         ]);
+        if gains == filtered {
+            // The filter changed the run.
+            let plain = simulate(&[
+                "--controller",
+                c,
+                "--scenario",
+                s,
+                "--plant",
+                &plant,
+                "--json",
+            ]);
+            assert_ne!(
+                plain["itse"], off["itse"],
+                "{c}/{s}: the filter did nothing"
+            );
+        }
+        // Both error figures and the floor beside them.
+        let f = &off["plant_figures"];
+        assert_eq!(f["measured_itse"], off["itse"], "{off}");
+        assert!(f["true_itse"].as_f64().unwrap() > 0.0, "{off}");
+        assert!(f["sensor_floor"].as_f64().unwrap() > 0.0, "{off}");
         assert_eq!(ipc["valid"], true, "{c}/{s}: {ipc}");
         assert!(
             off["plant"].as_str().unwrap().contains("encoder 4096"),
@@ -80,7 +119,7 @@ fn realistic_plant_offline_equals_lockstep_bit_for_bit() {
         assert_eq!(
             a.map(f64::to_bits),
             b.map(f64::to_bits),
-            "{c}/{s}: IPC {a:?} vs offline {b:?}"
+            "{c}/{s} ({gains}): IPC {a:?} vs offline {b:?}"
         );
         assert_eq!(ipc["joints"], off["joints"], "{c}/{s}");
         assert_eq!(ipc["stop_s"], off["stop_s"], "{c}/{s}");

@@ -10,6 +10,7 @@ pub mod inspect;
 pub mod record;
 pub mod report;
 pub mod run;
+pub mod sim_to_real;
 pub mod simulate;
 pub mod soak;
 pub mod status;

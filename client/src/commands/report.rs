@@ -15,7 +15,7 @@ use super::args::stop_flag;
 /// figures (PNG and SVG) like its Figs. 8–13, results.json and one CSV per run.
 #[derive(ClapArgs, Debug)]
 pub struct Args {
-    /// Gain sets, applied in order: a built-in name (`tuned`, `robust`, `paper`) fills every
+    /// Gain sets, applied in order: a built-in name (`tuned`, `robust`, `hardware`, `paper`) fills every
     /// controller it has; a file sets the controller it names.
     #[arg(long = "gains", default_value = "tuned", num_args = 1..)]
     gains: Vec<String>,

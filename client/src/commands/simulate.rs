@@ -60,6 +60,11 @@ pub fn exec(args: Args) -> Result<()> {
         args.control.options(),
         args.csv.is_some(),
     );
+    let figures = desc.map(|d| results::PlantFigures {
+        measured_itse: out.metrics.itse,
+        true_itse: out.true_itse,
+        sensor_floor: engine::sensor_floor(&d, &sid.scenario()),
+    });
     // A nominal model alone runs on the ideal plant, and says so.
     let desc = desc.or_else(|| nominal.map(|_| hardware::PlantDesc::ideal()));
     if let Some(path) = &args.csv {
@@ -76,6 +81,9 @@ pub fn exec(args: Args) -> Result<()> {
         if let Some(a) = nominal {
             v["nominal"] = json!({"masses": a.m, "lengths": a.l, "gravity": a.g});
         }
+        if let Some(f) = &figures {
+            v["plant_figures"] = f.json();
+        }
         println!("{v}");
     } else {
         let title = match &desc {
@@ -87,6 +95,9 @@ pub fn exec(args: Args) -> Result<()> {
             None => format!("{id} on {sid} (gains {}), offline", gains.origin),
         };
         print!("{}", results::metrics_table(&title, &out.metrics));
+        if let Some(f) = &figures {
+            println!("  {}", f.line());
+        }
         if let Some(p) = &args.csv {
             println!("  trajectory: {}", p.display());
         }

@@ -9,7 +9,7 @@ use control::{ControllerId, GainSet};
 use engine::BatchPath;
 use research::files;
 use research::mvpa::Settings;
-use research::tune::{self, ObjectiveKind, TuneRequest};
+use research::tune::{self, ObjectiveKind, OverSeeds, TuneRequest};
 
 use super::args::{stop_flag, ControlArgs};
 
@@ -71,6 +71,17 @@ pub struct Args {
     /// With --plant: the controller's model from this file's [arm] (model mismatch).
     #[arg(long, value_name = "FILE", requires = "plant")]
     nominal: Option<PathBuf>,
+    /// With --plant: score every candidate on this many noise realisations (the file's seed,
+    /// seed + 1, …; 1-64), so the gains do not fit one noise sequence; recorded in the file.
+    #[arg(long, default_value_t = 1, requires = "plant", value_parser = clap::value_parser!(u64).range(1..=64))]
+    seeds: u64,
+    /// With --seeds: minimise the mean of the realisations' scores, or the worst.
+    #[arg(long, value_enum, default_value_t = OverSeeds::Mean)]
+    over_seeds: OverSeeds,
+    /// Tune a low-pass cut-off on the derivative paths too (one for all joints, 20-3000
+    /// rad/s), written as `derivative_cutoff_rad_s` in each joint's table.
+    #[arg(long)]
+    tune_filter: bool,
     /// Gain file to write (default tuned-CONTROLLER.toml); checked before tuning starts.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
@@ -160,6 +171,9 @@ pub fn exec(args: Args) -> Result<()> {
                 Some((d, nominal))
             }
         },
+        seeds: args.seeds as usize,
+        over_seeds: args.over_seeds,
+        tune_filter: args.tune_filter,
     };
     req.settings.validate()?;
     tune::bounds(id, &req.bounds)?;

@@ -1,0 +1,297 @@
+//! `fofpidctl sim-to-real`: gain sets on the ideal plant and on plant files, each plant figure
+//! beside its sensor floor (the reference itself through the file's sensors), over noise seeds
+//! that tuning did not use; whether the fractional-order structures keep their edge over their
+//! integer-order twins once the sensors are real.
+
+use std::fmt::Write as _;
+
+use arm::ScenarioId;
+use control::{ControlOptions, ControllerId, GainSet};
+use engine::{Job, Rig};
+use serde::Serialize;
+
+use crate::report::GainSets;
+
+/// One plant file's figures for one gain set, averaged over the seeds.
+#[derive(Clone, Debug, Serialize)]
+pub struct PlantCell {
+    pub plant: String,
+    /// Runs that stayed stable, of `seeds`.
+    pub stable: usize,
+    pub seeds: usize,
+    /// Mean ITSE on the measured states over the stable seeds.
+    pub measured: Option<f64>,
+    /// Mean ITSE on the arm's true states over the stable seeds.
+    pub truth: Option<f64>,
+    /// Mean sensor floor over the seeds.
+    pub floor: f64,
+}
+
+impl PlantCell {
+    pub fn over_floor(&self) -> Option<f64> {
+        (self.stable == self.seeds).then_some(self.measured? / self.floor)
+    }
+}
+
+/// One controller with one gain set.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    pub controller: &'static str,
+    pub fractional: bool,
+    pub set: String,
+    /// `tracking` on the ideal plant.
+    pub ideal: Option<f64>,
+    pub plants: Vec<PlantCell>,
+}
+
+/// Every controller of every set in `sets` (label, sets), `tracking` on the ideal plant and on
+/// each of `plants` (label, description) with each noise seed of `seeds`.
+pub fn evaluate(
+    sets: &[(String, GainSets)],
+    plants: &[(String, hardware::PlantDesc)],
+    seeds: &[u64],
+) -> Vec<Row> {
+    use rayon::prelude::*;
+    let o = ControlOptions::default();
+    let tracking = ScenarioId::Tracking.scenario();
+    let items: Vec<(&String, ControllerId, &GainSet)> = sets
+        .iter()
+        .flat_map(|(label, gs)| gs.iter().map(move |(id, g)| (label, *id, g)))
+        .collect();
+    items
+        .par_iter()
+        .map(|&(label, id, g)| {
+            let job = Job {
+                gains: g.gains,
+                scenario: tracking,
+                cutoff: f64::INFINITY,
+            };
+            let ideal = engine::run_batch(std::slice::from_ref(&job), &Rig::IDEAL, o, false)[0]
+                .1
+                .metrics
+                .itse;
+            let plants = plants
+                .iter()
+                .map(|(name, desc)| {
+                    let (mut stable, mut m, mut t, mut f) = (0, 0.0, 0.0, 0.0);
+                    for &seed in seeds {
+                        let d = desc.with_seed(seed);
+                        let rig = Rig::hardware(d);
+                        let out =
+                            &engine::run_batch(std::slice::from_ref(&job), &rig, o, false)[0].1;
+                        f += engine::sensor_floor(&d, &tracking);
+                        if let (Some(mi), Some(ti)) = (out.metrics.itse, out.true_itse) {
+                            stable += 1;
+                            m += mi;
+                            t += ti;
+                        }
+                    }
+                    let mean = |x: f64| (stable > 0).then(|| x / stable as f64);
+                    PlantCell {
+                        plant: name.clone(),
+                        stable,
+                        seeds: seeds.len(),
+                        measured: mean(m),
+                        truth: mean(t),
+                        floor: f / seeds.len() as f64,
+                    }
+                })
+                .collect();
+            Row {
+                controller: id.as_str(),
+                fractional: id.is_fractional(),
+                set: label.clone(),
+                ideal,
+                plants,
+            }
+        })
+        .collect()
+}
+
+fn sci(v: Option<f64>) -> String {
+    v.map_or("diverged".into(), |v| format!("{v:.3e}"))
+}
+
+fn times(v: Option<f64>) -> String {
+    match v {
+        Some(x) if x >= 100.0 => format!("{x:.0}×"),
+        Some(x) => format!("{x:.2}×"),
+        None => "—".into(),
+    }
+}
+
+/// The table as Markdown, and the fractional-order question answered per structure.
+pub fn markdown(rows: &[Row], plants: &[(String, hardware::PlantDesc)], seeds: &[u64]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# Sim to real: `tracking` on the ideal plant and through real sensors\n\nNoise seeds {} (mean over them; none used in tuning). Each plant cell: ITSE on the measured states (× the sensor floor, the ITSE of the reference itself through that file's sensors), then on the arm's true states.\n",
+        seed_list(seeds)
+    );
+    for (name, d) in plants {
+        let _ = writeln!(s, "- `{name}`: {}", d.describe());
+    }
+    s += "\n| controller | gains | ideal |";
+    for (name, _) in plants {
+        let _ = write!(s, " {name}: measured (× floor) | {name}: true |");
+    }
+    s += "\n|---|---|---|";
+    for _ in plants {
+        s += "---|---|";
+    }
+    s += "\n| sensor floor | | |";
+    for (i, _) in plants.iter().enumerate() {
+        let floor = rows.first().map(|r| r.plants[i].floor);
+        let _ = write!(s, " {} | |", sci(floor));
+    }
+    s += "\n";
+    for r in rows {
+        let _ = write!(s, "| {} | {} | {} |", r.controller, r.set, sci(r.ideal));
+        for c in &r.plants {
+            let measured = if c.stable == c.seeds {
+                format!("{} ({})", sci(c.measured), times(c.over_floor()))
+            } else {
+                format!("diverged on {} of {} seeds", c.seeds - c.stable, c.seeds)
+            };
+            let _ = write!(s, " {measured} | {} |", sci(c.truth));
+        }
+        s += "\n";
+    }
+    // FO against its IO twin, set by set, on each plant (and on the ideal one).
+    let sets: Vec<&String> = {
+        let mut v: Vec<&String> = rows.iter().map(|r| &r.set).collect();
+        v.dedup();
+        v
+    };
+    s += "\n## Does the fractional order help?\n\nITSE of each FO structure over its integer-order twin's, same gain set (below 1: the FO structure tracks better).\n\n| structure | gains | ideal |";
+    for (name, _) in plants {
+        let _ = write!(s, " {name} |");
+    }
+    s += "\n|---|---|---|";
+    for _ in plants {
+        s += "---|";
+    }
+    s += "\n";
+    for set in sets {
+        for fo in ControllerId::ALL.iter().filter(|c| c.is_fractional()) {
+            let find = |id: ControllerId| {
+                rows.iter()
+                    .find(|r| &r.set == set && r.controller == id.as_str())
+            };
+            let (Some(a), Some(b)) = (find(*fo), find(fo.twin())) else {
+                continue;
+            };
+            let ratio = |x: Option<f64>, y: Option<f64>| match (x, y) {
+                (Some(x), Some(y)) => format!("{:.2}", x / y),
+                (None, Some(_)) => "FO diverged".into(),
+                (Some(_), None) => "IO diverged".into(),
+                (None, None) => "both diverged".into(),
+            };
+            let _ = write!(
+                s,
+                "| {} / {} | {set} | {} |",
+                fo,
+                fo.twin(),
+                ratio(a.ideal, b.ideal)
+            );
+            for i in 0..plants.len() {
+                let (x, y) = (&a.plants[i], &b.plants[i]);
+                let full = |c: &PlantCell| (c.stable == c.seeds).then_some(c.measured).flatten();
+                let _ = write!(s, " {} |", ratio(full(x), full(y)));
+            }
+            s += "\n";
+        }
+    }
+    s
+}
+
+/// `101–110` for a run of consecutive seeds, else a comma list.
+pub fn seed_list(seeds: &[u64]) -> String {
+    let consecutive = seeds.windows(2).all(|w| w[1] == w[0] + 1);
+    match (seeds.first(), seeds.last()) {
+        (Some(a), Some(b)) if consecutive && seeds.len() > 2 => format!("{a}–{b}"),
+        _ => seeds
+            .iter()
+            .map(u64::to_string)
+            .collect::<Vec<_>>()
+            .join(", "),
+    }
+}
+
+/// Writes `sim-to-real.md`, `sim-to-real.json` and `fig-sim-to-real.png`/`.svg` (every
+/// controller of `figure_set` on the first plant, first seed: θ, |e| on a log scale and τ per
+/// joint) into `dir`; returns the files written.
+pub fn write(
+    dir: &std::path::Path,
+    rows: &[Row],
+    plants: &[(String, hardware::PlantDesc)],
+    seeds: &[u64],
+    figure_set: Option<(&str, &GainSets)>,
+) -> crate::Result<Vec<std::path::PathBuf>> {
+    crate::files::check_dir_writable(dir)?;
+    let md = dir.join("sim-to-real.md");
+    crate::files::write_atomically(&md, markdown(rows, plants, seeds).as_bytes())?;
+    let js = dir.join("sim-to-real.json");
+    let v = serde_json::json!({
+        "seeds": seeds,
+        "plants": plants.iter().map(|(n, d)| serde_json::json!({"name": n, "plant": d.describe()})).collect::<Vec<_>>(),
+        "rows": rows,
+    });
+    let text = serde_json::to_string_pretty(&v)
+        .map_err(|e| crate::ResearchError::invalid("sim-to-real.json", e.to_string()))?;
+    crate::files::write_atomically(&js, text.as_bytes())?;
+    let mut written = vec![md, js];
+    if let (Some((label, set)), Some((pname, desc)), Some(&seed)) =
+        (figure_set, plants.first(), seeds.first())
+    {
+        use arm::{kinematics, reference};
+        let rig = Rig::hardware(desc.with_seed(seed));
+        let scenario = rig.scenario(&ScenarioId::Tracking.scenario());
+        let order: Vec<ControllerId> = ControllerId::ALL
+            .iter()
+            .filter(|c| !c.is_fractional())
+            .chain(ControllerId::ALL.iter().filter(|c| c.is_fractional()))
+            .copied()
+            .filter(|c| set.contains_key(c))
+            .collect();
+        let runs: Vec<engine::RunOutcome> = order
+            .iter()
+            .map(|c| {
+                engine::simulate(
+                    &set[c].gains,
+                    &ScenarioId::Tracking.scenario(),
+                    &rig,
+                    ControlOptions::default(),
+                    true,
+                )
+            })
+            .collect();
+        let series: Vec<crate::figures::Series> = order
+            .iter()
+            .zip(&runs)
+            .map(|(c, r)| crate::figures::Series {
+                label: c.paper_name().to_string(),
+                fractional: c.is_fractional(),
+                samples: &r.trajectory,
+                path: r
+                    .trajectory
+                    .iter()
+                    .map(|s| kinematics::end_effector(&scenario.plant, &s.q))
+                    .collect(),
+            })
+            .collect();
+        let desired: Vec<(f64, f64)> = (0..=1000)
+            .map(|k| {
+                kinematics::end_effector(
+                    &arm::ArmParams::NOMINAL,
+                    &reference::theta(k as f64 * 0.01),
+                )
+            })
+            .collect();
+        let title = format!("tracking on {pname} (seed {seed}), `{label}` gains: measured states");
+        crate::figures::write_scenario(dir, "fig-sim-to-real", &title, &series, &desired)?;
+        written.push(dir.join("fig-sim-to-real.png"));
+        written.push(dir.join("fig-sim-to-real.svg"));
+    }
+    Ok(written)
+}
