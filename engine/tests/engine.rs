@@ -372,3 +372,29 @@ mod ideal_property {
         }
     }
 }
+
+/// The sensor floor is the reference's own ITSE through the sensors: zero for ideal sensors,
+/// about 3 (Δ²/12 + σ²) T²/2 for quantisation Δ and noise σ on three moving joints over T,
+/// and more with delay.
+#[test]
+fn the_sensor_floor_is_what_the_sensors_cost_an_exact_tracker() {
+    let tracking = ScenarioId::Tracking.scenario();
+    assert_eq!(engine::sensor_floor(&PlantDesc::ideal(), &tracking), 0.0);
+    let sensors = |delay: u32| {
+        plant(&format!(
+            "seed = 3\n[sensor]\ncounts_per_rev = 4096\nposition_noise_rad = 1e-4\ndelay_samples = {delay}\n"
+        ))
+    };
+    let step = std::f64::consts::TAU / 4096.0;
+    let t_end = tracking.ticks as f64 * 1e-3;
+    let expected = 3.0 * (step * step / 12.0 + 1e-8) * t_end * t_end / 2.0;
+    let floor = engine::sensor_floor(&sensors(0), &tracking);
+    assert!(
+        (floor / expected - 1.0).abs() < 0.15,
+        "floor {floor:e}, quantisation and noise alone {expected:e}"
+    );
+    assert!(engine::sensor_floor(&sensors(1), &tracking) > 1.5 * floor);
+    // The shipped realistic file (one sample of delay) has the floor the README quotes.
+    let realistic = engine::sensor_floor(&plant(REALISTIC), &tracking);
+    assert!((5.5e-5..6.5e-5).contains(&realistic), "{realistic:e}");
+}

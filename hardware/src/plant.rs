@@ -143,6 +143,13 @@ impl PlantDesc {
         self
     }
 
+    /// The same plant with `samples` more samples of sensor delay (at most the sensor's
+    /// longest, [`crate::sensor::MAX_DELAY`]).
+    pub fn with_extra_delay(mut self, samples: usize) -> Self {
+        self.sensor.delay = (self.sensor.delay + samples).min(crate::sensor::MAX_DELAY);
+        self
+    }
+
     pub fn is_ideal(&self) -> bool {
         self.arm.is_none()
             && self.faults.iter().all(Option::is_none)

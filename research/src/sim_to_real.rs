@@ -182,7 +182,7 @@ pub fn markdown(rows: &[Row], plants: &[(String, hardware::PlantDesc)], seeds: &
                 continue;
             };
             let ratio = |x: Option<f64>, y: Option<f64>| match (x, y) {
-                (Some(x), Some(y)) => format!("{:.2}", x / y),
+                (Some(x), Some(y)) => ratio(x / y),
                 (None, Some(_)) => "FO diverged".into(),
                 (Some(_), None) => "IO diverged".into(),
                 (None, None) => "both diverged".into(),
@@ -206,6 +206,15 @@ pub fn markdown(rows: &[Row], plants: &[(String, hardware::PlantDesc)], seeds: &
 }
 
 /// `101–110` for a run of consecutive seeds, else a comma list.
+/// A ratio with three significant digits whatever its size (0.0016 as 1.6e-3, not 0.00).
+fn ratio(r: f64) -> String {
+    if r != 0.0 && r.abs() < 0.01 {
+        format!("{r:.1e}")
+    } else {
+        format!("{r:.2}")
+    }
+}
+
 pub fn seed_list(seeds: &[u64]) -> String {
     let consecutive = seeds.windows(2).all(|w| w[1] == w[0] + 1);
     match (seeds.first(), seeds.last()) {

@@ -103,6 +103,10 @@ pub enum OverSeeds {
     Mean,
     /// The worst of them.
     Worst,
+    /// The worst of their ratios to their rig's sensor floor (the reference's own ITSE through
+    /// that rig's sensors, `engine::sensor_floor`): with a delay margin, the file's plant and
+    /// the later-measuring one are each held to what their sensors allow.
+    WorstFloorRatio,
 }
 
 impl OverSeeds {
@@ -110,6 +114,7 @@ impl OverSeeds {
         match self {
             OverSeeds::Mean => "mean",
             OverSeeds::Worst => "worst",
+            OverSeeds::WorstFloorRatio => "worst-floor-ratio",
         }
     }
 }
@@ -213,6 +218,22 @@ impl ArmObjective {
         // rigs' sums. One rig is the plain objective, to the bit.
         let n_rigs = self.rigs.len() as f64;
         let worst = self.over_seeds == OverSeeds::Worst;
+        let floor_ratio = self.over_seeds == OverSeeds::WorstFloorRatio;
+        // Each rig's sensor floor over the objective's scenarios (only for the floor ratio).
+        let floors: Vec<f64> = if floor_ratio {
+            self.rigs
+                .iter()
+                .map(|rig| {
+                    let d = rig.hardware.unwrap_or_default();
+                    self.scenarios
+                        .iter()
+                        .map(|(s, _)| engine::sensor_floor(&d, s))
+                        .sum()
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
         let steps = self.rigs.iter().enumerate().flat_map(|(r, rig)| {
             self.scenarios
                 .iter()
@@ -243,6 +264,8 @@ impl ArmObjective {
                         cutoffs[i] * reference
                     } else if worst {
                         cutoffs[i] - l.per_rig[r]
+                    } else if floor_ratio {
+                        cutoffs[i] * floors[r] - l.per_rig[r]
                     } else {
                         cutoffs[i] * n_rigs - l.total
                     };
@@ -287,6 +310,8 @@ impl ArmObjective {
                             partial_itse / reference
                         } else if worst {
                             l.per_rig[r] + partial_itse
+                        } else if floor_ratio {
+                            (l.per_rig[r] + partial_itse) / floors[r]
                         } else {
                             (l.total + partial_itse) / n_rigs
                         });
@@ -313,6 +338,11 @@ impl ArmObjective {
                             l.total
                         } else if worst {
                             l.per_rig.iter().fold(0.0, |a: f64, &b| a.max(b))
+                        } else if floor_ratio {
+                            l.per_rig
+                                .iter()
+                                .zip(&floors)
+                                .fold(0.0, |a: f64, (&v, &f)| a.max(v / f))
                         } else {
                             l.total / n_rigs
                         }
@@ -489,7 +519,8 @@ mod tests {
     }
 
     /// The shipped `hardware` sets, re-scored on deploy/plants/realistic.toml with the noise
-    /// seeds and filter their record names, give their recorded scores to the last bit.
+    /// seeds, delay margin, combination and filter their record names, give their recorded
+    /// scores to the last bit.
     #[test]
     fn shipped_hardware_sets_reproduce_their_recorded_scores() {
         let file = concat!(
@@ -515,10 +546,19 @@ mod tests {
                 ControlOptions::default(),
             );
             obj.tune_filter = true;
-            obj.rigs = seeds
-                .iter()
-                .map(|&s| Rig::hardware(desc.with_seed(s)))
-                .collect();
+            let margin = t
+                .get("delay_margin")
+                .and_then(|v| v.as_integer())
+                .unwrap_or(0) as usize;
+            obj.rigs = plant_rigs(desc, None, &seeds, margin);
+            obj.over_seeds = [
+                OverSeeds::Mean,
+                OverSeeds::Worst,
+                OverSeeds::WorstFloorRatio,
+            ]
+            .into_iter()
+            .find(|o| Some(o.as_str()) == t["over_seeds"].as_str())
+            .expect("a recorded combination");
             let cutoff = g.gains.filter_cutoff(0).expect("a tuned filter");
             assert!(
                 g.gains.filters().iter().all(|c| *c == Some(cutoff)),
@@ -580,6 +620,17 @@ mod tests {
         assert!(o.eval(&x, cut) >= cut);
         o.over_seeds = OverSeeds::Worst;
         assert_eq!(o.eval(&x, f64::INFINITY).to_bits(), a.max(b).to_bits());
+        // The worst ratio to each rig's own sensor floor.
+        o.over_seeds = OverSeeds::WorstFloorRatio;
+        let tracking = ScenarioId::Tracking.scenario();
+        let floor = |seed: u64| engine::sensor_floor(&desc.with_seed(seed), &tracking);
+        let want = (a / floor(1)).max(b / floor(2));
+        assert_eq!(o.eval(&x, f64::INFINITY).to_bits(), want.to_bits());
+        assert!(
+            o.eval(&x, want / 2.0) >= want / 2.0,
+            "a cut-off on the ratio stops it"
+        );
+        o.over_seeds = OverSeeds::Worst;
         // With a filter as the last coordinate the score changes, and the file says so.
         o.over_seeds = OverSeeds::Mean;
         o.tune_filter = true;
@@ -587,6 +638,23 @@ mod tests {
         xf.push(200.0);
         assert_ne!(o.eval(&xf, f64::INFINITY), (a + b) / 2.0);
         assert_eq!(o.gains(&xf).unwrap().gains.filters(), [Some(200.0); 3]);
+        // A delay margin adds, per seed, the plant with that many more samples of delay.
+        let rigs = plant_rigs(desc, None, &[1, 2], 1);
+        assert_eq!(rigs.len(), 4);
+        assert_eq!(
+            rigs[1].hardware.unwrap().sensor.delay,
+            desc.sensor.delay + 1
+        );
+        assert_eq!(rigs[2].hardware, Some(desc.with_seed(2)));
+        o.tune_filter = false;
+        o.rigs = vec![rigs[1]];
+        let late = o.eval(&x, f64::INFINITY);
+        assert_ne!(late, a, "one more sample of delay, another score");
+        o.rigs = rigs[..2].to_vec();
+        assert_eq!(
+            o.eval(&x, f64::INFINITY).to_bits(),
+            ((a + late) / 2.0).to_bits()
+        );
     }
 
     /// The batched objective gives exactly the scalar one's values on every path, for random
@@ -675,6 +743,7 @@ mod tests {
             plant: None,
             seeds: 1,
             over_seeds: OverSeeds::Mean,
+            delay_margin: 0,
             tune_filter: false,
         };
         let a = tune(&req(None, false), |_| true).unwrap();
@@ -717,6 +786,7 @@ mod tests {
             plant: None,
             seeds: 1,
             over_seeds: OverSeeds::Mean,
+            delay_margin: 0,
             tune_filter: false,
         };
         let a = tune(&req, |_| true).unwrap();
@@ -787,8 +857,40 @@ pub struct TuneRequest {
     /// `over_seeds`.
     pub seeds: usize,
     pub over_seeds: OverSeeds,
+    /// With `plant`: every noise realisation also runs with this many more samples of sensor
+    /// delay (a delay margin: the gains must hold with a later measurement than the file's);
+    /// 0 for none. The rigs are then (seed, file), (seed, file + margin) for each seed.
+    pub delay_margin: usize,
     /// Tune a derivative filter cut-off (rad/s, one for all joints) with the gains.
     pub tune_filter: bool,
+}
+
+/// The largest `--delay-margin`, samples.
+pub const MAX_DELAY_MARGIN: usize = 10;
+
+/// The rigs of `tune --plant`: for each noise seed, the file's plant and, with a delay margin,
+/// the same plant with `margin` more samples of delay (capped at the sensor's longest).
+pub fn plant_rigs(
+    desc: hardware::PlantDesc,
+    nominal: Option<arm::ArmParams>,
+    seeds: &[u64],
+    delay_margin: usize,
+) -> Vec<Rig> {
+    let mut rigs = Vec::new();
+    for &seed in seeds {
+        let d = desc.with_seed(seed);
+        rigs.push(Rig {
+            hardware: Some(d),
+            nominal,
+        });
+        if delay_margin > 0 {
+            rigs.push(Rig {
+                hardware: Some(d.with_extra_delay(delay_margin)),
+                nominal,
+            });
+        }
+    }
+    rigs
 }
 
 /// How `--init` named a gain set: `builtin:tuned/ob-fofpid` → `tuned`, a file → its path.
@@ -831,7 +933,7 @@ pub fn tune(
         b
     };
     let seeds = req.seeds.max(1);
-    if seeds > 1
+    if (seeds > 1 || req.delay_margin > 0)
         && (req.plant.is_none()
             || matches!(
                 req.objective,
@@ -839,8 +941,8 @@ pub fn tune(
             ))
     {
         return Err(ResearchError::invalid(
-            format!("--seeds {seeds}"),
-            "several noise seeds need --plant FILE and the objective tracking or sum[:SCENARIOS]",
+            format!("--seeds {seeds} --delay-margin {}", req.delay_margin),
+            "several noise seeds or a delay margin need --plant FILE and the objective tracking or sum[:SCENARIOS]",
         ));
     }
     let mut obj = ArmObjective::new(req.controller, req.objective.clone(), req.options);
@@ -848,13 +950,30 @@ pub fn tune(
     obj.tie_joints = req.tie_joints;
     obj.tune_filter = req.tune_filter;
     obj.over_seeds = req.over_seeds;
+    if req.delay_margin > MAX_DELAY_MARGIN || (req.delay_margin > 0 && req.plant.is_none()) {
+        return Err(ResearchError::invalid(
+            format!("--delay-margin {}", req.delay_margin),
+            "0 to 10 samples, with --plant FILE",
+        ));
+    }
     if let Some((desc, nominal)) = req.plant {
-        obj.rigs = (0..seeds as u64)
-            .map(|r| Rig {
-                hardware: Some(desc.with_seed(desc.seed().wrapping_add(r))),
-                nominal,
-            })
+        let list: Vec<u64> = (0..seeds as u64)
+            .map(|r| desc.seed().wrapping_add(r))
             .collect();
+        obj.rigs = plant_rigs(desc, nominal, &list, req.delay_margin);
+    }
+    if req.over_seeds == OverSeeds::WorstFloorRatio
+        && obj.rigs.iter().any(|rig| {
+            let d = rig.hardware.unwrap_or_default();
+            obj.scenarios
+                .iter()
+                .any(|(s, _)| engine::sensor_floor(&d, s) <= 0.0)
+        })
+    {
+        return Err(ResearchError::invalid(
+            "--over-seeds worst-floor-ratio",
+            "needs --plant FILE whose sensors have a floor above zero (quantisation, noise or delay)",
+        ));
     }
     let started = std::time::Instant::now();
     let mut interrupted = false;
@@ -924,6 +1043,9 @@ pub fn tune(
             ),
         );
         t.insert("over_seeds".into(), req.over_seeds.as_str().into());
+        if req.delay_margin > 0 {
+            t.insert("delay_margin".into(), (req.delay_margin as i64).into());
+        }
     }
     t.insert("score".into(), outcome.best_f.into());
     t.insert("seed".into(), (s.seed as i64).into());
@@ -984,7 +1106,15 @@ pub fn tune(
             if req.tie_joints { " --tie-joints" } else { "" },
             if restarts > 1 { format!(" --restarts {restarts}") } else { String::new() },
         ) + &if req.plant.is_some() {
-            format!(" --plant FILE --seeds {seeds} --over-seeds {}", req.over_seeds.as_str())
+            format!(
+                " --plant FILE --seeds {seeds} --over-seeds {}{}",
+                req.over_seeds.as_str(),
+                if req.delay_margin > 0 {
+                    format!(" --delay-margin {}", req.delay_margin)
+                } else {
+                    String::new()
+                }
+            )
         } else {
             String::new()
         } + if req.tune_filter { " --tune-filter" } else { "" })

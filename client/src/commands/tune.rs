@@ -75,9 +75,15 @@ pub struct Args {
     /// seed + 1, …; 1-64), so the gains do not fit one noise sequence; recorded in the file.
     #[arg(long, default_value_t = 1, requires = "plant", value_parser = clap::value_parser!(u64).range(1..=64))]
     seeds: u64,
-    /// With --seeds: minimise the mean of the realisations' scores, or the worst.
+    /// With --seeds or --delay-margin: minimise the mean of the rigs' scores, the worst, or
+    /// the worst ratio of a rig's score to its sensor floor (`worst-floor-ratio`).
     #[arg(long, value_enum, default_value_t = OverSeeds::Mean)]
     over_seeds: OverSeeds,
+    /// With --plant: score every realisation also with this many more samples of sensor
+    /// delay (0-10; a delay margin, so the gains survive a later measurement than the
+    /// file's); recorded in the file. Doubles the runs per candidate.
+    #[arg(long, default_value_t = 0, requires = "plant", value_parser = clap::value_parser!(u64).range(0..=10))]
+    delay_margin: u64,
     /// Tune a low-pass cut-off on the derivative paths too (one for all joints, 20-3000
     /// rad/s), written as `derivative_cutoff_rad_s` in each joint's table.
     #[arg(long)]
@@ -173,6 +179,7 @@ pub fn exec(args: Args) -> Result<()> {
         },
         seeds: args.seeds as usize,
         over_seeds: args.over_seeds,
+        delay_margin: args.delay_margin as usize,
         tune_filter: args.tune_filter,
     };
     req.settings.validate()?;
