@@ -7,11 +7,13 @@
 #                                case Kd2 = 0, Kp2 = Ko, so ob-fofpid's tuned gains, refined
 #                                and mapped onto it, seed longer fofpd-fopid runs (same SPEC sign box)
 #   control/gains/hardware/ID.toml  for the hardware stand-in: tracking on deploy/plants/realistic.toml
-#                                (4096-count encoders, noise, delay, lag, friction), the mean over two
-#                                noise seeds (the file's 1 and 2), with a tuned derivative filter
-#                                cut-off, started from the tuned set; all eight controllers
+#                                (4096-count encoders, noise, delay, lag, friction): the worst ratio
+#                                to the sensor floor of the file's plant and of the same plant with
+#                                two more samples of delay (a delay margin), on the file's noise
+#                                seed, with a tuned derivative filter cut-off, started from the
+#                                tuned set; all eight controllers
 # Usage: scripts/tune-shipped.sh [tuned|robust|refine|hardware|all]
-#   (a full `all` takes about 70 min on 2 cores; `hardware` about 30)
+#   (a full `all` takes about 70 min on 2 cores; `hardware` about 25)
 # The seeds and settings are recorded in each file; the result does not depend on the thread count.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -34,9 +36,9 @@ if [[ $what == robust || $what == all ]]; then
 fi
 if [[ $what == hardware || $what == all ]]; then
   for c in fofpd-fopid ob-fofpid tb-fofpid fofpd-i iofpd-iopid ob-iofpid tb-iofpid iofpd-i; do
-    $ctl tune --controller "$c" --players 40 --teams 5 --fixtures 150 --seed 1 --bounds signs \
-      --init tuned --objective tracking --plant deploy/plants/realistic.toml --seeds 2 --over-seeds mean \
-      --tune-filter --out "control/gains/hardware/$c.toml" --history "control/gains/hardware/$c.history.csv" --quiet
+    $ctl tune --controller "$c" --players 40 --teams 5 --fixtures 100 --seed 1 --bounds signs \
+      --init tuned --objective tracking --plant deploy/plants/realistic.toml --seeds 1 --delay-margin 2 \
+      --over-seeds worst-floor-ratio --tune-filter --out "control/gains/hardware/$c.toml" --history "control/gains/hardware/$c.history.csv" --quiet
   done
 fi
 if [[ $what == refine || $what == all ]]; then

@@ -337,6 +337,17 @@ const BUILTIN: &[&[(&str, &str, &str)]] = &[
         "iofpd-iopid"
     ),
     builtin!("robust", "fofpd-i", "ob-fofpid", "tb-fofpid", "fofpd-fopid"),
+    builtin!(
+        "hardware",
+        "fofpd-i",
+        "iofpd-i",
+        "ob-fofpid",
+        "ob-iofpid",
+        "tb-fofpid",
+        "tb-iofpid",
+        "fofpd-fopid",
+        "iofpd-iopid"
+    ),
 ];
 
 fn builtin() -> impl Iterator<Item = &'static (&'static str, &'static str, &'static str)> {
@@ -363,6 +374,17 @@ const BUILTIN_HISTORY: &[&[(&str, &str)]] = &[
         "iofpd-iopid"
     ),
     history!("robust", "fofpd-i", "ob-fofpid", "tb-fofpid", "fofpd-fopid"),
+    history!(
+        "hardware",
+        "fofpd-i",
+        "iofpd-i",
+        "ob-fofpid",
+        "ob-iofpid",
+        "tb-fofpid",
+        "tb-iofpid",
+        "fofpd-fopid",
+        "iofpd-iopid"
+    ),
 ];
 
 /// The convergence history CSV shipped with a built-in set (`SET/controller`), if any.

@@ -352,4 +352,16 @@ mod tests {
         let e = parse("colour = true").unwrap_err().to_string();
         assert!(e.contains("unknown field `colour`"), "{e}");
     }
+
+    /// `[startup]` takes every built-in set by name, `hardware` (with its filters) included.
+    #[test]
+    fn startup_takes_the_hardware_set() {
+        let c = parse("[startup]\ncontroller = \"fofpd-fopid\"\ngains = \"hardware\"").unwrap();
+        assert_eq!(
+            c.startup,
+            Some(("fofpd-fopid".to_string(), "hardware".to_string()))
+        );
+        let g = control::GainSet::resolve("hardware", ControllerId::FofpdFopid).unwrap();
+        assert!(g.gains.filters().iter().all(Option::is_some));
+    }
 }

@@ -60,6 +60,8 @@ fn realistic_plant_offline_equals_lockstep_bit_for_bit() {
         ("fofpd-i", "combined", "tuned"),
         ("tb-iofpid", "mass-variation", "tuned"),
         ("fofpd-fopid", "tracking", filtered),
+        ("fofpd-fopid", "tracking", "hardware"),
+        ("ob-fofpid", "tracking", "hardware"),
     ] {
         let ipc = json_of(&ctl(
             &sys,
