@@ -263,3 +263,68 @@ fn a_builtin_set_name_wins_over_a_directory_of_that_name() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// `sim-to-real`: the table, its JSON and figure for a gain set on a plant file, each figure
+/// beside the file's sensor floor; the shipped `hardware` fofpd-fopid within 3× of the floor on
+/// seeds it was not tuned on; a bad seed range is refused naming the flag.
+#[test]
+fn sim_to_real_puts_each_set_beside_the_sensor_floor() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s2r");
+    let o = bin("fofpidctl")
+        .current_dir(root)
+        .args([
+            "sim-to-real",
+            "--gains",
+            "hardware",
+            "--plant",
+            "deploy/plants/realistic.toml",
+            "--seeds",
+            "101,102",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(out.join("sim-to-real.md")).unwrap();
+    assert!(md.contains("| sensor floor |") && md.contains("Does the fractional order help"));
+    assert!(out.join("fig-sim-to-real.png").is_file());
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("sim-to-real.json")).unwrap())
+            .unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 8, "{v}");
+    for r in rows {
+        let p = &r["plants"][0];
+        assert_eq!(
+            (p["seeds"].as_u64(), p["stable"].as_u64()),
+            (Some(2), Some(2)),
+            "{r}"
+        );
+        let floor = p["floor"].as_f64().unwrap();
+        assert!(floor > 5e-5 && floor < 7e-5, "{r}");
+        if r["controller"] == "fofpd-fopid" {
+            let ratio = p["measured"].as_f64().unwrap() / floor;
+            assert!(ratio < 3.0, "hardware fofpd-fopid at {ratio:.2}× the floor");
+        }
+    }
+    let o = bin("fofpidctl")
+        .current_dir(root)
+        .args([
+            "sim-to-real",
+            "--plant",
+            "deploy/plants/realistic.toml",
+            "--seeds",
+            "9-3",
+        ])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("--seeds"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
