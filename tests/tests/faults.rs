@@ -65,17 +65,37 @@ fn daemon_state(sys: &TestSystem) -> Option<DaemonState> {
     sys.connection().daemon_status().ok()?.state().ok()
 }
 
-/// Waits for the run to be under way: the daemon running and some cycles done.
-fn wait_running(sys: &TestSystem) {
+/// Waits for the run to be under way: the daemon running and some cycles done. If it never
+/// is, says why: the client's exit and stderr if it ended, else the daemon's last status.
+fn wait_running(sys: &TestSystem, client: &mut Child) {
     let start = sys.connection().daemon_status().map_or(0, |r| r.cycles);
-    assert!(
-        wait_for(Duration::from_secs(10), || {
-            sys.connection()
-                .daemon_status()
-                .is_ok_and(|r| r.state() == Ok(DaemonState::Running) && r.cycles > start + 200)
-        }),
-        "the run did not start"
-    );
+    let started = wait_for(Duration::from_secs(10), || {
+        sys.connection()
+            .daemon_status()
+            .is_ok_and(|r| r.state() == Ok(DaemonState::Running) && r.cycles > start + 200)
+    });
+    if started {
+        return;
+    }
+    let why = match client.try_wait() {
+        Ok(Some(status)) => {
+            let mut err = String::new();
+            if let Some(mut e) = client.stderr.take() {
+                let _ = std::io::Read::read_to_string(&mut e, &mut err);
+            }
+            format!("the client ended ({status}): {err}")
+        }
+        _ => match sys.connection().daemon_status() {
+            Ok(r) => format!(
+                "the client is still running; the daemon is {:?} after {} cycles (from {start}): {}",
+                r.state(),
+                r.cycles,
+                r.message()
+            ),
+            Err(e) => format!("the client is still running; no daemon status: {e}"),
+        },
+    };
+    panic!("the run did not start within 10 s: {why}");
 }
 
 /// The client's result: exit status, its JSON, its stderr.
@@ -139,8 +159,8 @@ fn sigkill_of_the_plant_faults_the_daemon_within_its_deadline() {
     for sync in ["lockstep", "free"] {
         let mut sys = system(&format!("kplant-{sync}"));
         let csv = tmp(&format!("kplant-{sync}.csv"));
-        let client = run_in_background(&sys, sync, &csv);
-        wait_running(&sys);
+        let mut client = run_in_background(&sys, sync, &csv);
+        wait_running(&sys, &mut client);
         let killed_ns = timing::monotonic_ns();
         assert!(sys.signal(PLANT, libc::SIGKILL));
         assert!(
@@ -187,8 +207,8 @@ fn sigkill_of_the_daemon_engages_the_plants_safe_action_within_its_deadline() {
     for sync in ["lockstep", "free"] {
         let mut sys = system(&format!("kdaemon-{sync}"));
         let csv = tmp(&format!("kdaemon-{sync}.csv"));
-        let client = run_in_background(&sys, sync, &csv);
-        wait_running(&sys);
+        let mut client = run_in_background(&sys, sync, &csv);
+        wait_running(&sys, &mut client);
         let killed_ns = timing::monotonic_ns();
         assert!(sys.signal(DAEMON, libc::SIGKILL));
         assert!(
@@ -248,7 +268,7 @@ fn sigkill_of_the_client_returns_the_daemon_to_idle_by_itself() {
     let sys = system("kclient");
     let csv = tmp("kclient.csv");
     let mut client = run_in_background(&sys, "lockstep", &csv);
-    wait_running(&sys);
+    wait_running(&sys, &mut client);
     let killed = Instant::now();
     e2e_tests::signal(&client, libc::SIGKILL);
     let _ = client.wait();
@@ -286,8 +306,8 @@ fn sigkill_of_the_client_returns_the_daemon_to_idle_by_itself() {
 fn sigstop_of_the_plant_in_a_free_run_faults_and_is_never_valid() {
     let sys = system("stop-plant");
     let csv = tmp("stop-plant.csv");
-    let client = run_in_background(&sys, "free", &csv);
-    wait_running(&sys);
+    let mut client = run_in_background(&sys, "free", &csv);
+    wait_running(&sys, &mut client);
     assert!(sys.signal(PLANT, libc::SIGSTOP));
     std::thread::sleep(Duration::from_secs(2));
     let r = sys.connection().daemon_status().unwrap();
@@ -305,8 +325,8 @@ fn sigterm_stops_each_service_safely_within_100_ms_and_the_run_says_so() {
     for (who, other) in [(DAEMON, PLANT), (PLANT, DAEMON)] {
         let mut sys = system(&format!("term-{who}"));
         let csv = tmp(&format!("term-{who}.csv"));
-        let client = run_in_background(&sys, "free", &csv);
-        wait_running(&sys);
+        let mut client = run_in_background(&sys, "free", &csv);
+        wait_running(&sys, &mut client);
         let sent = Instant::now();
         assert!(sys.signal(who, libc::SIGTERM));
         let status = sys
