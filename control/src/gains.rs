@@ -312,42 +312,29 @@ macro_rules! builtin {
     };
 }
 
+/// `MACRO!(SET, every controller id)`: the sets that hold all eight controllers.
+macro_rules! all_eight {
+    ($m:ident, $set:literal) => {
+        $m!(
+            $set,
+            "fofpd-i",
+            "iofpd-i",
+            "ob-fofpid",
+            "ob-iofpid",
+            "tb-fofpid",
+            "tb-iofpid",
+            "fofpd-fopid",
+            "iofpd-iopid"
+        )
+    };
+}
+
 /// `(set, controller, file contents)` of every compiled-in gain file.
 const BUILTIN: &[&[(&str, &str, &str)]] = &[
-    builtin!(
-        "paper",
-        "fofpd-i",
-        "iofpd-i",
-        "ob-fofpid",
-        "ob-iofpid",
-        "tb-fofpid",
-        "tb-iofpid",
-        "fofpd-fopid",
-        "iofpd-iopid"
-    ),
-    builtin!(
-        "tuned",
-        "fofpd-i",
-        "iofpd-i",
-        "ob-fofpid",
-        "ob-iofpid",
-        "tb-fofpid",
-        "tb-iofpid",
-        "fofpd-fopid",
-        "iofpd-iopid"
-    ),
+    all_eight!(builtin, "paper"),
+    all_eight!(builtin, "tuned"),
     builtin!("robust", "fofpd-i", "ob-fofpid", "tb-fofpid", "fofpd-fopid"),
-    builtin!(
-        "hardware",
-        "fofpd-i",
-        "iofpd-i",
-        "ob-fofpid",
-        "ob-iofpid",
-        "tb-fofpid",
-        "tb-iofpid",
-        "fofpd-fopid",
-        "iofpd-iopid"
-    ),
+    all_eight!(builtin, "hardware"),
 ];
 
 fn builtin() -> impl Iterator<Item = &'static (&'static str, &'static str, &'static str)> {
@@ -362,29 +349,9 @@ macro_rules! history {
 
 /// `(SET/controller, history CSV)` of the tuned built-in sets.
 const BUILTIN_HISTORY: &[&[(&str, &str)]] = &[
-    history!(
-        "tuned",
-        "fofpd-i",
-        "iofpd-i",
-        "ob-fofpid",
-        "ob-iofpid",
-        "tb-fofpid",
-        "tb-iofpid",
-        "fofpd-fopid",
-        "iofpd-iopid"
-    ),
+    all_eight!(history, "tuned"),
     history!("robust", "fofpd-i", "ob-fofpid", "tb-fofpid", "fofpd-fopid"),
-    history!(
-        "hardware",
-        "fofpd-i",
-        "iofpd-i",
-        "ob-fofpid",
-        "ob-iofpid",
-        "tb-fofpid",
-        "tb-iofpid",
-        "fofpd-fopid",
-        "iofpd-iopid"
-    ),
+    all_eight!(history, "hardware"),
 ];
 
 /// The convergence history CSV shipped with a built-in set (`SET/controller`), if any.

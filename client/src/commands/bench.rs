@@ -71,7 +71,11 @@ pub fn exec(args: Args) -> Result<()> {
     }
     research::files::check_dir_writable(&args.out)?;
     let stop = stop_flag()?;
-    let command_line = std::env::args().collect::<Vec<_>>().join(" ");
+    // As a user types it: the program's name, not this machine's path to it.
+    let command_line = std::iter::once("fofpidctl".to_string())
+        .chain(std::env::args().skip(1))
+        .collect::<Vec<_>>()
+        .join(" ");
     let opts = BenchOptions {
         duration_s: args.duration,
         slice_s: args.slice,
