@@ -13,6 +13,7 @@ use std::sync::Arc;
 use arm::PERIOD_NS;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use shm_schema::*;
 use timing::{sleep_until_ns, Clock, Monotonic};
@@ -54,6 +55,15 @@ impl Ports {
             telemetry_pub: telemetry_publisher(&node, names)?,
             _node: node,
         })
+    }
+}
+
+impl Ports {
+    /// Makes the connections to every port that appeared since the last call.
+    fn connect(&self) {
+        let _ = self.torque_pub.update_connections();
+        let _ = self.telemetry_pub.update_connections();
+        let _ = self.state_sub.update_connections();
     }
 }
 
@@ -166,6 +176,10 @@ impl Engine {
                 c.start(run_id);
                 // Drop states of earlier runs still in the buffer.
                 while let Ok(Some(_)) = self.ports.state_sub.receive() {}
+                // Connect to the ports that appeared since the last run (the run's client's
+                // telemetry subscriber above all) before the run's clock starts: otherwise
+                // the first cycle's publish does it, milliseconds late.
+                self.ports.connect();
                 let timer = sync == SyncMode::Free && self.cfg.trigger == Trigger::Timer;
                 self.run = Some(Run {
                     id: run_id,

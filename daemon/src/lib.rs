@@ -152,6 +152,7 @@ pub fn start(cfg: &Config, process: ProcessRt<'_>) -> Result<Started, DaemonErro
             client_timeout: Duration::from_millis(cfg.client_ms),
             allow_inject: cfg.allow_inject,
             nominal,
+            namespace: names.namespace.clone(),
         },
         thread,
     );

@@ -36,6 +36,8 @@ pub struct SupervisorConfig {
     /// The feedback linearisation's arm model for every controller loaded (`--nominal`);
     /// `None`: Table I's.
     pub nominal: Option<arm::ArmParams>,
+    /// The namespace served (to find the plant's process when its states stop).
+    pub namespace: String,
 }
 
 /// The last thing that happened, kept as data and formatted when asked.
@@ -97,6 +99,8 @@ pub struct Supervisor {
     cfg: SupervisorConfig,
     hist: [TimingHistogram; 4],
     event: Event,
+    /// Of the last run's end on a state deadline: whether the plant was late or gone.
+    peer_note: Option<String>,
     fault: FaultRecord,
     lease: Option<(u64, Instant)>,
     notifier: Notifier,
@@ -133,6 +137,7 @@ impl Supervisor {
             hist: std::array::from_fn(|_| TimingHistogram::new()),
             seen_state: (u32::MAX, timing::monotonic_ns()),
             event: Event::Started,
+            peer_note: None,
             fault: FaultRecord::default(),
             lease: None,
             notifier: Notifier::from_env(),
@@ -151,6 +156,14 @@ impl Supervisor {
             .map_or("none", |c| c.as_str())
     }
 
+    /// The last event, with what was seen of the plant if a state deadline ended the run.
+    fn event_line(&self) -> String {
+        match (&self.event, &self.peer_note) {
+            (Event::Ended { .. }, Some(note)) => format!("{}; {note}", self.event.describe()),
+            _ => self.event.describe(),
+        }
+    }
+
     /// systemd's STATUS: the state, the last event, and the real-time set-up in force
     /// (marked degraded when part of it was refused).
     fn status_line(&self) -> String {
@@ -158,7 +171,7 @@ impl Supervisor {
         format!(
             "{}: {} | {}{}",
             self.shared.state(),
-            self.event.describe(),
+            self.event_line(),
             if rt.complete != 0 {
                 ""
             } else {
@@ -262,7 +275,17 @@ impl Supervisor {
                 if record.cause() != Cause::None {
                     self.fault = record;
                 }
-                let line = self.event.describe();
+                // A state deadline passed: was the plant late, or is it gone? (Looked at
+                // here, off the cycle thread, once per fault.)
+                self.peer_note = matches!(
+                    record.cause(),
+                    Cause::StateTimeout | Cause::FirstStateTimeout
+                )
+                .then(|| {
+                    let who = format!("plant-sim-{}", self.cfg.namespace);
+                    shm_schema::PeerLiveness::of(&who).describe("plant-sim")
+                });
+                let line = self.event_line();
                 // Fields for the journal (RUN_ID, CAUSE, STATE, CONTROLLER) and JSON lines.
                 let (cause, state) = (record.cause().as_str(), self.shared.state().as_str());
                 let controller = self.controller_name();
@@ -379,7 +402,7 @@ impl Supervisor {
             ..Default::default()
         };
         let text = if msg.is_empty() {
-            self.event.describe()
+            self.event_line()
         } else {
             msg.to_string()
         };

@@ -385,6 +385,23 @@ impl Collector {
         self.finished || self.diverged || self.cut != Cut::None
     }
 
+    /// The peer whose messages a deadline waited for, when a peer ended the run on a deadline
+    /// (`plant-sim` for the daemon's state deadline, `fofpidd` for the plant's torque
+    /// deadline): the caller looks at that process to say whether it was late or dead.
+    pub fn late_peer(&self) -> Option<&'static str> {
+        match self.cut {
+            Cut::Peer {
+                cause: Cause::StateTimeout | Cause::FirstStateTimeout,
+                ..
+            } => Some("plant-sim"),
+            Cut::Peer {
+                cause: Cause::TorqueTimeout,
+                ..
+            } => Some("fofpidd"),
+            _ => None,
+        }
+    }
+
     /// The run's result; `cut` says how collecting stopped if the run did not end.
     pub fn finish(self, cut: Cut, peers: PeerFigures) -> IpcRun {
         let mut problems = Vec::new();

@@ -179,9 +179,13 @@ pub fn run(
             let _ = conn.plant(PlantRequest::command(PlantCommand::Stop));
         }
     }
+    // A deadline passed: say whether the peer it waited for is alive (late) or not (dead).
+    let liveness = c.late_peer().map(|who| {
+        shm_schema::PeerLiveness::of(&format!("{who}-{}", conn.names.namespace)).describe(who)
+    });
     // A peer that died is not there to ask: its counts are then unknown (0).
     let plant = conn.plant_status().unwrap_or_default();
-    Ok(c.finish(
+    let mut run = c.finish(
         cut,
         PeerFigures {
             sync: settings.sync,
@@ -192,7 +196,12 @@ pub fn run(
             missing_commands: plant.missing,
             wall_s,
         },
-    ))
+    );
+    if let (Some(l), Some(first)) = (liveness, run.problems.first_mut()) {
+        first.push_str("; ");
+        first.push_str(&l);
+    }
+    Ok(run)
 }
 
 /// Renews run `run_id` at both peers; why the run cannot go on, if it cannot. A peer that has

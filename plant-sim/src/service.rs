@@ -16,6 +16,7 @@ use arm::{PERIOD_NS, TS};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::server::Server;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use nalgebra::Vector3;
 use shm_schema::wire::RunSetup;
@@ -64,6 +65,8 @@ pub struct PlantService {
     loops: u64,
     /// When commands were last looked at during a run.
     last_poll_ns: u64,
+    /// The daemon's node, looked at when its torques stop coming (late, stopped or gone).
+    daemon_node: String,
 }
 
 /// How waiting for the torque answering a lockstep state ended.
@@ -112,6 +115,7 @@ impl PlantService {
             rt: RtState::default(),
             loops: 0,
             last_poll_ns: 0,
+            daemon_node: format!("fofpidd-{}", names.namespace),
         })
     }
 
@@ -402,11 +406,20 @@ impl PlantService {
             waited_ns,
             ..Default::default()
         };
+        // Late or gone? Looked at once, when the deadline passed.
+        let peer = if cause == Cause::TorqueTimeout {
+            format!(
+                "; {}",
+                PeerLiveness::of(&self.daemon_node).describe("fofpidd")
+            )
+        } else {
+            String::new()
+        };
         tracing::warn!(
             run_id,
             cause = cause.as_str(),
             tick = k,
-            "run {run_id}, tick {k}: safe action `{action}` engaged: {} ({:.1} ms without a torque)",
+            "run {run_id}, tick {k}: safe action `{action}` engaged: {} ({:.1} ms without a torque){peer}",
             cause.describe(),
             waited_ns as f64 / 1e6
         );
@@ -469,8 +482,10 @@ impl PlantService {
             if waited >= deadline_ns {
                 self.engage(setup.run_id, k, Cause::TorqueTimeout, published, waited);
                 self.message = format!(
-                    "run {} aborted at tick {k}: no torque answered state {k} within {} ms",
-                    setup.run_id, self.cfg.torque_ms
+                    "run {} aborted at tick {k}: no torque answered state {k} within {} ms; {}",
+                    setup.run_id,
+                    self.cfg.torque_ms,
+                    PeerLiveness::of(&self.daemon_node).describe("fofpidd")
                 );
                 return Ok(Answer::End(Cause::TorqueTimeout));
             }
@@ -497,6 +512,11 @@ impl PlantService {
         let mut hw = HardwarePlant::new(&desc, &desc.apply(&setup.scenario));
         // Drop torques of earlier runs still in the buffer.
         while let Ok(Some(_)) = self.torque_sub.receive() {}
+        // Connect to the ports that appeared since the last run (the client's observer, a
+        // new daemon) now, before the run's clock starts: otherwise the first publish does
+        // it, and that costs milliseconds on a loaded machine.
+        let _ = self.state_pub.update_connections();
+        let _ = self.torque_sub.update_connections();
         self.safe = None;
         self.lease = Some(Instant::now());
         self.last_poll_ns = monotonic_ns();

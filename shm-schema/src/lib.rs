@@ -267,9 +267,7 @@ impl Cause {
     pub fn describe(self) -> &'static str {
         match self {
             Cause::None => "no fault",
-            Cause::StateTimeout => {
-                "no fresh joint state within the deadline (plant dead, stalled or frozen)"
-            }
+            Cause::StateTimeout => "no fresh joint state within the deadline",
             Cause::FirstStateTimeout => "the first joint state of the run did not come in time",
             Cause::BadState => "a joint state was not finite or beyond ±10 rad",
             Cause::BadOutput => "the controller's output was not finite",
@@ -277,9 +275,7 @@ impl Cause {
             Cause::Signal => "stopped by a signal (SIGTERM/SIGINT)",
             Cause::ClientGone => "the client that started the run stopped renewing it",
             Cause::PlantAborted => "the plant aborted the run",
-            Cause::TorqueTimeout => {
-                "no torque within the plant's deadline (daemon dead or stalled)"
-            }
+            Cause::TorqueTimeout => "no torque within the plant's deadline",
             Cause::DaemonSafe => "the daemon commanded its safe torque",
             Cause::Superseded => "ended by a new command (load, start or shutdown)",
         }

@@ -262,6 +262,66 @@ pub fn node_pid(name: &str) -> Option<u32> {
     found
 }
 
+/// What a service can see of its peer when the peer's messages stopped coming: whether the
+/// peer's process is there and running (then its messages were late, not missing), stopped
+/// (SIGSTOP, a debugger), or gone. Read from iceoryx2's node list and `/proc`; taken once,
+/// when a deadline has passed, never on the cycle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PeerLiveness {
+    /// The process is there and not stopped: its messages came late.
+    Running { pid: u32 },
+    /// The process is there but stopped (state `T`/`t` in `/proc/PID/stat`).
+    Stopped { pid: u32 },
+    /// No live node of that name: the process died or never ran.
+    Gone,
+}
+
+impl PeerLiveness {
+    /// Looks at the peer whose iceoryx2 node is named `node_name`.
+    pub fn of(node_name: &str) -> Self {
+        let Some(pid) = node_pid(node_name) else {
+            return PeerLiveness::Gone;
+        };
+        let state = std::fs::read_to_string(format!("/proc/{pid}/stat"))
+            .ok()
+            .and_then(|s| {
+                // The state follows the command name's closing parenthesis.
+                let after = s.rsplit_once(')')?.1;
+                after.split_whitespace().next().map(str::to_string)
+            });
+        match state.as_deref() {
+            None => PeerLiveness::Gone,
+            Some("T" | "t") => PeerLiveness::Stopped { pid },
+            Some("Z" | "X") => PeerLiveness::Gone,
+            Some(_) => PeerLiveness::Running { pid },
+        }
+    }
+
+    /// What this means for a deadline that passed, for people: `who` is the peer's name.
+    pub fn describe(self, who: &str) -> String {
+        match self {
+            PeerLiveness::Running { pid } => format!(
+                "{who} (pid {pid}) is alive and running: it was late, not dead; if this machine \
+                 is shared or virtual, its deadline may be too short for it (`fofpidctl \
+                 calibrate` measures what it needs)"
+            ),
+            PeerLiveness::Stopped { pid } => {
+                format!("{who} (pid {pid}) is stopped (SIGSTOP or a debugger)")
+            }
+            PeerLiveness::Gone => format!("{who} is gone: no live process of it in the namespace"),
+        }
+    }
+
+    /// Wire form for [`crate::FaultRecord::peer`]: 0 not looked at, 1 running, 2 stopped, 3 gone.
+    pub fn to_wire(self) -> u32 {
+        match self {
+            PeerLiveness::Running { .. } => 1,
+            PeerLiveness::Stopped { .. } => 2,
+            PeerLiveness::Gone => 3,
+        }
+    }
+}
+
 /// Refuses at once when `who`'s node (`node_name`) belongs to a process of another user:
 /// iceoryx2 0.10 creates every file for its owner alone, so the peer could not open this
 /// process's request segment and would never answer (root included: its own files are

@@ -175,6 +175,12 @@ fn sigkill_of_the_plant_faults_the_daemon_within_its_deadline() {
         assert_eq!(r.state(), Ok(DaemonState::Fault), "{sync}: {}", r.message());
         let f = r.fault;
         assert_eq!(f.cause(), Cause::StateTimeout, "{sync}: {}", r.message());
+        // The daemon looked: the plant is not late, it is gone.
+        assert!(
+            r.message().contains("plant-sim is gone"),
+            "{sync}: {}",
+            r.message()
+        );
         assert!(f.at_ns > killed_ns, "{sync}: faulted before the kill");
         // Within 3 periods of the deadline, by the daemon's own count of waiting.
         assert!(
@@ -226,6 +232,10 @@ fn sigkill_of_the_daemon_engages_the_plants_safe_action_within_its_deadline() {
             "{sync}: {}",
             p.message()
         );
+        if sync == "lockstep" {
+            // The plant looked: the daemon is not late, it is gone.
+            assert!(p.message().contains("fofpidd is gone"), "{}", p.message());
+        }
         // Within its deadline (plus one look) by its own count of waiting.
         let w = p.fault.waited_ns;
         assert!(
@@ -314,6 +324,11 @@ fn sigstop_of_the_plant_in_a_free_run_faults_and_is_never_valid() {
     assert!(sys.signal(PLANT, libc::SIGCONT));
     assert_eq!(r.state(), Ok(DaemonState::Fault), "{}", r.message());
     assert_eq!(r.fault.cause(), Cause::StateTimeout);
+    assert!(
+        r.message().contains("is stopped (SIGSTOP"),
+        "{}",
+        r.message()
+    );
     let (status, v, _) = client_result(client);
     assert!(!status.success());
     assert_eq!(v["valid"], Value::Bool(false), "{v}");
