@@ -11,7 +11,8 @@ use commands::*;
 /// fuzzy-surface, oustaloup.
 /// Over iceoryx2 against a running `plant-sim` and `fofpidd`: run, suite, status, stop,
 /// record, top, exporter, inject; replay re-runs a recording offline.
-/// With a system of their own: demo, bench, report --via ipc.
+/// With a system of their own: demo, bench, soak, report --via ipc.
+/// On the machine itself: calibrate (the deadlines it needs).
 ///
 /// Gain sets: `tuned` (the default: MVPA on the paper's objective), `robust` (MVPA on all five
 /// scenarios, FO structures), `hardware` (MVPA on deploy/plants/realistic.toml's sensors and
@@ -52,6 +53,7 @@ enum Command {
     Exporter(watch::ExporterArgs),
     Replay(record::ReplayArgs),
     Soak(soak::Args),
+    Calibrate(calibrate::Args),
     Fuzzy(inspect::FuzzyArgs),
     FuzzySurface(inspect::SurfaceArgs),
     Oustaloup(inspect::OustaloupArgs),
@@ -84,6 +86,7 @@ fn main() -> ExitCode {
         Command::Exporter(a) => watch::exporter(a),
         Command::Replay(a) => record::replay(a),
         Command::Soak(a) => soak::exec(a),
+        Command::Calibrate(a) => calibrate::exec(a),
         Command::Fuzzy(a) => inspect::fuzzy(a),
         Command::FuzzySurface(a) => inspect::surface(a),
         Command::Oustaloup(a) => inspect::oustaloup(a),

@@ -175,6 +175,11 @@ fn run(cfg: &config::Config, sink: svc::log::Sink) -> anyhow::Result<()> {
             .map_or("off".to_string(), |d| format!("{} ms", d.as_millis())),
         started.rt.summary(fofpidd::CYCLE_THREAD),
     );
+    // Once, at start: does the deadline fit what this machine was measured to need?
+    match svc::calibration::check(svc::calibration::Deadline::State(cfg.state_periods)) {
+        Ok(line) => tracing::info!("{line}"),
+        Err(warning) => tracing::warn!("{warning}"),
+    }
     started.supervisor.serve(&stop)?;
     tracing::info!("fofpidd stopped");
     Ok(())

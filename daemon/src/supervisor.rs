@@ -297,6 +297,10 @@ impl Supervisor {
                     tracing::warn!(run_id, cause, state, controller, "{line}");
                 }
                 self.notifier.status(&self.status_line());
+                // What killed peers left (their ports; the cycle's ports drop their
+                // connections to them at the next start) goes between runs, so a daemon that
+                // serves for months does not collect descriptors and segments.
+                svc::instance::cleanup_dead_nodes(&self._node);
             }
             FromCycle::Stopped => {}
         }

@@ -13,7 +13,8 @@ use engine::Sample;
 use nalgebra::Vector3;
 use shm_schema::{
     figure, Cause, JointState, Pace, SyncMode, Telemetry, TimingSummary, WireEnum, STATE_ABORTED,
-    STATE_FINAL, STATE_SAFE, TELEMETRY_ABORTED, TELEMETRY_FAULT, TELEMETRY_FINAL,
+    STATE_FAULT_ACTIVE, STATE_FINAL, STATE_SAFE, TELEMETRY_ABORTED, TELEMETRY_FAULT,
+    TELEMETRY_FINAL,
 };
 use timing::TimingHistogram;
 
@@ -73,6 +74,29 @@ pub struct RunTiming {
     pub wall_s: f64,
 }
 
+/// The span of a run during which the plant flagged its states as shaped by a fault (one it
+/// was told to inject, or one its plant file schedules: `STATE_FAULT_ACTIVE`). A fault the
+/// daemon cannot see (a frozen sensor, a lost drive) leaves no trace in the telemetry; this is
+/// how a run's result still names it.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct FaultSpan {
+    pub first_state: u64,
+    pub last_state: u64,
+    pub from_s: f64,
+    pub to_s: f64,
+    /// States flagged in all.
+    pub states: u64,
+}
+
+impl FaultSpan {
+    pub fn describe(&self) -> String {
+        format!(
+            "plant-sim flagged {} states as shaped by an injected or scheduled fault, from t = {:.3} s to {:.3} s (states {}–{})",
+            self.states, self.from_s, self.to_s, self.first_state, self.last_state
+        )
+    }
+}
+
 /// The result of one run over IPC.
 #[derive(Clone, Debug)]
 pub struct IpcRun {
@@ -83,6 +107,8 @@ pub struct IpcRun {
     pub problems: Vec<String>,
     /// How it ended early, if it did (a peer's fault or safe action, a stall, an interrupt).
     pub cut: Cut,
+    /// When the plant's states were shaped by a fault, if they were.
+    pub plant_fault: Option<FaultSpan>,
     /// The timing histograms behind `timing` (wake-up, compute, state age, round trip).
     pub histograms: [TimingHistogram; 4],
 }
@@ -183,6 +209,7 @@ pub struct Collector {
     finished: bool,
     diverged: bool,
     cut: Cut,
+    plant_fault: Option<FaultSpan>,
 }
 
 impl Collector {
@@ -210,6 +237,7 @@ impl Collector {
             finished: false,
             diverged: false,
             cut: Cut::None,
+            plant_fault: None,
         }
     }
 
@@ -331,6 +359,18 @@ impl Collector {
     pub fn state(&mut self, s: &JointState) -> Progress {
         if s.run_id != self.run_id || self.finished || self.diverged {
             return Progress::Continue;
+        }
+        if s.flags & STATE_FAULT_ACTIVE != 0 {
+            let span = self.plant_fault.get_or_insert(FaultSpan {
+                first_state: s.seq,
+                last_state: s.seq,
+                from_s: s.t,
+                to_s: s.t,
+                states: 0,
+            });
+            span.last_state = s.seq;
+            span.to_s = s.t;
+            span.states += 1;
         }
         if s.flags & STATE_ABORTED != 0 {
             let safe = s.flags & STATE_SAFE != 0;
@@ -489,6 +529,7 @@ impl Collector {
             trajectory,
             problems,
             cut,
+            plant_fault: self.plant_fault,
             histograms: self.hist,
         }
     }

@@ -5,7 +5,9 @@
 //!   collector that turns telemetry and states into a run's result), [`ipc`] (a scenario run:
 //!   set-up, the polling loop around the collector), [`launch`] (starting `plant-sim` and
 //!   `fofpidd` as child processes, for `demo`, the benchmark, `report --via ipc` and tests);
-//! - [`suite`] (demo and suites of runs), [`soak`] (long runs that watch the resources);
+//! - [`suite`] (demo and suites of runs), [`soak`] (long runs that watch the resources),
+//!   [`chaos`] (a soak with a seeded schedule of faults, every verdict checked),
+//!   [`calibrate`] (the deadlines this machine needs);
 //! - [`monitor`] (what a running system publishes, folded for [`top`] and [`exporter`]);
 //! - [`recording`] (MCAP recordings and their offline replay);
 //! - [`bench`] (latency against the machine's floors, a module per phase).
@@ -14,6 +16,8 @@
 //! plotting helpers.
 
 pub mod bench;
+pub mod calibrate;
+pub mod chaos;
 pub mod collect;
 pub mod connection;
 pub mod exporter;

@@ -620,8 +620,14 @@ pub struct Recording {
 impl Recording {
     pub fn read(path: &Path) -> Result<Recording> {
         let buf = std::fs::read(path).map_err(|e| OpsError::io("cannot read", path, e))?;
+        Self::from_bytes(&buf, path)
+    }
+
+    /// Reads a recording held in memory; `path` names it in errors.
+    pub fn from_bytes(buf: &[u8], path: impl AsRef<Path>) -> Result<Recording> {
+        let path = path.as_ref();
         let mut r = Recording::default();
-        let stream = mcap::MessageStream::new(&buf).map_err(|e| mcap_error(path, e))?;
+        let stream = mcap::MessageStream::new(buf).map_err(|e| mcap_error(path, e))?;
         for m in stream {
             let m = m.map_err(|e| mcap_error(path, e))?;
             let topic = m.channel.topic.clone();
@@ -638,9 +644,9 @@ impl Recording {
                 .or_default()
                 .push((m.sequence, m.log_time, v));
         }
-        if let Some(summary) = mcap::Summary::read(&buf).map_err(|e| mcap_error(path, e))? {
+        if let Some(summary) = mcap::Summary::read(buf).map_err(|e| mcap_error(path, e))? {
             for idx in &summary.metadata_indexes {
-                let md = mcap::read::metadata(&buf, idx).map_err(|e| mcap_error(path, e))?;
+                let md = mcap::read::metadata(buf, idx).map_err(|e| mcap_error(path, e))?;
                 r.metadata.insert(md.name, md.metadata);
             }
         }

@@ -209,6 +209,11 @@ fn serve(cfg: config::Config) -> Result<()> {
             .map_or("off".to_string(), |d| format!("{} ms", d.as_millis())),
         rt.summary(PLANT_THREAD),
     );
+    // Once, at start: does the deadline fit what this machine was measured to need?
+    match svc::calibration::check(svc::calibration::Deadline::Torque(cfg.torque_ms)) {
+        Ok(line) => tracing::info!("{line}"),
+        Err(warning) => tracing::warn!("{warning}"),
+    }
     service.serve(&stop)?;
     tracing::info!("plant-sim stopped");
     Ok(())

@@ -69,6 +69,13 @@ pub struct PlantService {
     daemon_node: String,
 }
 
+/// Whether the plant may apply `c`: every torque finite. Anything else published on the
+/// torque service (by a broken or hostile local process) is not a torque: it is skipped, as
+/// if it had not come, and the torque deadline takes over if nothing better follows.
+pub fn usable_torque(c: &TorqueCommand) -> bool {
+    c.tau.iter().all(|t| t.is_finite())
+}
+
 /// How waiting for the torque answering a lockstep state ended.
 enum Answer {
     Torque([f64; 3]),
@@ -152,6 +159,9 @@ impl PlantService {
                 self.notifier.status(&self.status_line("running"));
                 self.run(stop)?;
                 self.notifier.status(&self.status_line(&self.message));
+                // What killed peers left (their ports, the connections to them) goes now,
+                // between runs, so a plant that serves for months does not collect it.
+                svc::instance::cleanup_dead_nodes(&self._node);
             } else {
                 sleep_until_ns(monotonic_ns() + IDLE_POLL_NS);
             }
@@ -383,7 +393,7 @@ impl PlantService {
                 error,
             })?
         {
-            if c.run_id == run_id {
+            if c.run_id == run_id && usable_torque(c.payload()) {
                 latest = Some(*c.payload());
             }
         }
@@ -397,6 +407,11 @@ impl PlantService {
         }
         let action = self.cfg.safe_action();
         self.safe = Some(action);
+        // A run's record is its first safe action (free coupling may engage again after the
+        // torques came back, e.g. on the daemon's safe torque at a stop).
+        if self.fault.run_id == run_id {
+            return;
+        }
         self.fault = FaultRecord {
             cause: cause.to_wire(),
             run_id,

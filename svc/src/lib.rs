@@ -6,8 +6,11 @@
 //!   while a heartbeat moves);
 //! - [`signals`]: SIGTERM/SIGINT set a flag, a second one exits at once;
 //! - [`instance`]: one instance per namespace, dead iceoryx2 nodes cleaned on start;
-//! - [`config`]: errors that name the file, the key and what is allowed.
+//! - [`config`]: errors that name the file, the key and what is allowed;
+//! - [`calibration`]: what `fofpidctl calibrate` measured this machine to need, checked
+//!   against the deadlines at start.
 
+pub mod calibration;
 pub mod config;
 pub mod instance;
 pub mod log;

@@ -8,6 +8,8 @@ use std::path::PathBuf;
 use std::process::{Child, Command};
 use std::time::Duration;
 
+pub mod fuzzing;
+
 pub use ops::launch::{Logs, System, SystemOptions, DAEMON, PLANT};
 
 /// The directory of the workspace binaries built in the same profile as the running test.

@@ -661,6 +661,14 @@ fn injected_faults_the_daemon_cannot_see_leave_the_run_valid() {
     );
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["valid"], true, "{v}");
+    // The daemon saw nothing, but the result names the span the plant flagged.
+    let from = v["plant_fault"]["from_s"].as_f64().unwrap_or(f64::NAN);
+    assert!((from - 2.0).abs() < 0.002, "{}", v["plant_fault"]);
+    assert!(
+        v["plant_fault"]["states"].as_u64().unwrap_or(0) >= 200,
+        "{}",
+        v["plant_fault"]
+    );
     let ideal = simulate(&["--controller", "fofpd-i", "--json"]);
     assert!(
         v["itse"].as_f64().unwrap() > ideal["itse"].as_f64().unwrap(),

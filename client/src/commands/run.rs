@@ -38,8 +38,20 @@ pub struct Args {
     /// instead of its own --plant; checked here first.
     #[arg(long, value_name = "FILE")]
     plant: Option<PathBuf>,
+    /// End the scenario after this many seconds of run time (0.01-3600; default: the
+    /// scenario's whole length, 10 s); the metrics are over the part that ran.
+    #[arg(long, value_name = "S", value_parser = duration_s)]
+    duration: Option<f64>,
     #[command(flatten)]
     control: ControlArgs,
+}
+
+fn duration_s(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
+    if !(0.01..=3600.0).contains(&v) {
+        return Err(format!("{v} is outside 0.01 to 3600"));
+    }
+    Ok(v)
 }
 
 pub fn exec(args: Args) -> Result<()> {
@@ -64,7 +76,10 @@ pub fn exec(args: Args) -> Result<()> {
     }
     let stop = stop_flag()?;
     let conn = Connection::open(&args.ipc.target.namespace)?;
-    let scen = args.target.scenario.scenario();
+    let mut scen = args.target.scenario.scenario();
+    if let Some(d) = args.duration {
+        scen.ticks = ((d / arm::TS).round() as u64).max(1);
+    }
     let go = || {
         ipc::run(
             &conn,
@@ -120,6 +135,8 @@ pub fn run_json(run: &IpcRun, target: &TargetArgs, gains: &GainSet) -> serde_jso
     v["gains"] = json!(gains.origin);
     v["valid"] = json!(run.timing.valid);
     v["problems"] = json!(run.problems);
+    // A fault the daemon cannot see still shows here (the plant flags the states it shaped).
+    v["plant_fault"] = json!(run.plant_fault);
     v["samples"] = json!(run.metrics.samples);
     v["timing"] = serde_json::to_value(&run.timing).unwrap_or_default();
     v
@@ -134,5 +151,8 @@ pub fn print_run(run: &IpcRun, target: &TargetArgs, gains: &GainSet) {
     print!("{}", ops::collect::run_timing_table(&run.timing));
     for p in &run.problems {
         println!("  problem: {p}");
+    }
+    if let Some(f) = &run.plant_fault {
+        println!("  fault: {}", f.describe());
     }
 }

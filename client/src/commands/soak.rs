@@ -12,7 +12,10 @@ use super::args::{stop_flag, GAINS_HELP};
 /// Soak test: N minutes at 1 kHz in free coupling against a system of its own (the daemon
 /// pinned to CPU 1), run after run, optionally with stress-ng on the other core. Reports
 /// overruns, faults, telemetry gaps, timing percentiles and both processes' memory at start
-/// and end. Not part of the tests; its figures are in the README.
+/// and end. With --chaos: short runs, each with one fault from a seeded schedule (every
+/// inject kind, SIGSTOP of either service below and above its deadline, SIGKILL of either
+/// service, restarted, or of the client, a command flood, or none), each verdict checked;
+/// exits non-zero if any was wrong or any step hung. Its figures are in the README.
 #[derive(ClapArgs, Debug)]
 pub struct Args {
     /// How long, minutes (1-1440).
@@ -30,6 +33,15 @@ pub struct Args {
     /// deadline the machine misses shows as a fault.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1000))]
     deadline_ms: Option<u64>,
+    /// A chaos soak: a seeded random fault in each run, every verdict checked.
+    #[arg(long)]
+    chaos: bool,
+    /// Seed of the chaos schedule (0-2^64-1): the same seed, the same faults in the same order.
+    #[arg(long, default_value_t = 1, requires = "chaos")]
+    seed: u64,
+    /// Run time of each chaos run, s (1-60).
+    #[arg(long, default_value_t = 3, requires = "chaos", value_parser = clap::value_parser!(u64).range(1..=60))]
+    run_seconds: u64,
     /// Print the report as JSON.
     #[arg(long)]
     json: bool,
@@ -44,6 +56,9 @@ pub fn exec(args: Args) -> Result<()> {
         research::files::check_writable(p)?;
     }
     let stop = stop_flag()?;
+    if args.chaos {
+        return chaos(&args, &stop);
+    }
     let bar = indicatif::ProgressBar::new(args.minutes * 60);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -67,6 +82,61 @@ pub fn exec(args: Args) -> Result<()> {
         println!("{json}");
     } else {
         soak::print(&r);
+    }
+    Ok(())
+}
+
+fn chaos(args: &Args, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
+    use ops::chaos::{self, ChaosRequest};
+    // The services' deadlines: given, else what this machine was measured to need, else the
+    // 100 ms the systems fofpidctl starts for itself use.
+    let deadline_ms = match args.deadline_ms {
+        Some(d) => d,
+        None => svc::calibration::default_path()
+            .and_then(|p| svc::calibration::Calibration::read(&p).ok().flatten())
+            .map_or(ops::launch::PRIVATE_DEADLINE_MS, |c| {
+                c.state_periods.max(c.torque_ms)
+            }),
+    };
+    eprintln!(
+        "chaos soak: {} min, seed {}, deadlines {deadline_ms} ms, runs of {} s",
+        args.minutes, args.seed, args.run_seconds
+    );
+    let bar = indicatif::ProgressBar::new(args.minutes * 60);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} s  {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let req = ChaosRequest {
+        minutes: args.minutes as f64,
+        seed: args.seed,
+        deadline_ms,
+        run_s: args.run_seconds as f64,
+    };
+    let r = chaos::soak(&req, stop, |n, s| {
+        bar.set_position(s);
+        bar.set_message(format!("{n} runs"));
+    })?;
+    bar.finish_and_clear();
+    let json = serde_json::to_string_pretty(&r)?;
+    if let Some(p) = &args.out {
+        research::files::write_or_rescue(p, json.as_bytes())?;
+    }
+    if args.json {
+        println!("{json}");
+    } else {
+        chaos::print(&r);
+    }
+    let wrong = r.episodes.len() - r.right();
+    if wrong > 0 || r.hangs() > 0 {
+        anyhow::bail!(
+            "{wrong} of {} verdicts wrong, {} hangs (seed {}: `fofpidctl soak --chaos --minutes {} --seed {}` replays the schedule)",
+            r.episodes.len(),
+            r.hangs(),
+            r.seed,
+            args.minutes,
+            r.seed
+        );
     }
     Ok(())
 }

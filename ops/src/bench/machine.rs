@@ -78,7 +78,7 @@ pub fn machine() -> Machine {
     }
 }
 
-pub(super) fn now_utc() -> String {
+pub fn now_utc() -> String {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_secs());

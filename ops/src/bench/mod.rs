@@ -53,11 +53,10 @@ mod plot;
 pub mod product;
 
 use load::start_load;
-use machine::now_utc;
 use product::{free_run, lockstep_run, system};
 
 pub use ipc_floor::echo;
-pub use machine::{machine, Machine};
+pub use machine::{machine, now_utc, Machine};
 pub use os_floor::parse_cyclictest_json;
 pub use output::{at, json, markdown, read_histograms, targets, write, Target, QUANTILES};
 

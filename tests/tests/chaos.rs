@@ -1,0 +1,64 @@
+//! `fofpidctl soak --chaos`, short: two minutes with a fixed seed against a system of its own.
+//! Every run's verdict must name the fault that was done, no step may hang, and the services
+//! may not collect file descriptors, iceoryx2 nodes or shared-memory segments.
+
+use e2e_tests::{bin, exclusive};
+use serde_json::Value;
+
+#[test]
+fn two_minutes_of_chaos_every_verdict_right_no_hang_no_leak() {
+    let _one = exclusive();
+    let dir = tempfile::tempdir().unwrap();
+    let out_path = dir.path().join("chaos.json");
+    let out = bin("fofpidctl")
+        .args([
+            "soak",
+            "--chaos",
+            "--minutes",
+            "2",
+            "--seed",
+            "1",
+            "--deadline-ms",
+            "100",
+        ])
+        .arg("--out")
+        .arg(&out_path)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    eprintln!("{text}{}", String::from_utf8_lossy(&out.stderr));
+    let r: Value = serde_json::from_slice(&std::fs::read(&out_path).unwrap()).unwrap();
+    let episodes = r["episodes"].as_array().unwrap();
+    assert!(
+        episodes.len() >= 15,
+        "only {} runs in 2 minutes",
+        episodes.len()
+    );
+    let wrong: Vec<_> = episodes.iter().filter(|e| e["right"] != true).collect();
+    assert!(wrong.is_empty(), "wrong verdicts: {wrong:#?}");
+    assert!(out.status.success(), "{text}");
+    // Several kinds of fault, each named in the summary.
+    assert!(
+        r["summary"].as_array().unwrap().len() >= 6,
+        "{}",
+        r["summary"]
+    );
+    // No leak: over each process's life its descriptors stay where they were after its first
+    // run, and the machine's iceoryx2 nodes and segments where they were at the start.
+    for l in r["lives"].as_array().unwrap() {
+        let (a, b) = (
+            l["fds_first"].as_u64().unwrap(),
+            l["fds_last"].as_u64().unwrap(),
+        );
+        assert!(b <= a + 2, "{l}: file descriptors grew");
+    }
+    let (s, e) = (&r["start"], &r["end"]);
+    for key in ["nodes", "shm_segments"] {
+        let (a, b) = (s[key].as_u64().unwrap(), e[key].as_u64().unwrap());
+        assert!(b <= a + 2, "{key}: {a} after the first run, {b} at the end");
+    }
+    assert!(
+        text.contains("| fault | runs | verdicts right | hangs |"),
+        "{text}"
+    );
+}
