@@ -282,17 +282,32 @@ impl PeerLiveness {
         let Some(pid) = node_pid(node_name) else {
             return PeerLiveness::Gone;
         };
-        let state = std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        // After the command name's closing parenthesis: the state, then (field 9) the flags.
+        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok();
+        let fields: Vec<&str> = stat
+            .as_deref()
+            .and_then(|s| s.rsplit_once(')'))
+            .map(|(_, after)| after.split_whitespace().collect())
+            .unwrap_or_default();
+        const PF_EXITING: u64 = 0x4;
+        let exiting = fields
+            .get(6)
+            .and_then(|f| f.parse::<u64>().ok())
+            .is_some_and(|f| f & PF_EXITING != 0);
+        // A process killed a moment ago is still there while it exits (unmapping a large
+        // locked memory takes milliseconds): a pending SIGKILL means gone, not late.
+        let killed = std::fs::read_to_string(format!("/proc/{pid}/status"))
             .ok()
-            .and_then(|s| {
-                // The state follows the command name's closing parenthesis.
-                let after = s.rsplit_once(')')?.1;
-                after.split_whitespace().next().map(str::to_string)
+            .is_some_and(|s| {
+                s.lines()
+                    .filter(|l| l.starts_with("SigPnd:") || l.starts_with("ShdPnd:"))
+                    .filter_map(|l| u64::from_str_radix(l[7..].trim(), 16).ok())
+                    .any(|mask| mask & (1 << (libc::SIGKILL - 1)) != 0)
             });
-        match state.as_deref() {
-            None => PeerLiveness::Gone,
+        match fields.first().copied() {
+            None | Some("Z" | "X") => PeerLiveness::Gone,
+            _ if exiting || killed => PeerLiveness::Gone,
             Some("T" | "t") => PeerLiveness::Stopped { pid },
-            Some("Z" | "X") => PeerLiveness::Gone,
             Some(_) => PeerLiveness::Running { pid },
         }
     }
