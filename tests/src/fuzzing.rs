@@ -165,10 +165,10 @@ fn joint_states(data: &[u8]) {
         };
         let out = cycle.update(&s, wake, &clock);
         assert_eq!(out.telemetry.seq, seq as u64, "telemetry not consecutive");
-        let bad =
-            s.q.iter()
-                .chain(&s.dq)
-                .any(|x| !x.is_finite() || x.abs() > 10.0);
+        // SPEC §9's divergence: q or q̇ not finite, or |q| beyond 10 rad. (A finite q̇ of any
+        // size is a state; fuzz/regressions/payloads/huge-finite-velocity is one.)
+        let bad = s.q.iter().any(|x| !x.is_finite() || x.abs() > 10.0)
+            || s.dq.iter().any(|x| !x.is_finite());
         if bad || !s.t.is_finite() {
             assert_eq!(
                 out.fault,
