@@ -9,6 +9,8 @@
 //! and every gap is counted per channel. `fofpidctl run --mcap` adds a `fofpid.run` metadata
 //! record (controller, exact gains, scenario, options), which is what [`replay`] re-runs.
 
+mod bounds;
+
 use std::collections::BTreeMap;
 use std::io::{BufWriter, Write};
 use std::path::Path;
@@ -623,9 +625,13 @@ impl Recording {
         Self::from_bytes(&buf, path)
     }
 
-    /// Reads a recording held in memory; `path` names it in errors.
+    /// Reads a recording held in memory; `path` names it in errors. Its declared lengths
+    /// are checked first ([`bounds`]): a crafted file must not make the reader allocate
+    /// gigabytes.
     pub fn from_bytes(buf: &[u8], path: impl AsRef<Path>) -> Result<Recording> {
         let path = path.as_ref();
+        bounds::check(buf)
+            .map_err(|e| OpsError::invalid(path.display().to_string(), format!("MCAP: {e}")))?;
         let mut r = Recording::default();
         let stream = mcap::MessageStream::new(buf).map_err(|e| mcap_error(path, e))?;
         for m in stream {

@@ -74,14 +74,19 @@ pub fn exec(args: Args) -> Result<()> {
     };
     let r = soak::soak(&req, &stop, |s| bar.set_position(s))?;
     bar.finish_and_clear();
-    let json = serde_json::to_string_pretty(&r)?;
+    emit(&args, &r, soak::print)
+}
+
+/// The report: to `--out` (kept even if printing fails), then as JSON or text.
+fn emit<T: serde::Serialize>(args: &Args, r: &T, print: impl Fn(&T)) -> Result<()> {
+    let json = serde_json::to_string_pretty(r)?;
     if let Some(p) = &args.out {
         research::files::write_or_rescue(p, json.as_bytes())?;
     }
     if args.json {
         println!("{json}");
     } else {
-        soak::print(&r);
+        print(r);
     }
     Ok(())
 }
@@ -118,15 +123,7 @@ fn chaos(args: &Args, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
         bar.set_message(format!("{n} runs"));
     })?;
     bar.finish_and_clear();
-    let json = serde_json::to_string_pretty(&r)?;
-    if let Some(p) = &args.out {
-        research::files::write_or_rescue(p, json.as_bytes())?;
-    }
-    if args.json {
-        println!("{json}");
-    } else {
-        chaos::print(&r);
-    }
+    emit(args, &r, chaos::print)?;
     let wrong = r.episodes.len() - r.right();
     if wrong > 0 || r.hangs() > 0 {
         anyhow::bail!(
