@@ -345,6 +345,13 @@ pub struct Shard {
     pub count: usize,
 }
 
+impl Shard {
+    /// The shards `--shard` accepts, and a shard file may say it is.
+    pub fn valid(index: usize, count: usize) -> bool {
+        (1..=100_000).contains(&count) && index < count
+    }
+}
+
 impl std::str::FromStr for Shard {
     type Err = ResearchError;
     fn from_str(s: &str) -> Result<Self> {
@@ -360,7 +367,7 @@ impl std::str::FromStr for Shard {
             .trim()
             .parse()
             .map_err(|_| bad("N must be a whole number"))?;
-        if !(1..=100_000).contains(&count) || index >= count {
+        if !Shard::valid(index, count) {
             return Err(bad("need 0 <= I < N and 1 <= N <= 100000"));
         }
         Ok(Shard { index, count })
@@ -546,6 +553,21 @@ pub fn merge(parts: Vec<(String, SweepResult)>) -> Result<SweepResult> {
             "give the shard files to merge",
         ));
     };
+    // A shard file is user text: its shard is checked as `--shard` is before anything is
+    // sized or indexed by it.
+    for (name, p) in &parts {
+        if let Some(s) = p.shard {
+            if !Shard::valid(s.index, s.count) {
+                return Err(ResearchError::invalid(
+                    name,
+                    format!(
+                        "`shard` = {}/{} is not a shard: need 0 <= index < count and 1 <= count <= 100000",
+                        s.index, s.count
+                    ),
+                ));
+            }
+        }
+    }
     let spec = first.spec.clone();
     let count = first.shard.map_or(1, |s| s.count);
     let mut seen = vec![None::<&str>; count];
