@@ -18,6 +18,9 @@ use crate::launch::{exe_dir, System, SystemOptions, DAEMON, PLANT};
 use crate::soak::rss_kib;
 use crate::Result;
 
+/// The services' lease on a run (`deadlines.client_ms`, 1 s by default), s.
+const LEASE_S: f64 = 1.0;
+
 /// What to soak.
 #[derive(Clone, Debug)]
 pub struct ChaosRequest {
@@ -581,9 +584,13 @@ fn episode(
                 let gone = |f: &shm_schema::FaultRecord| {
                     f.run_id == run_id && f.cause() == Cause::ClientGone
                 };
+                // Killed within a lease of the run's end, the run simply completes first.
+                let completed = at_s + LEASE_S >= req.run_s
+                    && d.fault.run_id != run_id
+                    && p.fault.run_id != run_id;
                 d.state() != Ok(DaemonState::Running)
                     && p.state() != Ok(shm_schema::PlantState::Running)
-                    && (gone(&d.fault) || gone(&p.fault))
+                    && (gone(&d.fault) || gone(&p.fault) || completed)
             });
             ok(
                 ended,
