@@ -401,16 +401,25 @@ impl PlantService {
     }
 
     /// Engages the safe action at tick `k` for `cause`, and records it.
-    fn engage(&mut self, run_id: u64, k: u64, cause: Cause, last_ok_ns: u64, waited_ns: u64) {
+    /// Returns what was seen of the daemon when the torque deadline passed ("; fofpidd … is
+    /// alive and running: it was late …"), empty for any other cause.
+    fn engage(
+        &mut self,
+        run_id: u64,
+        k: u64,
+        cause: Cause,
+        last_ok_ns: u64,
+        waited_ns: u64,
+    ) -> String {
         if self.safe.is_some() {
-            return;
+            return String::new();
         }
         let action = self.cfg.safe_action();
         self.safe = Some(action);
         // A run's record is its first safe action (free coupling may engage again after the
         // torques came back, e.g. on the daemon's safe torque at a stop).
         if self.fault.run_id == run_id {
-            return;
+            return String::new();
         }
         self.fault = FaultRecord {
             cause: cause.to_wire(),
@@ -438,6 +447,7 @@ impl PlantService {
             cause.describe(),
             waited_ns as f64 / 1e6
         );
+        peer
     }
 
     /// Looks at commands, the lease and the stop flag during a run; the cause if it must end.
@@ -495,12 +505,10 @@ impl PlantService {
             waited += now.saturating_sub(last_look).min(MAX_GAP_NS);
             last_look = now;
             if waited >= deadline_ns {
-                self.engage(setup.run_id, k, Cause::TorqueTimeout, published, waited);
+                let peer = self.engage(setup.run_id, k, Cause::TorqueTimeout, published, waited);
                 self.message = format!(
-                    "run {} aborted at tick {k}: no torque answered state {k} within {} ms; {}",
-                    setup.run_id,
-                    self.cfg.torque_ms,
-                    PeerLiveness::of(&self.daemon_node).describe("fofpidd")
+                    "run {} aborted at tick {k}: no torque answered state {k} within {} ms{peer}",
+                    setup.run_id, self.cfg.torque_ms,
                 );
                 return Ok(Answer::End(Cause::TorqueTimeout));
             }
