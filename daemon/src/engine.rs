@@ -56,9 +56,7 @@ impl Ports {
             _node: node,
         })
     }
-}
 
-impl Ports {
     /// Makes the connections to every port that appeared since the last call.
     fn connect(&self) {
         let _ = self.torque_pub.update_connections();

@@ -82,7 +82,6 @@ pub fn calibrate(
     let cycles = req.seconds * 1000;
     let done = AtomicU64::new(0);
     let finished = AtomicBool::new(false);
-    let mut problems = Vec::new();
     let (fifo, other) = std::thread::scope(|s| {
         let fifo = s.spawn(|| {
             let _ = svc::rt::lock_memory();
@@ -101,13 +100,12 @@ pub fn calibrate(
         finished.store(true, Ordering::Relaxed);
         (f, o)
     });
-    let (fifo, fifo_problems) = fifo.unwrap_or_else(|_| {
+    let (fifo, problems) = fifo.unwrap_or_else(|_| {
         (
             TimingHistogram::new(),
             vec!["the real-time thread panicked".into()],
         )
     });
-    problems.extend(fifo_problems);
     let other = other.unwrap_or_else(|_| TimingHistogram::new());
     let rows = STEPS_MS
         .into_iter()
