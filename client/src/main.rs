@@ -10,7 +10,7 @@ use commands::*;
 /// Offline (in this process): simulate, tune, sweep, report, sim-to-real, fuzzy,
 /// fuzzy-surface, oustaloup.
 /// Over iceoryx2 against a running `plant-sim` and `fofpidd`: run, suite, status, stop,
-/// record, top, exporter, inject; replay re-runs a recording offline.
+/// record, top, exporter, foxglove, inject; replay re-runs a recording offline.
 /// With a system of their own: demo, bench, soak, report --via ipc.
 /// On the machine itself: calibrate (the deadlines it needs).
 ///
@@ -51,6 +51,7 @@ enum Command {
     Record(record::RecordArgs),
     Top(watch::TopArgs),
     Exporter(watch::ExporterArgs),
+    Foxglove(watch::FoxgloveArgs),
     Replay(record::ReplayArgs),
     Soak(soak::Args),
     Calibrate(calibrate::Args),
@@ -84,6 +85,7 @@ fn main() -> ExitCode {
         Command::Record(a) => record::record(a),
         Command::Top(a) => watch::top(a),
         Command::Exporter(a) => watch::exporter(a),
+        Command::Foxglove(a) => watch::foxglove(a),
         Command::Replay(a) => record::replay(a),
         Command::Soak(a) => soak::exec(a),
         Command::Calibrate(a) => calibrate::exec(a),

@@ -172,6 +172,7 @@ impl Cycle {
         self.cycles += 1;
         let torque = (!fin).then_some(TorqueCommand {
             run_id: self.run_id,
+            seq: telemetry.seq,
             answers_seq: s.seq,
             tau,
             state_publish_ns: s.publish_ns,
@@ -216,6 +217,8 @@ impl Cycle {
     pub fn safe_torque(&self, answers_seq: u64, cause: Cause) -> TorqueCommand {
         TorqueCommand {
             run_id: self.run_id,
+            // The closing telemetry sample's number: the command after the last cycle's.
+            seq: self.seq,
             answers_seq,
             tau: [0.0; 3],
             status: STATUS_SAFE,

@@ -70,6 +70,11 @@ pub struct Links {
     pub inbox: rtrb::Consumer<ToCycle>,
     pub outbox: rtrb::Producer<FromCycle>,
     pub records: rtrb::Producer<CycleRecord>,
+    /// Each telemetry sample again, for the supervisor to relay to the watchers: a push into
+    /// a preallocated ring is all the cycle does for them (no connection set-up when a
+    /// watcher attaches, whatever their number). A full ring drops the sample (a gap the
+    /// watchers see in `seq`).
+    pub watch: rtrb::Producer<Telemetry>,
     pub shared: Arc<Shared>,
 }
 
@@ -232,6 +237,7 @@ impl Engine {
         let mut closing = cycle.closing_sample(&last, flag, cause);
         closing.publish_ns = self.clock.now_ns();
         let _ = self.ports.telemetry_pub.send_copy(closing);
+        let _ = self.links.watch.push(closing);
         self.close_run(cause, fault);
     }
 
@@ -419,10 +425,9 @@ impl Engine {
                         if let Some(c) = self.cycle.as_mut() {
                             c.add_overruns(missed);
                         }
-                        self.links
-                            .shared
-                            .overruns
-                            .store(overruns + missed, Ordering::Relaxed);
+                        let sh = &self.links.shared;
+                        sh.overruns.store(overruns + missed, Ordering::Relaxed);
+                        sh.overruns_total.fetch_add(missed, Ordering::Relaxed);
                     }
                 }
             }
@@ -443,7 +448,7 @@ impl Engine {
         Ok(())
     }
 
-    fn send_telemetry(&self, mut t: Telemetry) -> Result<(), DaemonError> {
+    fn send_telemetry(&mut self, mut t: Telemetry) -> Result<(), DaemonError> {
         t.publish_ns = self.clock.now_ns();
         self.ports
             .telemetry_pub
@@ -452,6 +457,7 @@ impl Engine {
                 what: "telemetry",
                 error,
             })?;
+        let _ = self.links.watch.push(t);
         Ok(())
     }
 }

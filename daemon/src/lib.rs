@@ -90,6 +90,8 @@ pub fn start(cfg: &Config, process: ProcessRt<'_>) -> Result<Started, DaemonErro
     let (outbox, from_cycle) = rtrb::RingBuffer::new(64);
     // A few seconds of records: the supervisor drains them every millisecond.
     let (records_tx, records) = rtrb::RingBuffer::new(8192);
+    let (watch_tx, watch) = rtrb::RingBuffer::new(8192);
+    let watch_pub = shm_schema::telemetry_watch_publisher(&node, &names)?;
     let shared = Arc::new(Shared::default());
     let engine_cfg = EngineConfig {
         trigger: cfg.trigger(),
@@ -104,6 +106,7 @@ pub fn start(cfg: &Config, process: ProcessRt<'_>) -> Result<Started, DaemonErro
         inbox,
         outbox,
         records: records_tx,
+        watch: watch_tx,
         shared: shared.clone(),
     };
     let thread_names = names.clone();
@@ -143,6 +146,8 @@ pub fn start(cfg: &Config, process: ProcessRt<'_>) -> Result<Started, DaemonErro
             to_cycle,
             from_cycle,
             records,
+            watch,
+            watch_pub,
             shared,
         },
         SupervisorConfig {

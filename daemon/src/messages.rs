@@ -66,6 +66,8 @@ pub struct Shared {
     pub cycles: AtomicU64,
     /// Ticks skipped in the current run.
     pub overruns: AtomicU64,
+    /// Ticks skipped since the process started (never reset: a Prometheus counter).
+    pub overruns_total: AtomicU64,
     /// Loop iterations of the cycle thread: moves while it makes progress.
     pub heartbeat: AtomicU64,
 }
@@ -78,6 +80,7 @@ impl Default for Shared {
             run_id: AtomicU64::new(0),
             cycles: AtomicU64::new(0),
             overruns: AtomicU64::new(0),
+            overruns_total: AtomicU64::new(0),
             heartbeat: AtomicU64::new(0),
         }
     }

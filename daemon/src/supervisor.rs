@@ -95,6 +95,8 @@ pub struct Supervisor {
     to_cycle: rtrb::Producer<ToCycle>,
     from_cycle: rtrb::Consumer<FromCycle>,
     records: rtrb::Consumer<CycleRecord>,
+    watch: rtrb::Consumer<Telemetry>,
+    watch_pub: iceoryx2::port::publisher::Publisher<ipc::Service, Telemetry, ()>,
     shared: Arc<Shared>,
     cfg: SupervisorConfig,
     hist: [TimingHistogram; 4],
@@ -115,6 +117,9 @@ pub struct SupervisorLinks {
     pub to_cycle: rtrb::Producer<ToCycle>,
     pub from_cycle: rtrb::Consumer<FromCycle>,
     pub records: rtrb::Consumer<CycleRecord>,
+    /// The cycle's telemetry again, relayed here to the watchers' service.
+    pub watch: rtrb::Consumer<Telemetry>,
+    pub watch_pub: iceoryx2::port::publisher::Publisher<ipc::Service, Telemetry, ()>,
     pub shared: Arc<Shared>,
 }
 
@@ -132,6 +137,8 @@ impl Supervisor {
             to_cycle: links.to_cycle,
             from_cycle: links.from_cycle,
             records: links.records,
+            watch: links.watch,
+            watch_pub: links.watch_pub,
             shared: links.shared,
             cfg,
             hist: std::array::from_fn(|_| TimingHistogram::new()),
@@ -239,6 +246,10 @@ impl Supervisor {
     }
 
     fn drain(&mut self) {
+        // To the watchers: a new one costs this thread its connection, never the cycle.
+        while let Ok(t) = self.watch.pop() {
+            let _ = self.watch_pub.send_copy(t);
+        }
         while let Ok(r) = self.records.pop() {
             self.hist[figure::WAKE_LATENCY].record(r.wake_latency_ns);
             self.hist[figure::COMPUTE].record(r.compute_ns as i64);
@@ -395,6 +406,7 @@ impl Supervisor {
             run_id: sh.run_id.load(Ordering::Relaxed),
             cycles: sh.cycles.load(Ordering::Relaxed),
             overruns: sh.overruns.load(Ordering::Relaxed),
+            overruns_total: sh.overruns_total.load(Ordering::Relaxed),
             trigger: self.cfg.trigger.to_wire(),
             realtime: self.cfg.rt.realtime() as u32,
             rt: self.cfg.rt,

@@ -18,8 +18,10 @@ pub struct Connection {
     daemon: Client<ipc::Service, DaemonRequest, (), DaemonReply, ()>,
     plant: Client<ipc::Service, PlantRequest, (), PlantReply, ()>,
     /// Made on first use: a command-only client (`status`, `stop`) takes none of the
-    /// telemetry service's four subscriber places.
+    /// run telemetry's few subscriber places.
     telemetry: std::cell::OnceCell<Subscriber<ipc::Service, Telemetry, ()>>,
+    /// The live telemetry for watchers, made on first use.
+    watch: std::cell::OnceCell<Subscriber<ipc::Service, Telemetry, ()>>,
 }
 
 fn request<Req, Rep>(
@@ -82,6 +84,7 @@ impl Connection {
             daemon: daemon_client(&node, &names)?,
             plant: plant_client(&node, &names)?,
             telemetry: std::cell::OnceCell::new(),
+            watch: std::cell::OnceCell::new(),
             node,
             names,
         })
@@ -91,13 +94,31 @@ impl Connection {
         &self.node
     }
 
-    /// The telemetry subscriber, made the first time it is asked for.
+    /// The run's telemetry subscriber (a whole run fits its buffer), made the first time it
+    /// is asked for: for the client that starts and collects a run.
     pub(crate) fn telemetry(&self) -> Result<&Subscriber<ipc::Service, Telemetry, ()>> {
         if let Some(t) = self.telemetry.get() {
             return Ok(t);
         }
-        let t = telemetry_subscriber(&self.node, &self.names)?;
+        let t = match telemetry_subscriber(&self.node, &self.names) {
+            // A client that died keeps its place until someone cleans up after it: do it.
+            Err(TransportError::Full { .. }) => {
+                svc::instance::cleanup_dead_nodes(&self.node);
+                telemetry_subscriber(&self.node, &self.names)?
+            }
+            r => r?,
+        };
         Ok(self.telemetry.get_or_init(|| t))
+    }
+
+    /// The live telemetry for a watcher (half a second of buffer; a watcher that falls
+    /// further behind loses samples, and says so), made the first time it is asked for.
+    pub fn watch(&self) -> Result<&Subscriber<ipc::Service, Telemetry, ()>> {
+        if let Some(t) = self.watch.get() {
+            return Ok(t);
+        }
+        let t = telemetry_watcher(&self.node, &self.names)?;
+        Ok(self.watch.get_or_init(|| t))
     }
 
     pub fn daemon(&self, req: DaemonRequest) -> Result<DaemonReply> {

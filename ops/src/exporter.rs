@@ -65,14 +65,20 @@ pub fn render(m: &Monitor) -> String {
     counter(
         &mut o,
         "fofpid_cycles_total",
-        "Cycles fofpidd has run since it started",
+        "Cycles fofpidd has run since it started (never falls while it runs)",
         d.map_or(0, |d| d.cycles),
     );
     counter(
         &mut o,
         "fofpid_overruns_total",
-        "Ticks fofpidd skipped because a cycle was late, since it started",
-        d.map_or(0, |d| d.overruns),
+        "Ticks fofpidd skipped because a cycle was late, since fofpidd started (never falls while it runs)",
+        d.map_or(0, |d| d.overruns_total),
+    );
+    gauge(
+        &mut o,
+        "fofpid_run_overruns",
+        "Ticks fofpidd skipped because a cycle was late, in the current (or last) run",
+        d.map_or(0.0, |d| d.overruns as f64),
     );
     counter(
         &mut o,
@@ -157,7 +163,8 @@ pub fn render(m: &Monitor) -> String {
 }
 
 /// Serves `/metrics` at `listen` until `stop`; the monitor refreshes the peers' status every
-/// `refresh` and drains telemetry every millisecond. Prints the address it listens on.
+/// `refresh` and drains the live telemetry every [`crate::monitor::WATCH_POLL`]. Prints the
+/// address it listens on.
 pub fn serve(
     namespace: &str,
     listen: SocketAddr,
@@ -204,17 +211,24 @@ pub fn serve(
             }
         });
         let mut last = Instant::now();
+        let mut rendered = Instant::now();
+        let mut fresh = false;
         while !stop.load(Ordering::Relaxed) {
-            if m.poll() > 0 || last.elapsed() >= refresh {
-                if last.elapsed() >= refresh {
-                    m.refresh();
-                    last = Instant::now();
-                }
+            fresh |= m.poll() > 0;
+            if last.elapsed() >= refresh {
+                m.refresh();
+                last = Instant::now();
+                fresh = true;
+            }
+            // The text at most ten times a second: a scrape interval is seconds.
+            if fresh && rendered.elapsed() >= Duration::from_millis(100) {
                 if let Ok(mut b) = text.lock() {
                     *b = render(&m);
                 }
+                rendered = Instant::now();
+                fresh = false;
             }
-            std::thread::sleep(Duration::from_millis(1));
+            std::thread::sleep(crate::monitor::WATCH_POLL);
         }
     });
     Ok(())

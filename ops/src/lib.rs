@@ -9,6 +9,7 @@
 //!   [`chaos`] (a soak with a seeded schedule of faults, every verdict checked),
 //!   [`calibrate`] (the deadlines this machine needs);
 //! - [`monitor`] (what a running system publishes, folded for [`top`] and [`exporter`]);
+//!   [`foxglove`] (the live system in the Foxglove app) and [`scene`] (the arm in 3D);
 //! - [`recording`] (MCAP recordings and their offline replay);
 //! - [`bench`] (latency against the machine's floors, a module per phase).
 //!
@@ -21,10 +22,12 @@ pub mod chaos;
 pub mod collect;
 pub mod connection;
 pub mod exporter;
+pub mod foxglove;
 pub mod ipc;
 pub mod launch;
 pub mod monitor;
 pub mod recording;
+pub mod scene;
 pub mod soak;
 pub mod suite;
 pub mod top;

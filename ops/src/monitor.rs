@@ -1,7 +1,8 @@
 //! What `top` and `exporter` watch: the daemon's and plant's status replies and the telemetry
 //! the daemon already publishes, folded into counters, per-second and since-start timing
 //! histograms, a wake-up sparkline and the latest joint errors. Nothing is added to the
-//! cycle: a monitor is one more telemetry subscriber and an occasional status request.
+//! cycle: a monitor is one more watcher of the live telemetry (which the daemon's supervisor
+//! thread relays) and an occasional status request.
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
@@ -13,6 +14,11 @@ use timing::{Summary, TimingHistogram};
 
 use crate::connection::Connection;
 use crate::Result;
+
+/// How often a watcher drains its buffer: the 512 samples of [`shm_schema::WATCH_BUFFER`]
+/// last 51 such polls at 1 kHz, and one wake-up per 10 ms (not per millisecond) keeps the
+/// watchers off the cores the cycle runs on.
+pub const WATCH_POLL: std::time::Duration = std::time::Duration::from_millis(10);
 
 /// Sparkline length (points) and how many samples each point covers (its maximum).
 pub const SPARK_POINTS: usize = 120;
@@ -54,7 +60,7 @@ pub struct Monitor {
 impl Monitor {
     pub fn open(namespace: &str) -> Result<Monitor> {
         let conn = Connection::open(namespace)?;
-        conn.telemetry()?;
+        conn.watch()?;
         Ok(Monitor {
             conn,
             namespace: namespace.to_string(),
@@ -134,14 +140,21 @@ impl Monitor {
 
     /// Drains the telemetry buffer; returns how many samples came.
     pub fn poll(&mut self) -> usize {
+        self.poll_each(|_| {})
+    }
+
+    /// Drains the telemetry buffer, folding each sample in and handing it to `f`; returns
+    /// how many samples came.
+    pub fn poll_each(&mut self, mut f: impl FnMut(&Telemetry)) -> usize {
         let mut n = 0;
-        if let Ok(sub) = self.conn.telemetry() {
+        if let Ok(sub) = self.conn.watch() {
             let mut got = Vec::new();
             while let Ok(Some(s)) = sub.receive() {
                 got.push(*s.payload());
             }
             for t in &got {
                 self.sample(t);
+                f(t);
             }
             n = got.len();
         }

@@ -31,7 +31,7 @@ pub const STATE_TOPIC: &str = "/fofpid/joint_state";
 pub const TORQUE_TOPIC: &str = "/fofpid/torque";
 
 #[derive(Clone, Copy)]
-enum Kind {
+pub(crate) enum Kind {
     U64,
     I64,
     U32,
@@ -39,7 +39,7 @@ enum Kind {
     Vec3,
 }
 
-const TELEMETRY_FIELDS: &[(&str, Kind, &str)] = &[
+pub(crate) const TELEMETRY_FIELDS: &[(&str, Kind, &str)] = &[
     ("run_id", Kind::U64, "run the sample belongs to"),
     ("seq", Kind::U64, "cycle index within the run (consecutive)"),
     ("state_seq", Kind::U64, "joint state the cycle used"),
@@ -102,6 +102,11 @@ const STATE_FIELDS: &[(&str, Kind, &str)] = &[
 const TORQUE_FIELDS: &[(&str, Kind, &str)] = &[
     ("run_id", Kind::U64, "run the command belongs to"),
     (
+        "seq",
+        Kind::U64,
+        "the daemon's cycle that sent it: consecutive within a run",
+    ),
+    (
         "answers_seq",
         Kind::U64,
         "the joint state this command answers",
@@ -119,7 +124,7 @@ const TORQUE_FIELDS: &[(&str, Kind, &str)] = &[
 ];
 
 /// The JSON Schema of one channel's messages.
-fn schema(title: &str, fields: &[(&str, Kind, &str)]) -> String {
+pub(crate) fn schema(title: &str, fields: &[(&str, Kind, &str)]) -> String {
     let mut props = serde_json::Map::new();
     for (name, kind, what) in fields {
         let t = match kind {
@@ -144,7 +149,7 @@ fn schema(title: &str, fields: &[(&str, Kind, &str)]) -> String {
     .to_string()
 }
 
-fn telemetry_json(t: &Telemetry) -> Value {
+pub(crate) fn telemetry_json(t: &Telemetry) -> Value {
     json!({
         "run_id": t.run_id, "seq": t.seq, "state_seq": t.state_seq, "t": t.t,
         "theta_r": t.theta_r, "q": t.q, "dq": t.dq, "e": t.e, "tau": t.tau,
@@ -164,7 +169,7 @@ fn state_json(s: &JointState) -> Value {
 
 fn torque_json(c: &TorqueCommand) -> Value {
     json!({
-        "run_id": c.run_id, "answers_seq": c.answers_seq, "tau": c.tau,
+        "run_id": c.run_id, "seq": c.seq, "answers_seq": c.answers_seq, "tau": c.tau,
         "state_publish_ns": c.state_publish_ns, "read_ns": c.read_ns,
         "publish_ns": c.publish_ns, "status": c.status, "cause": c.cause,
     })
@@ -208,8 +213,9 @@ pub struct RecordingSummary {
 }
 
 impl RecordingSummary {
+    /// Places where a channel lost messages (every channel's sequence is its own).
     pub fn gaps(&self) -> u64 {
-        self.telemetry.gaps + self.joint_state.gaps
+        self.telemetry.gaps + self.joint_state.gaps + self.torque.gaps
     }
 
     pub fn describe(&self) -> String {
@@ -331,15 +337,24 @@ impl RunInfo {
 
 type McapWriter = mcap::Writer<BufWriter<std::fs::File>>;
 
+enum Scene {
+    Update(foxglove::messages::SceneUpdate),
+    Frames(foxglove::messages::FrameTransforms),
+}
+
 /// An MCAP file being written: a private temporary file beside the destination, moved into
 /// place by [`Recorder::finish`], so a reader never sees half a file.
 pub struct Recorder {
     w: McapWriter,
     tmp: tempfile::NamedTempFile,
     path: std::path::PathBuf,
-    channels: [u16; 3],
+    /// Telemetry, joint state, torque, scene, transforms.
+    channels: [u16; 5],
     /// Unix-epoch ns minus CLOCK_MONOTONIC ns, at creation.
     offset_ns: i128,
+    scene: crate::scene::Scene,
+    scene_seq: u32,
+    buf: Vec<u8>,
     pub summary: RecordingSummary,
 }
 
@@ -367,10 +382,38 @@ impl Recorder {
             w.add_channel(sid, topic, "json", &BTreeMap::new())
                 .map_err(|e| mcap_error(path, e))
         };
-        let channels = [
+        let json_channels = [
             add("fofpid.Telemetry", TELEMETRY_TOPIC, TELEMETRY_FIELDS)?,
             add("fofpid.JointState", STATE_TOPIC, STATE_FIELDS)?,
             add("fofpid.TorqueCommand", TORQUE_TOPIC, TORQUE_FIELDS)?,
+        ];
+        let mut well_known = |topic: &str, schema: Option<foxglove::Schema>| -> Result<u16> {
+            let schema = schema.ok_or_else(|| {
+                OpsError::invalid(topic.to_string(), "the foxglove crate gave no schema")
+            })?;
+            let sid = w
+                .add_schema(&schema.name, &schema.encoding, &schema.data)
+                .map_err(|e| mcap_error(path, e))?;
+            w.add_channel(sid, topic, "protobuf", &BTreeMap::new())
+                .map_err(|e| mcap_error(path, e))
+        };
+        use foxglove::Encode as _;
+        let scene_channels = [
+            well_known(
+                crate::scene::SCENE_TOPIC,
+                foxglove::messages::SceneUpdate::get_schema(),
+            )?,
+            well_known(
+                crate::scene::TF_TOPIC,
+                foxglove::messages::FrameTransforms::get_schema(),
+            )?,
+        ];
+        let channels = [
+            json_channels[0],
+            json_channels[1],
+            json_channels[2],
+            scene_channels[0],
+            scene_channels[1],
         ];
         let unix_ns = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
@@ -381,12 +424,53 @@ impl Recorder {
             path: path.to_path_buf(),
             channels,
             offset_ns: unix_ns - timing::monotonic_ns() as i128,
+            scene: crate::scene::Scene::new(
+                arm::ArmParams::NOMINAL,
+                crate::scene::DEFAULT_SCENE_HZ,
+            ),
+            scene_seq: 0,
+            buf: Vec::new(),
             summary: RecordingSummary::default(),
         })
     }
 
+    fn unix_ns(&self, publish_ns: u64) -> u64 {
+        (publish_ns as i128 + self.offset_ns).max(0) as u64
+    }
+
+    /// The arm's scene and frames for `t`, when due (30 a second of sample time).
+    fn scene(&mut self, t: &Telemetry) -> Result<()> {
+        use foxglove::Encode as _;
+        if !self.scene.due(t) {
+            return Ok(());
+        }
+        let at = self.unix_ns(t.publish_ns);
+        for (ch, msg) in [
+            (3, Scene::Update(self.scene.update(at))),
+            (4, Scene::Frames(self.scene.transforms(t, at))),
+        ] {
+            self.buf.clear();
+            let encoded = match &msg {
+                Scene::Update(u) => u.encode(&mut self.buf),
+                Scene::Frames(f) => f.encode(&mut self.buf),
+            };
+            encoded.map_err(|e| OpsError::invalid("scene", e.to_string()))?;
+            let header = mcap::records::MessageHeader {
+                channel_id: self.channels[ch],
+                sequence: self.scene_seq,
+                log_time: at,
+                publish_time: at,
+            };
+            self.w
+                .write_to_known_channel(&header, &self.buf)
+                .map_err(|e| mcap_error(&self.path, e))?;
+        }
+        self.scene_seq = self.scene_seq.wrapping_add(1);
+        Ok(())
+    }
+
     fn write(&mut self, channel: usize, seq: u64, publish_ns: u64, data: Value) -> Result<()> {
-        let t = (publish_ns as i128 + self.offset_ns).max(0) as u64;
+        let t = self.unix_ns(publish_ns);
         let header = mcap::records::MessageHeader {
             channel_id: self.channels[channel],
             sequence: seq as u32,
@@ -404,7 +488,8 @@ impl Recorder {
         if self.summary.runs.last() != Some(&t.run_id) {
             self.summary.runs.push(t.run_id);
         }
-        self.write(0, t.seq, t.publish_ns, telemetry_json(t))
+        self.write(0, t.seq, t.publish_ns, telemetry_json(t))?;
+        self.scene(t)
     }
 
     pub fn state(&mut self, s: &JointState) -> Result<()> {
@@ -413,8 +498,10 @@ impl Recorder {
     }
 
     pub fn torque(&mut self, c: &TorqueCommand) -> Result<()> {
-        self.summary.torque.saw(c.run_id, c.answers_seq);
-        self.write(2, c.answers_seq, c.publish_ns, torque_json(c))
+        // Numbered by the cycle that sent it: in free coupling the state it answers may
+        // repeat or jump without a command being lost.
+        self.summary.torque.saw(c.run_id, c.seq);
+        self.write(2, c.seq, c.publish_ns, torque_json(c))
     }
 
     /// Writes the summary metadata (and the run's, if known), finishes the file and moves it
@@ -464,8 +551,17 @@ pub struct Taps {
         iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, TorqueCommand, ()>,
 }
 
+/// Which telemetry a recorder takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Tap {
+    /// The live telemetry, as every watcher (`record`): never takes a run's place.
+    Watch,
+    /// The run's own telemetry (`run --mcap`): a whole run fits its buffer.
+    Run,
+}
+
 impl Taps {
-    pub fn open(namespace: &str) -> Result<Taps> {
+    pub fn open(namespace: &str, tap: Tap) -> Result<Taps> {
         let names = Names::new(namespace)?;
         let node = shm_schema::node(&format!(
             "fofpidctl-rec-{}-{}",
@@ -473,7 +569,10 @@ impl Taps {
             timing::monotonic_ns() % 1_000_000
         ))?;
         Ok(Taps {
-            telemetry: shm_schema::telemetry_subscriber(&node, &names)?,
+            telemetry: match tap {
+                Tap::Watch => shm_schema::telemetry_watcher(&node, &names)?,
+                Tap::Run => shm_schema::telemetry_subscriber(&node, &names)?,
+            },
             states: shm_schema::joint_state_observer(&node, &names)?,
             torques: shm_schema::torque_observer(&node, &names)?,
             _node: Some(node),
@@ -513,7 +612,7 @@ pub fn record(
     let conn = crate::connection::Connection::open(namespace)?;
     conn.daemon_status()?;
     drop(conn);
-    let taps = Taps::open(namespace)?;
+    let taps = Taps::open(namespace, Tap::Watch)?;
     let mut rec = Recorder::create(path)?;
     let started = Instant::now();
     let mut said = Instant::now();
@@ -530,7 +629,7 @@ pub fn record(
                 rec.summary.describe()
             );
         }
-        std::thread::sleep(Duration::from_millis(1));
+        std::thread::sleep(crate::monitor::WATCH_POLL);
     }
     taps.drain(&mut rec)?;
     rec.finish(None)
@@ -550,7 +649,8 @@ pub fn record_during<T>(
         let done = &done;
         let recorder = s.spawn(move || -> Result<RecordingSummary> {
             // iceoryx2's ports stay on the thread that made them.
-            let opened = Taps::open(namespace).and_then(|t| Ok((t, Recorder::create(path)?)));
+            let opened =
+                Taps::open(namespace, Tap::Run).and_then(|t| Ok((t, Recorder::create(path)?)));
             let (taps, mut rec) = match opened {
                 Ok(x) => {
                     let _ = ready_tx.send(Ok(()));
@@ -617,6 +717,8 @@ pub struct Recording {
     /// Schema name and encoding per topic.
     pub schemas: BTreeMap<String, (String, String)>,
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    /// Messages per topic of the channels that are not JSON (the scene's protobuf).
+    pub binary: BTreeMap<String, usize>,
 }
 
 impl Recording {
@@ -641,6 +743,11 @@ impl Recording {
                 r.schemas
                     .entry(topic.clone())
                     .or_insert_with(|| (s.name.clone(), s.encoding.clone()));
+            }
+            if m.channel.message_encoding != "json" {
+                // The scene channels (protobuf): counted, not decoded.
+                *r.binary.entry(topic).or_default() += 1;
+                continue;
             }
             let v: Value = serde_json::from_slice(&m.data).map_err(|e| {
                 OpsError::invalid(path.display().to_string(), format!("{topic}: {e}"))

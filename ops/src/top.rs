@@ -38,7 +38,7 @@ pub fn plain(namespace: &str, count: Option<u64>, stop: &AtomicBool) -> Result<(
             printed += 1;
             next += Duration::from_secs(1);
         }
-        std::thread::sleep(Duration::from_millis(1));
+        std::thread::sleep(crate::monitor::WATCH_POLL);
     }
     Ok(())
 }
@@ -123,9 +123,10 @@ pub fn draw(f: &mut Frame, m: &Monitor) {
             m.plant.map_or(0, |p| p.missing)
         )),
         Line::from(format!(
-            "cycles {} · overruns {} · stale {} · faults {} · runs {} · telemetry gaps {}",
+            "cycles {} · overruns {} run / {} total · stale {} · faults {} · runs {} · telemetry gaps {}",
             d.map_or(0, |d| d.cycles),
             d.map_or(0, |d| d.overruns),
+            d.map_or(0, |d| d.overruns_total),
             m.stale_total,
             m.faults_total,
             m.runs_total,

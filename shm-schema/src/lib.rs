@@ -27,8 +27,9 @@ pub mod wire;
 pub use services::*;
 
 /// Version of every payload below. Bump it with any change of layout or meaning.
-/// v2: fault causes, safe actions, leases and fault records.
-pub const PROTOCOL_VERSION: u32 = 4;
+/// v2: fault causes, safe actions, leases and fault records. v5: torque commands numbered,
+/// the daemon's overruns counted for its life.
+pub const PROTOCOL_VERSION: u32 = 5;
 /// Default namespace prefix of the service names.
 pub const DEFAULT_NAMESPACE: &str = "fofpid";
 /// Parameter slots per joint in a gain vector (the largest structures have 8).
@@ -329,9 +330,12 @@ pub const STATE_FAULT_ACTIVE: u32 = 16;
 /// Torque command, published by the daemon in answer to one joint state.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.TorqueCommand.v2")]
+#[type_name("fofpid.TorqueCommand.v3")]
 pub struct TorqueCommand {
     pub run_id: u64,
+    /// The daemon's cycle that sent it (its `Telemetry::seq`): consecutive within a run, so
+    /// a gap is a lost command. In free coupling `answers_seq` may repeat or jump; this not.
+    pub seq: u64,
     /// The `JointState::seq` this command answers.
     pub answers_seq: u64,
     /// Commanded torque, N·m, already limited to ±200.
@@ -486,7 +490,7 @@ pub mod figure {
 
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.DaemonReply.v4")]
+#[type_name("fofpid.DaemonReply.v5")]
 pub struct DaemonReply {
     pub protocol: u32,
     /// 1 when the command was carried out.
@@ -498,7 +502,10 @@ pub struct DaemonReply {
     pub run_id: u64,
     /// Cycles since start of the process.
     pub cycles: u64,
+    /// Ticks skipped because a cycle was late, in the current (or last) run.
     pub overruns: u64,
+    /// Ticks skipped because a cycle was late, since the start of the process.
+    pub overruns_total: u64,
     /// Trigger the daemon runs with ([`Trigger`]).
     pub trigger: u32,
     /// 1 when real-time scheduling is in force.
@@ -566,6 +573,7 @@ impl Default for DaemonReply {
             run_id: 0,
             cycles: 0,
             overruns: 0,
+            overruns_total: 0,
             trigger: 0,
             realtime: 0,
             timing: [TimingSummary::default(); 4],

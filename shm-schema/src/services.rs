@@ -24,9 +24,29 @@ use iceoryx2::service::port_factory::server::ServerCreateError;
 
 use crate::*;
 
-/// Telemetry buffer per subscriber: a whole 60 s run (60 001 samples, the latency benchmark)
-/// fits, so a client that falls behind for a while loses nothing.
+/// Telemetry buffer per subscriber of the run service: a whole 60 s run (60 001 samples, the
+/// latency benchmark) fits, so the run's client, if it falls behind for a while, loses nothing.
 pub const TELEMETRY_BUFFER: usize = 65_536;
+/// Subscribers of the run's telemetry: the run's client and its own recorder (`run --mcap`);
+/// a client finding the places taken cleans up after dead ones first. Watchers use
+/// [`telemetry_watcher`] instead, so they never take these.
+pub const TELEMETRY_RUN_SUBSCRIBERS: usize = 2;
+/// Buffer per watcher of the live telemetry (`top`, `exporter`, `record`, `foxglove`):
+/// half a second at 1 kHz; a watcher that falls further behind loses the oldest samples
+/// (the sequence numbers show it), and the daemon never waits for it.
+pub const WATCH_BUFFER: usize = 512;
+/// Subscribers of the joint states and of the torques: the two services, the run's client,
+/// recorders.
+pub const STREAM_SUBSCRIBERS: usize = 8;
+/// Watchers the live telemetry takes at once.
+pub const MAX_WATCHERS: usize = 32;
+/// Clients per control service: every watcher asks for status too.
+pub const MAX_CONTROL_CLIENTS: usize = MAX_WATCHERS + 8;
+/// Nodes per service: every watcher, the runs' clients and the two services.
+const MAX_NODES: usize = MAX_WATCHERS + 16;
+/// Publishers per stream: its one publisher, and a second while a restarted one takes over.
+const MAX_PUBLISHERS: usize = 2;
+const FULL_HINT: &str = "close a watcher (top, exporter, record, foxglove), or let fofpidd clean up after processes that died (it does between runs)";
 /// Largest joint-state buffer a subscriber may ask for: an observer (the client, in free
 /// coupling) keeps a whole run.
 pub const STATE_BUFFER: usize = 16_384;
@@ -69,8 +89,15 @@ pub enum TransportError {
     ServicePermission { service: String },
     #[error("service `{service}` is already served by another process (another instance is running in this namespace)")]
     AlreadyServed { service: String },
-    #[error("service `{service}`: too many {what} are connected")]
-    Full { service: String, what: &'static str },
+    #[error(
+        "service `{service}`: too many {what} are connected (it takes at most {limit}); {hint}"
+    )]
+    Full {
+        service: String,
+        what: &'static str,
+        limit: usize,
+        hint: &'static str,
+    },
     #[error("service `{service}` could not be opened or created: {detail}")]
     Service { service: String, detail: String },
     #[error("{what}: send failed ({error:?})")]
@@ -126,6 +153,8 @@ fn pubsub_error(service: &str, e: PublishSubscribeOpenOrCreateError) -> Transpor
         E::PublishSubscribeOpenError(O::ExceedsMaxNumberOfNodes) => TransportError::Full {
             service,
             what: "nodes",
+            limit: MAX_NODES,
+            hint: FULL_HINT,
         },
         other => TransportError::Service {
             service,
@@ -166,6 +195,8 @@ fn reqres_error(service: &str, e: RequestResponseOpenOrCreateError) -> Transport
         E::RequestResponseOpenError(O::ExceedsMaxNumberOfNodes) => TransportError::Full {
             service,
             what: "nodes",
+            limit: MAX_NODES,
+            hint: FULL_HINT,
         },
         other => TransportError::Service {
             service,
@@ -205,6 +236,10 @@ impl Names {
     }
     pub fn telemetry(&self) -> String {
         self.name("telemetry")
+    }
+    /// The same telemetry for watchers, relayed by the daemon's supervisor thread.
+    pub fn telemetry_watch(&self) -> String {
+        self.name("telemetry/watch")
     }
     pub fn daemon_control(&self) -> String {
         self.name("daemon/control")
@@ -427,6 +462,8 @@ fn publisher_error(service: &str, e: PublisherCreateError) -> TransportError {
         PublisherCreateError::ExceedsMaxSupportedPublishers => TransportError::Full {
             service: service.into(),
             what: "publishers",
+            limit: MAX_PUBLISHERS,
+            hint: "another fofpidd or plant-sim serves this namespace",
         },
         other => TransportError::Service {
             service: service.into(),
@@ -435,11 +472,13 @@ fn publisher_error(service: &str, e: PublisherCreateError) -> TransportError {
     }
 }
 
-fn subscriber_error(service: &str, e: SubscriberCreateError) -> TransportError {
+fn subscriber_error(service: &str, limit: usize, e: SubscriberCreateError) -> TransportError {
     match e {
         SubscriberCreateError::ExceedsMaxSupportedSubscribers => TransportError::Full {
             service: service.into(),
             what: "subscribers",
+            limit,
+            hint: FULL_HINT,
         },
         other => TransportError::Service {
             service: service.into(),
@@ -461,9 +500,9 @@ macro_rules! pubsub {
                 .publish_subscribe::<$ty>()
                 .subscriber_max_buffer_size($max_buffer)
                 .history_size(0)
-                .max_publishers(2)
+                .max_publishers(MAX_PUBLISHERS)
                 .max_subscribers($max_subs)
-                .max_nodes(16)
+                .max_nodes(MAX_NODES)
                 .enable_safe_overflow(true)
                 .open_or_create()
                 .map_err(|e| pubsub_error(&n, e))?;
@@ -487,7 +526,7 @@ macro_rules! pubsub {
             svc.subscriber_builder()
                 .buffer_size($sub_buffer)
                 .create()
-                .map_err(|e| subscriber_error(&n, e))
+                .map_err(|e| subscriber_error(&n, $max_subs, e))
         }
     };
 }
@@ -500,7 +539,7 @@ pubsub!(
     joint_state,
     STATE_BUFFER,
     16,
-    8
+    STREAM_SUBSCRIBERS
 );
 pubsub!(
     open_torque,
@@ -510,7 +549,7 @@ pubsub!(
     torque,
     STATE_BUFFER,
     TORQUE_BUFFER,
-    8
+    STREAM_SUBSCRIBERS
 );
 pubsub!(
     open_telemetry,
@@ -520,7 +559,17 @@ pubsub!(
     telemetry,
     TELEMETRY_BUFFER,
     TELEMETRY_BUFFER,
-    4
+    TELEMETRY_RUN_SUBSCRIBERS
+);
+pubsub!(
+    open_telemetry_watch,
+    telemetry_watch_publisher,
+    telemetry_watcher,
+    Telemetry,
+    telemetry_watch,
+    WATCH_BUFFER,
+    WATCH_BUFFER,
+    MAX_WATCHERS
 );
 
 /// A torque subscriber with a large buffer, for an observer (a recorder) that drains it once
@@ -533,7 +582,7 @@ pub fn torque_observer(
     svc.subscriber_builder()
         .buffer_size(STATE_BUFFER)
         .create()
-        .map_err(|e| subscriber_error(&n, e))
+        .map_err(|e| subscriber_error(&n, STREAM_SUBSCRIBERS, e))
 }
 
 /// A joint-state subscriber that keeps a whole run (an observer such as the client).
@@ -545,7 +594,7 @@ pub fn joint_state_observer(
     svc.subscriber_builder()
         .buffer_size(STATE_BUFFER)
         .create()
-        .map_err(|e| subscriber_error(&n, e))
+        .map_err(|e| subscriber_error(&n, STREAM_SUBSCRIBERS, e))
 }
 
 type ReqRes<Req, Rep> =
@@ -563,8 +612,8 @@ macro_rules! reqres {
                 .service_builder(&service_name(&n)?)
                 .request_response::<$req, $rep>()
                 .max_servers(1)
-                .max_clients(8)
-                .max_nodes(16)
+                .max_clients(MAX_CONTROL_CLIENTS)
+                .max_nodes(MAX_NODES)
                 .open_or_create()
                 .map_err(|e| reqres_error(&n, e))?;
             Ok((svc, n))
@@ -594,6 +643,8 @@ macro_rules! reqres {
                 ClientCreateError::ExceedsMaxSupportedClients => TransportError::Full {
                     service: n,
                     what: "clients",
+                    limit: MAX_CONTROL_CLIENTS,
+                    hint: FULL_HINT,
                 },
                 other => TransportError::Service {
                     service: n,

@@ -1,5 +1,5 @@
 //! Watching a running system from outside: `fofpidctl exporter`'s output parses as
-//! Prometheus text and its counters grow during a run; `fofpidctl top --plain` shows the
+//! Prometheus text and its counters grow during a real-time run (the exporter is a watcher); `fofpidctl top --plain` shows the
 //! running state, the cycle rate and the run.
 
 use std::io::{BufRead, BufReader, Read, Write};
@@ -110,8 +110,8 @@ fn exporter_serves_prometheus_text_whose_counters_grow_during_a_run() {
             "fofpd-fopid",
             "--sync",
             "lockstep",
-            "--pace",
-            "asap",
+            "--duration",
+            "3",
         ],
     );
     assert!(
@@ -122,13 +122,13 @@ fn exporter_serves_prometheus_text_whose_counters_grow_during_a_run() {
     std::thread::sleep(Duration::from_millis(400));
     let (text, after) = scrape(&addr);
     assert!(
-        value(&after, "fofpid_cycles_total", None) >= cycles0 + 10_001.0,
+        value(&after, "fofpid_cycles_total", None) >= cycles0 + 3_001.0,
         "{text}"
     );
     assert_eq!(value(&after, "fofpid_runs_total", None), 1.0, "{text}");
     assert_eq!(
         value(&after, "fofpid_telemetry_samples_total", None),
-        10_001.0,
+        3_001.0,
         "{text}"
     );
     assert_eq!(
@@ -148,19 +148,24 @@ fn exporter_serves_prometheus_text_whose_counters_grow_during_a_run() {
         "{text}"
     );
     assert!(value(&after, "fofpid_daemon_state_age_seconds", None) >= 0.0);
+    // The run's overruns are a gauge; the counter is the daemon's whole life's.
+    assert!(
+        value(&after, "fofpid_overruns_total", None) >= value(&after, "fofpid_run_overruns", None),
+        "{text}"
+    );
     assert_eq!(
         histogram_count(&after, "fofpid_compute_seconds"),
-        10_001.0,
+        3_001.0,
         "{text}"
     );
     assert_eq!(
         histogram_count(&after, "fofpid_wake_latency_seconds"),
-        10_001.0,
+        3_001.0,
         "{text}"
     );
     // The lockstep round trip of every tick but the first (measured one tick later).
     assert!(
-        histogram_count(&after, "fofpid_round_trip_seconds") >= 9_999.0,
+        histogram_count(&after, "fofpid_round_trip_seconds") >= 2_999.0,
         "{text}"
     );
     signal(&exporter.0, libc::SIGINT);

@@ -1,7 +1,8 @@
 //! MCAP: a lockstep run recorded by `fofpidctl run --mcap` reads back with the mcap crate
 //! (every sample, no gap, a schema per channel), replays offline bit for bit, and a one-ulp
-//! change to one recorded value makes the replay fail. `fofpidctl record` of a running system
-//! sees every message of a run made by another client.
+//! change to one recorded value makes the replay fail; the arm's 3D scene is there on
+//! Foxglove's schemas. `fofpidctl record` of a running system (a watcher of the live
+//! telemetry) sees every message of a real-time run made by another client.
 
 use std::collections::BTreeMap;
 use std::process::Stdio;
@@ -18,6 +19,7 @@ fn read(
     let buf = std::fs::read(path).unwrap();
     let mut topics: BTreeMap<String, Vec<serde_json::Value>> = BTreeMap::new();
     let mut schemas = BTreeMap::new();
+    let mut scene: BTreeMap<String, u64> = BTreeMap::new();
     for m in mcap::MessageStream::new(&buf).unwrap() {
         let m = m.unwrap();
         let s = m
@@ -25,6 +27,21 @@ fn read(
             .schema
             .as_ref()
             .expect("every channel has a schema");
+        if m.channel.message_encoding == "protobuf" {
+            // The 3D scene, in Foxglove's well-known schemas: a protobuf FileDescriptorSet
+            // that names the message type.
+            assert_eq!(s.encoding, "protobuf");
+            assert!(
+                s.data
+                    .windows(s.name.len() - 9)
+                    .any(|w| w == &s.name.as_bytes()[9..]),
+                "{} not in its descriptor",
+                s.name
+            );
+            schemas.insert(m.channel.topic.clone(), s.name.clone());
+            *scene.entry(m.channel.topic.clone()).or_default() += 1;
+            continue;
+        }
         assert_eq!(s.encoding, "jsonschema");
         let schema: serde_json::Value = serde_json::from_slice(&s.data).unwrap();
         assert!(schema["properties"]["run_id"].is_object(), "{schema}");
@@ -39,6 +56,9 @@ fn read(
     let summary = mcap::Summary::read(&buf)
         .unwrap()
         .expect("a summary section");
+    for (topic, n) in scene {
+        topics.insert(topic, vec![serde_json::json!(n)]);
+    }
     (topics, schemas, summary)
 }
 
@@ -90,12 +110,19 @@ fn a_recorded_lockstep_run_reads_back_and_replays_bit_for_bit() {
     consecutive(tel, "seq");
     consecutive(states, "seq");
     consecutive(torques, "answers_seq");
+    consecutive(torques, "seq");
     assert!(
         tel.last().unwrap()["flags"].as_u64().unwrap() & 1 == 1,
         "final sample"
     );
+    // The arm in 3D, 30 updates a second of the run's time (t = 0 to 10 s), on the
+    // schemas Foxglove knows.
+    assert_eq!(schemas["/fofpid/scene"], "foxglove.SceneUpdate");
+    assert_eq!(schemas["/tf"], "foxglove.FrameTransforms");
+    assert_eq!(topics["/fofpid/scene"][0], 301);
+    assert_eq!(topics["/tf"][0], 301);
     let stats = summary.stats.expect("statistics");
-    assert_eq!(stats.message_count, 30_002);
+    assert_eq!(stats.message_count, 30_002 + 2 * 301);
     // The telemetry's torque is what the plant received.
     for (t, c) in tel.iter().zip(torques) {
         assert_eq!(t["tau"], c["tau"]);
@@ -151,17 +178,21 @@ fn a_recorded_lockstep_run_reads_back_and_replays_bit_for_bit() {
                 )
                 .unwrap()
             });
-            let mut v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
-            if m.channel.topic == "/fofpid/telemetry" && v["seq"] == 5000 {
-                let q = v["q"][1].as_f64().unwrap();
-                v["q"][1] = serde_json::json!(f64::from_bits(q.to_bits() + 1));
-            }
             let header = mcap::records::MessageHeader {
                 channel_id: id,
                 sequence: m.sequence,
                 log_time: m.log_time,
                 publish_time: m.publish_time,
             };
+            if m.channel.message_encoding != "json" {
+                w.write_to_known_channel(&header, &m.data).unwrap();
+                continue;
+            }
+            let mut v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            if m.channel.topic == "/fofpid/telemetry" && v["seq"] == 5000 {
+                let q = v["q"][1].as_f64().unwrap();
+                v["q"][1] = serde_json::json!(f64::from_bits(q.to_bits() + 1));
+            }
             w.write_to_known_channel(&header, v.to_string().as_bytes())
                 .unwrap();
         }
@@ -209,8 +240,8 @@ fn record_sees_every_message_of_another_clients_run() {
             "iofpd-i",
             "--sync",
             "lockstep",
-            "--pace",
-            "asap",
+            "--duration",
+            "2",
         ],
     );
     assert!(
@@ -226,9 +257,10 @@ fn record_sees_every_message_of_another_clients_run() {
     std::io::Read::read_to_string(rec.stdout.as_mut().unwrap(), &mut said).unwrap();
     assert!(said.contains("0 gaps"), "{said}");
     let (topics, _, _) = read(&file);
-    assert_eq!(topics["/fofpid/telemetry"].len(), 10_001, "{said}");
+    assert_eq!(topics["/fofpid/telemetry"].len(), 2_001, "{said}");
     consecutive(&topics["/fofpid/telemetry"], "seq");
     consecutive(&topics["/fofpid/joint_state"], "seq");
+    consecutive(&topics["/fofpid/torque"], "seq");
     // Without `run --mcap` the recording cannot know the gains: replay says so.
     let rep = bin("fofpidctl").arg("replay").arg(&file).output().unwrap();
     let e = String::from_utf8_lossy(&rep.stderr);

@@ -15,7 +15,7 @@ use super::args::NamespaceArgs;
 pub struct Args {
     #[command(flatten)]
     target: NamespaceArgs,
-    /// Print one JSON object (`state`, `controller`, `cycles`, `overruns`, `trigger`,
+    /// Print one JSON object (`state`, `controller`, `cycles`, `overruns` (the last run's), `overruns_total`, `trigger`,
     /// `realtime`, `rt`, `message`, `timing`, `plant` with its own `rt`). `rt` is the
     /// real-time set-up each service read back from the kernel: `policy`, `priority`,
     /// `requested_priority`, `memory_locked`, `locked_kib`, `cpus`, `cpu_dma_latency_us`,
@@ -56,6 +56,7 @@ fn print_status(d: &DaemonReply, p: Option<&PlantReply>, json: bool) {
             "controller": controller,
             "cycles": d.cycles,
             "overruns": d.overruns,
+            "overruns_total": d.overruns_total,
             "trigger": trigger,
             "realtime": d.realtime != 0,
             "rt": rt_json(&d.rt),
@@ -74,8 +75,8 @@ fn print_status(d: &DaemonReply, p: Option<&PlantReply>, json: bool) {
         return;
     }
     println!(
-        "fofpidd: {state}, controller {controller}, {} cycles, {} overruns",
-        d.cycles, d.overruns
+        "fofpidd: {state}, controller {controller}, {} cycles, {} overruns in the last run ({} since it started)",
+        d.cycles, d.overruns, d.overruns_total
     );
     let mut line = format!("  trigger {trigger} (free coupling)");
     if !message.is_empty() {

@@ -1,4 +1,4 @@
-//! `fofpidctl top` and `fofpidctl exporter`: watching a running system from outside it.
+//! `fofpidctl top`, `exporter` and `foxglove`: watching a running system from outside it.
 
 use std::io::IsTerminal;
 use std::net::SocketAddr;
@@ -59,6 +59,70 @@ pub fn exporter(args: ExporterArgs) -> Result<()> {
         &args.target.namespace,
         args.listen,
         Duration::from_millis(args.refresh_ms),
+        &stop,
+    )?;
+    Ok(())
+}
+
+/// The running system live in the Foxglove app: a Foxglove WebSocket server (the official
+/// Foxglove SDK) in this process, one watcher of the live telemetry like `top`, so the cycle
+/// does no extra work. Channels: /fofpid/telemetry (every signal of every cycle, JSON with
+/// its schema and units), /fofpid/status (both services' state, counters and last fault),
+/// /fofpid/timing (the daemon's percentiles), /fofpid/scene and /tf (the arm, the desired arm
+/// and path in 3D) and /log (runs, state changes, faults, lost samples). In Foxglove: Open
+/// connection → Foxglove WebSocket → ws://127.0.0.1:8765, then import the layout
+/// deploy/foxglove/fofpid.json. With --replay FILE it serves a recording instead (from
+/// `record` or `run --mcap`), with Foxglove's playback control: play, pause, speed, seek.
+#[derive(ClapArgs, Debug)]
+pub struct FoxgloveArgs {
+    #[command(flatten)]
+    target: NamespaceArgs,
+    /// Address to listen on: loopback only (forward the port to watch from another machine,
+    /// e.g. `ssh -L 8765:127.0.0.1:8765 HOST`); port 0 picks a free one, printed at start.
+    #[arg(long, default_value = "127.0.0.1:8765", value_parser = loopback)]
+    listen: SocketAddr,
+    /// Publish every N-th telemetry sample (1-1000; 1 = every cycle). The scene has its own
+    /// rate; the first and last sample of a run always go out.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    every: u64,
+    /// 3D scene updates per second of the run's time (1-1000).
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    scene_hz: u64,
+    /// How often to ask fofpidd and plant-sim for their status, ms (100-60000).
+    #[arg(long, default_value_t = 500, value_parser = clap::value_parser!(u64).range(100..=60_000))]
+    refresh_ms: u64,
+    /// Serve this MCAP recording with playback control instead of the running system.
+    #[arg(long, value_name = "FILE.mcap")]
+    replay: Option<std::path::PathBuf>,
+}
+
+fn loopback(s: &str) -> Result<SocketAddr, String> {
+    let a: SocketAddr = s
+        .parse()
+        .map_err(|_| format!("`{s}` is not an address such as 127.0.0.1:8765"))?;
+    if !a.ip().is_loopback() {
+        return Err(format!(
+            "{} is not a loopback address: this server binds to 127.0.0.0/8 or ::1 only; to watch from another machine, forward the port (`ssh -L 8765:127.0.0.1:8765 HOST`)",
+            a.ip()
+        ));
+    }
+    Ok(a)
+}
+
+pub fn foxglove(args: FoxgloveArgs) -> Result<()> {
+    let stop = stop_flag()?;
+    if let Some(file) = &args.replay {
+        ops::foxglove::replay(file, args.listen, &stop)?;
+        return Ok(());
+    }
+    ops::foxglove::serve(
+        &args.target.namespace,
+        &ops::foxglove::FoxgloveOptions {
+            listen: args.listen,
+            every: args.every,
+            scene_hz: args.scene_hz as f64,
+            refresh: Duration::from_millis(args.refresh_ms),
+        },
         &stop,
     )?;
     Ok(())

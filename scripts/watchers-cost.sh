@@ -1,0 +1,71 @@
+#!/usr/bin/env bash
+# What watchers cost the 1 kHz cycle: alternating 10 s real-time runs (free coupling, timer
+# trigger) of a hand-started fofpidd and plant-sim, without watchers and with `top`,
+# `exporter`, `record` and `foxglove` attached, PAIRS of each (default 3). Prints, per run and
+# as medians: the daemon's wake-up latency p99 and max, overruns, lost samples and the verdict.
+#
+#   cargo build --release && scripts/watchers-cost.sh [PAIRS]
+#
+# BIN=DIR takes the binaries from DIR (default target/release). The deadlines are the ones
+# fofpidctl's own systems use (100 ms): this measures the watchers, not the machine's tail.
+set -euo pipefail
+pairs=${1:-3}
+[[ $pairs =~ ^[0-9]+$ ]] && (( pairs >= 1 && pairs <= 100 )) || { echo "PAIRS must be 1-100" >&2; exit 2; }
+bin=${BIN:-target/release}
+ns=wcost-$$
+work=$(mktemp -d)
+pids=()
+cleanup() {
+    for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+    wait 2>/dev/null || true
+    rm -rf "$work"
+}
+trap cleanup EXIT
+"$bin/plant-sim" --namespace "$ns" --torque-deadline-ms 100 2>"$work/plant.log" & pids+=($!)
+"$bin/fofpidd" --namespace "$ns" --state-deadline 100 2>"$work/daemon.log" & pids+=($!)
+for _ in $(seq 100); do
+    "$bin/fofpidctl" status --namespace "$ns" >/dev/null 2>&1 && break
+    sleep 0.1
+done
+# exec: in the background, $! is then fofpidctl itself, not a subshell that ignores SIGINT.
+ctl() { exec "$bin/fofpidctl" "$@" --namespace "$ns"; }
+for i in $(seq "$pairs"); do
+    for mode in none watchers; do
+        w=()
+        if [[ $mode == watchers ]]; then
+            (ctl top --plain >/dev/null 2>&1) & w+=($!)
+            (ctl exporter --listen 127.0.0.1:0 >/dev/null 2>&1) & w+=($!)
+            (ctl record --out "$work/rec-$i.mcap" >"$work/rec-$i.out" 2>&1) & w+=($!)
+            (ctl foxglove --listen 127.0.0.1:0 >/dev/null 2>&1) & w+=($!)
+            sleep 2
+        fi
+        (ctl run --controller fofpd-fopid --sync free --json >"$work/$mode-$i.json" 2>"$work/$mode-$i.err") || true
+        for p in "${w[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+        for p in "${w[@]}"; do wait "$p" 2>/dev/null || true; done
+        [[ $mode == watchers ]] && sed -n 's/^recorded [^:]*: /  record: /p' "$work/rec-$i.out"
+    done
+done
+python3 - "$work" "$pairs" <<'PY'
+import json, statistics, sys
+work, pairs = sys.argv[1], int(sys.argv[2])
+rows = {"none": [], "watchers": []}
+for mode in rows:
+    for i in range(1, pairs + 1):
+        try:
+            v = json.load(open(f"{work}/{mode}-{i}.json"))
+        except Exception:
+            print(f"{mode} run {i}: no result:", open(f"{work}/{mode}-{i}.err").read()[-300:])
+            continue
+        t = v["timing"]
+        r = (t["wake_latency"]["p99_us"], t["wake_latency"]["max_us"], t["overruns"], t["missing_samples"], v["valid"])
+        rows[mode].append(r)
+        print(f"{mode:9} run {i}: wake p99 {r[0]:8.1f} µs  max {r[1]:8.1f} µs  overruns {r[2]}  lost samples {r[3]}  valid {r[4]}")
+for mode, rs in rows.items():
+    if rs:
+        med = statistics.median(r[0] for r in rs)
+        print(f"{mode:9} median wake p99 {med:.1f} µs, overruns {sum(r[2] for r in rs)}, lost samples {sum(r[3] for r in rs)}, valid {sum(r[4] for r in rs)}/{len(rs)}")
+a, b = rows["none"], rows["watchers"]
+if a and b:
+    ma, mb = statistics.median(r[0] for r in a), statistics.median(r[0] for r in b)
+    print(f"with watchers / without: wake p99 {mb / ma:.3f}")
+PY
