@@ -17,6 +17,8 @@
 //! Server time (the `time` capability) is the newest sample's publish stamp on the Unix epoch,
 //! the same time source as every message's log time.
 
+pub mod draw;
+
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;

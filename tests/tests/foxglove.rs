@@ -544,4 +544,27 @@ fn a_recording_replays_with_playback_control() {
         assert_eq!(after.times.last(), Some(&seek));
         let _ = ws.close(None).await;
     });
+    // The layout's panels drawn from the same file, for a reader without the app.
+    let png = dir.path().join("layout.png");
+    let out = bin("fofpidctl")
+        .args([
+            "foxglove",
+            "--replay",
+            file.to_str().unwrap(),
+            "--draw",
+            png.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(&png).unwrap();
+    assert!(
+        bytes.starts_with(b"\x89PNG") && bytes.len() > 20_000,
+        "{} bytes",
+        bytes.len()
+    );
 }

@@ -94,6 +94,10 @@ pub struct FoxgloveArgs {
     /// Serve this MCAP recording with playback control instead of the running system.
     #[arg(long, value_name = "FILE.mcap")]
     replay: Option<std::path::PathBuf>,
+    /// With --replay: draw the shipped layout's panels from the recording into this PNG and
+    /// exit, instead of serving it (for a reader without the Foxglove app).
+    #[arg(long, value_name = "OUT.png", requires = "replay")]
+    draw: Option<std::path::PathBuf>,
 }
 
 fn loopback(s: &str) -> Result<SocketAddr, String> {
@@ -112,6 +116,13 @@ fn loopback(s: &str) -> Result<SocketAddr, String> {
 pub fn foxglove(args: FoxgloveArgs) -> Result<()> {
     let stop = stop_flag()?;
     if let Some(file) = &args.replay {
+        if let Some(png) = &args.draw {
+            research::files::check_writable(png)?;
+            let rec = ops::recording::Recording::read(file)?;
+            ops::foxglove::draw::draw(&rec, file, png)?;
+            println!("drew {}", png.display());
+            return Ok(());
+        }
         ops::foxglove::replay(file, args.listen, &stop)?;
         return Ok(());
     }
