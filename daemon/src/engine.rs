@@ -75,6 +75,8 @@ pub struct Links {
     /// watcher attaches, whatever their number). A full ring drops the sample (a gap the
     /// watchers see in `seq`).
     pub watch: rtrb::Producer<Telemetry>,
+    /// Each torque command again, for the same relay.
+    pub watch_torque: rtrb::Producer<TorqueCommand>,
     pub shared: Arc<Shared>,
 }
 
@@ -229,6 +231,7 @@ impl Engine {
         cmd.publish_ns = self.clock.now_ns();
         // Best effort: if even these cannot be sent, the plant's own deadline takes over.
         let _ = self.ports.torque_pub.send_copy(cmd);
+        let _ = self.links.watch_torque.push(cmd);
         let flag = if fault {
             TELEMETRY_FAULT
         } else {
@@ -437,7 +440,7 @@ impl Engine {
         }
     }
 
-    fn send_torque(&self, cmd: TorqueCommand) -> Result<(), DaemonError> {
+    fn send_torque(&mut self, cmd: TorqueCommand) -> Result<(), DaemonError> {
         self.ports
             .torque_pub
             .send_copy(cmd)
@@ -445,6 +448,7 @@ impl Engine {
                 what: "torque",
                 error,
             })?;
+        let _ = self.links.watch_torque.push(cmd);
         Ok(())
     }
 

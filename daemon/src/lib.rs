@@ -92,6 +92,8 @@ pub fn start(cfg: &Config, process: ProcessRt<'_>) -> Result<Started, DaemonErro
     let (records_tx, records) = rtrb::RingBuffer::new(8192);
     let (watch_tx, watch) = rtrb::RingBuffer::new(8192);
     let watch_pub = shm_schema::telemetry_watch_publisher(&node, &names)?;
+    let (watch_torque_tx, watch_torque) = rtrb::RingBuffer::new(8192);
+    let watch_torque_pub = shm_schema::torque_watch_publisher(&node, &names)?;
     let shared = Arc::new(Shared::default());
     let engine_cfg = EngineConfig {
         trigger: cfg.trigger(),
@@ -107,6 +109,7 @@ pub fn start(cfg: &Config, process: ProcessRt<'_>) -> Result<Started, DaemonErro
         outbox,
         records: records_tx,
         watch: watch_tx,
+        watch_torque: watch_torque_tx,
         shared: shared.clone(),
     };
     let thread_names = names.clone();
@@ -148,6 +151,8 @@ pub fn start(cfg: &Config, process: ProcessRt<'_>) -> Result<Started, DaemonErro
             records,
             watch,
             watch_pub,
+            watch_torque,
+            watch_torque_pub,
             shared,
         },
         SupervisorConfig {

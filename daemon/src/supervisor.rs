@@ -97,6 +97,8 @@ pub struct Supervisor {
     records: rtrb::Consumer<CycleRecord>,
     watch: rtrb::Consumer<Telemetry>,
     watch_pub: iceoryx2::port::publisher::Publisher<ipc::Service, Telemetry, ()>,
+    watch_torque: rtrb::Consumer<TorqueCommand>,
+    watch_torque_pub: iceoryx2::port::publisher::Publisher<ipc::Service, TorqueCommand, ()>,
     shared: Arc<Shared>,
     cfg: SupervisorConfig,
     hist: [TimingHistogram; 4],
@@ -120,6 +122,9 @@ pub struct SupervisorLinks {
     /// The cycle's telemetry again, relayed here to the watchers' service.
     pub watch: rtrb::Consumer<Telemetry>,
     pub watch_pub: iceoryx2::port::publisher::Publisher<ipc::Service, Telemetry, ()>,
+    /// The cycle's torque commands again, relayed the same way.
+    pub watch_torque: rtrb::Consumer<TorqueCommand>,
+    pub watch_torque_pub: iceoryx2::port::publisher::Publisher<ipc::Service, TorqueCommand, ()>,
     pub shared: Arc<Shared>,
 }
 
@@ -139,6 +144,8 @@ impl Supervisor {
             records: links.records,
             watch: links.watch,
             watch_pub: links.watch_pub,
+            watch_torque: links.watch_torque,
+            watch_torque_pub: links.watch_torque_pub,
             shared: links.shared,
             cfg,
             hist: std::array::from_fn(|_| TimingHistogram::new()),
@@ -249,6 +256,9 @@ impl Supervisor {
         // To the watchers: a new one costs this thread its connection, never the cycle.
         while let Ok(t) = self.watch.pop() {
             let _ = self.watch_pub.send_copy(t);
+        }
+        while let Ok(c) = self.watch_torque.pop() {
+            let _ = self.watch_torque_pub.send_copy(c);
         }
         while let Ok(r) = self.records.pop() {
             self.hist[figure::WAKE_LATENCY].record(r.wake_latency_ns);

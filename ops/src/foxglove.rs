@@ -1,12 +1,16 @@
 //! `fofpidctl foxglove`: the running system live in the Foxglove app, over the Foxglove SDK's
 //! WebSocket server (`ws://HOST:PORT`), from a process of its own. It is one watcher of the
-//! live telemetry (which the daemon's supervisor thread relays, so the cycle does nothing
-//! for it) and asks both services for their status a few times a second.
+//! live telemetry, joint states and torques (which the daemon's supervisor thread and a
+//! plant-sim thread relay, so neither real-time loop does anything for it) and asks both
+//! services for their status a few times a second.
 //!
 //! Channels, each JSON with its JSON Schema (units in every description) unless named:
 //! - `/fofpid/telemetry`: every daemon cycle (or every `every`-th): desired and measured joint
 //!   angles, velocities, errors, commanded torques, wake-up latency, compute time, state age,
 //!   round trip, overruns, flags — the recording's schema;
+//! - `/fofpid/joint_state` and `/fofpid/torque`: the plant's states with its flags (measured by
+//!   a plant file's sensors, a fault acting, safe action) and the daemon's commands, from their
+//!   relays — the recording's schemas;
 //! - `/fofpid/status`: the daemon's and the plant's state, run, counters and last fault
 //!   record, and what this watcher lost;
 //! - `/fofpid/timing`: the daemon's timing percentiles since its controller was loaded;
@@ -34,7 +38,10 @@ use shm_schema::{
 };
 
 use crate::monitor::Monitor;
-use crate::recording::{schema, telemetry_json, TELEMETRY_FIELDS, TELEMETRY_TOPIC};
+use crate::recording::{
+    schema, state_json, telemetry_json, torque_json, STATE_FIELDS, STATE_TOPIC, TELEMETRY_FIELDS,
+    TELEMETRY_TOPIC, TORQUE_FIELDS, TORQUE_TOPIC,
+};
 use crate::scene::{Scene, SCENE_TOPIC, TF_TOPIC};
 use crate::{OpsError, Result};
 
@@ -198,6 +205,8 @@ fn timing_json(d: &DaemonReply) -> Value {
 /// The channels of one server.
 struct Channels {
     telemetry: Arc<RawChannel>,
+    states: Arc<RawChannel>,
+    torques: Arc<RawChannel>,
     status: Arc<RawChannel>,
     timing: Arc<RawChannel>,
     log: Channel<Log>,
@@ -228,6 +237,18 @@ impl Channels {
                 "fofpid.Telemetry",
                 schema("fofpid.Telemetry", TELEMETRY_FIELDS),
             )?,
+            states: json_channel(
+                ctx,
+                STATE_TOPIC,
+                "fofpid.JointState",
+                schema("fofpid.JointState", STATE_FIELDS),
+            )?,
+            torques: json_channel(
+                ctx,
+                TORQUE_TOPIC,
+                "fofpid.TorqueCommand",
+                schema("fofpid.TorqueCommand", TORQUE_FIELDS),
+            )?,
             status: json_channel(ctx, STATUS_TOPIC, "fofpid.Status", status_schema())?,
             timing: json_channel(ctx, TIMING_TOPIC, "fofpid.Timing", timing_schema())?,
             log: ChannelBuilder::new(LOG_TOPIC).context(ctx).build(),
@@ -249,6 +270,15 @@ fn clock_offset_ns() -> i128 {
 /// address it listens on.
 pub fn serve(namespace: &str, opts: &FoxgloveOptions, stop: &AtomicBool) -> Result<()> {
     let mut m = Monitor::open(namespace)?;
+    // The plant's states (with its flags) and the daemon's commands, from their relays.
+    let names = shm_schema::Names::new(namespace)?;
+    let node = shm_schema::node(&format!(
+        "fofpidctl-fox-{}-{}",
+        std::process::id(),
+        timing::monotonic_ns() % 1_000_000
+    ))?;
+    let state_sub = shm_schema::joint_state_watcher(&node, &names)?;
+    let torque_sub = shm_schema::torque_watcher(&node, &names)?;
     let ctx = Context::new();
     let ch = Channels::new(&ctx)?;
     let server = foxglove::WebSocketServer::new()
@@ -314,7 +344,7 @@ pub fn serve(namespace: &str, opts: &FoxgloveOptions, stop: &AtomicBool) -> Resu
             }
             last = Some((t.run_id, t.seq));
             let ended = t.flags & (TELEMETRY_FINAL | TELEMETRY_FAULT | TELEMETRY_ABORTED);
-            if t.seq % opts.every == 0 || ended != 0 {
+            if t.seq.is_multiple_of(opts.every) || ended != 0 {
                 buf.clear();
                 if serde_json::to_writer(&mut buf, &telemetry_json(t)).is_ok() {
                     ch.telemetry
@@ -348,6 +378,24 @@ pub fn serve(namespace: &str, opts: &FoxgloveOptions, stop: &AtomicBool) -> Resu
                     ),
                 );
             }
+        }
+        let every = opts.every;
+        let mut relay = |channel: &RawChannel, seq: u64, publish_ns: u64, last: bool, v: Value| {
+            if seq.is_multiple_of(every) || last {
+                buf.clear();
+                if serde_json::to_writer(&mut buf, &v).is_ok() {
+                    channel.log_with_meta(&buf, PartialMetadata::with_log_time(unix(publish_ns)));
+                }
+            }
+        };
+        while let Ok(Some(s)) = state_sub.receive() {
+            let s = s.payload();
+            let last = s.flags & (shm_schema::STATE_FINAL | shm_schema::STATE_ABORTED) != 0;
+            relay(&ch.states, s.seq, s.publish_ns, last, state_json(s));
+        }
+        while let Ok(Some(c)) = torque_sub.receive() {
+            let c = c.payload();
+            relay(&ch.torques, c.seq, c.publish_ns, false, torque_json(c));
         }
         if newest_ns > 0 && last_time.elapsed() >= Duration::from_millis(10) {
             server.broadcast_time(newest_ns);

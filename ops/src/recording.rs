@@ -79,7 +79,7 @@ pub(crate) const TELEMETRY_FIELDS: &[(&str, Kind, &str)] = &[
     ("cause", Kind::U32, "why a run ended early (wire code)"),
 ];
 
-const STATE_FIELDS: &[(&str, Kind, &str)] = &[
+pub(crate) const STATE_FIELDS: &[(&str, Kind, &str)] = &[
     ("run_id", Kind::U64, "run the state belongs to"),
     ("seq", Kind::U64, "tick index k (consecutive)"),
     ("t", Kind::F64, "sample time, s"),
@@ -94,12 +94,12 @@ const STATE_FIELDS: &[(&str, Kind, &str)] = &[
     (
         "flags",
         Kind::U32,
-        "STATE_* flags: 1 final, 2 safe action, 4 aborted",
+        "STATE_* flags: 1 final, 2 safe action, 4 aborted, 8 measured by the plant file's sensors, 16 a fault acts on this tick",
     ),
     ("cause", Kind::U32, "why (wire code)"),
 ];
 
-const TORQUE_FIELDS: &[(&str, Kind, &str)] = &[
+pub(crate) const TORQUE_FIELDS: &[(&str, Kind, &str)] = &[
     ("run_id", Kind::U64, "run the command belongs to"),
     (
         "seq",
@@ -159,7 +159,7 @@ pub(crate) fn telemetry_json(t: &Telemetry) -> Value {
     })
 }
 
-fn state_json(s: &JointState) -> Value {
+pub(crate) fn state_json(s: &JointState) -> Value {
     json!({
         "run_id": s.run_id, "seq": s.seq, "t": s.t, "q": s.q, "dq": s.dq,
         "publish_ns": s.publish_ns, "prev_round_trip_ns": s.prev_round_trip_ns,
@@ -167,7 +167,7 @@ fn state_json(s: &JointState) -> Value {
     })
 }
 
-fn torque_json(c: &TorqueCommand) -> Value {
+pub(crate) fn torque_json(c: &TorqueCommand) -> Value {
     json!({
         "run_id": c.run_id, "seq": c.seq, "answers_seq": c.answers_seq, "tau": c.tau,
         "state_publish_ns": c.state_publish_ns, "read_ns": c.read_ns,
@@ -554,7 +554,8 @@ pub struct Taps {
 /// Which telemetry a recorder takes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Tap {
-    /// The live telemetry, as every watcher (`record`): never takes a run's place.
+    /// The watchers' services, relayed apart from the real-time loops (`record`): attaching
+    /// costs neither loop anything, and never takes a run's place.
     Watch,
     /// The run's own telemetry (`run --mcap`): a whole run fits its buffer.
     Run,
@@ -573,8 +574,14 @@ impl Taps {
                 Tap::Watch => shm_schema::telemetry_watcher(&node, &names)?,
                 Tap::Run => shm_schema::telemetry_subscriber(&node, &names)?,
             },
-            states: shm_schema::joint_state_observer(&node, &names)?,
-            torques: shm_schema::torque_observer(&node, &names)?,
+            states: match tap {
+                Tap::Watch => shm_schema::joint_state_watcher(&node, &names)?,
+                Tap::Run => shm_schema::joint_state_observer(&node, &names)?,
+            },
+            torques: match tap {
+                Tap::Watch => shm_schema::torque_watcher(&node, &names)?,
+                Tap::Run => shm_schema::torque_observer(&node, &names)?,
+            },
             _node: Some(node),
         })
     }

@@ -16,4 +16,6 @@ pub enum PlantError {
     AlreadyRunning { namespace: String, pid: Option<u32> },
     #[error(transparent)]
     Config(#[from] svc::ConfigError),
+    #[error("{0}")]
+    Thread(String),
 }

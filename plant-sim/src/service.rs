@@ -37,6 +37,10 @@ const IDLE_POLL_NS: u64 = 2 * PERIOD_NS;
 
 pub struct PlantService {
     _node: Node<ipc::Service>,
+    /// Each published state again, for [`WatchRelay`]: the loop only pushes into a
+    /// preallocated ring (a full one drops the state: a gap the watchers see).
+    watch: std::cell::RefCell<rtrb::Producer<JointState>>,
+    _relay: WatchRelay,
     /// The arm and hardware models every run uses.
     desc: PlantDesc,
     /// Faults injected since the last tick, for the run in progress.
@@ -83,6 +87,68 @@ enum Answer {
     End(Cause),
 }
 
+/// The thread that relays the loop's joint states to the watchers' service
+/// (`NS/joint_state/watch`): a watcher attaching costs this thread its connection, never the
+/// plant's loop. SCHED_OTHER whatever the loop runs at.
+struct WatchRelay {
+    stop: std::sync::Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl WatchRelay {
+    fn start(names: &Names, mut states: rtrb::Consumer<JointState>) -> Result<Self, PlantError> {
+        let stop = std::sync::Arc::new(AtomicBool::new(false));
+        let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
+        let (names, halt) = (names.clone(), stop.clone());
+        let thread = std::thread::Builder::new()
+            .name("plant-sim-watch".into())
+            .spawn(move || {
+                // The loop's thread may already be SCHED_FIFO: this one must not be.
+                let param = libc::sched_param { sched_priority: 0 };
+                // SAFETY: sets this thread's own policy; `param` is valid for the call.
+                unsafe { libc::sched_setscheduler(0, libc::SCHED_OTHER, &param) };
+                let opened = node(&format!("plant-sim-{}-watch", names.namespace))
+                    .and_then(|n| Ok((joint_state_watch_publisher(&n, &names)?, n)));
+                let (publisher, _node) = match opened {
+                    Ok(x) => {
+                        let _ = ready_tx.send(Ok(()));
+                        x
+                    }
+                    Err(e) => {
+                        let _ = ready_tx.send(Err(e));
+                        return;
+                    }
+                };
+                while !halt.load(Ordering::Relaxed) {
+                    while let Ok(s) = states.pop() {
+                        let _ = publisher.send_copy(s);
+                    }
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+            })
+            .map_err(|e| PlantError::Thread(format!("cannot start the watch relay: {e}")))?;
+        match ready_rx.recv_timeout(Duration::from_secs(10)) {
+            Ok(Ok(())) => Ok(WatchRelay {
+                stop,
+                thread: Some(thread),
+            }),
+            Ok(Err(e)) => Err(e.into()),
+            Err(_) => Err(PlantError::Thread(
+                "the watch relay did not start within 10 s".into(),
+            )),
+        }
+    }
+}
+
+impl Drop for WatchRelay {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
 impl PlantService {
     pub fn new(names: &Names, cfg: Config, desc: PlantDesc) -> Result<Self, PlantError> {
         let node_name = format!("plant-sim-{}", names.namespace);
@@ -99,7 +165,11 @@ impl PlantService {
                 e.into()
             }
         })?;
+        let (watch, states) = rtrb::RingBuffer::new(8192);
+        let relay = WatchRelay::start(names, states)?;
         Ok(PlantService {
+            watch: std::cell::RefCell::new(watch),
+            _relay: relay,
             server,
             state_pub: joint_state_publisher(&node, names)?,
             torque_sub: torque_subscriber(&node, names)?,
@@ -379,6 +449,9 @@ impl PlantService {
                 what: "joint state",
                 error,
             })?;
+        if let Ok(mut w) = self.watch.try_borrow_mut() {
+            let _ = w.push(msg);
+        }
         Ok(now)
     }
 

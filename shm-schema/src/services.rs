@@ -241,6 +241,14 @@ impl Names {
     pub fn telemetry_watch(&self) -> String {
         self.name("telemetry/watch")
     }
+    /// The joint states for watchers, relayed by a plant-sim thread apart from its loop.
+    pub fn joint_state_watch(&self) -> String {
+        self.name("joint_state/watch")
+    }
+    /// The torque commands for watchers, relayed by the daemon's supervisor thread.
+    pub fn torque_watch(&self) -> String {
+        self.name("torque/watch")
+    }
     pub fn daemon_control(&self) -> String {
         self.name("daemon/control")
     }
@@ -560,6 +568,26 @@ pubsub!(
     TELEMETRY_BUFFER,
     TELEMETRY_BUFFER,
     TELEMETRY_RUN_SUBSCRIBERS
+);
+pubsub!(
+    open_joint_state_watch,
+    joint_state_watch_publisher,
+    joint_state_watcher,
+    JointState,
+    joint_state_watch,
+    WATCH_BUFFER,
+    WATCH_BUFFER,
+    MAX_WATCHERS
+);
+pubsub!(
+    open_torque_watch,
+    torque_watch_publisher,
+    torque_watcher,
+    TorqueCommand,
+    torque_watch,
+    WATCH_BUFFER,
+    WATCH_BUFFER,
+    MAX_WATCHERS
 );
 pubsub!(
     open_telemetry_watch,

@@ -221,6 +221,8 @@ fn an_independent_client_subscribes_to_every_channel_and_each_message_fits_its_s
     let topics: BTreeSet<&str> = seen.channels.values().map(|c| c.topic.as_str()).collect();
     for t in [
         "/fofpid/telemetry",
+        "/fofpid/joint_state",
+        "/fofpid/torque",
         "/fofpid/status",
         "/fofpid/timing",
         "/fofpid/scene",
