@@ -22,18 +22,11 @@ impl Drop for Killed {
     }
 }
 
-/// Starts `fofpidctl foxglove` on a free port; returns it and the port it printed.
-fn foxglove(ns: &str) -> (Killed, u16) {
+/// Starts `fofpidctl foxglove ARGS` on a free port; returns it and the port it printed.
+fn serve(args: &[&str]) -> (Killed, u16) {
     let mut child = bin("fofpidctl")
-        .args([
-            "foxglove",
-            "--listen",
-            "127.0.0.1:0",
-            "--refresh-ms",
-            "100",
-            "--namespace",
-            ns,
-        ])
+        .args(["foxglove", "--listen", "127.0.0.1:0"])
+        .args(args)
         .stdout(Stdio::piped())
         .spawn()
         .unwrap();
@@ -42,11 +35,17 @@ fn foxglove(ns: &str) -> (Killed, u16) {
         .read_line(&mut first)
         .unwrap();
     let port = first
-        .strip_prefix("serving Foxglove at ws://127.0.0.1:")
+        .split("ws://127.0.0.1:")
+        .nth(1)
         .and_then(|r| r.split_whitespace().next())
         .and_then(|p| p.parse().ok())
         .unwrap_or_else(|| panic!("{first}"));
     (Killed(child), port)
+}
+
+/// The live server for namespace `ns`.
+fn foxglove(ns: &str) -> (Killed, u16) {
+    serve(&["--refresh-ms", "100", "--namespace", ns])
 }
 
 #[derive(Debug)]
@@ -464,28 +463,7 @@ fn a_recording_replays_with_playback_control() {
         String::from_utf8_lossy(&out.stderr)
     );
     drop(sys);
-    let mut child = bin("fofpidctl")
-        .args([
-            "foxglove",
-            "--listen",
-            "127.0.0.1:0",
-            "--replay",
-            file.to_str().unwrap(),
-        ])
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut first = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut first)
-        .unwrap();
-    let _server = Killed(child);
-    let port: u16 = first
-        .split("ws://127.0.0.1:")
-        .nth(1)
-        .and_then(|r| r.split_whitespace().next())
-        .and_then(|p| p.parse().ok())
-        .unwrap_or_else(|| panic!("{first}"));
+    let (_server, port) = serve(&["--replay", file.to_str().unwrap()]);
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
