@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # What watchers cost the 1 kHz cycle: alternating 10 s real-time runs (free coupling, timer
 # trigger) of a hand-started fofpidd and plant-sim, without watchers and with `top`,
-# `exporter`, `record` and `foxglove` attached, PAIRS of each (default 3). Prints, per run and
+# `exporter`, `record` and `foxglove` attached (and a Foxglove client subscribed to every
+# channel, scripts/foxglove-client.py, when Python's `websockets` is installed), PAIRS of
+# each (default 3). Prints, per run and
 # as medians: the daemon's wake-up latency p99 and max, overruns, lost samples and the verdict.
 #
 #   cargo build --release && scripts/watchers-cost.sh [PAIRS]
@@ -36,13 +38,25 @@ for i in $(seq "$pairs"); do
             (ctl top --plain >/dev/null 2>&1) & w+=($!)
             (ctl exporter --listen 127.0.0.1:0 >/dev/null 2>&1) & w+=($!)
             (ctl record --out "$work/rec-$i.mcap" >"$work/rec-$i.out" 2>&1) & w+=($!)
-            (ctl foxglove --listen 127.0.0.1:0 >/dev/null 2>&1) & w+=($!)
+            (ctl foxglove --listen 127.0.0.1:0 >"$work/fox-$i.out" 2>/dev/null) & w+=($!)
             sleep 2
+            # A Foxglove client on every channel, as the app would be, if Python's
+            # `websockets` is there (pip install websockets).
+            port=$(sed -n 's/^serving Foxglove at ws:\/\/127.0.0.1:\([0-9]*\).*/\1/p' "$work/fox-$i.out")
+            if [[ -n $port ]] && python3 -c 'import websockets' 2>/dev/null; then
+                python3 "$(dirname "$0")/foxglove-client.py" "ws://127.0.0.1:$port" 60 >"$work/client-$i.out" 2>&1 &
+                w+=($!)
+            elif (( i == 1 )); then
+                echo "  (no Foxglove client: pip install websockets to connect one)"
+            fi
         fi
         (ctl run --controller fofpd-fopid --sync free --json >"$work/$mode-$i.json" 2>"$work/$mode-$i.err") || true
         for p in "${w[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
         for p in "${w[@]}"; do wait "$p" 2>/dev/null || true; done
-        [[ $mode == watchers ]] && sed -n 's/^recorded [^:]*: /  record: /p' "$work/rec-$i.out"
+        if [[ $mode == watchers ]]; then
+            sed -n 's/^recorded [^:]*: /  record: /p' "$work/rec-$i.out"
+            [[ -s $work/client-$i.out ]] && sed 's/^/  foxglove client received: /' "$work/client-$i.out"
+        fi
     done
 done
 python3 - "$work" "$pairs" <<'PY'
