@@ -39,8 +39,8 @@ use shm_schema::{
 
 use crate::monitor::Monitor;
 use crate::recording::{
-    schema, state_json, telemetry_json, torque_json, STATE_FIELDS, STATE_TOPIC, TELEMETRY_FIELDS,
-    TELEMETRY_TOPIC, TORQUE_FIELDS, TORQUE_TOPIC,
+    clock_offset_ns, schema, state_json, telemetry_json, torque_json, STATE_FIELDS, STATE_TOPIC,
+    TELEMETRY_FIELDS, TELEMETRY_TOPIC, TORQUE_FIELDS, TORQUE_TOPIC,
 };
 use crate::scene::{Scene, SCENE_TOPIC, TF_TOPIC};
 use crate::{OpsError, Result};
@@ -258,14 +258,6 @@ impl Channels {
     }
 }
 
-/// Unix-epoch ns minus CLOCK_MONOTONIC ns, now.
-fn clock_offset_ns() -> i128 {
-    let unix_ns = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as i128);
-    unix_ns - timing::monotonic_ns() as i128
-}
-
 /// Serves the system in `namespace` to Foxglove at `opts.listen` until `stop`. Prints the
 /// address it listens on.
 pub fn serve(namespace: &str, opts: &FoxgloveOptions, stop: &AtomicBool) -> Result<()> {
@@ -321,6 +313,16 @@ pub fn serve(namespace: &str, opts: &FoxgloveOptions, stop: &AtomicBool) -> Resu
     let mut last_status = Instant::now() - opts.refresh;
     let mut states: (Option<String>, Option<String>) = (None, None);
     let mut buf = Vec::with_capacity(1024);
+    // Every `every`-th message of a stream (and its last), stamped with its publish time.
+    let every = opts.every;
+    let mut publish = |channel: &RawChannel, seq: u64, publish_ns: u64, last: bool, v: Value| {
+        if seq.is_multiple_of(every) || last {
+            buf.clear();
+            if serde_json::to_writer(&mut buf, &v).is_ok() {
+                channel.log_with_meta(&buf, PartialMetadata::with_log_time(unix(publish_ns)));
+            }
+        }
+    };
     while !stop.load(Ordering::Relaxed) {
         let mut fresh: Vec<Telemetry> = Vec::new();
         m.poll_each(|t| fresh.push(*t));
@@ -344,13 +346,13 @@ pub fn serve(namespace: &str, opts: &FoxgloveOptions, stop: &AtomicBool) -> Resu
             }
             last = Some((t.run_id, t.seq));
             let ended = t.flags & (TELEMETRY_FINAL | TELEMETRY_FAULT | TELEMETRY_ABORTED);
-            if t.seq.is_multiple_of(opts.every) || ended != 0 {
-                buf.clear();
-                if serde_json::to_writer(&mut buf, &telemetry_json(t)).is_ok() {
-                    ch.telemetry
-                        .log_with_meta(&buf, PartialMetadata::with_log_time(at));
-                }
-            }
+            publish(
+                &ch.telemetry,
+                t.seq,
+                t.publish_ns,
+                ended != 0,
+                telemetry_json(t),
+            );
             if scene.due(t) {
                 let meta = PartialMetadata::with_log_time(at);
                 ch.tf.log_with_meta(&scene.transforms(t, at), meta);
@@ -379,23 +381,14 @@ pub fn serve(namespace: &str, opts: &FoxgloveOptions, stop: &AtomicBool) -> Resu
                 );
             }
         }
-        let every = opts.every;
-        let mut relay = |channel: &RawChannel, seq: u64, publish_ns: u64, last: bool, v: Value| {
-            if seq.is_multiple_of(every) || last {
-                buf.clear();
-                if serde_json::to_writer(&mut buf, &v).is_ok() {
-                    channel.log_with_meta(&buf, PartialMetadata::with_log_time(unix(publish_ns)));
-                }
-            }
-        };
         while let Ok(Some(s)) = state_sub.receive() {
             let s = s.payload();
             let last = s.flags & (shm_schema::STATE_FINAL | shm_schema::STATE_ABORTED) != 0;
-            relay(&ch.states, s.seq, s.publish_ns, last, state_json(s));
+            publish(&ch.states, s.seq, s.publish_ns, last, state_json(s));
         }
         while let Ok(Some(c)) = torque_sub.receive() {
             let c = c.payload();
-            relay(&ch.torques, c.seq, c.publish_ns, false, torque_json(c));
+            publish(&ch.torques, c.seq, c.publish_ns, false, torque_json(c));
         }
         if newest_ns > 0 && last_time.elapsed() >= Duration::from_millis(10) {
             server.broadcast_time(newest_ns);

@@ -337,6 +337,14 @@ impl RunInfo {
 
 type McapWriter = mcap::Writer<BufWriter<std::fs::File>>;
 
+/// Unix-epoch ns minus CLOCK_MONOTONIC ns, now: what moves a publish stamp onto the epoch.
+pub(crate) fn clock_offset_ns() -> i128 {
+    let unix_ns = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as i128);
+    unix_ns - timing::monotonic_ns() as i128
+}
+
 enum Scene {
     Update(foxglove::messages::SceneUpdate),
     Frames(foxglove::messages::FrameTransforms),
@@ -415,15 +423,13 @@ impl Recorder {
             scene_channels[0],
             scene_channels[1],
         ];
-        let unix_ns = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_nanos() as i128);
+
         Ok(Recorder {
             w,
             tmp,
             path: path.to_path_buf(),
             channels,
-            offset_ns: unix_ns - timing::monotonic_ns() as i128,
+            offset_ns: clock_offset_ns(),
             scene: crate::scene::Scene::new(
                 arm::ArmParams::NOMINAL,
                 crate::scene::DEFAULT_SCENE_HZ,

@@ -148,15 +148,9 @@ fn panels<DB: DrawingBackend>(
         rows,
         &angles,
     )?;
-    let errors: Vec<Signal<'_>> = (0..3)
-        .map(|i| -> Signal<'_> {
-            (
-                ["log10|e1|", "log10|e2|", "log10|e3|"][i],
-                Box::new(move |r: &Row| r.e[i].abs().log10()),
-                solid(i),
-            )
-        })
-        .collect();
+    let errors = per_joint(["log10|e1|", "log10|e2|", "log10|e3|"], |r, i| {
+        r.e[i].abs().log10()
+    });
     lines(
         &cells[1],
         "Tracking error, log10 |e|",
@@ -164,15 +158,7 @@ fn panels<DB: DrawingBackend>(
         rows,
         &errors,
     )?;
-    let torques: Vec<Signal<'_>> = (0..3)
-        .map(|i| -> Signal<'_> {
-            (
-                ["τ1", "τ2", "τ3"][i],
-                Box::new(move |r: &Row| r.tau[i]),
-                solid(i),
-            )
-        })
-        .collect();
+    let torques = per_joint(["τ1", "τ2", "τ3"], |r, i| r.tau[i]);
     lines(&cells[2], "Torque commands τ", "N·m", rows, &torques)?;
     let mut timing: Vec<Signal<'_>> =
         vec![("wake-up latency", Box::new(|r: &Row| r.wake_us), solid(0))];
@@ -197,6 +183,21 @@ fn panels<DB: DrawingBackend>(
         &timing,
     )?;
     Ok(())
+}
+
+/// One signal per joint, `f(row, joint)`, in the joint's colour.
+fn per_joint(labels: [&str; 3], f: fn(&Row, usize) -> f64) -> Vec<Signal<'_>> {
+    labels
+        .into_iter()
+        .enumerate()
+        .map(|(i, label)| -> Signal<'_> {
+            (
+                label,
+                Box::new(move |r: &Row| f(r, i)),
+                PALETTE[i].stroke_width(2),
+            )
+        })
+        .collect()
 }
 
 /// The 3D panel seen from above: the desired end-effector path, the actual one, and the arm
