@@ -10,7 +10,7 @@ use commands::*;
 /// Offline (in this process): simulate, tune, sweep, report, sim-to-real, fuzzy,
 /// fuzzy-surface, oustaloup.
 /// Over iceoryx2 against a running `plant-sim` and `fofpidd`: run, suite, status, stop,
-/// record, top, exporter, foxglove, inject; replay re-runs a recording offline.
+/// switch, set, record, top, exporter, foxglove, inject; replay re-runs a recording offline.
 /// With a system of their own: demo, bench, soak, report --via ipc.
 /// On the machine itself: calibrate (the deadlines it needs).
 ///
@@ -48,6 +48,8 @@ enum Command {
     BenchEcho(bench::EchoArgs),
     Simulate(simulate::Args),
     Inject(inject::Args),
+    Switch(switch::SwitchCmd),
+    Set(switch::SetCmd),
     Record(record::RecordArgs),
     Top(watch::TopArgs),
     Exporter(watch::ExporterArgs),
@@ -82,6 +84,8 @@ fn main() -> ExitCode {
         Command::BenchEcho(a) => bench::echo(a),
         Command::Simulate(a) => simulate::exec(a),
         Command::Inject(a) => inject::exec(a),
+        Command::Switch(a) => switch::switch(a),
+        Command::Set(a) => switch::set(a),
         Command::Record(a) => record::record(a),
         Command::Top(a) => watch::top(a),
         Command::Exporter(a) => watch::exporter(a),

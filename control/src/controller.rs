@@ -33,6 +33,13 @@ impl Controller<f64> {
     pub fn new(gains: &Gains, ts: f64, options: ControlOptions) -> Self {
         Controller::lanes(std::slice::from_ref(gains), ts, options)
     }
+
+    /// Shifts each joint's output by `delta` from now on ([`JointController::shift`]);
+    /// per joint, whether it could.
+    pub fn shift(&mut self, delta: &Vector3<f64>) -> [bool; 3] {
+        let [a, b, c] = &mut self.joints;
+        [a.shift(delta[0]), b.shift(delta[1]), c.shift(delta[2])]
+    }
 }
 
 impl<R: Real> Controller<R> {
@@ -84,6 +91,33 @@ impl<R: Real> Controller<R> {
             |j, f, e| j.step(f, e),
             |fl, q, dq, v| fl.torque(q, dq, v),
         )
+    }
+
+    /// The joint laws' output `v` for this tick (with `ddr` added when feed-forward is on):
+    /// [`Controller::step`] is `torque(q, dq, output(e, ddr))`, to the bit. A switch
+    /// ([`crate::switching`]) needs the two apart.
+    pub fn output(&mut self, e: &Vector3<R>, ddr: &Vector3<R>) -> Vector3<R> {
+        let f = &self.fuzzy;
+        let [a, b, c] = &mut self.joints;
+        let mut v = Vector3::new(a.step(f, e[0]), b.step(f, e[1]), c.step(f, e[2]));
+        if self.options.feedforward {
+            v += ddr;
+        }
+        v
+    }
+
+    /// The feedback linearisation's torque for output `v`.
+    pub fn torque(&self, q: &Vector3<R>, dq: &Vector3<R>, v: &Vector3<R>) -> Vector3<R> {
+        self.fl.torque(q, dq, v)
+    }
+
+    /// Every joint's operators settled as if the error had been `e` forever
+    /// ([`JointController::settle`]).
+    pub fn settle(&mut self, e: &Vector3<R>) {
+        let f = &self.fuzzy;
+        for (j, x) in self.joints.iter_mut().zip(e.iter()) {
+            j.settle(f, *x);
+        }
     }
 
     /// [`Controller::step`] with its two stages passed in: `joint` (one joint's law, called for

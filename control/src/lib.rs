@@ -16,6 +16,7 @@ pub mod metrics;
 pub mod operators;
 pub mod oustaloup;
 pub mod structures;
+pub mod switching;
 
 pub use controller::{ControlOptions, Controller};
 pub use gains::{GainSet, Gains};

@@ -37,6 +37,11 @@ impl<R: Real> BackwardDifference<R> {
     pub fn reset(&mut self) {
         self.x1 = R::splat(0.0);
     }
+    /// As if the input had been `x` forever: the next step differences from `x`.
+    pub fn settle(&mut self, x: R) -> R {
+        self.x1 = x;
+        R::splat(0.0)
+    }
     #[inline(always)]
     pub fn step(&mut self, x: R) -> R {
         let y = (x - self.x1) * self.inv_ts;
@@ -64,6 +69,15 @@ impl<R: Real> Trapezoid<R> {
     pub fn reset(&mut self) {
         self.x1 = R::splat(0.0);
         self.y = R::splat(0.0);
+    }
+    /// The last input `x`, nothing accumulated.
+    pub fn settle(&mut self, x: R) {
+        self.x1 = x;
+        self.y = R::splat(0.0);
+    }
+    /// Adds `c` to what has been accumulated: the output is `c` higher from now on.
+    pub fn shift(&mut self, c: R) {
+        self.y += c;
     }
     #[inline(always)]
     pub fn step(&mut self, x: R) -> R {
@@ -125,6 +139,16 @@ impl<R: Real> GrunwaldLetnikov<R> {
         self.head = 0;
     }
 
+    /// Every remembered input `x`; returns the output that gives.
+    pub fn settle(&mut self, x: R) -> R {
+        self.history.iter_mut().for_each(|h| *h = x);
+        let mut acc = R::splat(0.0);
+        for &w in &self.weights {
+            acc += w * x;
+        }
+        self.scale * acc
+    }
+
     #[inline(always)]
     pub fn step(&mut self, x: R) -> R {
         let len = self.history.len();
@@ -173,6 +197,15 @@ impl<R: Real> Derivative<R> {
         }
     }
 
+    /// As if the input had been `x` forever; returns the output that gives.
+    pub fn settle(&mut self, x: R) -> R {
+        match self {
+            Derivative::Oustaloup(f) => f.settle(x),
+            Derivative::Gl(g) => g.settle(x),
+            Derivative::Integer(d) => d.settle(x),
+        }
+    }
+
     #[inline(always)]
     pub fn step(&mut self, x: R) -> R {
         match self {
@@ -210,6 +243,12 @@ impl<R: Real> LowPass<R> {
         self.x1 = R::splat(0.0);
         self.y1 = R::splat(0.0);
     }
+    /// As if the input had been `x` forever (unit DC gain: the output is `x`).
+    pub fn settle(&mut self, x: R) -> R {
+        self.x1 = x;
+        self.y1 = x;
+        x
+    }
     #[inline(always)]
     pub fn step(&mut self, x: R) -> R {
         let y = self.a * self.y1 + self.b * (x + self.x1);
@@ -231,6 +270,14 @@ impl<R: Real> DerivativePath<R> {
         self.d.reset();
         if let Some(f) = &mut self.filter {
             f.reset();
+        }
+    }
+    /// As if the input had been `x` forever; returns the output that gives.
+    pub fn settle(&mut self, x: R) -> R {
+        let y = self.d.settle(x);
+        match &mut self.filter {
+            Some(f) => f.settle(y),
+            None => y,
         }
     }
     #[inline(always)]
@@ -280,6 +327,33 @@ impl<R: Real> Integral<R> {
             }
             Integral::Gl(g) => g.reset(),
             Integral::Integer(t) => t.reset(),
+        }
+    }
+
+    /// As if the input had been `x` forever with nothing accumulated (an integral has no
+    /// steady state: its output starts from 0, or from what [`Integral::shift`] adds).
+    pub fn settle(&mut self, x: R) {
+        match self {
+            Integral::Oustaloup(f, t) => {
+                let y = f.settle(x);
+                t.settle(y);
+            }
+            Integral::Gl(g) => {
+                g.settle(x);
+            }
+            Integral::Integer(t) => t.settle(x),
+        }
+    }
+
+    /// Adds `c` to the accumulated value, so the output is `c` higher from now on; false for
+    /// Grünwald–Letnikov, whose output is a weighted sum of its inputs with no accumulator.
+    pub fn shift(&mut self, c: R) -> bool {
+        match self {
+            Integral::Oustaloup(_, t) | Integral::Integer(t) => {
+                t.shift(c);
+                true
+            }
+            Integral::Gl(_) => false,
         }
     }
 

@@ -141,6 +141,21 @@ impl<R: Real> OustaloupFilter<R> {
         self.y1 = [R::splat(0.0); SECTIONS];
     }
 
+    /// Settles the cascade as if its input had been `x` forever (each section at its DC
+    /// gain `(b0 + b1)/(1 + a1)`); returns the output it then gives. For a bumpless
+    /// take-over ([`crate::switching`]).
+    pub fn settle(&mut self, x: R) -> R {
+        let mut v = self.gain * x;
+        for i in 0..SECTIONS {
+            let s = &self.sections[i];
+            let y = v * (s.b0 + s.b1) / (R::splat(1.0) + s.a1);
+            self.x1[i] = v;
+            self.y1[i] = y;
+            v = y;
+        }
+        v
+    }
+
     #[inline(always)]
     pub fn step(&mut self, x: R) -> R {
         let mut v = self.gain * x;

@@ -249,6 +249,23 @@ impl JointController<f64> {
     }
 }
 
+impl JointController<f64> {
+    /// Shifts the output by `delta` from now on, through the integral: its accumulated value
+    /// grows by `delta / Ki`, so `Ki·I` grows by `delta` (every structure has one integral,
+    /// times `Ki`, added to its output). False, and nothing changed, when that cannot be done:
+    /// `Ki = 0`, or a Grünwald–Letnikov integral (no accumulator).
+    pub fn shift(&mut self, delta: f64) -> bool {
+        let (ki, i) = match &mut self.law {
+            Law::PdPlusI { ki, i, .. }
+            | Law::OneBlock { ki, i, .. }
+            | Law::TwoBlock { ki, i, .. }
+            | Law::PdPid { ki, i, .. } => (*ki, i),
+        };
+        let c = delta / ki;
+        c.is_finite() && i.shift(c)
+    }
+}
+
 impl<R: Real> JointController<R> {
     /// Joint `joint` of one controller per lane: lane `i` has `gains[i]`, which must all be
     /// of the same structure.
@@ -343,6 +360,40 @@ impl<R: Real> JointController<R> {
                 d1.reset();
                 d2.reset();
                 i.reset();
+            }
+        }
+    }
+
+    /// Settles every operator as if the error had been `e` forever, with nothing integrated:
+    /// the state a bumpless take-over starts from ([`crate::switching`]). Each path is settled
+    /// at what it would see: the derivative at `e`; an integral or second derivative fed by
+    /// the fuzzy block at that block's output for `e` and its settled derivative.
+    pub fn settle(&mut self, f: &FuzzyPd, e: R) {
+        match &mut self.law {
+            Law::PdPlusI { d, i, .. } => {
+                d.settle(e);
+                i.settle(e);
+            }
+            Law::OneBlock { kp, kd, d, i, .. } => {
+                let de = d.settle(e);
+                i.settle(f.eval(*kp * e, *kd * de));
+            }
+            Law::TwoBlock { kp2, kd2, d, i, .. } => {
+                let de = d.settle(e);
+                i.settle(f.eval(*kp2 * e, *kd2 * de));
+            }
+            Law::PdPid {
+                kp1,
+                kd1,
+                d1,
+                d2,
+                i,
+                ..
+            } => {
+                let de = d1.settle(e);
+                let y = f.eval(*kp1 * e, *kd1 * de);
+                i.settle(y);
+                d2.settle(y);
             }
         }
     }

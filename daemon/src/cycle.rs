@@ -5,11 +5,12 @@
 
 use arm::reference;
 use control::metrics::MetricsAccumulator;
+use control::switching::{Handover, Transfer};
 use control::Controller;
 use nalgebra::Vector3;
 use shm_schema::{
-    Cause, JointState, Telemetry, TorqueCommand, WireEnum, STATE_FINAL, STATUS_SAFE,
-    TELEMETRY_BAD_STATE, TELEMETRY_FINAL, TELEMETRY_STALE,
+    Cause, JointState, SwitchRecord, Telemetry, TorqueCommand, TransferKind, WireEnum, STATE_FINAL,
+    STATUS_SAFE, TELEMETRY_BAD_STATE, TELEMETRY_FINAL, TELEMETRY_STALE, TELEMETRY_SWITCH,
 };
 use timing::Clock;
 
@@ -42,12 +43,42 @@ pub struct CycleOutput {
     /// Why the run must stop here with a fault ([`Cause::BadState`], [`Cause::BadOutput`]);
     /// the torque is then the safe one.
     pub fault: Option<Cause>,
+    /// A staged switch took place in this cycle ([`Cycle::last_switch`]).
+    pub switched: bool,
 }
 
-/// One controller with its per-run counters.
+/// A controller built off the cycle thread to take over during the run.
+#[derive(Debug)]
+pub struct Staged {
+    pub controller: Box<Controller>,
+    /// The run tick (state time / Ts, rounded) it takes over at; `None`: the next state.
+    pub at_tick: Option<u64>,
+    pub transfer: Transfer,
+    /// When the command reached fofpidd, CLOCK_MONOTONIC ns.
+    pub requested_ns: u64,
+    /// A gain change of the running controller (`set`), not another controller.
+    pub gains_only: bool,
+}
+
+impl Staged {
+    fn due(&self, t: f64) -> bool {
+        self.at_tick
+            .is_none_or(|k| (t / arm::TS).round() >= k as f64)
+    }
+}
+
+/// One controller with its per-run counters, and what a switch during the run needs: the
+/// staged controller, the outgoing one while it hands over, and the boxes to send back to the
+/// supervisor to be freed (the cycle thread never frees either).
 #[derive(Debug)]
 pub struct Cycle {
-    controller: Controller,
+    controller: Box<Controller>,
+    staged: Option<Staged>,
+    outgoing: Option<(Box<Controller>, Handover)>,
+    retired: [Option<Box<Controller>>; 3],
+    /// The error of the last fresh cycle (a take-over settles at it).
+    e_prev: Vector3<f64>,
+    last_switch: SwitchRecord,
     run_id: u64,
     seq: u64,
     last_state_seq: Option<u64>,
@@ -59,7 +90,12 @@ pub struct Cycle {
 impl Cycle {
     pub fn new(controller: Controller) -> Self {
         Cycle {
-            controller,
+            controller: Box::new(controller),
+            staged: None,
+            outgoing: None,
+            retired: [None, None, None],
+            e_prev: Vector3::zeros(),
+            last_switch: SwitchRecord::default(),
             run_id: 0,
             seq: 0,
             last_state_seq: None,
@@ -75,12 +111,120 @@ impl Cycle {
 
     /// Starts run `run_id`: the controller back at rest, counters at zero.
     pub fn start(&mut self, run_id: u64) {
+        self.abandon_switch();
         self.controller.reset();
+        self.e_prev = Vector3::zeros();
+        self.last_switch = SwitchRecord::default();
         self.run_id = run_id;
         self.seq = 0;
         self.last_state_seq = None;
         self.last_tau = [0.0; 3];
         self.overruns = 0;
+    }
+
+    /// Stages `next` to take over when due; a switch staged before and not yet due goes back
+    /// (to be freed by the caller, off this thread).
+    pub fn stage(&mut self, next: Staged) -> Option<Staged> {
+        self.last_switch.pending = 1;
+        self.staged.replace(next)
+    }
+
+    /// A staged switch not yet due and a hand-over in progress are dropped (the run ended):
+    /// their controllers wait in [`Cycle::take_retired`]. The running controller stays.
+    pub fn abandon_switch(&mut self) {
+        if let Some(s) = self.staged.take() {
+            self.retire(s.controller);
+        }
+        if let Some((c, _)) = self.outgoing.take() {
+            self.retire(c);
+        }
+        self.last_switch.pending = 0;
+    }
+
+    fn retire(&mut self, c: Box<Controller>) {
+        // Three slots: at most a staged and an outgoing controller wait between two calls
+        // of `take_retired`, and one more if a ramp is cut short by the next switch.
+        if let Some(slot) = self.retired.iter_mut().find(|r| r.is_none()) {
+            *slot = Some(c);
+        }
+    }
+
+    /// A controller the cycle no longer uses, to be freed off the cycle thread.
+    pub fn take_retired(&mut self) -> Option<Box<Controller>> {
+        self.retired.iter_mut().find_map(Option::take)
+    }
+
+    /// The last switch of this run (`count` 0: none).
+    pub fn last_switch(&self) -> SwitchRecord {
+        self.last_switch
+    }
+
+    /// The staged controller takes over now, at state `s`, on the `seq`-th sample.
+    fn swap_in(&mut self, next: Staged, t: f64, now_ns: u64) {
+        let from = self.controller.id();
+        let old = std::mem::replace(&mut self.controller, next.controller);
+        if let Some((cut_short, _)) = self.outgoing.replace((old, Handover::new(next.transfer))) {
+            self.retire(cut_short);
+        }
+        let (transfer, ramp_periods) = match next.transfer {
+            Transfer::Bumpless => (TransferKind::Bumpless, 0),
+            Transfer::Plain => (TransferKind::Plain, 0),
+            Transfer::Ramp(n) => (TransferKind::Ramp, n),
+        };
+        self.last_switch = SwitchRecord {
+            count: self.last_switch.count + 1,
+            pending: 0,
+            from: from.code(),
+            to: self.controller.id().code(),
+            transfer: transfer.to_wire(),
+            ramp_periods,
+            unmatched: 0,
+            gains_only: next.gains_only as u32,
+            seq: self.seq,
+            t,
+            requested_ns: next.requested_ns,
+            applied_ns: now_ns,
+            compute_ns: 0,
+        };
+    }
+
+    /// The torque of a fresh cycle: a switch that is due takes place first; a hand-over in
+    /// progress runs both controllers ([`Handover`]).
+    #[inline]
+    fn control(
+        &mut self,
+        s: &JointState,
+        e: &Vector3<f64>,
+        q: &Vector3<f64>,
+        dq: &Vector3<f64>,
+        now_ns: u64,
+    ) -> (Vector3<f64>, bool) {
+        let mut switched = false;
+        if self.staged.as_ref().is_some_and(|st| st.due(s.t)) {
+            if let Some(next) = self.staged.take() {
+                self.swap_in(next, s.t, now_ns);
+                switched = true;
+            }
+        }
+        let ddr = reference::ddtheta(s.t);
+        let tau = match self.outgoing.as_mut() {
+            None => self.controller.step(e, q, dq, &ddr),
+            Some((old, h)) => {
+                let (v, done) = h.step(old, &mut self.controller, &self.e_prev, e, &ddr);
+                if switched {
+                    let u = h.unmatched();
+                    self.last_switch.unmatched = (0..3).filter(|&j| u[j]).map(|j| 1 << j).sum();
+                }
+                if done {
+                    if let Some((c, _)) = self.outgoing.take() {
+                        self.retire(c);
+                    }
+                }
+                self.controller.torque(q, dq, &v)
+            }
+        };
+        self.e_prev = *e;
+        (tau, switched)
     }
 
     pub fn run_id(&self) -> u64 {
@@ -116,6 +260,7 @@ impl Cycle {
         let mut fault = (MetricsAccumulator::diverges(&q, &dq, None) || !s.t.is_finite())
             .then_some(Cause::BadState);
         let mut flags = 0;
+        let mut switched = false;
         let mut tau: [f64; 3] = if fault.is_some() {
             flags |= TELEMETRY_BAD_STATE;
             [0.0; 3]
@@ -125,7 +270,11 @@ impl Cycle {
             flags |= TELEMETRY_STALE;
             self.last_tau
         } else {
-            let tau = self.controller.step(&e, &q, &dq, &reference::ddtheta(s.t));
+            let (tau, sw) = self.control(s, &e, &q, &dq, t0);
+            if sw {
+                switched = true;
+                flags |= TELEMETRY_SWITCH;
+            }
             tau.into()
         };
         if !fin && fault.is_none() && tau.iter().any(|x| !x.is_finite()) {
@@ -140,6 +289,9 @@ impl Cycle {
         }
         self.last_state_seq = Some(s.seq);
         let compute_ns = clock.now_ns().saturating_sub(t0);
+        if switched {
+            self.last_switch.compute_ns = compute_ns;
+        }
         let state_age_ns = wake.read_ns as i64 - s.publish_ns as i64;
         let record = CycleRecord {
             wake_latency_ns: wake.latency_ns,
@@ -186,6 +338,7 @@ impl Cycle {
             telemetry,
             record,
             fault,
+            switched,
         }
     }
 

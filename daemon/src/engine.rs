@@ -208,6 +208,16 @@ impl Engine {
                 }
                 self.tell(FromCycle::Done(Ok(())));
             }
+            ToCycle::Switch(next) => {
+                let Some(c) = self.cycle.as_mut().filter(|_| self.run.is_some()) else {
+                    self.tell(FromCycle::RetiredController(next.controller));
+                    return self.tell(FromCycle::Done(Err(Refusal::NoRun)));
+                };
+                if let Some(old) = c.stage(next) {
+                    self.tell(FromCycle::RetiredController(old.controller));
+                }
+                self.tell(FromCycle::Done(Ok(())));
+            }
             ToCycle::Stall { ms } => {
                 self.tell(FromCycle::Done(Ok(())));
                 sleep_until_ns(self.clock.now_ns() + ms * 1_000_000);
@@ -244,11 +254,22 @@ impl Engine {
         self.close_run(cause, fault);
     }
 
+    /// Hands the controllers the cycle no longer uses to the supervisor, to be freed there.
+    fn send_retired(&mut self) {
+        while let Some(c) = self.cycle.as_mut().and_then(|c| c.take_retired()) {
+            self.tell(FromCycle::RetiredController(c));
+        }
+    }
+
     /// Records how the run ended, sets `fault` or `idle`, and tells the supervisor.
     fn close_run(&mut self, cause: Cause, fault: bool) {
         let Some(run) = self.run.take() else {
             return;
         };
+        if let Some(c) = self.cycle.as_mut() {
+            c.abandon_switch();
+        }
+        self.send_retired();
         let record = FaultRecord {
             cause: cause.to_wire(),
             run_id: run.id,
@@ -394,6 +415,7 @@ impl Engine {
             };
             let mut out = cycle.update(&s, wake, &clock);
             let overruns = cycle.overruns();
+            let switch = out.switched.then(|| cycle.last_switch());
             if out.fault.is_some() {
                 out.telemetry.flags |= TELEMETRY_FAULT;
             }
@@ -403,6 +425,14 @@ impl Engine {
             }
             self.send_telemetry(out.telemetry)?;
             let _ = self.links.records.push(out.record);
+            if let Some(record) = switch {
+                self.links
+                    .shared
+                    .controller
+                    .store(record.to, Ordering::Relaxed);
+                self.tell(FromCycle::Switched(record));
+            }
+            self.send_retired();
             self.links.shared.cycles.fetch_add(1, Ordering::Relaxed);
             if let Some(cause) = out.fault {
                 return Ok(Slice::End {

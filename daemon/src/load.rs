@@ -1,8 +1,9 @@
 //! A `load` request into what the cycle runs: the options as shm-schema checks them, the
 //! controller and its gains as the controller checks its own table form.
 
+use control::switching::{Transfer, MAX_RAMP_PERIODS};
 use control::{ControlOptions, FractionalMethod, GainSet};
-use shm_schema::{DaemonRequest, Method};
+use shm_schema::{DaemonRequest, Method, TransferKind, WireEnum};
 
 /// The gain set and options of a `load`, every field checked; a Grünwald–Letnikov memory must
 /// lie in `1..=max_gl_memory`. The error names the field and what is allowed.
@@ -31,6 +32,36 @@ pub fn decode(
             feedforward: o.feedforward,
         },
     ))
+}
+
+/// The take-over of a `switch` or `set` and the run tick it is due at (`None`: the next
+/// state), every field checked and named in the error.
+pub fn decode_switch(req: &DaemonRequest) -> Result<(Transfer, Option<u64>), String> {
+    let transfer = match TransferKind::decode(req.transfer).map_err(|e| e.to_string())? {
+        TransferKind::Bumpless => Transfer::Bumpless,
+        TransferKind::Plain => Transfer::Plain,
+        TransferKind::Ramp => {
+            if !(1..=MAX_RAMP_PERIODS).contains(&req.ramp_periods) {
+                return Err(format!(
+                    "ramp_periods = {} is out of range; allowed: 1 to {MAX_RAMP_PERIODS} periods",
+                    req.ramp_periods
+                ));
+            }
+            Transfer::Ramp(req.ramp_periods)
+        }
+    };
+    let max_s = shm_schema::wire::MAX_TICKS as f64 * arm::TS;
+    let at_tick = if req.at_t.is_nan() {
+        None
+    } else if (0.0..=max_s).contains(&req.at_t) {
+        Some((req.at_t / arm::TS).round() as u64)
+    } else {
+        return Err(format!(
+            "at_t = {} s is out of range; allowed: 0 to {max_s} s of run time, or NaN for the next state",
+            req.at_t
+        ));
+    };
+    Ok((transfer, at_tick))
 }
 
 #[cfg(test)]
@@ -88,6 +119,26 @@ mod tests {
         );
         req.filters[1] = f64::NAN;
         assert!(decode(&req, 10).is_err());
+    }
+
+    #[test]
+    fn switch_fields_are_checked() {
+        let mut req = DaemonRequest::command(shm_schema::DaemonCommand::Switch);
+        assert_eq!(decode_switch(&req), Ok((Transfer::Bumpless, None)));
+        req.at_t = 5.0;
+        req.transfer = TransferKind::Ramp.to_wire();
+        req.ramp_periods = 50;
+        assert_eq!(decode_switch(&req), Ok((Transfer::Ramp(50), Some(5000))));
+        req.ramp_periods = 0;
+        assert!(decode_switch(&req).unwrap_err().contains("ramp_periods"));
+        req.ramp_periods = 1;
+        req.at_t = -1.0;
+        assert!(decode_switch(&req).unwrap_err().contains("at_t"));
+        req.at_t = f64::INFINITY;
+        assert!(decode_switch(&req).unwrap_err().contains("at_t"));
+        req.at_t = 0.0;
+        req.transfer = 7;
+        assert!(decode_switch(&req).unwrap_err().contains("transfer"));
     }
 
     #[test]

@@ -5,9 +5,10 @@
 
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
-use shm_schema::{Cause, DaemonState, FaultRecord, SyncMode, WireEnum};
+use control::Controller;
+use shm_schema::{Cause, DaemonState, FaultRecord, SwitchRecord, SyncMode, WireEnum};
 
-use crate::cycle::Cycle;
+use crate::cycle::{Cycle, Staged};
 
 /// Supervisor → cycle thread.
 #[derive(Debug)]
@@ -22,6 +23,8 @@ pub enum ToCycle {
     Stop {
         cause: Cause,
     },
+    /// During the run: this controller takes over when due (refused without a run).
+    Switch(Staged),
     /// Stall the loop for this long (fault injection for watchdog tests).
     Stall {
         ms: u64,
@@ -37,6 +40,8 @@ pub enum ToCycle {
 pub enum Refusal {
     RunInProgress,
     NoController,
+    /// A switch needs a run in progress.
+    NoRun,
 }
 
 /// Cycle thread → supervisor.
@@ -46,6 +51,10 @@ pub enum FromCycle {
     Done(Result<(), Refusal>),
     /// A controller replaced by `Load`, to be dropped off the cycle thread.
     Retired(Box<Cycle>),
+    /// A controller switched out (or a staged one not used), to be dropped likewise.
+    RetiredController(Box<Controller>),
+    /// A staged switch took place.
+    Switched(SwitchRecord),
     /// A run ended: completed (`cause` None), or early with a cause (fault or not).
     RunEnded {
         run_id: u64,

@@ -8,14 +8,14 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use control::{Controller, ControllerId};
+use control::{ControlOptions, Controller, ControllerId, GainSet};
 use iceoryx2::port::server::Server;
 use iceoryx2::prelude::*;
 use shm_schema::*;
 use svc::notify::Notifier;
 use timing::TimingHistogram;
 
-use crate::cycle::{Cycle, CycleRecord};
+use crate::cycle::{Cycle, CycleRecord, Staged};
 use crate::messages::{FromCycle, Refusal, Shared, ToCycle};
 use crate::DaemonError;
 
@@ -112,6 +112,12 @@ pub struct Supervisor {
     shutdown: bool,
     /// The state last seen and since when (CLOCK_MONOTONIC ns).
     seen_state: (u32, u64),
+    /// What the cycle runs (gain set and options), for `set`; and what a staged switch
+    /// will run once it is carried out.
+    running: Option<(GainSet, ControlOptions)>,
+    staged: Option<(GainSet, ControlOptions)>,
+    /// The last switch of the current or last run.
+    switch: SwitchRecord,
 }
 
 /// The supervisor's ends of the rings.
@@ -157,6 +163,9 @@ impl Supervisor {
             notifier: Notifier::from_env(),
             thread: Some(thread),
             shutdown: false,
+            running: None,
+            staged: None,
+            switch: SwitchRecord::default(),
         }
     }
 
@@ -197,11 +206,84 @@ impl Supervisor {
 
     /// Loads a controller before serving (the configuration's `[startup]`).
     pub fn load_at_start(&mut self, gains: &control::GainSet) -> Result<(), String> {
-        let mut ctrl = Controller::new(&gains.gains, arm::TS, control::ControlOptions::default());
+        let options = ControlOptions::default();
+        let ctrl = self.build(gains, options);
+        self.load(ctrl).map_err(|m| m.to_string())?;
+        self.running = Some((gains.clone(), options));
+        Ok(())
+    }
+
+    /// The controller of `gains`, with the configured feedback-linearisation model.
+    fn build(&self, gains: &GainSet, options: ControlOptions) -> Controller {
+        let mut ctrl = Controller::new(&gains.gains, arm::TS, options);
         if let Some(m) = self.cfg.nominal {
             ctrl.set_model(m);
         }
-        self.load(ctrl).map_err(|m| m.to_string())
+        ctrl
+    }
+
+    /// `switch` (`gains_only`: `set`): the new controller built and checked here, staged in
+    /// the cycle, which swaps it in at the state it is due.
+    fn switch(&mut self, req: &DaemonRequest, gains_only: bool) -> Result<(), String> {
+        let requested_ns = timing::monotonic_ns();
+        let (transfer, at_tick) = crate::load::decode_switch(req)?;
+        let (gains, options) = if gains_only {
+            let Some((running, options)) = &self.running else {
+                return Err("no controller loaded: send LOAD first".into());
+            };
+            let mut table: [[f64; MAX_PARAMS]; 3] = running.gains.table();
+            let n = running.controller().param_names().len();
+            for (row, new) in table.iter_mut().zip(&req.gains) {
+                for (x, v) in row.iter_mut().zip(new).take(n) {
+                    if !v.is_nan() {
+                        *x = *v;
+                    }
+                }
+            }
+            let mut filters = running.gains.filters();
+            for (f, v) in filters.iter_mut().zip(req.filters) {
+                if !v.is_nan() {
+                    *f = (v != 0.0).then_some(v);
+                }
+            }
+            let g = GainSet::from_table(running.controller().code(), &table, "the changed gains")
+                .and_then(|g| GainSet::new(g.gains.with_filters(filters), "the changed gains"))
+                .map_err(|e| format!("gains: {e}"))?;
+            (g, *options)
+        } else {
+            // A switch changes the controller and its gains; the options stay as loaded.
+            let (gains, _) = crate::load::decode(req, self.cfg.max_gl_memory)?;
+            let options = self
+                .running
+                .as_ref()
+                .map_or_else(ControlOptions::default, |r| r.1);
+            (gains, options)
+        };
+        let staged = Staged {
+            controller: Box::new(self.build(&gains, options)),
+            at_tick,
+            transfer,
+            requested_ns,
+            gains_only,
+        };
+        let to = gains.controller();
+        self.ask(ToCycle::Switch(staged)).map_err(str::to_string)?;
+        self.staged = Some((gains, options));
+        self.switch.pending = 1;
+        tracing::info!(
+            controller = to.as_str(),
+            "{} staged ({transfer}), at {}",
+            if gains_only {
+                format!("new gains for {to}")
+            } else {
+                format!("switch to {to}")
+            },
+            at_tick.map_or("the next state".into(), |k| format!(
+                "t = {:.3} s",
+                k as f64 * arm::TS
+            ))
+        );
+        Ok(())
     }
 
     /// Serves until `stop` (a signal) or a `shutdown` command; then ends any run safely and
@@ -282,12 +364,50 @@ impl Supervisor {
         match m {
             FromCycle::Done(r) => return Some(r),
             FromCycle::Retired(old) => drop(old),
+            FromCycle::RetiredController(old) => drop(old),
+            FromCycle::Switched(record) => {
+                self.switch = record;
+                if let Some(s) = self.staged.take() {
+                    self.running = Some(s);
+                }
+                let name = |c| ControllerId::from_code(c).map_or("?", |c: ControllerId| c.as_str());
+                let what = if record.gains_only != 0 {
+                    format!("new gains for {}", name(record.to))
+                } else {
+                    format!("switched {} → {}", name(record.from), name(record.to))
+                };
+                let transfer = TransferKind::from_wire(record.transfer).map_or("?", |t| t.as_str());
+                let unmatched = if record.unmatched != 0 {
+                    format!(
+                        "; not bumpless on joint(s) {} (no integral gain to match with)",
+                        (0..3)
+                            .filter(|j| record.unmatched & (1 << j) != 0)
+                            .map(|j| (j + 1).to_string())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )
+                } else {
+                    String::new()
+                };
+                tracing::info!(
+                    controller = name(record.to),
+                    "{what} ({transfer}) at sample {}, t = {:.3} s: {:.2} periods after the command, compute {:.1} µs{unmatched}",
+                    record.seq,
+                    record.t,
+                    record.applied_ns.saturating_sub(record.requested_ns) as f64 / arm::PERIOD_NS as f64,
+                    record.compute_ns as f64 / 1e3,
+                );
+                self.notifier.status(&self.status_line());
+            }
             FromCycle::RunEnded {
                 run_id,
                 fault,
                 record,
             } => {
                 self.lease = None;
+                // A switch staged and not yet due went with the run.
+                self.staged = None;
+                self.switch.pending = 0;
                 self.event = Event::Ended {
                     run_id,
                     fault,
@@ -342,6 +462,9 @@ impl Supervisor {
                             "a run is in progress: stop it first (`fofpidctl stop`)"
                         }
                         Refusal::NoController => "no controller loaded: send LOAD first",
+                        Refusal::NoRun => {
+                            "no run in progress: `switch` and `set` change the controller of a running run; between runs, load another (`fofpidctl run --controller …`)"
+                        }
                     });
                 }
             } else if Instant::now() > deadline {
@@ -420,6 +543,7 @@ impl Supervisor {
             trigger: self.cfg.trigger.to_wire(),
             realtime: self.cfg.rt.realtime() as u32,
             rt: self.cfg.rt,
+            switch: self.switch,
             timing: std::array::from_fn(|i| self.hist[i].summary().into()),
             fault: self.fault,
             heartbeat: sh.heartbeat.load(Ordering::Relaxed),
@@ -466,13 +590,16 @@ impl Supervisor {
             DaemonCommand::Load => match crate::load::decode(req, self.cfg.max_gl_memory) {
                 Err(e) => Err(e),
                 Ok((gains, options)) => {
-                    let mut ctrl = Controller::new(&gains.gains, arm::TS, options);
-                    if let Some(m) = self.cfg.nominal {
-                        ctrl.set_model(m);
+                    let ctrl = self.build(&gains, options);
+                    let r = self.load(ctrl).map_err(str::to_string);
+                    if r.is_ok() {
+                        self.running = Some((gains, options));
                     }
-                    self.load(ctrl).map_err(str::to_string)
+                    r
                 }
             },
+            DaemonCommand::Switch => self.switch(req, false),
+            DaemonCommand::Set => self.switch(req, true),
             DaemonCommand::Start => match req.sync() {
                 Err(e) => Err(e.to_string()),
                 Ok(sync) => {
@@ -481,6 +608,7 @@ impl Supervisor {
                         sync,
                     });
                     if r.is_ok() {
+                        self.switch = SwitchRecord::default();
                         self.lease = Some((req.run_id, Instant::now()));
                         self.event = Event::Running { run_id: req.run_id };
                         tracing::info!(

@@ -132,6 +132,93 @@ fn cycle_allocates_nothing_for_any_controller() {
     assert_eq!(n, 0, "Grünwald–Letnikov: {n} allocations");
 }
 
+/// Switches during a run allocate nothing on the cycle: the staged controllers are built
+/// before (on the supervisor's thread), the swap, the bumpless hand-over, a ramp cut short by
+/// the next switch and a staged switch left behind at the run's end only move boxes, and the
+/// retired ones are handed back (here into a vector made beforehand).
+#[test]
+fn switching_allocates_nothing() {
+    use control::switching::Transfer;
+    use fofpidd::cycle::Staged;
+    let build = |id: ControllerId| {
+        let g = GainSet::resolve("tuned", id).unwrap().gains;
+        Box::new(Controller::new(&g, TS, ControlOptions::default()))
+    };
+    let staged = |id, at_tick, transfer| Staged {
+        controller: build(id),
+        at_tick: Some(at_tick),
+        transfer,
+        requested_ns: 0,
+        gains_only: false,
+    };
+    let plan = [
+        staged(ControllerId::ObFofpid, 200, Transfer::Bumpless),
+        staged(ControllerId::TbIofpid, 400, Transfer::Ramp(300)),
+        // Cuts the ramp short.
+        staged(ControllerId::FofpdFopid, 500, Transfer::Plain),
+        staged(ControllerId::IofpdI, 700, Transfer::Bumpless),
+        // Never due: left behind when the run ends.
+        staged(ControllerId::FofpdI, 1_000_000, Transfer::Bumpless),
+    ];
+    let mut kept: Vec<Box<Controller>> = Vec::with_capacity(16);
+    let mut cycle = Cycle::new(*build(ControllerId::FofpdFopid));
+    cycle.start(7);
+    let mut plant = ScenarioId::Tracking.scenario().plant();
+    let mut state = JointState::default();
+    let mut plan = plan.into_iter();
+    let mut next = plan.next();
+    let mut switches = 0;
+    let mut step = |k: u64, cycle: &mut Cycle| -> bool {
+        let s = plant.state();
+        state.seq = k;
+        state.t = k as f64 * TS;
+        state.q = s.q.into();
+        state.dq = s.dq.into();
+        let out = cycle.update(&state, Wake::default(), &Monotonic);
+        plant.step(&Vector3::from(out.torque.map_or([0.0; 3], |c| c.tau)));
+        out.switched
+    };
+    for k in 0..10 {
+        step(k, &mut cycle);
+    }
+    let before = allocs();
+    for k in 10..1_000 {
+        // Staged one at a time, each before it is due.
+        if let Some(st) = next.take_if(|st| st.at_tick.is_some_and(|t| t <= k + 50)) {
+            if let Some(old) = cycle.stage(st) {
+                kept.push(old.controller);
+            }
+            next = plan.next();
+        }
+        if step(k, &mut cycle) {
+            switches += 1;
+        }
+        while let Some(c) = cycle.take_retired() {
+            kept.push(c);
+        }
+    }
+    if let Some(st) = next.take() {
+        if let Some(old) = cycle.stage(st) {
+            kept.push(old.controller);
+        }
+    }
+    cycle.abandon_switch();
+    while let Some(c) = cycle.take_retired() {
+        kept.push(c);
+    }
+    let n = allocs() - before;
+    assert_eq!(switches, 4);
+    assert_eq!(cycle.controller().id(), ControllerId::IofpdI);
+    // Every controller switched out or left behind came back, none lost.
+    assert_eq!(
+        kept.len(),
+        5,
+        "{:?}",
+        kept.iter().map(|c| c.id()).collect::<Vec<_>>()
+    );
+    assert_eq!(n, 0, "{n} allocations in 990 cycles with 4 switches");
+}
+
 /// The counter does count: a sanity check that the test could fail.
 #[test]
 fn counter_sees_an_allocation() {

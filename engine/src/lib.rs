@@ -21,4 +21,7 @@ pub mod kernels;
 pub mod run;
 
 pub use batch::{run_batch, run_batch_with, BatchPath, Job};
-pub use run::{score, sensor_floor, simulate, PlantSide, Rig, RunOutcome, Sample, Score};
+pub use run::{
+    score, sensor_floor, simulate, simulate_switched, ControlSide, PlantSide, Rig, RunOutcome,
+    Sample, Score, Switch,
+};

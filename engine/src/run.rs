@@ -6,6 +6,7 @@
 use arm::lanes::Real;
 use arm::{reference, ArmParams, Plant, Scenario, TS};
 use control::metrics::{Itse, MetricsAccumulator, RunMetrics, Verdict};
+use control::switching::{Handover, Transfer};
 use control::{ControlOptions, Controller, Gains};
 use hardware::{HardwarePlant, PlantDesc};
 use nalgebra::Vector3;
@@ -132,6 +133,93 @@ impl<R: Real> PlantSide<R> for HardwarePlant<R> {
     }
 }
 
+/// The controller side of the loop: one controller (every batch), or one with switches
+/// during the run (scalar; [`simulate_switched`]).
+pub trait ControlSide<R: Real> {
+    /// The torque of tick `k` for error `e`.
+    fn control(
+        &mut self,
+        k: u64,
+        e: &Vector3<R>,
+        q: &Vector3<R>,
+        dq: &Vector3<R>,
+        ddr: &Vector3<R>,
+        kernels: &Kernels<R>,
+    ) -> Vector3<R>;
+}
+
+impl<R: Real> ControlSide<R> for Controller<R> {
+    #[inline(always)]
+    fn control(
+        &mut self,
+        _k: u64,
+        e: &Vector3<R>,
+        q: &Vector3<R>,
+        dq: &Vector3<R>,
+        ddr: &Vector3<R>,
+        kernels: &Kernels<R>,
+    ) -> Vector3<R> {
+        kernels.control(self, e, q, dq, ddr)
+    }
+}
+
+/// A switch during a run: from tick `tick` on, the controller of `gains` (another structure,
+/// or the same with new gains) takes over by `transfer` ([`control::switching`]), exactly as
+/// fofpidd's cycle does it on the state of that tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Switch {
+    pub tick: u64,
+    pub gains: Gains,
+    pub transfer: Transfer,
+}
+
+/// A controller with its switches, in tick order.
+struct Switching<'a> {
+    active: Controller,
+    outgoing: Option<(Controller, Handover)>,
+    switches: &'a [Switch],
+    options: ControlOptions,
+    nominal: Option<ArmParams>,
+    e_prev: Vector3<f64>,
+}
+
+impl ControlSide<f64> for Switching<'_> {
+    fn control(
+        &mut self,
+        k: u64,
+        e: &Vector3<f64>,
+        q: &Vector3<f64>,
+        dq: &Vector3<f64>,
+        ddr: &Vector3<f64>,
+        _kernels: &Kernels<f64>,
+    ) -> Vector3<f64> {
+        if let Some((next, rest)) = self.switches.split_first() {
+            if next.tick == k {
+                self.switches = rest;
+                let mut new = Controller::new(&next.gains, TS, self.options);
+                if let Some(m) = self.nominal {
+                    new.set_model(m);
+                }
+                // A ramp still going is cut short: its incoming controller goes out now.
+                let old = std::mem::replace(&mut self.active, new);
+                self.outgoing = Some((old, Handover::new(next.transfer)));
+            }
+        }
+        let tau = match self.outgoing.as_mut() {
+            None => self.active.step(e, q, dq, ddr),
+            Some((old, h)) => {
+                let (v, done) = h.step(old, &mut self.active, &self.e_prev, e, ddr);
+                if done {
+                    self.outgoing = None;
+                }
+                self.active.torque(q, dq, &v)
+            }
+        };
+        self.e_prev = *e;
+        tau
+    }
+}
+
 /// What the loop tells its caller after every sample of every active lane: `(lane, sample,
 /// verdict, metrics so far)`; returning false stops that lane. One indirect call per lane and
 /// tick, so the loop is compiled once per lane type whoever visits.
@@ -144,9 +232,9 @@ pub type Visit<'a> = dyn FnMut(usize, &Sample, Verdict, &MetricsAccumulator) -> 
 /// (its stages are the kernels' out-of-line functions), and in a batch it must be compiled
 /// with the lanes' instructions, like everything else that touches them.
 #[inline(always)]
-fn drive<R: Real, P: PlantSide<R>>(
+fn drive<R: Real, P: PlantSide<R>, C: ControlSide<R>>(
     plant: &mut P,
-    ctrl: &mut Controller<R>,
+    ctrl: &mut C,
     kernels: &Kernels<R>,
     ticks: u64,
     visit: &mut Visit<'_>,
@@ -167,7 +255,14 @@ fn drive<R: Real, P: PlantSide<R>>(
         let tau = if last {
             Vector3::repeat(R::splat(f64::NAN))
         } else {
-            kernels.control(ctrl, &e, &q, &dq, &reference::ddtheta(t).map(R::splat))
+            ctrl.control(
+                k,
+                &e,
+                &q,
+                &dq,
+                &reference::ddtheta(t).map(R::splat),
+                kernels,
+            )
         };
         for i in 0..R::LANES {
             if !active[i] {
@@ -241,11 +336,24 @@ pub(crate) fn lanes<R: Real>(
         "one run length per batch"
     );
     let gains: Vec<Gains> = jobs.iter().map(|j| j.gains).collect();
-    let scenarios: Vec<Scenario> = jobs.iter().map(|j| rig.scenario(&j.scenario)).collect();
     let mut ctrl = Controller::<R>::lanes(&gains, TS, options);
     if let Some(m) = rig.nominal {
         ctrl.set_model(m);
     }
+    lanes_with(jobs, rig, record, kernels, &mut ctrl)
+}
+
+/// [`lanes`] with the controller side given.
+#[inline(always)]
+fn lanes_with<R: Real, C: ControlSide<R>>(
+    jobs: &[Job],
+    rig: &Rig,
+    record: bool,
+    kernels: &Kernels<R>,
+    ctrl: &mut C,
+) -> Vec<(Score, RunOutcome)> {
+    let ticks = jobs[0].scenario.ticks;
+    let scenarios: Vec<Scenario> = jobs.iter().map(|j| rig.scenario(&j.scenario)).collect();
     let mut stops: Vec<Option<Score>> = vec![None; R::LANES];
     let mut trajectories: Vec<Vec<Sample>> = (0..R::LANES)
         .map(|_| Vec::with_capacity(if record { ticks as usize + 1 } else { 0 }))
@@ -260,7 +368,7 @@ pub(crate) fn lanes<R: Real>(
     let metrics = match &rig.hardware {
         None => drive(
             &mut Plant::<R>::of_scenarios(&scenarios),
-            &mut ctrl,
+            ctrl,
             kernels,
             ticks,
             &mut visit,
@@ -268,7 +376,7 @@ pub(crate) fn lanes<R: Real>(
         ),
         Some(desc) => drive(
             &mut HardwarePlant::<R>::lanes(desc, &scenarios),
-            &mut ctrl,
+            ctrl,
             kernels,
             ticks,
             &mut visit,
@@ -306,6 +414,41 @@ pub fn simulate(
         cutoff: f64::INFINITY,
     };
     let mut out = lanes::<f64>(&[job], rig, options, record, &Kernels::scalar());
+    out.swap_remove(0).1
+}
+
+/// [`simulate`] with `switches` during the run (in tick order; each one's tick within the
+/// run): what fofpidd does when told to switch at those states, to the bit.
+pub fn simulate_switched(
+    gains: &Gains,
+    scenario: &Scenario,
+    rig: &Rig,
+    options: ControlOptions,
+    switches: &[Switch],
+    record: bool,
+) -> RunOutcome {
+    assert!(
+        switches.windows(2).all(|w| w[0].tick < w[1].tick),
+        "switches in tick order, one per tick"
+    );
+    let job = Job {
+        gains: *gains,
+        scenario: *scenario,
+        cutoff: f64::INFINITY,
+    };
+    let mut active = Controller::new(gains, TS, options);
+    if let Some(m) = rig.nominal {
+        active.set_model(m);
+    }
+    let mut ctrl = Switching {
+        active,
+        outgoing: None,
+        switches,
+        options,
+        nominal: rig.nominal,
+        e_prev: Vector3::zeros(),
+    };
+    let mut out = lanes_with(&[job], rig, record, &Kernels::scalar(), &mut ctrl);
     out.swap_remove(0).1
 }
 

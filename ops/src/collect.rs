@@ -111,6 +111,8 @@ pub struct IpcRun {
     pub plant_fault: Option<FaultSpan>,
     /// The timing histograms behind `timing` (wake-up, compute, state age, round trip).
     pub histograms: [TimingHistogram; 4],
+    /// The telemetry samples flagged as a switch of controller or gains: `(seq, t)`.
+    pub switched_at: Vec<(u64, f64)>,
 }
 
 /// Whether the run goes on after a sample.
@@ -210,6 +212,7 @@ pub struct Collector {
     diverged: bool,
     cut: Cut,
     plant_fault: Option<FaultSpan>,
+    switched_at: Vec<(u64, f64)>,
 }
 
 impl Collector {
@@ -238,6 +241,7 @@ impl Collector {
             diverged: false,
             cut: Cut::None,
             plant_fault: None,
+            switched_at: Vec::new(),
         }
     }
 
@@ -292,6 +296,9 @@ impl Collector {
         }
         self.next_seq = t.seq + 1;
         self.overruns = t.overruns;
+        if t.flags & shm_schema::TELEMETRY_SWITCH != 0 {
+            self.switched_at.push((t.seq, t.t));
+        }
         self.hist[figure::WAKE_LATENCY].record(t.wake_latency_ns);
         self.hist[figure::COMPUTE].record(t.compute_ns as i64);
         self.hist[figure::STATE_AGE].record(t.state_age_ns);
@@ -531,6 +538,7 @@ impl Collector {
             cut,
             plant_fault: self.plant_fault,
             histograms: self.hist,
+            switched_at: self.switched_at,
         }
     }
 }

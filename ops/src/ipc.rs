@@ -11,6 +11,7 @@ use shm_schema::*;
 
 use crate::collect::{Collector, Cut, IpcRun, PeerFigures, Progress};
 use crate::connection::Connection;
+use crate::switch::{switch_request, SwitchOrder};
 use crate::Result;
 
 /// How a run is coupled and paced.
@@ -22,6 +23,9 @@ pub struct RunSettings {
     /// A plant file for this run, as an absolute path plant-sim reads (NUL-padded; all zero:
     /// the plant's own).
     pub plant_path: [u8; PLANT_PATH_LEN],
+    /// A switch of controller during the run, staged before the plant starts (so a lockstep
+    /// run switches at exactly its state, as `simulate --switch-at` does).
+    pub switch: Option<SwitchOrder>,
 }
 
 impl RunSettings {
@@ -31,6 +35,7 @@ impl RunSettings {
             pace,
             control,
             plant_path: [0; PLANT_PATH_LEN],
+            switch: None,
         }
     }
 }
@@ -82,6 +87,12 @@ pub fn run(
         },
         "start",
     )?;
+    if let Some(order) = &settings.switch {
+        if let Err(e) = conn.daemon_ok(switch_request(order), "the switch") {
+            let _ = conn.daemon(DaemonRequest::command(DaemonCommand::Stop));
+            return Err(e);
+        }
+    }
     let started = Instant::now();
     conn.plant_ok(
         PlantRequest {

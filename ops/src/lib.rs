@@ -30,6 +30,7 @@ pub mod recording;
 pub mod scene;
 pub mod soak;
 pub mod suite;
+pub mod switch;
 pub mod top;
 
 use std::path::PathBuf;

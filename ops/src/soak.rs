@@ -141,6 +141,7 @@ pub fn soak(
                     pace: Pace::Realtime,
                     control: ControlOptions::default(),
                     plant_path: [0; shm_schema::PLANT_PATH_LEN],
+                    switch: None,
                 };
                 let run = ipc::run(
                     sys.connection(),

@@ -119,6 +119,7 @@ pub fn report_runner<'a>(
             pace: Pace::Asap,
             control: ControlOptions::default(),
             plant_path: [0; shm_schema::PLANT_PATH_LEN],
+            switch: None,
         };
         let what = format!("{} / {} over IPC", g.controller(), scenario.id);
         let r = ipc::run(sys.connection(), g, scenario, settings, true, stop)

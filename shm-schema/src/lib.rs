@@ -29,7 +29,7 @@ pub use services::*;
 /// Version of every payload below. Bump it with any change of layout or meaning.
 /// v2: fault causes, safe actions, leases and fault records. v5: torque commands numbered,
 /// the daemon's overruns counted for its life.
-pub const PROTOCOL_VERSION: u32 = 5;
+pub const PROTOCOL_VERSION: u32 = 6;
 /// Default namespace prefix of the service names.
 pub const DEFAULT_NAMESPACE: &str = "fofpid";
 /// Parameter slots per joint in a gain vector (the largest structures have 8).
@@ -206,6 +206,21 @@ wire_enum! {
         Shutdown = 4 => "shutdown",
         /// Stall the cycle for `arg` ms (fault injection; needs `--allow-inject`).
         Inject = 5 => "inject",
+        /// During a run: `controller` with `gains` (and the load's options) takes over at the
+        /// state of run time `at_t` (NaN: the next state) by `transfer`.
+        Switch = 6 => "switch",
+        /// During a run: the running controller's gains changed where `gains` is not NaN,
+        /// checked like a file, applied as a bumpless switch at `at_t`.
+        Set = 7 => "set",
+    }
+}
+
+wire_enum! {
+    /// How a switched-in controller takes over (control's `switching::Transfer`).
+    pub enum TransferKind as "transfer" {
+        Bumpless = 0 => "bumpless",
+        Plain = 1 => "plain",
+        Ramp = 2 => "ramp",
     }
 }
 
@@ -399,13 +414,15 @@ pub const TELEMETRY_BAD_STATE: u32 = 2;
 pub const TELEMETRY_STALE: u32 = 4;
 /// The daemon entered `fault` here and commanded its safe torque; the run is over.
 pub const TELEMETRY_FAULT: u32 = 8;
+/// The cycle switched controller (or gains) at this sample; see [`SwitchRecord`].
+pub const TELEMETRY_SWITCH: u32 = 32;
 /// The run ended here without a fault of the daemon's (stop, signal, client gone, plant
 /// abort); the run is over.
 pub const TELEMETRY_ABORTED: u32 = 16;
 
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.DaemonRequest.v3")]
+#[type_name("fofpid.DaemonRequest.v4")]
 pub struct DaemonRequest {
     pub protocol: u32,
     /// [`DaemonCommand`].
@@ -428,6 +445,13 @@ pub struct DaemonRequest {
     /// `inject`: how long the cycle stalls, ms (test builds of a deployment only: the daemon
     /// refuses it unless started with `--allow-inject`).
     pub arg: u64,
+    /// `switch`, `set`: the run time (s) of the state the new controller takes over at; NaN:
+    /// the next state.
+    pub at_t: f64,
+    /// `switch`, `set`: [`TransferKind`].
+    pub transfer: u32,
+    /// With [`TransferKind::Ramp`]: over how many periods.
+    pub ramp_periods: u32,
 }
 
 impl DaemonRequest {
@@ -463,6 +487,9 @@ impl Default for DaemonRequest {
             sync: SyncMode::Lockstep as u32,
             _reserved: 0,
             arg: 0,
+            at_t: f64::NAN,
+            transfer: TransferKind::Bumpless as u32,
+            ramp_periods: 0,
         }
     }
 }
@@ -490,7 +517,7 @@ pub mod figure {
 
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.DaemonReply.v5")]
+#[type_name("fofpid.DaemonReply.v6")]
 pub struct DaemonReply {
     pub protocol: u32,
     /// 1 when the command was carried out.
@@ -523,6 +550,37 @@ pub struct DaemonReply {
     pub message: [u8; MESSAGE_LEN],
     /// The real-time set-up in force (the cycle thread's), read back after set-up.
     pub rt: RtState,
+    /// The last controller switch (or gain change) of the current or last run.
+    pub switch: SwitchRecord,
+}
+
+/// A switch of controller (or of gains) during a run, as the cycle carried it out.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("fofpid.SwitchRecord.v1")]
+pub struct SwitchRecord {
+    /// Switches carried out in the run (0: none; the rest of the record is then empty).
+    pub count: u32,
+    /// 1 while a switch is staged and not yet due.
+    pub pending: u32,
+    /// Controller codes, outgoing and incoming.
+    pub from: u32,
+    pub to: u32,
+    /// [`TransferKind`], and the ramp's periods.
+    pub transfer: u32,
+    pub ramp_periods: u32,
+    /// Bit `j` set: joint `j + 1`'s output could not be matched (no integral gain).
+    pub unmatched: u32,
+    /// 1 for a `set` (same controller, new gains).
+    pub gains_only: u32,
+    /// The telemetry sample of the switch period (flagged `TELEMETRY_SWITCH`) and its run time.
+    pub seq: u64,
+    pub t: f64,
+    /// CLOCK_MONOTONIC ns: the command's arrival at fofpidd, and the swap.
+    pub requested_ns: u64,
+    pub applied_ns: u64,
+    /// The switch period's compute time, ns.
+    pub compute_ns: u64,
 }
 
 /// When and why a run ended early, as the side that noticed measured it.
@@ -584,6 +642,7 @@ impl Default for DaemonReply {
             state_since_ns: 0,
             message: [0; MESSAGE_LEN],
             rt: RtState::default(),
+            switch: SwitchRecord::default(),
         }
     }
 }

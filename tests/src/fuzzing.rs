@@ -63,7 +63,30 @@ fn daemon_request(req: &DaemonRequest) {
     let Ok(kind) = req.kind() else {
         return;
     };
-    if kind != DaemonCommand::Load {
+    if matches!(kind, DaemonCommand::Switch | DaemonCommand::Set) {
+        // What fofpidd checks of every switch; a decoded one encodes back the same.
+        if let Ok((transfer, at_tick)) = fofpidd::load::decode_switch(req) {
+            let (kind, periods) = match transfer {
+                control::switching::Transfer::Bumpless => (shm_schema::TransferKind::Bumpless, 0),
+                control::switching::Transfer::Plain => (shm_schema::TransferKind::Plain, 0),
+                control::switching::Transfer::Ramp(n) => (shm_schema::TransferKind::Ramp, n),
+            };
+            let again = DaemonRequest {
+                transfer: shm_schema::WireEnum::to_wire(kind),
+                ramp_periods: periods,
+                at_t: at_tick.map_or(f64::NAN, |k| k as f64 * arm::TS),
+                ..*req
+            };
+            assert_eq!(
+                fofpidd::load::decode_switch(&again),
+                Ok((transfer, at_tick)),
+                "a decoded switch changed in a round trip"
+            );
+        }
+        if kind == DaemonCommand::Set {
+            return;
+        }
+    } else if kind != DaemonCommand::Load {
         return;
     }
     // What fofpidd does with a LOAD: the gain set and options, every field checked.

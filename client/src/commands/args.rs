@@ -104,6 +104,7 @@ impl IpcArgs {
             pace: self.pace,
             control: control.options(),
             plant_path: [0; shm_schema::PLANT_PATH_LEN],
+            switch: None,
         })
     }
 }
@@ -126,4 +127,94 @@ pub fn parse_list(flag: &str, s: &str) -> Result<Vec<f64>> {
             })
         })
         .collect()
+}
+
+/// How a controller switched in during a run takes over (`control::switching`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum TransferArg {
+    /// Its operators settled and its integral set so that its first output is the outgoing
+    /// controller's (the default).
+    Bumpless,
+    /// At rest, as a run starts it (a torque step; for comparison).
+    Plain,
+    /// Settled, then blended in from the outgoing output over --ramp-periods.
+    Ramp,
+}
+
+/// The take-over of a switch: how, and a ramp's length.
+#[derive(Args, Clone, Debug)]
+pub struct TransferArgs {
+    /// How the incoming controller takes over.
+    #[arg(long, value_enum, default_value_t = TransferArg::Bumpless)]
+    pub transfer: TransferArg,
+    /// With --transfer ramp: over how many 1 ms periods (1-10000).
+    #[arg(long, default_value_t = 100, value_name = "N",
+          value_parser = clap::value_parser!(u32).range(1..=control::switching::MAX_RAMP_PERIODS as i64))]
+    pub ramp_periods: u32,
+}
+
+impl TransferArgs {
+    pub fn transfer(&self) -> control::switching::Transfer {
+        use control::switching::Transfer;
+        match self.transfer {
+            TransferArg::Bumpless => Transfer::Bumpless,
+            TransferArg::Plain => Transfer::Plain,
+            TransferArg::Ramp => Transfer::Ramp(self.ramp_periods),
+        }
+    }
+}
+
+/// A switch of controller during a run (`run` and `simulate`: the same switch, to the bit).
+#[derive(Args, Clone, Debug)]
+pub struct SwitchArgs {
+    /// Switch to --switch-to at this run time, seconds (0.001-3600): the state of that
+    /// period is the first the incoming controller answers.
+    #[arg(long, value_name = "S", value_parser = switch_time, requires = "switch_to")]
+    pub switch_at: Option<f64>,
+    /// The controller to switch to at --switch-at (the same one: new gains only).
+    #[arg(long, value_enum, requires = "switch_at")]
+    pub switch_to: Option<ControllerId>,
+    /// Gain set of the controller switched to.
+    #[arg(long, default_value = "tuned", value_name = "SET|FILE", help = GAINS_HELP)]
+    pub switch_gains: String,
+    #[command(flatten)]
+    pub transfer: TransferArgs,
+}
+
+fn switch_time(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
+    if !(1e-3..=3600.0).contains(&v) {
+        return Err(format!("{v} is outside 0.001 to 3600"));
+    }
+    Ok(v)
+}
+
+impl SwitchArgs {
+    /// The switch asked for, if any, with the run's control options.
+    pub fn order(&self, options: ControlOptions) -> Result<Option<ops::switch::SwitchOrder>> {
+        let (Some(at), Some(to)) = (self.switch_at, self.switch_to) else {
+            return Ok(None);
+        };
+        let g = GainSet::resolve(&self.switch_gains, to)
+            .with_context(|| format!("--switch-gains {}", self.switch_gains))?;
+        Ok(Some(ops::switch::SwitchOrder {
+            gains: g.gains,
+            options,
+            at_s: Some(at),
+            transfer: self.transfer.transfer(),
+        }))
+    }
+
+    /// The same switch for the offline loop: at the tick of --switch-at.
+    pub fn offline(&self, options: ControlOptions) -> Result<Vec<engine::Switch>> {
+        Ok(self
+            .order(options)?
+            .map(|o| engine::Switch {
+                tick: (o.at_s.unwrap_or(0.0) / arm::TS).round() as u64,
+                gains: o.gains,
+                transfer: o.transfer,
+            })
+            .into_iter()
+            .collect())
+    }
 }

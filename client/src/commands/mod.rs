@@ -18,5 +18,6 @@ pub mod status;
 pub mod stop;
 pub mod suite;
 pub mod sweep;
+pub mod switch;
 pub mod tune;
 pub mod watch;

@@ -12,7 +12,7 @@ use ops::recording::{self, RunInfo};
 use research::{files, results};
 use serde_json::json;
 
-use super::args::{stop_flag, ControlArgs, IpcArgs, TargetArgs};
+use super::args::{stop_flag, ControlArgs, IpcArgs, SwitchArgs, TargetArgs};
 
 /// Run one scenario over iceoryx2 against a running fofpidd and plant-sim, collect every
 /// telemetry sample, and print ITSE, the per-joint metrics and the timing table. Exits
@@ -44,6 +44,8 @@ pub struct Args {
     duration: Option<f64>,
     #[command(flatten)]
     control: ControlArgs,
+    #[command(flatten)]
+    switch: SwitchArgs,
 }
 
 fn duration_s(s: &str) -> Result<f64, String> {
@@ -57,6 +59,7 @@ fn duration_s(s: &str) -> Result<f64, String> {
 pub fn exec(args: Args) -> Result<()> {
     let gains = args.target.gain_set()?;
     let mut settings = args.ipc.settings(&args.control)?;
+    settings.switch = args.switch.order(settings.control)?;
     if let Some(p) = &args.plant {
         hardware::PlantDesc::read(p)?;
         let abs = std::fs::canonicalize(p)
@@ -117,10 +120,22 @@ pub fn exec(args: Args) -> Result<()> {
     if let Some(path) = &args.csv {
         results::write_trajectory_csv(path, &out.trajectory, &scen.plant)?;
     }
+    // What the daemon did with the switch asked for.
+    let switch = settings
+        .switch
+        .and_then(|_| conn.daemon_status().ok())
+        .map(|r| r.switch);
     if args.json {
-        println!("{}", run_json(&out, &args.target, &gains));
+        let mut v = run_json(&out, &args.target, &gains);
+        if let Some(r) = &switch {
+            v["switch"] = switch_json(r);
+        }
+        println!("{v}");
     } else {
         print_run(&out, &args.target, &gains);
+        if let Some(r) = &switch {
+            println!("  switch: {}", ops::switch::describe(r));
+        }
     }
     if !out.timing.valid {
         bail!("the run is invalid: {}", out.problems.join("; "));
@@ -138,8 +153,33 @@ pub fn run_json(run: &IpcRun, target: &TargetArgs, gains: &GainSet) -> serde_jso
     // A fault the daemon cannot see still shows here (the plant flags the states it shaped).
     v["plant_fault"] = json!(run.plant_fault);
     v["samples"] = json!(run.metrics.samples);
+    // The telemetry samples the daemon flagged as a switch of controller or gains.
+    v["switched_at"] = json!(run
+        .switched_at
+        .iter()
+        .map(|(seq, t)| json!({"seq": seq, "t": t}))
+        .collect::<Vec<_>>());
     v["timing"] = serde_json::to_value(&run.timing).unwrap_or_default();
     v
+}
+
+/// A switch record as JSON (`fofpidctl run --json`, `switch --json`).
+pub fn switch_json(r: &shm_schema::SwitchRecord) -> serde_json::Value {
+    let name = |c| control::ControllerId::from_code(c).map(|c| c.as_str());
+    json!({
+        "count": r.count,
+        "from": name(r.from),
+        "to": name(r.to),
+        "transfer": <shm_schema::TransferKind as shm_schema::WireEnum>::from_wire(r.transfer).map(|t| t.as_str()),
+        "ramp_periods": r.ramp_periods,
+        "gains_only": r.gains_only != 0,
+        "unmatched_joints": (0..3).filter(|j| r.unmatched & (1 << j) != 0).map(|j| j + 1).collect::<Vec<_>>(),
+        "seq": r.seq,
+        "t": r.t,
+        "latency_periods": r.applied_ns.saturating_sub(r.requested_ns) as f64 / arm::PERIOD_NS as f64,
+        "compute_ns": r.compute_ns,
+        "description": ops::switch::describe(r),
+    })
 }
 
 pub fn print_run(run: &IpcRun, target: &TargetArgs, gains: &GainSet) {

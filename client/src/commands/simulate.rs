@@ -7,7 +7,7 @@ use clap::Args as ClapArgs;
 use research::{files, results};
 use serde_json::json;
 
-use super::args::{ControlArgs, TargetArgs};
+use super::args::{ControlArgs, SwitchArgs, TargetArgs};
 
 /// Run one scenario in this process (plant and controller in one loop, SPEC §4) and print
 /// ITSE and the per-joint rise time, settling time and overshoot.
@@ -31,6 +31,8 @@ pub struct Args {
     nominal: Option<PathBuf>,
     #[command(flatten)]
     control: ControlArgs,
+    #[command(flatten)]
+    switch: SwitchArgs,
 }
 
 pub fn exec(args: Args) -> Result<()> {
@@ -53,13 +55,32 @@ pub fn exec(args: Args) -> Result<()> {
     };
     // The scenario on the rig's arm (for the trajectory's end-effector positions).
     let scen = rig.scenario(&sid.scenario());
-    let out = engine::simulate(
-        &gains.gains,
-        &sid.scenario(),
-        &rig,
-        args.control.options(),
-        args.csv.is_some(),
-    );
+    let switches = args.switch.offline(args.control.options())?;
+    if let Some(s) = switches.iter().find(|s| s.tick >= sid.scenario().ticks) {
+        anyhow::bail!(
+            "--switch-at {} s: the run ends at {} s",
+            s.tick as f64 * arm::TS,
+            sid.scenario().ticks as f64 * arm::TS
+        );
+    }
+    let out = if switches.is_empty() {
+        engine::simulate(
+            &gains.gains,
+            &sid.scenario(),
+            &rig,
+            args.control.options(),
+            args.csv.is_some(),
+        )
+    } else {
+        engine::simulate_switched(
+            &gains.gains,
+            &sid.scenario(),
+            &rig,
+            args.control.options(),
+            &switches,
+            args.csv.is_some(),
+        )
+    };
     let figures = desc.map(|d| results::PlantFigures {
         measured_itse: out.metrics.itse,
         true_itse: out.true_itse,

@@ -35,6 +35,7 @@ pub(super) fn free_run(
         pace: Pace::Realtime,
         control: ControlOptions::default(),
         plant_path: [0; shm_schema::PLANT_PATH_LEN],
+        switch: None,
     };
     ipc::run(
         sys.connection(),
@@ -59,6 +60,7 @@ pub(super) fn lockstep_run(
         pace: Pace::Realtime,
         control: ControlOptions::default(),
         plant_path: [0; shm_schema::PLANT_PATH_LEN],
+        switch: None,
     };
     ipc::run(
         sys.connection(),

@@ -63,6 +63,30 @@ fn main() {
             &bytes(&req),
         );
     }
+    // A switch at t = 5 s by a ramp, and a gain change of one parameter.
+    {
+        let g = control::GainSet::resolve("tuned", control::ControllerId::ObFofpid).unwrap();
+        let mut req = DaemonRequest::load(
+            g.controller().code(),
+            g.gains.table(),
+            [0.0; 3],
+            LoadOptions {
+                method: Method::Oustaloup,
+                gl_memory: 0,
+                feedforward: false,
+            },
+        );
+        req.kind = DaemonCommand::Switch.to_wire();
+        req.at_t = 5.0;
+        req.transfer = shm_schema::TransferKind::Ramp.to_wire();
+        req.ramp_periods = 100;
+        write(&dir, "control_messages", "switch", Some(0), &bytes(&req));
+        let mut set = DaemonRequest::command(DaemonCommand::Set);
+        set.gains = [[f64::NAN; shm_schema::MAX_PARAMS]; 3];
+        set.filters = [f64::NAN; 3];
+        set.gains[1][0] = 40.0;
+        write(&dir, "control_messages", "set", Some(0), &bytes(&set));
+    }
     for id in arm::ScenarioId::ALL {
         let req = PlantRequest::setup(&id.scenario(), 7, SyncMode::Lockstep, Pace::Asap);
         write(
