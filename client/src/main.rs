@@ -46,6 +46,7 @@ enum Command {
     Bench(bench::Args),
     #[command(hide = true)]
     BenchEcho(bench::EchoArgs),
+    BenchSwitch(bench::SwitchArgs),
     Simulate(simulate::Args),
     Inject(inject::Args),
     Switch(switch::SwitchCmd),
@@ -82,6 +83,7 @@ fn main() -> ExitCode {
         Command::SimToReal(a) => sim_to_real::exec(a),
         Command::Bench(a) => bench::exec(a),
         Command::BenchEcho(a) => bench::echo(a),
+        Command::BenchSwitch(a) => bench::switch(a),
         Command::Simulate(a) => simulate::exec(a),
         Command::Inject(a) => inject::exec(a),
         Command::Switch(a) => switch::switch(a),
@@ -100,10 +102,16 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::FAILURE
-        }
+        Err(e) => match e.downcast_ref::<Exit>() {
+            Some(Exit(code, message)) => {
+                eprintln!("{message}");
+                ExitCode::from(*code)
+            }
+            None => {
+                eprintln!("error: {e:#}");
+                ExitCode::FAILURE
+            }
+        },
     }
 }
 

@@ -28,6 +28,12 @@
 //! [startup]                  # optional: a controller loaded at start
 //! controller = "fofpd-fopid"
 //! gains = "tuned"            # a built-in set or a gain file
+//!
+//! [fallback]                 # optional: takes over in the same cycle when the loaded
+//! controller = "iofpd-i"     # controller's output is not finite (or stays saturated)
+//! gains = "tuned"
+//! reference = "hold"         # hold | trajectory: hold the joints where they are, or track
+//! saturated_ms = 0           # also take over after this long at the torque limit, 0-60000 (0: never)
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -68,6 +74,26 @@ pub struct StartupFile {
     pub gains: String,
 }
 
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FallbackFile {
+    pub controller: String,
+    pub gains: Option<String>,
+    pub reference: Option<String>,
+    pub saturated_ms: Option<u64>,
+}
+
+/// The checked `[fallback]`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FallbackSetting {
+    pub controller: String,
+    pub gains: String,
+    /// Hold the joints where they are (`reference = "hold"`), or track the trajectory.
+    pub hold: bool,
+    /// 0: saturation never hands over.
+    pub saturated_ms: u64,
+}
+
 /// The file, every key optional (defaults below).
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -91,6 +117,7 @@ pub struct ConfigFile {
     #[serde(default)]
     pub log: LogFile,
     pub startup: Option<StartupFile>,
+    pub fallback: Option<FallbackFile>,
 }
 
 /// The checked configuration the daemon runs with.
@@ -116,6 +143,8 @@ pub struct Config {
     pub log_level: String,
     /// `(controller, gain set)` loaded at start.
     pub startup: Option<(String, String)>,
+    /// The fallback controller, if one is configured.
+    pub fallback: Option<FallbackSetting>,
     /// Where the file values came from, if a file was read.
     pub file: Option<PathBuf>,
 }
@@ -209,6 +238,37 @@ pub fn resolve(file: Option<(&Path, ConfigFile)>, o: &Overrides) -> Result<Confi
             Some((s.controller.clone(), s.gains.clone()))
         }
     };
+    let fallback = match &f.fallback {
+        None => None,
+        Some(fb) => {
+            let id: ControllerId = fb.controller.parse().map_err(|_| {
+                origin.bad(
+                    "fallback.controller",
+                    &fb.controller,
+                    control::structures::valid_controllers(),
+                )
+            })?;
+            let gains = fb.gains.clone().unwrap_or_else(|| "tuned".into());
+            control::GainSet::resolve(&gains, id)
+                .map_err(|e| origin.bad("fallback.gains", &gains, e.to_string()))?;
+            let hold = match fb.reference.as_deref().unwrap_or("hold") {
+                "hold" => true,
+                "trajectory" => false,
+                other => return Err(origin.bad("fallback.reference", other, "hold, trajectory")),
+            };
+            Some(FallbackSetting {
+                controller: fb.controller.clone(),
+                gains,
+                hold,
+                saturated_ms: origin.range(
+                    "fallback.saturated_ms",
+                    fb.saturated_ms.unwrap_or(0),
+                    0,
+                    60_000,
+                )?,
+            })
+        }
+    };
     Ok(Config {
         namespace,
         trigger: trigger.as_str().into(),
@@ -272,6 +332,7 @@ pub fn resolve(file: Option<(&Path, ConfigFile)>, o: &Overrides) -> Result<Confi
         log_format: o.log_format.or(f.log.format).unwrap_or_default(),
         log_level: level,
         startup,
+        fallback,
         file: path,
     })
 }
@@ -351,6 +412,34 @@ mod tests {
         );
         let e = parse("colour = true").unwrap_err().to_string();
         assert!(e.contains("unknown field `colour`"), "{e}");
+    }
+
+    #[test]
+    fn fallback_is_checked() {
+        let c = parse("[fallback]\ncontroller = \"ob-iofpid\"").unwrap();
+        let f = c.fallback.unwrap();
+        assert_eq!(
+            (f.gains.as_str(), f.hold, f.saturated_ms),
+            ("tuned", true, 0)
+        );
+        let e = parse("[fallback]\ncontroller = \"ob-iofpid\"\nreference = \"home\"")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("fallback.reference") && e.contains("hold, trajectory"),
+            "{e}"
+        );
+        let e = parse("[fallback]\ncontroller = \"ob-iofpid\"\nsaturated_ms = 70000")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("fallback.saturated_ms") && e.contains("0 to 60000"),
+            "{e}"
+        );
+        let e = parse("[fallback]\ncontroller = \"pd\"")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("fallback.controller"), "{e}");
     }
 
     /// `[startup]` takes every built-in set by name, `hardware` (with its filters) included.

@@ -10,7 +10,8 @@ use control::Controller;
 use nalgebra::Vector3;
 use shm_schema::{
     Cause, JointState, SwitchRecord, Telemetry, TorqueCommand, TransferKind, WireEnum, STATE_FINAL,
-    STATUS_SAFE, TELEMETRY_BAD_STATE, TELEMETRY_FINAL, TELEMETRY_STALE, TELEMETRY_SWITCH,
+    STATUS_SAFE, TELEMETRY_BAD_STATE, TELEMETRY_FALLBACK, TELEMETRY_FINAL, TELEMETRY_STALE,
+    TELEMETRY_SWITCH,
 };
 use timing::Clock;
 
@@ -45,6 +46,20 @@ pub struct CycleOutput {
     pub fault: Option<Cause>,
     /// A staged switch took place in this cycle ([`Cycle::last_switch`]).
     pub switched: bool,
+    /// The fallback took over in this cycle, for this cause ([`Cycle::fault_detail`]).
+    pub fallback: Option<Cause>,
+}
+
+/// The controller that takes over in the same cycle when the running one fails
+/// (`[fallback]` of the configuration), built off the cycle thread like any other.
+#[derive(Debug)]
+pub struct Fallback {
+    pub controller: Box<Controller>,
+    /// Hold the joints where they are when it takes over (its reference is then that
+    /// position, at rest); otherwise it tracks the run's trajectory.
+    pub hold: bool,
+    /// Take over when any joint's torque stays at the limit for this many periods (0: never).
+    pub saturated_periods: u32,
 }
 
 /// A controller built off the cycle thread to take over during the run.
@@ -79,6 +94,16 @@ pub struct Cycle {
     /// The error of the last fresh cycle (a take-over settles at it).
     e_prev: Vector3<f64>,
     last_switch: SwitchRecord,
+    fallback: Option<Fallback>,
+    /// While the fallback holds the arm: the position it holds.
+    hold: Option<Vector3<f64>>,
+    /// Periods in a row with a torque at the limit.
+    saturated: u32,
+    /// The joint (1-3, 0: none) and value behind the last bad state, bad output or fallback.
+    fault_detail: (u32, f64),
+    /// Test deployments: the next output is made NaN (`inject --fault nan-output`).
+    poison: bool,
+    fallback_used: bool,
     run_id: u64,
     seq: u64,
     last_state_seq: Option<u64>,
@@ -96,6 +121,12 @@ impl Cycle {
             retired: [None, None, None],
             e_prev: Vector3::zeros(),
             last_switch: SwitchRecord::default(),
+            fallback: None,
+            hold: None,
+            saturated: 0,
+            fault_detail: (0, 0.0),
+            poison: false,
+            fallback_used: false,
             run_id: 0,
             seq: 0,
             last_state_seq: None,
@@ -115,11 +146,33 @@ impl Cycle {
         self.controller.reset();
         self.e_prev = Vector3::zeros();
         self.last_switch = SwitchRecord::default();
+        self.saturated = 0;
+        self.fault_detail = (0, 0.0);
         self.run_id = run_id;
         self.seq = 0;
         self.last_state_seq = None;
         self.last_tau = [0.0; 3];
         self.overruns = 0;
+    }
+
+    /// Arms `f` as the fallback of this controller.
+    pub fn set_fallback(&mut self, f: Fallback) {
+        self.fallback = Some(f);
+    }
+
+    /// Whether the fallback has taken over (and runs now).
+    pub fn fallback_active(&self) -> bool {
+        self.fallback_used
+    }
+
+    /// The joint (1-3, 0: none) and value behind the last bad state, bad output or fallback.
+    pub fn fault_detail(&self) -> (u32, f64) {
+        self.fault_detail
+    }
+
+    /// Makes the next computed output NaN (fault injection, test deployments only).
+    pub fn poison_next_output(&mut self) {
+        self.poison = true;
     }
 
     /// Stages `next` to take over when due; a switch staged before and not yet due goes back
@@ -198,7 +251,7 @@ impl Cycle {
         q: &Vector3<f64>,
         dq: &Vector3<f64>,
         now_ns: u64,
-    ) -> (Vector3<f64>, bool) {
+    ) -> (Vector3<f64>, bool, Option<Cause>) {
         let mut switched = false;
         if self.staged.as_ref().is_some_and(|st| st.due(s.t)) {
             if let Some(next) = self.staged.take() {
@@ -206,8 +259,13 @@ impl Cycle {
                 switched = true;
             }
         }
-        let ddr = reference::ddtheta(s.t);
-        let tau = match self.outgoing.as_mut() {
+        // Holding (the fallback's reference): the position held, at rest.
+        let (e, ddr) = match self.hold {
+            Some(h) => (q - h, Vector3::zeros()),
+            None => (*e, reference::ddtheta(s.t)),
+        };
+        let e = &e;
+        let mut tau = match self.outgoing.as_mut() {
             None => self.controller.step(e, q, dq, &ddr),
             Some((old, h)) => {
                 let (v, done) = h.step(old, &mut self.controller, &self.e_prev, e, &ddr);
@@ -223,8 +281,65 @@ impl Cycle {
                 self.controller.torque(q, dq, &v)
             }
         };
+        if self.poison {
+            self.poison = false;
+            tau[0] = f64::NAN;
+        }
+        let limit = arm::TORQUE_LIMIT;
+        let bad = tau.iter().position(|x| !x.is_finite());
+        match tau.iter().position(|x| x.abs() >= limit) {
+            Some(_) if bad.is_none() => self.saturated = self.saturated.saturating_add(1),
+            _ => self.saturated = 0,
+        }
+        let saturated = self
+            .fallback
+            .as_ref()
+            .is_some_and(|f| f.saturated_periods > 0 && self.saturated >= f.saturated_periods);
+        let mut fell_back = None;
+        if bad.is_some() || saturated {
+            if let Some(f) = self.fallback.take() {
+                let (cause, j) = match bad {
+                    Some(j) => (Cause::BadOutput, j),
+                    None => (
+                        Cause::Saturated,
+                        tau.iter().position(|x| x.abs() >= limit).unwrap_or(0),
+                    ),
+                };
+                self.fault_detail = (j as u32 + 1, tau[j]);
+                tau = self.take_over(f, s, q, dq);
+                fell_back = Some(cause);
+            }
+        }
         self.e_prev = *e;
-        (tau, switched)
+        (tau, switched, fell_back)
+    }
+
+    /// The fallback takes over in this cycle: the failed controller (and any switch under
+    /// way) is set aside, the fallback settled at its own error (zero when it holds the arm
+    /// here), and its torque is the cycle's.
+    fn take_over(
+        &mut self,
+        f: Fallback,
+        s: &JointState,
+        q: &Vector3<f64>,
+        dq: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let failed = std::mem::replace(&mut self.controller, f.controller);
+        self.retire(failed);
+        self.abandon_switch();
+        self.fallback_used = true;
+        self.saturated = 0;
+        let (e, ddr) = if f.hold {
+            self.hold = Some(*q);
+            (Vector3::zeros(), Vector3::zeros())
+        } else {
+            let r = reference::theta(s.t);
+            (q - r, reference::ddtheta(s.t))
+        };
+        self.controller.settle(&e);
+        let tau = self.controller.step(&e, q, dq, &ddr);
+        self.e_prev = e;
+        tau
     }
 
     pub fn run_id(&self) -> u64 {
@@ -259,8 +374,20 @@ impl Cycle {
         let stale = self.last_state_seq == Some(s.seq);
         let mut fault = (MetricsAccumulator::diverges(&q, &dq, None) || !s.t.is_finite())
             .then_some(Cause::BadState);
+        if fault.is_some() {
+            // Which joint, and what it read: the angle first, then the rate.
+            let angle = q
+                .iter()
+                .position(|x| !x.is_finite() || x.abs() > control::metrics::MAX_ANGLE);
+            self.fault_detail = match (angle, dq.iter().position(|x| !x.is_finite())) {
+                (Some(j), _) => (j as u32 + 1, q[j]),
+                (None, Some(j)) => (j as u32 + 1, dq[j]),
+                (None, None) => (0, s.t),
+            };
+        }
         let mut flags = 0;
         let mut switched = false;
+        let mut fallback = None;
         let mut tau: [f64; 3] = if fault.is_some() {
             flags |= TELEMETRY_BAD_STATE;
             [0.0; 3]
@@ -270,16 +397,23 @@ impl Cycle {
             flags |= TELEMETRY_STALE;
             self.last_tau
         } else {
-            let (tau, sw) = self.control(s, &e, &q, &dq, t0);
+            let (tau, sw, fb) = self.control(s, &e, &q, &dq, t0);
             if sw {
                 switched = true;
                 flags |= TELEMETRY_SWITCH;
             }
+            if fb.is_some() {
+                fallback = fb;
+                flags |= TELEMETRY_FALLBACK;
+            }
             tau.into()
         };
-        if !fin && fault.is_none() && tau.iter().any(|x| !x.is_finite()) {
-            fault = Some(Cause::BadOutput);
-            tau = [0.0; 3];
+        if !fin && fault.is_none() {
+            if let Some(j) = tau.iter().position(|x| !x.is_finite()) {
+                self.fault_detail = (j as u32 + 1, tau[j]);
+                fault = Some(Cause::BadOutput);
+                tau = [0.0; 3];
+            }
         }
         if fin {
             flags |= TELEMETRY_FINAL;
@@ -339,6 +473,7 @@ impl Cycle {
             record,
             fault,
             switched,
+            fallback,
         }
     }
 

@@ -168,6 +168,7 @@ impl Engine {
                 }
                 let sh = &self.links.shared;
                 sh.controller.store(id.code(), Ordering::Relaxed);
+                sh.fallback_active.store(0, Ordering::Relaxed);
                 sh.set_state(DaemonState::Idle);
                 self.tell(FromCycle::Done(Ok(())));
             }
@@ -197,6 +198,7 @@ impl Engine {
                 });
                 let sh = &self.links.shared;
                 sh.run_id.store(run_id, Ordering::Relaxed);
+                sh.sync.store(sync.to_wire(), Ordering::Relaxed);
                 sh.overruns.store(0, Ordering::Relaxed);
                 sh.set_state(DaemonState::Running);
                 self.tell(FromCycle::Done(Ok(())));
@@ -208,16 +210,14 @@ impl Engine {
                 }
                 self.tell(FromCycle::Done(Ok(())));
             }
-            ToCycle::Switch(next) => {
-                let Some(c) = self.cycle.as_mut().filter(|_| self.run.is_some()) else {
-                    self.tell(FromCycle::RetiredController(next.controller));
-                    return self.tell(FromCycle::Done(Err(Refusal::NoRun)));
-                };
-                if let Some(old) = c.stage(next) {
-                    self.tell(FromCycle::RetiredController(old.controller));
+            ToCycle::Switch(next) => self.stage(next, self.run.is_some()),
+            ToCycle::PoisonOutput => match self.cycle.as_mut().filter(|_| self.run.is_some()) {
+                Some(c) => {
+                    c.poison_next_output();
+                    self.tell(FromCycle::Done(Ok(())));
                 }
-                self.tell(FromCycle::Done(Ok(())));
-            }
+                None => self.tell(FromCycle::Done(Err(Refusal::NoRun))),
+            },
             ToCycle::Stall { ms } => {
                 self.tell(FromCycle::Done(Ok(())));
                 sleep_until_ns(self.clock.now_ns() + ms * 1_000_000);
@@ -254,6 +254,18 @@ impl Engine {
         self.close_run(cause, fault);
     }
 
+    /// Stages a switch in the cycle (refused unless `running`).
+    fn stage(&mut self, next: crate::cycle::Staged, running: bool) {
+        let Some(c) = self.cycle.as_mut().filter(|_| running) else {
+            self.tell(FromCycle::RetiredController(next.controller));
+            return self.tell(FromCycle::Done(Err(Refusal::NoRun)));
+        };
+        if let Some(old) = c.stage(next) {
+            self.tell(FromCycle::RetiredController(old.controller));
+        }
+        self.tell(FromCycle::Done(Ok(())));
+    }
+
     /// Hands the controllers the cycle no longer uses to the supervisor, to be freed there.
     fn send_retired(&mut self) {
         while let Some(c) = self.cycle.as_mut().and_then(|c| c.take_retired()) {
@@ -270,8 +282,16 @@ impl Engine {
             c.abandon_switch();
         }
         self.send_retired();
+        let (joint, value) = match cause {
+            Cause::BadState | Cause::BadOutput => {
+                self.cycle.as_ref().map_or((0, 0.0), |c| c.fault_detail())
+            }
+            _ => (0, 0.0),
+        };
         let record = FaultRecord {
             cause: cause.to_wire(),
+            joint,
+            value,
             run_id: run.id,
             seq: run.last_state.map_or(0, |s| s.seq),
             at_ns: self.clock.now_ns(),
@@ -409,6 +429,13 @@ impl Engine {
                     said: false,
                 });
             }
+            // A switch that came while this cycle waited is staged now, so it is due at this
+            // very state (a ring's peek and pop: no allocation, no lock).
+            if matches!(self.links.inbox.peek(), Ok(ToCycle::Switch(_))) {
+                if let Ok(ToCycle::Switch(next)) = self.links.inbox.pop() {
+                    self.stage(next, true);
+                }
+            }
             // Update, and write.
             let Some(cycle) = self.cycle.as_mut() else {
                 return Ok(Slice::Budget);
@@ -416,6 +443,19 @@ impl Engine {
             let mut out = cycle.update(&s, wake, &clock);
             let overruns = cycle.overruns();
             let switch = out.switched.then(|| cycle.last_switch());
+            let fallback = out.fallback.map(|cause| {
+                let (joint, value) = cycle.fault_detail();
+                FaultRecord {
+                    cause: cause.to_wire(),
+                    joint,
+                    value,
+                    run_id: run.id,
+                    seq: s.seq,
+                    at_ns: wake.read_ns,
+                    fallback: 1,
+                    ..Default::default()
+                }
+            });
             if out.fault.is_some() {
                 out.telemetry.flags |= TELEMETRY_FAULT;
             }
@@ -431,6 +471,15 @@ impl Engine {
                     .controller
                     .store(record.to, Ordering::Relaxed);
                 self.tell(FromCycle::Switched(record));
+            }
+            if let Some(record) = fallback {
+                let sh = &self.links.shared;
+                sh.fallback_active.store(1, Ordering::Relaxed);
+                if let Some(c) = self.cycle.as_ref() {
+                    sh.controller
+                        .store(c.controller().id().code(), Ordering::Relaxed);
+                }
+                self.tell(FromCycle::Fallback(record));
             }
             self.send_retired();
             self.links.shared.cycles.fetch_add(1, Ordering::Relaxed);
@@ -464,7 +513,9 @@ impl Engine {
                     }
                 }
             }
-            if now >= until {
+            // A command waiting (a switch above all) is taken between two cycles, not at the
+            // end of the slice: staged now, it is due at the very next state.
+            if now >= until || !self.links.inbox.is_empty() {
                 return Ok(Slice::Budget);
             }
         }

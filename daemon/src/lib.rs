@@ -163,6 +163,21 @@ pub fn start(cfg: &Config, process: ProcessRt<'_>) -> Result<Started, DaemonErro
             allow_inject: cfg.allow_inject,
             nominal,
             namespace: names.namespace.clone(),
+            fallback: match &cfg.fallback {
+                None => None,
+                Some(f) => {
+                    let id: control::ControllerId = f
+                        .controller
+                        .parse()
+                        .map_err(|e| DaemonError::Thread(format!("fallback.controller: {e}")))?;
+                    Some(crate::supervisor::FallbackConfig {
+                        gains: control::GainSet::resolve(&f.gains, id)
+                            .map_err(|e| DaemonError::Thread(format!("fallback.gains: {e}")))?,
+                        hold: f.hold,
+                        saturated_periods: u32::try_from(f.saturated_ms).unwrap_or(u32::MAX),
+                    })
+                }
+            },
         },
         thread,
     );

@@ -25,6 +25,8 @@ pub enum ToCycle {
     },
     /// During the run: this controller takes over when due (refused without a run).
     Switch(Staged),
+    /// The next output is NaN (fault injection: exercises the fallback).
+    PoisonOutput,
     /// Stall the loop for this long (fault injection for watchdog tests).
     Stall {
         ms: u64,
@@ -55,6 +57,8 @@ pub enum FromCycle {
     RetiredController(Box<Controller>),
     /// A staged switch took place.
     Switched(SwitchRecord),
+    /// The fallback took over (the run goes on); why, on which joint, with what value.
+    Fallback(FaultRecord),
     /// A run ended: completed (`cause` None), or early with a cause (fault or not).
     RunEnded {
         run_id: u64,
@@ -75,6 +79,10 @@ pub struct Shared {
     pub cycles: AtomicU64,
     /// Ticks skipped in the current run.
     pub overruns: AtomicU64,
+    /// [`shm_schema::SyncMode`] of the current or last run (`u32::MAX`: none yet).
+    pub sync: AtomicU32,
+    /// 1 while the fallback runs in place of the loaded controller.
+    pub fallback_active: AtomicU32,
     /// Ticks skipped since the process started (never reset: a Prometheus counter).
     pub overruns_total: AtomicU64,
     /// Loop iterations of the cycle thread: moves while it makes progress.
@@ -90,6 +98,8 @@ impl Default for Shared {
             cycles: AtomicU64::new(0),
             overruns: AtomicU64::new(0),
             overruns_total: AtomicU64::new(0),
+            fallback_active: AtomicU32::new(0),
+            sync: AtomicU32::new(u32::MAX),
             heartbeat: AtomicU64::new(0),
         }
     }

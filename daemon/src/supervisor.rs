@@ -15,7 +15,7 @@ use shm_schema::*;
 use svc::notify::Notifier;
 use timing::TimingHistogram;
 
-use crate::cycle::{Cycle, CycleRecord, Staged};
+use crate::cycle::{Cycle, CycleRecord, Fallback, Staged};
 use crate::messages::{FromCycle, Refusal, Shared, ToCycle};
 use crate::DaemonError;
 
@@ -38,6 +38,17 @@ pub struct SupervisorConfig {
     pub nominal: Option<arm::ArmParams>,
     /// The namespace served (to find the plant's process when its states stop).
     pub namespace: String,
+    /// The controller that takes over when the loaded one fails (`[fallback]`).
+    pub fallback: Option<FallbackConfig>,
+}
+
+/// `[fallback]`: its gain set, whether it holds the arm, and when saturation hands over.
+#[derive(Clone, Debug)]
+pub struct FallbackConfig {
+    pub gains: GainSet,
+    pub hold: bool,
+    /// Periods at the torque limit before it takes over; 0: never for saturation.
+    pub saturated_periods: u32,
 }
 
 /// The last thing that happened, kept as data and formatted when asked.
@@ -77,10 +88,11 @@ impl Event {
                         _ => String::new(),
                     };
                     format!(
-                        "{}run {run_id} ended at state {}: {}{waited}",
+                        "{}run {run_id} ended at state {}: {}{}{waited}",
                         if fault { "fault: " } else { "" },
                         record.seq,
                         c.describe(),
+                        record.detail(),
                     )
                 }
             },
@@ -118,6 +130,8 @@ pub struct Supervisor {
     staged: Option<(GainSet, ControlOptions)>,
     /// The last switch of the current or last run.
     switch: SwitchRecord,
+    /// The run the fallback took over in, and what happened.
+    fallback_note: (u64, String),
 }
 
 /// The supervisor's ends of the rings.
@@ -166,6 +180,7 @@ impl Supervisor {
             running: None,
             staged: None,
             switch: SwitchRecord::default(),
+            fallback_note: (u64::MAX, String::new()),
         }
     }
 
@@ -181,10 +196,16 @@ impl Supervisor {
 
     /// The last event, with what was seen of the plant if a state deadline ended the run.
     fn event_line(&self) -> String {
-        match (&self.event, &self.peer_note) {
+        let mut line = match (&self.event, &self.peer_note) {
             (Event::Ended { .. }, Some(note)) => format!("{}; {note}", self.event.describe()),
             _ => self.event.describe(),
+        };
+        let run_id = self.shared.run_id.load(Ordering::Relaxed);
+        if self.fallback_note.0 == run_id && !self.fallback_note.1.is_empty() {
+            line.push_str("; ");
+            line.push_str(&self.fallback_note.1);
         }
+        line
     }
 
     /// systemd's STATUS: the state, the last event, and the real-time set-up in force
@@ -365,6 +386,28 @@ impl Supervisor {
             FromCycle::Done(r) => return Some(r),
             FromCycle::Retired(old) => drop(old),
             FromCycle::RetiredController(old) => drop(old),
+            FromCycle::Fallback(record) => {
+                self.fault = record;
+                let name = self.controller_name();
+                let how = match &self.cfg.fallback {
+                    Some(f) if f.hold => "holding the arm where it was",
+                    _ => "tracking the trajectory",
+                };
+                let note = format!(
+                    "fallback {name} took over at state {}: {}{}; the run goes on with it, {how}",
+                    record.seq,
+                    record.cause().describe(),
+                    record.detail()
+                );
+                tracing::error!(
+                    run_id = record.run_id,
+                    cause = record.cause().as_str(),
+                    controller = name,
+                    "{note}"
+                );
+                self.fallback_note = (record.run_id, note);
+                self.notifier.status(&self.status_line());
+            }
             FromCycle::Switched(record) => {
                 self.switch = record;
                 if let Some(s) = self.staged.take() {
@@ -477,7 +520,16 @@ impl Supervisor {
 
     fn load(&mut self, ctrl: Controller) -> Result<(), &'static str> {
         let id = ctrl.id();
-        self.ask(ToCycle::Load(Box::new(Cycle::new(ctrl))))?;
+        let options = ctrl.options();
+        let mut cycle = Box::new(Cycle::new(ctrl));
+        if let Some(f) = &self.cfg.fallback {
+            cycle.set_fallback(Fallback {
+                controller: Box::new(self.build(&f.gains, options)),
+                hold: f.hold,
+                saturated_periods: f.saturated_periods,
+            });
+        }
+        self.ask(ToCycle::Load(cycle))?;
         // The new controller's statistics start empty; the records of the old one still in
         // the ring go with it.
         while self.records.pop().is_ok() {}
@@ -544,6 +596,8 @@ impl Supervisor {
             realtime: self.cfg.rt.realtime() as u32,
             rt: self.cfg.rt,
             switch: self.switch,
+            fallback_active: sh.fallback_active.load(Ordering::Relaxed),
+            sync: sh.sync.load(Ordering::Relaxed),
             timing: std::array::from_fn(|i| self.hist[i].summary().into()),
             fault: self.fault,
             heartbeat: sh.heartbeat.load(Ordering::Relaxed),
@@ -638,8 +692,14 @@ impl Supervisor {
                 return self.reply(true, "shutting down");
             }
             DaemonCommand::Inject => {
+                let what = DaemonFault::decode(req.fault);
                 if !self.cfg.allow_inject {
                     Err("inject is refused: start fofpidd with --allow-inject to allow fault injection".into())
+                } else if let Err(e) = what {
+                    Err(e.to_string())
+                } else if what == Ok(DaemonFault::NanOutput) {
+                    tracing::warn!("fault injection: the controller's next output is NaN");
+                    self.ask(ToCycle::PoisonOutput).map_err(str::to_string)
                 } else if !(1..=10_000).contains(&req.arg) {
                     Err(format!(
                         "inject: a stall of {} ms is not allowed; allowed: 1 to 10000",

@@ -112,11 +112,13 @@ impl Fault {
             FaultKind::Payload => format!(" of {} kg", self.value),
             _ => String::new(),
         };
-        format!(
-            "{}{joint}{value} at {} s{until}",
-            self.kind.as_str(),
-            self.at_s
-        )
+        // A negative start is "now" (`inject` without --at).
+        let at = if self.at_s < 0.0 {
+            "now".to_string()
+        } else {
+            format!("at {} s", self.at_s)
+        };
+        format!("{}{joint}{value} {at}{until}", self.kind.as_str())
     }
 }
 

@@ -113,6 +113,12 @@ pub struct IpcRun {
     pub histograms: [TimingHistogram; 4],
     /// The telemetry samples flagged as a switch of controller or gains: `(seq, t)`.
     pub switched_at: Vec<(u64, f64)>,
+    /// The daemon's fault in this run's telemetry, if any: its cause and sample.
+    pub daemon_fault: Option<(Cause, u64)>,
+    /// The fallback's take-over, as fofpidd's status told it (`ipc::run` fills it in).
+    pub fallback: Option<String>,
+    /// The verdict ([`Outcome::of`], set by `ipc::run` once everything is known).
+    pub outcome: Outcome,
 }
 
 /// Whether the run goes on after a sample.
@@ -213,6 +219,9 @@ pub struct Collector {
     cut: Cut,
     plant_fault: Option<FaultSpan>,
     switched_at: Vec<(u64, f64)>,
+    daemon_fault: Option<(Cause, u64)>,
+    /// The newest joint state a telemetry sample answered.
+    answered_state: u64,
 }
 
 impl Collector {
@@ -242,6 +251,8 @@ impl Collector {
             cut: Cut::None,
             plant_fault: None,
             switched_at: Vec::new(),
+            daemon_fault: None,
+            answered_state: 0,
         }
     }
 
@@ -279,6 +290,10 @@ impl Collector {
         }
         self.accepted += 1;
         let cause = Cause::from_wire(t.cause).unwrap_or(Cause::None);
+        self.answered_state = self.answered_state.max(t.state_seq);
+        if t.flags & TELEMETRY_FAULT != 0 && self.daemon_fault.is_none() {
+            self.daemon_fault = Some((cause, t.seq));
+        }
         // A closing sample (no cycle of its own): the run ended at the daemon.
         let closing = t.flags & TELEMETRY_ABORTED != 0
             || (t.flags & TELEMETRY_FAULT != 0
@@ -364,10 +379,13 @@ impl Collector {
     /// One joint state, as the plant published it. In free coupling the states are the run;
     /// in lockstep only their flags count (the plant's safe action or abort).
     pub fn state(&mut self, s: &JointState) -> Progress {
-        if s.run_id != self.run_id || self.finished || self.diverged {
+        if s.run_id != self.run_id {
             return Progress::Continue;
         }
-        if s.flags & STATE_FAULT_ACTIVE != 0 {
+        let over = self.finished || self.diverged;
+        // A state the daemon answered still counts for the fault span once the run is over
+        // (in lockstep the telemetry of the last state can come before the state itself).
+        if s.flags & STATE_FAULT_ACTIVE != 0 && (!over || s.seq <= self.answered_state) {
             let span = self.plant_fault.get_or_insert(FaultSpan {
                 first_state: s.seq,
                 last_state: s.seq,
@@ -378,6 +396,9 @@ impl Collector {
             span.last_state = s.seq;
             span.to_s = s.t;
             span.states += 1;
+        }
+        if over {
+            return Progress::Continue;
         }
         if s.flags & STATE_ABORTED != 0 {
             let safe = s.flags & STATE_SAFE != 0;
@@ -530,7 +551,7 @@ impl Collector {
             valid,
             wall_s: peers.wall_s,
         };
-        IpcRun {
+        let mut run = IpcRun {
             metrics: self.metrics.finish(),
             timing,
             trajectory,
@@ -539,7 +560,12 @@ impl Collector {
             plant_fault: self.plant_fault,
             histograms: self.hist,
             switched_at: self.switched_at,
-        }
+            daemon_fault: self.daemon_fault,
+            fallback: None,
+            outcome: Outcome::Invalid,
+        };
+        run.outcome = Outcome::of(&run);
+        run
     }
 }
 
@@ -584,11 +610,96 @@ pub fn run_timing_table(t: &RunTiming) -> String {
         t.overruns, t.missing_samples, t.missed_states, t.stale_cycles, t.late_commands, t.missing_commands
     );
     s += if t.valid {
-        "  run VALID\n"
+        "  measurement complete: no sample lost, no stall, no interrupt\n"
     } else {
-        "  run INVALID: it does not count\n"
+        "  measurement INCOMPLETE: the run does not count\n"
     };
     s
+}
+
+/// A run's verdict, for people and for CI gates: each has its own exit code
+/// (`fofpidctl run`), documented in the README.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Outcome {
+    /// Complete, nothing went wrong.
+    Valid,
+    /// Complete, and the plant's own states diverged (SPEC §9) with no fault of either side
+    /// or of the plant's making: the controller is unstable. Counts, as in the paper.
+    Divergent,
+    /// Complete, but the plant flagged states as shaped by an injected or scheduled fault
+    /// (the daemon could not see it): the result is not the controller's alone.
+    UnderFault,
+    /// Complete, but the configured fallback controller took over from the loaded one.
+    Fallback,
+    /// Either side faulted (a bad state or output refused, a deadline missed, a safe action):
+    /// the run ended early, or its states were refused.
+    Fault,
+    /// Not a measurement: samples lost, interrupted, a peer stalled or gone without a fault
+    /// record, the run cut short.
+    Invalid,
+}
+
+impl Outcome {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Outcome::Valid => "valid",
+            Outcome::Divergent => "divergent",
+            Outcome::UnderFault => "under-fault",
+            Outcome::Fallback => "fallback",
+            Outcome::Fault => "fault",
+            Outcome::Invalid => "invalid",
+        }
+    }
+
+    /// The process exit code `fofpidctl run` ends with (1 and 2 stay for errors before a
+    /// run and for usage).
+    pub fn exit_code(self) -> u8 {
+        match self {
+            Outcome::Valid | Outcome::Divergent => 0,
+            Outcome::Invalid => 3,
+            Outcome::Fault => 4,
+            Outcome::UnderFault => 5,
+            Outcome::Fallback => 6,
+        }
+    }
+
+    /// Whether the run counts as a result of the controller (VALID, or a true divergence).
+    pub fn counts(self) -> bool {
+        matches!(self, Outcome::Valid | Outcome::Divergent)
+    }
+
+    /// The verdict of a collected run. A fault of either side wins over everything; a state
+    /// the daemon refused counts as the arm's own divergence only when the plant did not
+    /// shape it.
+    pub fn of(run: &IpcRun) -> Outcome {
+        let peer_fault = matches!(run.cut, Cut::Peer { fault: true, .. });
+        let shaped = run.plant_fault.is_some();
+        let refused_state = run.daemon_fault.is_some_and(|(c, _)| c == Cause::BadState);
+        if peer_fault || run.daemon_fault.is_some_and(|(c, _)| c != Cause::BadState) {
+            return Outcome::Fault;
+        }
+        if refused_state && (shaped || !run.metrics.divergent) {
+            return Outcome::Fault;
+        }
+        if !run.timing.valid {
+            return Outcome::Invalid;
+        }
+        if run.metrics.divergent {
+            return if shaped {
+                Outcome::Fault
+            } else {
+                Outcome::Divergent
+            };
+        }
+        if run.fallback.is_some() {
+            return Outcome::Fallback;
+        }
+        if shaped {
+            return Outcome::UnderFault;
+        }
+        Outcome::Valid
+    }
 }
 
 #[cfg(test)]

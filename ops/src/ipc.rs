@@ -173,6 +173,11 @@ pub fn run(
         std::thread::sleep(Duration::from_millis(1));
     };
     let wall_s = started.elapsed().as_secs_f64();
+    // States already published (in lockstep the last one can follow its telemetry): their
+    // flags still name a fault that shaped them.
+    while let Ok(Some(sample)) = observer.receive() {
+        let _ = c.state(sample.payload());
+    }
     if !c.completed() {
         // Diverged, cut, interrupted or stalled: end the run where it is still going. A
         // daemon in `fault` stays there for the operator to see (`status`); the next `load`
@@ -212,6 +217,34 @@ pub fn run(
         first.push_str("; ");
         first.push_str(&l);
     }
+    // What fofpidd recorded of this run: a fault's joint and value, the fallback's take-over.
+    if let Ok(d) = conn.daemon_status() {
+        if d.fault.run_id == run_id && d.fault.cause() != Cause::None {
+            let f = d.fault;
+            if f.fallback != 0 {
+                run.fallback = Some(format!(
+                    "the fallback controller took over at state {}: {}{}",
+                    f.seq,
+                    f.cause().describe(),
+                    f.detail()
+                ));
+            } else if run.daemon_fault.is_some() {
+                run.problems.push(format!(
+                    "fofpidd faulted at state {}: {}{}",
+                    f.seq,
+                    f.cause().describe(),
+                    f.detail()
+                ));
+            }
+        }
+    }
+    if let Some(f) = &run.fallback {
+        run.problems.push(f.clone());
+    }
+    if let Some(span) = &run.plant_fault {
+        run.problems.push(span.describe());
+    }
+    run.outcome = crate::collect::Outcome::of(&run);
     Ok(run)
 }
 
@@ -232,7 +265,10 @@ fn renew(conn: &Connection, run_id: u64) -> Option<String> {
     };
     let daemon_ok = match d.state() {
         Ok(DaemonState::Running) => d.run_id == run_id,
-        Ok(DaemonState::Idle) => d.run_id == run_id && d.fault.run_id != run_id,
+        // Complete: no fault record of this run, or only the fallback's take-over.
+        Ok(DaemonState::Idle) => {
+            d.run_id == run_id && (d.fault.run_id != run_id || d.fault.fallback != 0)
+        }
         _ => false,
     };
     if !daemon_ok {

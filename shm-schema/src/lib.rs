@@ -216,6 +216,16 @@ wire_enum! {
 }
 
 wire_enum! {
+    /// What a daemon `inject` does (test deployments only, `--allow-inject`).
+    pub enum DaemonFault as "daemon fault" {
+        /// The cycle thread stalls for `arg` ms.
+        Stall = 0 => "stall",
+        /// The controller's next output is NaN on joint 1 (exercises the fallback).
+        NanOutput = 1 => "nan-output",
+    }
+}
+
+wire_enum! {
     /// How a switched-in controller takes over (control's `switching::Transfer`).
     pub enum TransferKind as "transfer" {
         Bumpless = 0 => "bumpless",
@@ -275,6 +285,9 @@ wire_enum! {
         DaemonSafe = 10 => "daemon-safe",
         /// A `load`, `start` or `shutdown` ended the run.
         Superseded = 11 => "superseded",
+        /// The controller's output stayed at the torque limit beyond the configured time
+        /// (the fallback took over).
+        Saturated = 12 => "saturated",
     }
 }
 
@@ -294,6 +307,7 @@ impl Cause {
             Cause::TorqueTimeout => "no torque within the plant's deadline",
             Cause::DaemonSafe => "the daemon commanded its safe torque",
             Cause::Superseded => "ended by a new command (load, start or shutdown)",
+            Cause::Saturated => "the controller's output stayed at the torque limit",
         }
     }
 }
@@ -416,6 +430,8 @@ pub const TELEMETRY_STALE: u32 = 4;
 pub const TELEMETRY_FAULT: u32 = 8;
 /// The cycle switched controller (or gains) at this sample; see [`SwitchRecord`].
 pub const TELEMETRY_SWITCH: u32 = 32;
+/// The configured fallback controller took over at this sample (the run goes on with it).
+pub const TELEMETRY_FALLBACK: u32 = 64;
 /// The run ended here without a fault of the daemon's (stop, signal, client gone, plant
 /// abort); the run is over.
 pub const TELEMETRY_ABORTED: u32 = 16;
@@ -452,6 +468,9 @@ pub struct DaemonRequest {
     pub transfer: u32,
     /// With [`TransferKind::Ramp`]: over how many periods.
     pub ramp_periods: u32,
+    /// `inject`: [`DaemonFault`].
+    pub fault: u32,
+    pub _reserved2: u32,
 }
 
 impl DaemonRequest {
@@ -490,6 +509,8 @@ impl Default for DaemonRequest {
             at_t: f64::NAN,
             transfer: TransferKind::Bumpless as u32,
             ramp_periods: 0,
+            fault: DaemonFault::Stall as u32,
+            _reserved2: 0,
         }
     }
 }
@@ -544,7 +565,8 @@ pub struct DaemonReply {
     pub heartbeat: u64,
     /// The daemon's process id.
     pub pid: u32,
-    pub _reserved: u32,
+    /// 1 while the fallback controller runs in place of the loaded one (until the next load).
+    pub fallback_active: u32,
     /// CLOCK_MONOTONIC ns when the daemon entered `state` (as its supervisor saw it, ±1 ms).
     pub state_since_ns: u64,
     pub message: [u8; MESSAGE_LEN],
@@ -552,6 +574,9 @@ pub struct DaemonReply {
     pub rt: RtState,
     /// The last controller switch (or gain change) of the current or last run.
     pub switch: SwitchRecord,
+    /// [`SyncMode`] of the current or last run; `u32::MAX` before the first.
+    pub sync: u32,
+    pub _reserved2: u32,
 }
 
 /// A switch of controller (or of gains) during a run, as the cycle carried it out.
@@ -584,13 +609,14 @@ pub struct SwitchRecord {
 }
 
 /// When and why a run ended early, as the side that noticed measured it.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.FaultRecord.v2")]
+#[type_name("fofpid.FaultRecord.v3")]
 pub struct FaultRecord {
     /// [`Cause`].
     pub cause: u32,
-    pub _reserved: u32,
+    /// The joint (1-3) the cause was seen on; 0 when it is not a joint's.
+    pub joint: u32,
     pub run_id: u64,
     /// The state (plant: the tick) at which it was noticed.
     pub seq: u64,
@@ -601,11 +627,25 @@ pub struct FaultRecord {
     /// Time spent waiting for the late message, as the noticing side counted it: its own
     /// stalls (descheduling, VM pauses) do not count, so this is what the deadline is on.
     pub waited_ns: u64,
+    /// With `joint`: the value seen (the bad angle or rate, the bad or saturated output).
+    pub value: f64,
+    /// 1 when the configured fallback controller took over because of this (the run went on).
+    pub fallback: u32,
+    pub _reserved: u32,
 }
 
 impl FaultRecord {
     pub fn cause(&self) -> Cause {
         Cause::from_wire(self.cause).unwrap_or(Cause::None)
+    }
+
+    /// The joint and value, as `: joint 2 = NaN`, when the record has them.
+    pub fn detail(&self) -> String {
+        if self.joint == 0 {
+            String::new()
+        } else {
+            format!(" (joint {}: {})", self.joint, self.value)
+        }
     }
 }
 
@@ -638,11 +678,13 @@ impl Default for DaemonReply {
             fault: FaultRecord::default(),
             heartbeat: 0,
             pid: 0,
-            _reserved: 0,
+            fallback_active: 0,
             state_since_ns: 0,
             message: [0; MESSAGE_LEN],
             rt: RtState::default(),
             switch: SwitchRecord::default(),
+            sync: u32::MAX,
+            _reserved2: 0,
         }
     }
 }

@@ -160,7 +160,7 @@ fn a_bad_plant_file_stops_plant_sim_with_the_key_named() {
 
 /// Offline = lockstep also with a scheduled sensor freeze, torque loss and payload on top
 /// of the realistic sensors and drives; fofpidd sees neither (states stay fresh and finite),
-/// so the run is VALID and only the tracking suffers.
+/// the run completes and its verdict is `under-fault` (exit 5): the plant shaped its states.
 #[test]
 fn scheduled_faults_are_deterministic_and_invisible_to_the_daemon() {
     let dir = tempfile::tempdir().unwrap();
@@ -176,7 +176,7 @@ fn scheduled_faults_are_deterministic_and_invisible_to_the_daemon() {
             ..SystemOptions::default()
         },
     );
-    let ipc = json_of(&ctl(
+    let out = ctl(
         &sys,
         &[
             "run",
@@ -188,7 +188,15 @@ fn scheduled_faults_are_deterministic_and_invisible_to_the_daemon() {
             "asap",
             "--json",
         ],
-    ));
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(5),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let ipc: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(ipc["outcome"], "under-fault", "{ipc}");
     let off = simulate(&["--controller", "fofpd-i", "--plant", &plant, "--json"]);
     assert!(
         off["plant"]
@@ -197,7 +205,7 @@ fn scheduled_faults_are_deterministic_and_invisible_to_the_daemon() {
             .contains("fault sensor-freeze on joint 2 at 3 s"),
         "{off}"
     );
-    assert_eq!(ipc["valid"], true, "{ipc}");
+    assert_eq!(ipc["measurement_complete"], true, "{ipc}");
     assert_eq!(
         ipc["itse"].as_f64().map(f64::to_bits),
         off["itse"].as_f64().map(f64::to_bits),
@@ -265,12 +273,13 @@ fn injected_faults_get_their_daemon_reaction_and_then_a_valid_run() {
             String::from_utf8_lossy(&out.stderr)
         );
         let out = run.wait_with_output().unwrap();
-        // The client's view: a NaN or a 20 rad state is where the run diverged (SPEC §9, a
-        // valid outcome with its stop time); a dropout is a run cut by the daemon's fault.
+        // The client's view: every one is a `fault` (exit 4); a NaN or a 20 rad state also
+        // stops the metrics there (divergent, with its stop time), but the plant shaped those
+        // states, so it is not the controller's divergence.
         let v: Value = serde_json::from_slice(&out.stdout).unwrap_or(Value::Null);
-        if fault[1] == "dropout" {
-            assert!(!out.status.success(), "{fault:?}: {v}");
-        } else {
+        assert_eq!(v["outcome"], "fault", "{fault:?}: {v}");
+        assert_eq!(out.status.code(), Some(4), "{fault:?}: {v}");
+        if fault[1] != "dropout" {
             assert_eq!(v["divergent"], true, "{fault:?}: {v}");
             assert_eq!(
                 v["stop_s"].as_f64(),
@@ -278,7 +287,10 @@ fn injected_faults_get_their_daemon_reaction_and_then_a_valid_run() {
                 "{fault:?}: {v}"
             );
         }
-        let st = json_of(&ctl(&sys, &["status", "--json"]));
+        // `status` exits 4 while fofpidd is in fault.
+        let out = ctl(&sys, &["status", "--json"]);
+        assert_eq!(out.status.code(), Some(4), "{fault:?}");
+        let st: Value = serde_json::from_slice(&out.stdout).unwrap();
         assert_eq!(st["state"], "fault", "{fault:?}: {st}");
         let msg = st["message"].as_str().unwrap();
         assert!(msg.contains(reaction), "{fault:?}: {msg}");
@@ -603,10 +615,11 @@ fn run_with_a_plant_file_for_one_run() {
     );
 }
 
-/// The faults fofpidd cannot see, injected into one real-time run: the run stays VALID, the
-/// daemon never leaves `running` for `fault`, and the tracking is worse than without them.
+/// The faults fofpidd cannot see, injected into one real-time run: the daemon never leaves
+/// `running` for `fault`, the run completes with the verdict `under-fault` (exit 5) naming the
+/// span the plant flagged, and the tracking is worse than without them.
 #[test]
-fn injected_faults_the_daemon_cannot_see_leave_the_run_valid() {
+fn injected_faults_the_daemon_cannot_see_give_an_under_fault_verdict() {
     let sys = start_with("inject2", SystemOptions::default());
     let run = run_in_background(
         &sys,
@@ -654,13 +667,16 @@ fn injected_faults_the_daemon_cannot_see_leave_the_run_valid() {
         );
     }
     let out = run.wait_with_output().unwrap();
-    assert!(
-        out.status.success(),
+    assert_eq!(
+        out.status.code(),
+        Some(5),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(v["valid"], true, "{v}");
+    assert_eq!(v["outcome"], "under-fault", "{v}");
+    assert_eq!(v["valid"], false, "{v}");
+    assert_eq!(v["measurement_complete"], true, "{v}");
     // The daemon saw nothing, but the result names the span the plant flagged.
     let from = v["plant_fault"]["from_s"].as_f64().unwrap_or(f64::NAN);
     assert!((from - 2.0).abs() < 0.002, "{}", v["plant_fault"]);

@@ -274,7 +274,7 @@ fn demo_runs_and_stops_its_children() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(
-        text.contains("ITSE = ") && text.contains("round trip") && text.contains("run VALID"),
+        text.contains("ITSE = ") && text.contains("round trip") && text.contains("verdict: VALID"),
         "{text}"
     );
     // Its children are gone from the process table.

@@ -2,7 +2,7 @@
 //! bumpless at the switch, the same run offline to the bit, gain changes applied within two
 //! periods, bad values refused with the run untouched.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
@@ -250,4 +250,252 @@ fn switch_without_a_run_is_refused() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("no run in progress"), "{err}");
+}
+
+/// A system whose fofpidd accepts `inject` and, with `fallback`, has `ob-iofpid` (tuned) as
+/// its `[fallback]`, holding the arm.
+fn system_with(tag: &str, fallback: bool) -> (e2e_tests::TestSystem, Option<PathBuf>) {
+    let mut daemon_args = vec!["--allow-inject".to_string()];
+    let config = fallback.then(|| {
+        let p = std::env::temp_dir().join(format!("fallback-{}-{tag}.toml", std::process::id()));
+        std::fs::write(
+            &p,
+            "[fallback]\ncontroller = \"ob-iofpid\"\ngains = \"tuned\"\nreference = \"hold\"\n",
+        )
+        .unwrap();
+        daemon_args.extend(["--config".to_string(), p.display().to_string()]);
+        p
+    });
+    let sys = e2e_tests::start_with(
+        tag,
+        e2e_tests::SystemOptions {
+            daemon_args,
+            ..Default::default()
+        },
+    );
+    (sys, config)
+}
+
+/// `fofpidctl run` of fofpd-i on tracking in the background, free real time.
+fn background_run(
+    sys: &e2e_tests::TestSystem,
+    seconds: &str,
+    extra: &[&str],
+) -> std::process::Child {
+    bin("fofpidctl")
+        .args([
+            "run",
+            "--controller",
+            "fofpd-i",
+            "--scenario",
+            "tracking",
+            "--sync",
+            "free",
+            "--duration",
+            seconds,
+            "--json",
+            "--namespace",
+            &sys.namespace,
+        ])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn wait_running(sys: &e2e_tests::TestSystem) {
+    let until = Instant::now() + Duration::from_secs(10);
+    loop {
+        let st = json_of(&ctl(sys, &["status", "--json"]));
+        if st["state"] == "running" && st["plant"]["state"] == "running" {
+            return;
+        }
+        assert!(Instant::now() < until, "the run did not start: {st}");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// A controller made to output NaN hands over to the fallback in that same period: no safe
+/// torque, no gap, the joints held where they were; status says why; the verdict is
+/// `fallback` (exit 6).
+#[test]
+fn fallback_takes_over_in_the_same_period_and_holds_the_arm() {
+    let (sys, config) = system_with("fallback", true);
+    let csv = tmp("fallback");
+    let runner = background_run(&sys, "2", &["--csv", csv.to_str().unwrap()]);
+    wait_running(&sys);
+    std::thread::sleep(Duration::from_millis(500));
+    let out = ctl(&sys, &["inject", "--fault", "controller-nan"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = runner.wait_with_output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(6),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let run = json_of(&out);
+    assert_eq!(run["outcome"], "fallback", "{run}");
+    assert_eq!(run["valid"], Value::Bool(false), "{run}");
+    assert_eq!(run["timing"]["missing_samples"], 0, "{run}");
+    assert!(
+        run["daemon_fault"].is_null(),
+        "no fault, the run went on: {run}"
+    );
+    let st = json_of(&ctl(&sys, &["status", "--json"]));
+    let msg = st["message"].as_str().unwrap();
+    assert!(
+        msg.contains("fallback ob-iofpid took over at state")
+            && msg.contains("the controller's output was not finite (joint 1: NaN)")
+            && msg.contains("holding the arm"),
+        "{msg}"
+    );
+    assert_eq!(st["fallback_active"], Value::Bool(true), "{st}");
+    // The state it took over at, from the message; in free coupling the CSV has a row per
+    // plant state, with the torque the daemon answered it with.
+    let at: usize = msg
+        .split("took over at state ")
+        .nth(1)
+        .and_then(|r| r.split(':').next())
+        .and_then(|n| n.trim().parse().ok())
+        .unwrap_or_else(|| panic!("{msg}"));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    // Columns: t, θr1..3 (1-3), θ1..3 (4-6), e1..3, τ1..3 (10-12).
+    let tau = &rows[at][10..13];
+    assert!(
+        tau.iter().all(|x| x.is_finite()) && tau.iter().any(|x| *x != 0.0),
+        "the take-over period's torque is the fallback's, not the safe zero: {tau:?}"
+    );
+    let held = &rows[at][4..7];
+    let last = rows.len() - 2;
+    let drift = (at..=last)
+        .flat_map(|k| (0..3).map(move |j| (k, j)))
+        .map(|(k, j)| (rows[k][4 + j] - held[j]).abs())
+        .fold(0.0, f64::max);
+    let settled = (0..3)
+        .map(|j| (rows[last][4 + j] - rows[last - 200][4 + j]).abs())
+        .fold(0.0, f64::max);
+    eprintln!("held from state {at}: largest move {drift:.2e} rad; last 0.2 s {settled:.2e} rad");
+    assert!(
+        drift < 0.05,
+        "the arm moved {drift} rad after the take-over"
+    );
+    assert!(
+        settled < 1e-3,
+        "the arm is not at rest: {settled} rad in the last 0.2 s"
+    );
+    std::fs::remove_file(csv).ok();
+    if let Some(c) = config {
+        std::fs::remove_file(c).ok();
+    }
+}
+
+/// The README's table of verdicts under faults, row by row: each `inject` during a free
+/// real-time run gets the verdict and exit code it lists, and fofpidd's status says what it
+/// lists.
+#[test]
+fn every_inject_kind_gets_the_verdict_the_readme_lists() {
+    let readme =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../README.md"))
+            .unwrap();
+    let table = readme
+        .split("<!-- verdicts:begin -->")
+        .nth(1)
+        .and_then(|r| r.split("<!-- verdicts:end -->").next())
+        .expect("the README's verdicts table");
+    let rows: Vec<Vec<String>> = table
+        .lines()
+        .filter(|l| l.starts_with("| `--"))
+        .map(|l| {
+            l.trim_matches('|')
+                .split(" | ")
+                .map(|c| c.trim().to_string())
+                .collect()
+        })
+        .collect();
+    assert_eq!(rows.len(), 9, "{table}");
+    let mut seen = Vec::new();
+    // One system at a time (the test lock): the rows without a fallback, then those with.
+    for fallback in [false, true] {
+        let (sys, config) =
+            system_with(if fallback { "verdicts-fb" } else { "verdicts" }, fallback);
+        for row in rows
+            .iter()
+            .filter(|r| r[0].contains("[fallback]") == fallback)
+        {
+            check_row(&sys, row, &mut seen);
+        }
+        drop(sys);
+        if let Some(c) = config {
+            std::fs::remove_file(c).ok();
+        }
+    }
+    eprintln!("{}", seen.join("\n"));
+}
+
+fn check_row(sys: &e2e_tests::TestSystem, row: &[String], seen: &mut Vec<String>) {
+    {
+        let inject = &row[0];
+        let args: Vec<&str> = inject
+            .split('`')
+            .nth(1)
+            .unwrap()
+            .split_whitespace()
+            .collect();
+        let says = row[1].trim_matches('`');
+        let (verdict, exit): (&str, i32) = (&row[3], row[4].parse().unwrap());
+        let runner = background_run(sys, "2", &[]);
+        wait_running(sys);
+        if args.contains(&"controller-nan") {
+            std::thread::sleep(Duration::from_millis(500));
+        }
+        let mut a = vec!["inject"];
+        a.extend_from_slice(&args);
+        let out = ctl(sys, &a);
+        assert!(
+            out.status.success(),
+            "{inject}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let out = runner.wait_with_output().unwrap();
+        let run: Value = serde_json::from_slice(&out.stdout).unwrap_or(Value::Null);
+        let st = json_of(&ctl(sys, &["status", "--json"]));
+        let msg = st["message"].as_str().unwrap_or("").to_string();
+        seen.push(format!(
+            "{inject}: {} exit {:?}; fofpidd: {msg}",
+            run["outcome"],
+            out.status.code()
+        ));
+        assert_eq!(
+            run["outcome"],
+            verdict,
+            "{inject}: {run} {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(out.status.code(), Some(exit), "{inject}: {run}");
+        assert!(
+            msg.contains(says),
+            "{inject}: fofpidd says {msg:?}, the README {says:?}"
+        );
+        // A fault the daemon did not see is still named in the result.
+        if verdict == "under-fault" {
+            assert!(!run["plant_fault"].is_null(), "{inject}: {run}");
+        }
+        // Cleared for the next row (a daemon in fault stays so until a stop or load).
+        let _ = ctl(sys, &["stop"]);
+    }
 }

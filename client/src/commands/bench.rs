@@ -133,3 +133,35 @@ pub fn echo(args: EchoArgs) -> Result<()> {
     )?;
     Ok(())
 }
+
+/// What a controller switch costs the cycle: against a system of its own, one free real-time
+/// run during which fofpidd switches --switches times, bumpless, between fofpd-fopid and
+/// ob-fofpid; prints the command-to-swap latency in periods and the switch period's compute
+/// time (p50, p99, max) beside every period's compute time.
+#[derive(clap::Args, Debug)]
+pub struct SwitchArgs {
+    /// Number of switches (1-10000).
+    #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..=10_000))]
+    switches: u64,
+    /// Time between switches, ms (10-10000).
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(10..=10_000))]
+    spacing_ms: u64,
+    /// Print the figures as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn switch(args: SwitchArgs) -> Result<()> {
+    let stop = super::args::stop_flag()?;
+    let b = ops::bench::switching::run(
+        args.switches as usize,
+        std::time::Duration::from_millis(args.spacing_ms),
+        &stop,
+    )?;
+    if args.json {
+        println!("{}", serde_json::to_string(&b)?);
+    } else {
+        print!("{}", b.markdown());
+    }
+    Ok(())
+}

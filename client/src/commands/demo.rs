@@ -36,8 +36,12 @@ pub fn exec(args: Args) -> Result<()> {
         gains: args.gains,
     };
     super::run::print_run(&out, &target, &gains);
-    if !out.timing.valid {
-        bail!("the run is invalid: {}", out.problems.join("; "));
+    if !out.outcome.counts() {
+        bail!(
+            "the run is {}: {}",
+            out.outcome.as_str().to_uppercase(),
+            out.problems.join("; ")
+        );
     }
     Ok(())
 }

@@ -1,10 +1,36 @@
 //! `fofpidctl inject`: a fault on cue in the running plant-sim's current run.
 
 use anyhow::{bail, Result};
-use clap::Args as ClapArgs;
+use clap::builder::{PossibleValuesParser, TypedValueParser};
+use clap::{Args as ClapArgs, ValueEnum};
 use hardware::FaultKind;
 use ops::connection::Connection;
-use shm_schema::{PlantCommand, PlantRequest};
+use shm_schema::{DaemonCommand, DaemonFault, DaemonRequest, PlantCommand, PlantRequest, WireEnum};
+
+/// The daemon-side fault: fofpidd's next controller output made NaN.
+const CONTROLLER_NAN: &str = "controller-nan";
+
+/// A fault of the plant's, or fofpidd's `controller-nan`.
+#[derive(Clone, Copy, Debug)]
+enum Kind {
+    Plant(FaultKind),
+    ControllerNan,
+}
+
+fn kinds() -> impl TypedValueParser<Value = Kind> {
+    let mut names: Vec<clap::builder::PossibleValue> = FaultKind::value_variants()
+        .iter()
+        .filter_map(|k| k.to_possible_value())
+        .collect();
+    names.push(clap::builder::PossibleValue::new(CONTROLLER_NAN));
+    PossibleValuesParser::new(names).map(|s: String| {
+        if s == CONTROLLER_NAN {
+            Kind::ControllerNan
+        } else {
+            FaultKind::from_str(&s, false).map_or(Kind::ControllerNan, Kind::Plant)
+        }
+    })
+}
 
 use super::args::NamespaceArgs;
 
@@ -16,9 +42,11 @@ use super::args::NamespaceArgs;
 pub struct Args {
     #[command(flatten)]
     target: NamespaceArgs,
-    /// Which fault.
-    #[arg(long, value_enum)]
-    fault: FaultKind,
+    /// Which fault: sensor-freeze, spike, nan, dropout, torque-loss or payload in the plant's
+    /// states and drives, or controller-nan: fofpidd's next controller output is NaN (needs
+    /// fofpidd --allow-inject; shows the configured [fallback] taking over, or the fault).
+    #[arg(long, value_parser = kinds())]
+    fault: Kind,
     /// Joint 1-3 (ignored by dropout).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=3))]
     joint: u32,
@@ -51,8 +79,21 @@ fn value(s: &str) -> Result<f64, String> {
 }
 
 pub fn exec(args: Args) -> Result<()> {
-    let kind = args.fault;
     let conn = Connection::open(&args.target.namespace)?;
+    let kind = match args.fault {
+        Kind::Plant(k) => k,
+        Kind::ControllerNan => {
+            let r = conn.daemon(DaemonRequest {
+                fault: DaemonFault::NanOutput.to_wire(),
+                ..DaemonRequest::command(DaemonCommand::Inject)
+            })?;
+            if r.ok == 0 {
+                bail!("fofpidd refused the fault: {}", r.message());
+            }
+            println!("fofpidd: the controller's next output will be NaN");
+            return Ok(());
+        }
+    };
     let req = PlantRequest {
         fault_kind: kind.code(),
         fault_joint: args.joint - 1,

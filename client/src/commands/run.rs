@@ -137,8 +137,18 @@ pub fn exec(args: Args) -> Result<()> {
             println!("  switch: {}", ops::switch::describe(r));
         }
     }
-    if !out.timing.valid {
-        bail!("the run is invalid: {}", out.problems.join("; "));
+    let o = out.outcome;
+    if o.exit_code() != 0 {
+        return Err(super::Exit(
+            o.exit_code(),
+            format!(
+                "the run is {} (exit {}): {}",
+                o.as_str().to_uppercase(),
+                o.exit_code(),
+                out.problems.join("; ")
+            ),
+        )
+        .into());
     }
     Ok(())
 }
@@ -148,7 +158,15 @@ pub fn run_json(run: &IpcRun, target: &TargetArgs, gains: &GainSet) -> serde_jso
     v["controller"] = json!(target.controller.as_str());
     v["scenario"] = json!(target.scenario.as_str());
     v["gains"] = json!(gains.origin);
-    v["valid"] = json!(run.timing.valid);
+    // VALID: it counts as the controller's result (a true divergence included, SPEC §9).
+    v["valid"] = json!(run.outcome.counts());
+    v["outcome"] = json!(run.outcome.as_str());
+    v["exit_code"] = json!(run.outcome.exit_code());
+    v["measurement_complete"] = json!(run.timing.valid);
+    v["daemon_fault"] = json!(run
+        .daemon_fault
+        .map(|(c, seq)| json!({"cause": c.as_str(), "seq": seq})));
+    v["fallback"] = json!(run.fallback);
     v["problems"] = json!(run.problems);
     // A fault the daemon cannot see still shows here (the plant flags the states it shaped).
     v["plant_fault"] = json!(run.plant_fault);
@@ -189,10 +207,12 @@ pub fn print_run(run: &IpcRun, target: &TargetArgs, gains: &GainSet) {
     );
     print!("{}", results::metrics_table(&title, &run.metrics));
     print!("{}", ops::collect::run_timing_table(&run.timing));
+    println!(
+        "  verdict: {} (exit {})",
+        run.outcome.as_str().to_uppercase(),
+        run.outcome.exit_code()
+    );
     for p in &run.problems {
         println!("  problem: {p}");
-    }
-    if let Some(f) = &run.plant_fault {
-        println!("  fault: {}", f.describe());
     }
 }

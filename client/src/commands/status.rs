@@ -5,7 +5,7 @@ use clap::Args as ClapArgs;
 use control::ControllerId;
 use ops::collect::Percentiles;
 use ops::connection::Connection;
-use shm_schema::{figure, DaemonReply, PlantReply, RtState};
+use shm_schema::{figure, DaemonReply, DaemonState, PlantReply, RtState, SyncMode, WireEnum};
 
 use super::args::NamespaceArgs;
 
@@ -31,6 +31,13 @@ pub fn exec(args: Args) -> Result<()> {
     print_status(&d, p.as_ref().ok(), args.json);
     if let Err(e) = p {
         tracing::warn!("{e}");
+    }
+    if d.state() == Ok(DaemonState::Fault) {
+        return Err(super::Exit(
+            ops::collect::Outcome::Fault.exit_code(),
+            format!("fofpidd is in fault: {}", d.message()),
+        )
+        .into());
     }
     Ok(())
 }
@@ -58,6 +65,9 @@ fn print_status(d: &DaemonReply, p: Option<&PlantReply>, json: bool) {
             "overruns": d.overruns,
             "overruns_total": d.overruns_total,
             "trigger": trigger,
+            "coupling": SyncMode::from_wire(d.sync).map(|s| s.as_str()),
+            "fallback_active": d.fallback_active != 0,
+            "switch": super::run::switch_json(&d.switch),
             "realtime": d.realtime != 0,
             "rt": rt_json(&d.rt),
             "message": message,
@@ -78,7 +88,17 @@ fn print_status(d: &DaemonReply, p: Option<&PlantReply>, json: bool) {
         "fofpidd: {state}, controller {controller}, {} cycles, {} overruns in the last run ({} since it started)",
         d.cycles, d.overruns, d.overruns_total
     );
-    let mut line = format!("  trigger {trigger} (free coupling)");
+    // The coupling in force: lockstep cycles are driven by each state, whatever the trigger.
+    let mut line = match SyncMode::from_wire(d.sync) {
+        Some(SyncMode::Lockstep) => {
+            "  coupling lockstep (each joint state drives a cycle)".to_string()
+        }
+        Some(SyncMode::Free) => format!("  coupling free, trigger {trigger}"),
+        None => format!("  no run yet; free-coupling trigger {trigger}"),
+    };
+    if d.fallback_active != 0 {
+        line += "; the FALLBACK controller runs in place of the loaded one";
+    }
     if !message.is_empty() {
         line += &format!("; {message}");
     }

@@ -89,16 +89,24 @@ pub struct SetCmd {
 fn carry_out(conn: &Connection, req: DaemonRequest, at: &AtArgs, json: bool) -> Result<()> {
     let before = conn.daemon_status()?;
     ensure_running(&before)?;
+    let sent_ns = timing::monotonic_ns();
     conn.daemon_ok(req, "the change")?;
     let r = switch::wait_switched(
         conn,
         before.switch.count,
         Duration::from_secs_f64(at.timeout),
     )?;
+    // CLOCK_MONOTONIC is one clock for every process on the machine.
+    let from_sent = r.applied_ns.saturating_sub(sent_ns) as f64 / arm::PERIOD_NS as f64;
     if json {
-        println!("{}", switch_json(&r));
+        let mut v = switch_json(&r);
+        v["sent_latency_periods"] = serde_json::json!(from_sent);
+        println!("{v}");
     } else {
-        println!("{}", switch::describe(&r));
+        println!(
+            "{}; {from_sent:.2} periods after this command was sent",
+            switch::describe(&r)
+        );
     }
     Ok(())
 }

@@ -51,6 +51,7 @@ pub mod os_floor;
 pub mod output;
 mod plot;
 pub mod product;
+pub mod switching;
 
 use load::start_load;
 use product::{free_run, lockstep_run, system};
