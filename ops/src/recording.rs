@@ -19,6 +19,7 @@ use std::time::{Duration, Instant};
 
 use arm::ScenarioId;
 use control::operators::FractionalMethod;
+use control::switching::Transfer;
 use control::{ControlOptions, ControllerId, GainSet};
 use serde_json::{json, Value};
 use shm_schema::{JointState, Names, Pace, SyncMode, Telemetry, TorqueCommand};
@@ -248,6 +249,64 @@ pub struct RunInfo {
     pub options: ControlOptions,
     pub valid: bool,
     pub itse: Option<f64>,
+    /// The switches of controller the run made (`run --switch-at`), replayed with it.
+    pub switches: Vec<engine::Switch>,
+}
+
+/// A switch as the recording's metadata keeps it (JSON: shortest round-trip decimals).
+#[derive(serde::Serialize, serde::Deserialize)]
+struct SwitchMeta {
+    tick: u64,
+    controller: String,
+    gains: Vec<f64>,
+    /// rad/s per joint, 0 for none.
+    filters: [f64; 3],
+    transfer: String,
+    ramp_periods: u32,
+}
+
+impl SwitchMeta {
+    fn of(s: &engine::Switch) -> SwitchMeta {
+        let c = s.gains.controller();
+        let (transfer, ramp_periods) = match s.transfer {
+            Transfer::Bumpless => ("bumpless", 0),
+            Transfer::Plain => ("plain", 0),
+            Transfer::Ramp(n) => ("ramp", n),
+        };
+        SwitchMeta {
+            tick: s.tick,
+            controller: c.as_str().into(),
+            gains: (0..3)
+                .flat_map(|j| s.gains.joint(j).into_iter().map(|(_, v)| v))
+                .collect(),
+            filters: s.gains.filters().map(|f| f.unwrap_or(0.0)),
+            transfer: transfer.into(),
+            ramp_periods,
+        }
+    }
+
+    fn switch(&self) -> Result<engine::Switch> {
+        let bad =
+            |what: &str| OpsError::invalid("fofpid.run metadata", format!("switches: {what}"));
+        let c: ControllerId = self.controller.parse().map_err(|_| bad("controller"))?;
+        let g = GainSet::from_flat(c, &self.gains)?;
+        let g = GainSet::new(
+            g.gains
+                .with_filters(self.filters.map(|f| (f != 0.0).then_some(f))),
+            "recording",
+        )?;
+        let transfer = match self.transfer.as_str() {
+            "bumpless" => Transfer::Bumpless,
+            "plain" => Transfer::Plain,
+            "ramp" => Transfer::Ramp(self.ramp_periods),
+            _ => return Err(bad("transfer")),
+        };
+        Ok(engine::Switch {
+            tick: self.tick,
+            gains: g.gains,
+            transfer,
+        })
+    }
 }
 
 impl RunInfo {
@@ -270,6 +329,10 @@ impl RunInfo {
         m.insert("feedforward".into(), self.options.feedforward.to_string());
         m.insert("valid".into(), self.valid.to_string());
         m.insert("itse".into(), json!(self.itse).to_string());
+        if !self.switches.is_empty() {
+            let s: Vec<SwitchMeta> = self.switches.iter().map(SwitchMeta::of).collect();
+            m.insert("switches".into(), json!(s).to_string());
+        }
         m
     }
 
@@ -331,6 +394,14 @@ impl RunInfo {
             },
             valid: m.get("valid").is_some_and(|v| v == "true"),
             itse: m.get("itse").and_then(|v| serde_json::from_str(v).ok()),
+            switches: match m.get("switches") {
+                None => Vec::new(),
+                Some(v) => serde_json::from_str::<Vec<SwitchMeta>>(v)
+                    .map_err(|_| bad("switches", v))?
+                    .iter()
+                    .map(SwitchMeta::switch)
+                    .collect::<Result<_>>()?,
+            },
         })
     }
 }
@@ -832,13 +903,24 @@ pub fn replay(rec: &Recording) -> Result<ReplayReport> {
     let set = GainSet::from_flat(run.controller, &run.gains)?;
     let mut scenario = run.scenario.scenario();
     scenario.ticks = run.ticks;
-    let off = engine::simulate(
-        &set.gains,
-        &scenario,
-        &engine::Rig::IDEAL,
-        run.options,
-        true,
-    );
+    let off = if run.switches.is_empty() {
+        engine::simulate(
+            &set.gains,
+            &scenario,
+            &engine::Rig::IDEAL,
+            run.options,
+            true,
+        )
+    } else {
+        engine::simulate_switched(
+            &set.gains,
+            &scenario,
+            &engine::Rig::IDEAL,
+            run.options,
+            &run.switches,
+            true,
+        )
+    };
     let run_id = rec
         .topic(TELEMETRY_TOPIC)
         .last()
@@ -935,6 +1017,13 @@ mod tests {
             },
             valid: true,
             itse: Some(1.0 / 3.0),
+            switches: vec![engine::Switch {
+                tick: 5000,
+                gains: GainSet::resolve("hardware", ControllerId::ObFofpid)
+                    .unwrap()
+                    .gains,
+                transfer: Transfer::Ramp(40),
+            }],
         };
         let back = RunInfo::from_metadata(&info.to_metadata()).unwrap();
         assert_eq!(back, info);

@@ -45,15 +45,19 @@ pub struct Run {
 /// Resolves `--gains` values in order: a built-in set name fills every controller it has, a
 /// file sets the controller it names.
 pub fn resolve_gains(specs: &[String]) -> Result<(GainSets, String)> {
+    // One meaning of `--gains` everywhere: sets in order of preference, each controller
+    // takes the first set that has it (as `sweep`).
     let mut out = BTreeMap::new();
     for spec in specs {
         if control::gains::builtin_sets().contains(&spec.as_str()) {
             for id in control::gains::builtin_controllers(spec) {
-                out.insert(id, GainSet::resolve(spec, id)?);
+                if let std::collections::btree_map::Entry::Vacant(e) = out.entry(id) {
+                    e.insert(GainSet::resolve(spec, id)?);
+                }
             }
         } else {
             let g = GainSet::load(Path::new(spec), None)?;
-            out.insert(g.controller(), g);
+            out.entry(g.controller()).or_insert(g);
         }
     }
     let missing: Vec<&str> = ControllerId::ALL
@@ -64,7 +68,7 @@ pub fn resolve_gains(specs: &[String]) -> Result<(GainSets, String)> {
     if !missing.is_empty() {
         return Err(ResearchError::invalid(
             format!("--gains {}", specs.join(" ")),
-            format!("has no gain set for {}; add a built-in set or files for them (e.g. --gains tuned --gains paper)", missing.join(", ")),
+            format!("has no gain set for {}; add a built-in set or files for them (e.g. --gains robust,tuned)", missing.join(", ")),
         ));
     }
     Ok((out, specs.join(" + ")))
@@ -637,5 +641,30 @@ fn ratio_label(x: f64) -> String {
         format!("{x:.1}×")
     } else {
         format!("{x:.2}×")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `--gains A,B`: each controller from the first set that has it, whatever the order of
+    /// the sets' coverage.
+    #[test]
+    fn the_first_listed_set_that_has_a_controller_wins() {
+        let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+        let (sets, label) = resolve_gains(&s(&["robust", "tuned"])).unwrap();
+        assert_eq!(label, "robust + tuned");
+        assert_eq!(
+            sets[&ControllerId::FofpdFopid].origin,
+            "builtin:robust/fofpd-fopid"
+        );
+        assert_eq!(sets[&ControllerId::IofpdI].origin, "builtin:tuned/iofpd-i");
+        let (sets, _) = resolve_gains(&s(&["tuned", "robust"])).unwrap();
+        assert!(sets
+            .values()
+            .all(|g| g.origin.starts_with("builtin:tuned/")));
+        let e = resolve_gains(&s(&["robust"])).unwrap_err().to_string();
+        assert!(e.contains("iofpd-i"), "{e}");
     }
 }

@@ -499,3 +499,57 @@ fn check_row(sys: &e2e_tests::TestSystem, row: &[String], seen: &mut Vec<String>
         let _ = ctl(sys, &["stop"]);
     }
 }
+
+/// `run --mcap` of a run with a switch (a ramp) keeps the switch with the run; `replay`
+/// re-runs it offline and every recorded sample matches, bit for bit.
+#[test]
+fn a_recorded_run_with_a_switch_replays_bit_for_bit() {
+    let sys = start("switch-mcap");
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("switch.mcap");
+    let out = ctl(
+        &sys,
+        &[
+            "run",
+            "--controller",
+            "fofpd-fopid",
+            "--sync",
+            "lockstep",
+            "--pace",
+            "asap",
+            "--duration",
+            "3",
+            "--switch-at",
+            "1.5",
+            "--switch-to",
+            "tb-fofpid",
+            "--transfer",
+            "ramp",
+            "--ramp-periods",
+            "50",
+            "--json",
+            "--mcap",
+            file.to_str().unwrap(),
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let run = json_of(&out);
+    assert_eq!(run["switch"]["transfer"], "ramp", "{run}");
+    let rep = bin("fofpidctl")
+        .args(["replay", "--json"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(
+        rep.status.success(),
+        "{}",
+        String::from_utf8_lossy(&rep.stdout)
+    );
+    let r: Value = serde_json::from_slice(&rep.stdout).unwrap();
+    assert_eq!(r["identical"], true, "{r}");
+    assert_eq!(r["samples"], 3_001, "{r}");
+}

@@ -15,9 +15,10 @@ use super::args::stop_flag;
 /// figures (PNG and SVG) like its Figs. 8–13, results.json and one CSV per run.
 #[derive(ClapArgs, Debug)]
 pub struct Args {
-    /// Gain sets, applied in order: a built-in name (`tuned`, `robust`, `hardware`, `paper`) fills every
-    /// controller it has; a file sets the controller it names.
-    #[arg(long = "gains", default_value = "tuned", num_args = 1..)]
+    /// Gain sets in order of preference, comma-separated or repeated (as everywhere): each
+    /// controller runs the first that has it; a built-in name (`tuned`, `robust`, `hardware`,
+    /// `paper`) has the controllers it has, a file the one it names.
+    #[arg(long = "gains", default_value = "tuned", num_args = 1.., value_delimiter = ',')]
     gains: Vec<String>,
     /// How the runs are made.
     #[arg(long, value_enum, default_value_t = Via::Offline)]

@@ -83,6 +83,8 @@ pub fn exec(args: Args) -> Result<()> {
     if let Some(d) = args.duration {
         scen.ticks = ((d / arm::TS).round() as u64).max(1);
     }
+    // The switch asked for, as the recording keeps it for `replay`.
+    let switches = args.switch.offline(settings.control)?;
     let go = || {
         ipc::run(
             &conn,
@@ -108,8 +110,9 @@ pub fn exec(args: Args) -> Result<()> {
                         sync: settings.sync,
                         pace: settings.pace,
                         options: settings.control,
-                        valid: out.timing.valid,
+                        valid: out.outcome.counts(),
                         itse: out.metrics.itse,
+                        switches: switches.clone(),
                     };
                     Ok((out, Some(info)))
                 })?;

@@ -83,9 +83,9 @@ struct RunArgs {
     /// Controllers, comma-separated (default: all eight).
     #[arg(long, value_enum, value_delimiter = ',')]
     controllers: Vec<ControllerId>,
-    /// Gain sets tried in order for each controller, comma-separated: each controller runs
-    /// the first that has it (`robust`, `tuned`, `paper` or files).
-    #[arg(long, value_delimiter = ',', default_value = "robust,tuned")]
+    /// Gain sets in order of preference, comma-separated or repeated (as everywhere): each
+    /// controller runs the first that has it (`robust`, `tuned`, `hardware`, `paper` or files).
+    #[arg(long, value_delimiter = ',', num_args = 1.., default_value = "robust,tuned")]
     gains: Vec<String>,
     /// Compute only block I (from 0) of N of the points, for a job array; merge the shards'
     /// JSON files with `fofpidctl sweep merge`.

@@ -199,6 +199,7 @@ fn main() {
         .expect("record");
     }
     rec.finish(Some(&ops::recording::RunInfo {
+        switches: Vec::new(),
         controller: g.controller(),
         gains: g.flat(),
         gains_origin: g.origin.clone(),
