@@ -94,6 +94,7 @@ pub fn start(cfg: &Config, process: ProcessRt<'_>) -> Result<Started, DaemonErro
     let watch_pub = shm_schema::telemetry_watch_publisher(&node, &names)?;
     let (watch_torque_tx, watch_torque) = rtrb::RingBuffer::new(8192);
     let watch_torque_pub = shm_schema::torque_watch_publisher(&node, &names)?;
+    let run_event_pub = shm_schema::run_event_publisher(&node, &names)?;
     let shared = Arc::new(Shared::default());
     let engine_cfg = EngineConfig {
         trigger: cfg.trigger(),
@@ -151,6 +152,7 @@ pub fn start(cfg: &Config, process: ProcessRt<'_>) -> Result<Started, DaemonErro
             records,
             watch,
             watch_pub,
+            run_event_pub,
             watch_torque,
             watch_torque_pub,
             shared,

@@ -111,6 +111,7 @@ pub struct Supervisor {
     watch_pub: iceoryx2::port::publisher::Publisher<ipc::Service, Telemetry, ()>,
     watch_torque: rtrb::Consumer<TorqueCommand>,
     watch_torque_pub: iceoryx2::port::publisher::Publisher<ipc::Service, TorqueCommand, ()>,
+    run_event_pub: iceoryx2::port::publisher::Publisher<ipc::Service, RunEvent, ()>,
     shared: Arc<Shared>,
     cfg: SupervisorConfig,
     hist: [TimingHistogram; 4],
@@ -145,6 +146,8 @@ pub struct SupervisorLinks {
     /// The cycle's torque commands again, relayed the same way.
     pub watch_torque: rtrb::Consumer<TorqueCommand>,
     pub watch_torque_pub: iceoryx2::port::publisher::Publisher<ipc::Service, TorqueCommand, ()>,
+    /// What the cycle runs: each run's start and every switch (`NS/daemon/run_events`).
+    pub run_event_pub: iceoryx2::port::publisher::Publisher<ipc::Service, RunEvent, ()>,
     pub shared: Arc<Shared>,
 }
 
@@ -166,6 +169,7 @@ impl Supervisor {
             watch_pub: links.watch_pub,
             watch_torque: links.watch_torque,
             watch_torque_pub: links.watch_torque_pub,
+            run_event_pub: links.run_event_pub,
             shared: links.shared,
             cfg,
             hist: std::array::from_fn(|_| TimingHistogram::new()),
@@ -232,6 +236,34 @@ impl Supervisor {
         self.load(ctrl).map_err(|m| m.to_string())?;
         self.running = Some((gains.clone(), options));
         Ok(())
+    }
+
+    /// Publishes what the cycle runs now (`running`) as a run event of `kind`.
+    fn publish_run_event(&mut self, kind: RunEventKind, fill: impl FnOnce(&mut RunEvent)) {
+        let Some((gains, options)) = &self.running else {
+            return;
+        };
+        let (method, gl_memory) = match options.method {
+            control::FractionalMethod::Oustaloup => (Method::Oustaloup, 0),
+            control::FractionalMethod::GrunwaldLetnikov { memory } => {
+                (Method::GrunwaldLetnikov, memory as u32)
+            }
+        };
+        let mut e = RunEvent {
+            kind: kind.to_wire(),
+            controller: gains.controller().code(),
+            gains: gains.gains.table(),
+            filters: gains.gains.filters().map(|c| c.unwrap_or(0.0)),
+            method: method.to_wire(),
+            gl_memory,
+            feedforward: options.feedforward as u32,
+            publish_ns: timing::monotonic_ns(),
+            ..Default::default()
+        };
+        fill(&mut e);
+        if let Err(err) = self.run_event_pub.send_copy(e) {
+            tracing::warn!("publishing the run event: {err:?}");
+        }
     }
 
     /// The controller of `gains`, with the configured feedback-linearisation model.
@@ -413,6 +445,14 @@ impl Supervisor {
                 if let Some(s) = self.staged.take() {
                     self.running = Some(s);
                 }
+                let run_id = self.shared.run_id.load(Ordering::Relaxed);
+                self.publish_run_event(RunEventKind::Switch, |e| {
+                    e.run_id = run_id;
+                    e.mode = record.transfer;
+                    e.ramp_periods = record.ramp_periods;
+                    e.tick = (record.t / arm::TS).round() as u64;
+                    e.seq = record.seq;
+                });
                 let name = |c| ControllerId::from_code(c).map_or("?", |c: ControllerId| c.as_str());
                 let what = if record.gains_only != 0 {
                     format!("new gains for {}", name(record.to))
@@ -662,6 +702,12 @@ impl Supervisor {
                         sync,
                     });
                     if r.is_ok() {
+                        self.publish_run_event(RunEventKind::Start, |e| {
+                            e.run_id = req.run_id;
+                            e.mode = sync.to_wire();
+                            e.scenario = req.scenario;
+                            e.tick = req.ticks;
+                        });
                         self.switch = SwitchRecord::default();
                         self.lease = Some((req.run_id, Instant::now()));
                         self.event = Event::Running { run_id: req.run_id };

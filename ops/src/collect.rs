@@ -262,7 +262,17 @@ impl Collector {
     }
 
     fn peer_cut(&mut self, who: &'static str, cause: u32, at: u64, fault: bool) -> Progress {
-        if self.cut == Cut::None {
+        // The plant following the daemon's safe torque is the daemon's account to give: its
+        // closing sample replaces it.
+        let plant_followed = matches!(
+            self.cut,
+            Cut::Peer {
+                who: "plant-sim",
+                cause: Cause::DaemonSafe,
+                ..
+            }
+        ) && who == "fofpidd";
+        if self.cut == Cut::None || plant_followed {
             self.cut = Cut::Peer {
                 who,
                 cause: Cause::from_wire(cause).unwrap_or(Cause::None),
@@ -271,6 +281,29 @@ impl Collector {
             };
         }
         Progress::Cut
+    }
+
+    /// After the plant ended the run on the daemon's safe torque: if the daemon's telemetry
+    /// shows why (a state or output it refused, in that cycle), that is the run's account,
+    /// not the plant's following it (in lockstep the plant's next state can be read before
+    /// the daemon's sample of the same cycle).
+    pub fn prefer_daemon_account(&mut self) {
+        let plant_followed = matches!(
+            self.cut,
+            Cut::Peer {
+                who: "plant-sim",
+                cause: Cause::DaemonSafe,
+                ..
+            }
+        );
+        if plant_followed
+            && matches!(
+                self.daemon_fault,
+                Some((Cause::BadState | Cause::BadOutput, _))
+            )
+        {
+            self.cut = Cut::None;
+        }
     }
 
     /// Samples of this run taken so far (telemetry and states); others are ignored.
@@ -754,6 +787,41 @@ mod tests {
             q: reference::theta(t).into(),
             flags: if seq == ticks { STATE_FINAL } else { 0 },
             ..Default::default()
+        }
+    }
+
+    /// In lockstep the plant's state after the daemon's safe torque can be read before the
+    /// daemon's own sample of that cycle: a true divergence stays `divergent`, and the daemon's
+    /// refusal of a state the plant shaped is a `fault`, whichever came first.
+    #[test]
+    fn the_daemons_account_wins_over_the_plant_following_it() {
+        for shaped in [false, true] {
+            let mut c = Collector::new(RUN, SyncMode::Lockstep, 100, false);
+            for k in 0..5 {
+                let mut s = state(k, 100);
+                if shaped && k == 4 {
+                    s.flags |= STATE_FAULT_ACTIVE;
+                }
+                c.state(&s);
+                c.telemetry(&tel(k, k, 100));
+            }
+            let mut bad = tel(5, 5, 100);
+            bad.q = [20.0, 0.0, 0.0];
+            bad.flags = TELEMETRY_FAULT | shm_schema::TELEMETRY_BAD_STATE;
+            bad.cause = Cause::BadState.to_wire();
+            let mut followed = state(6, 100);
+            followed.flags = STATE_SAFE | STATE_ABORTED;
+            followed.cause = Cause::DaemonSafe.to_wire();
+            assert_eq!(c.state(&followed), Progress::Cut);
+            c.telemetry(&bad);
+            c.prefer_daemon_account();
+            let run = c.finish(Cut::None, peers(SyncMode::Lockstep));
+            let want = if shaped {
+                Outcome::Fault
+            } else {
+                Outcome::Divergent
+            };
+            assert_eq!(run.outcome, want, "shaped {shaped}: {:?}", run.problems);
         }
     }
 

@@ -83,6 +83,9 @@ pub fn run(
         DaemonRequest {
             run_id,
             sync: settings.sync.to_wire(),
+            // For the run's start event (recordings, replay).
+            scenario: scenario.id.to_wire(),
+            ticks: scenario.ticks,
             ..DaemonRequest::command(DaemonCommand::Start)
         },
         "start",
@@ -129,7 +132,19 @@ pub fn run(
         {
             match c.state(sample.payload()) {
                 Progress::Continue => {}
-                Progress::Diverged | Progress::Cut => break 'collect Cut::None,
+                Progress::Diverged => break 'collect Cut::None,
+                Progress::Cut => {
+                    // The daemon's sample of the same cycle may still be on its way.
+                    let until = Instant::now() + GRACE;
+                    while Instant::now() < until {
+                        while let Ok(Some(s)) = telemetry.receive() {
+                            let _ = c.telemetry(s.payload());
+                        }
+                        std::thread::sleep(Duration::from_millis(1));
+                    }
+                    c.prefer_daemon_account();
+                    break 'collect Cut::None;
+                }
                 // Let the daemon's last telemetry arrive before stopping.
                 Progress::Finished => grace_until = Some(Instant::now() + GRACE),
             }

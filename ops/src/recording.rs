@@ -22,7 +22,10 @@ use control::operators::FractionalMethod;
 use control::switching::Transfer;
 use control::{ControlOptions, ControllerId, GainSet};
 use serde_json::{json, Value};
-use shm_schema::{JointState, Names, Pace, SyncMode, Telemetry, TorqueCommand};
+use shm_schema::{
+    JointState, Names, Pace, RunEvent, RunEventKind, SyncMode, Telemetry, TorqueCommand,
+    TransferKind, WireEnum,
+};
 
 use crate::{OpsError, Result};
 use research::files;
@@ -38,6 +41,60 @@ pub(crate) enum Kind {
     U32,
     F64,
     Vec3,
+    /// Per joint, an array of numbers (a gain table).
+    Table,
+}
+
+pub const RUN_EVENT_TOPIC: &str = "/fofpid/run_events";
+
+pub(crate) const RUN_EVENT_FIELDS: &[(&str, Kind, &str)] = &[
+    ("run_id", Kind::U64, "the run"),
+    ("kind", Kind::U32, "0 start, 1 switch (RunEventKind)"),
+    (
+        "controller",
+        Kind::U32,
+        "controller code (0 fofpd-i … 7 iofpd-iopid)",
+    ),
+    (
+        "gains",
+        Kind::Table,
+        "per joint, the parameters in Table III's order",
+    ),
+    (
+        "filters",
+        Kind::Vec3,
+        "derivative filter cut-off per joint, rad/s (0: none)",
+    ),
+    ("method", Kind::U32, "0 Oustaloup, 1 Grünwald–Letnikov"),
+    ("gl_memory", Kind::U32, "Grünwald–Letnikov memory, samples"),
+    ("feedforward", Kind::U32, "1: reference acceleration added"),
+    (
+        "mode",
+        Kind::U32,
+        "start: sync mode (0 lockstep, 1 free); switch: transfer (0 bumpless, 1 plain, 2 ramp)",
+    ),
+    ("ramp_periods", Kind::U32, "a ramp's periods"),
+    ("scenario", Kind::U32, "start: the scenario's code"),
+    (
+        "tick",
+        Kind::U64,
+        "start: the run's ticks; switch: the state it took over at",
+    ),
+    (
+        "seq",
+        Kind::U64,
+        "switch: the telemetry sample it took over at",
+    ),
+    ("publish_ns", Kind::U64, "CLOCK_MONOTONIC at publish, ns"),
+];
+
+pub(crate) fn run_event_json(e: &RunEvent) -> Value {
+    json!({
+        "run_id": e.run_id, "kind": e.kind, "controller": e.controller,
+        "gains": e.gains, "filters": e.filters, "method": e.method, "gl_memory": e.gl_memory,
+        "feedforward": e.feedforward, "mode": e.mode, "ramp_periods": e.ramp_periods,
+        "scenario": e.scenario, "tick": e.tick, "seq": e.seq, "publish_ns": e.publish_ns,
+    })
 }
 
 pub(crate) const TELEMETRY_FIELDS: &[(&str, Kind, &str)] = &[
@@ -135,6 +192,11 @@ pub(crate) fn schema(title: &str, fields: &[(&str, Kind, &str)]) -> String {
             Kind::Vec3 => json!({
                 "type": "array", "minItems": 3, "maxItems": 3,
                 "items": {"type": ["number", "null"]}, "description": what
+            }),
+            Kind::Table => json!({
+                "type": "array", "minItems": 3, "maxItems": 3,
+                "items": {"type": "array", "items": {"type": ["number", "null"]}},
+                "description": what
             }),
         };
         props.insert(name.to_string(), t);
@@ -427,8 +489,8 @@ pub struct Recorder {
     w: McapWriter,
     tmp: tempfile::NamedTempFile,
     path: std::path::PathBuf,
-    /// Telemetry, joint state, torque, scene, transforms.
-    channels: [u16; 5],
+    /// Telemetry, joint state, torque, scene, transforms, run events.
+    channels: [u16; 6],
     /// Unix-epoch ns minus CLOCK_MONOTONIC ns, at creation.
     offset_ns: i128,
     scene: crate::scene::Scene,
@@ -465,6 +527,7 @@ impl Recorder {
             add("fofpid.Telemetry", TELEMETRY_TOPIC, TELEMETRY_FIELDS)?,
             add("fofpid.JointState", STATE_TOPIC, STATE_FIELDS)?,
             add("fofpid.TorqueCommand", TORQUE_TOPIC, TORQUE_FIELDS)?,
+            add("fofpid.RunEvent", RUN_EVENT_TOPIC, RUN_EVENT_FIELDS)?,
         ];
         let mut well_known = |topic: &str, schema: Option<foxglove::Schema>| -> Result<u16> {
             let schema = schema.ok_or_else(|| {
@@ -493,6 +556,7 @@ impl Recorder {
             json_channels[2],
             scene_channels[0],
             scene_channels[1],
+            json_channels[3],
         ];
 
         Ok(Recorder {
@@ -574,6 +638,11 @@ impl Recorder {
         self.write(1, s.seq, s.publish_ns, state_json(s))
     }
 
+    /// What fofpidd ran: a run's start or a switch, with the exact gains.
+    pub fn run_event(&mut self, e: &RunEvent) -> Result<()> {
+        self.write(5, e.tick, e.publish_ns, run_event_json(e))
+    }
+
     pub fn torque(&mut self, c: &TorqueCommand) -> Result<()> {
         // Numbered by the cycle that sent it: in free coupling the state it answers may
         // repeat or jump without a command being lost.
@@ -626,6 +695,7 @@ pub struct Taps {
     states: iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, JointState, ()>,
     torques:
         iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, TorqueCommand, ()>,
+    events: iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, RunEvent, ()>,
 }
 
 /// Which telemetry a recorder takes.
@@ -659,6 +729,7 @@ impl Taps {
                 Tap::Watch => shm_schema::torque_watcher(&node, &names)?,
                 Tap::Run => shm_schema::torque_observer(&node, &names)?,
             },
+            events: shm_schema::run_event_subscriber(&node, &names)?,
             _node: Some(node),
         })
     }
@@ -668,6 +739,10 @@ impl Taps {
         let mut n = 0;
         let rx =
             |what: &'static str| move |error| shm_schema::TransportError::Receive { what, error };
+        while let Some(s) = self.events.receive().map_err(rx("run event"))? {
+            rec.run_event(s.payload())?;
+            n += 1;
+        }
         while let Some(s) = self.telemetry.receive().map_err(rx("telemetry"))? {
             rec.telemetry(s.payload())?;
             n += 1;
@@ -855,13 +930,87 @@ impl Recording {
     }
 
     pub fn run(&self) -> Result<RunInfo> {
-        let m = self.metadata.get("fofpid.run").ok_or_else(|| {
-            OpsError::invalid(
-                "replay",
-                "the recording has no `fofpid.run` metadata: `fofpidctl record` does not know the gains of the runs it sees; record the run with `fofpidctl run --mcap FILE` to replay it",
-            )
-        })?;
-        RunInfo::from_metadata(m)
+        match self.metadata.get("fofpid.run") {
+            Some(m) => RunInfo::from_metadata(m),
+            None => self.run_from_events(),
+        }
+    }
+
+    /// The last run of a recording that holds its start event (fofpidd's `run_events`),
+    /// with every switch it made: what `replay` needs of a `fofpidctl record` file.
+    fn run_from_events(&self) -> Result<RunInfo> {
+        let events = self.topic(RUN_EVENT_TOPIC);
+        let start = events
+            .iter()
+            .rev()
+            .map(|m| &m.2)
+            .find(|v| v["kind"].as_u64() == Some(RunEventKind::Start.to_wire() as u64))
+            .ok_or_else(|| {
+                OpsError::invalid(
+                    "replay",
+                    "the recording has neither `fofpid.run` metadata nor a run's start event (fofpidd publishes one when a run starts: start `fofpidctl record` before the run, or record it with `fofpidctl run --mcap FILE`)",
+                )
+            })?;
+        let bad =
+            |what: &str| OpsError::invalid("replay", format!("the run's start event: {what}"));
+        let run_id = start["run_id"].as_u64();
+        let u32_of = |v: &Value, k: &str| v[k].as_u64().map(|x| x as u32).ok_or_else(|| bad(k));
+        let gains_of = |v: &Value| -> Result<GainSet> {
+            let code = u32_of(v, "controller")?;
+            let mut table = [[0.0; shm_schema::MAX_PARAMS]; 3];
+            for (j, row) in table.iter_mut().enumerate() {
+                for (i, x) in row.iter_mut().enumerate() {
+                    *x = v["gains"][j][i].as_f64().ok_or_else(|| bad("gains"))?;
+                }
+            }
+            let filters: [Option<f64>; 3] =
+                std::array::from_fn(|j| v["filters"][j].as_f64().filter(|c| *c != 0.0));
+            let g = GainSet::from_table(code, &table, "recording")?;
+            Ok(GainSet::new(g.gains.with_filters(filters), "recording")?)
+        };
+        let set = gains_of(start)?;
+        let scenario = ScenarioId::from_wire(u32_of(start, "scenario")?)
+            .ok_or_else(|| bad("scenario (the client did not say which it set up)"))?;
+        let sync = SyncMode::from_wire(u32_of(start, "mode")?).ok_or_else(|| bad("mode"))?;
+        let method = match u32_of(start, "method")? {
+            0 => FractionalMethod::Oustaloup,
+            _ => FractionalMethod::GrunwaldLetnikov {
+                memory: u32_of(start, "gl_memory")? as usize,
+            },
+        };
+        let mut switches = Vec::new();
+        for v in events.iter().map(|m| &m.2).filter(|v| {
+            v["run_id"].as_u64() == run_id
+                && v["kind"].as_u64() == Some(RunEventKind::Switch.to_wire() as u64)
+        }) {
+            let transfer = match TransferKind::from_wire(u32_of(v, "mode")?) {
+                Some(TransferKind::Bumpless) => Transfer::Bumpless,
+                Some(TransferKind::Plain) => Transfer::Plain,
+                Some(TransferKind::Ramp) => Transfer::Ramp(u32_of(v, "ramp_periods")?),
+                None => return Err(bad("a switch's transfer")),
+            };
+            switches.push(engine::Switch {
+                tick: v["tick"].as_u64().ok_or_else(|| bad("tick"))?,
+                gains: gains_of(v)?.gains,
+                transfer,
+            });
+        }
+        Ok(RunInfo {
+            controller: set.controller(),
+            gains: set.flat(),
+            gains_origin: "fofpidd's run event".into(),
+            scenario,
+            ticks: start["tick"].as_u64().ok_or_else(|| bad("tick"))?,
+            sync,
+            pace: Pace::Asap,
+            options: ControlOptions {
+                method,
+                feedforward: u32_of(start, "feedforward")? == 1,
+            },
+            valid: true,
+            itse: None,
+            switches,
+        })
     }
 }
 

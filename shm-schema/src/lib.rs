@@ -470,7 +470,10 @@ pub struct DaemonRequest {
     pub ramp_periods: u32,
     /// `inject`: [`DaemonFault`].
     pub fault: u32,
-    pub _reserved2: u32,
+    /// `start`: the scenario the client set up at the plant (its `WireEnum` code) and its
+    /// ticks, so that the run's start event says what ran (for recordings and `replay`).
+    pub scenario: u32,
+    pub ticks: u64,
 }
 
 impl DaemonRequest {
@@ -510,7 +513,8 @@ impl Default for DaemonRequest {
             transfer: TransferKind::Bumpless as u32,
             ramp_periods: 0,
             fault: DaemonFault::Stall as u32,
-            _reserved2: 0,
+            scenario: u32::MAX,
+            ticks: 0,
         }
     }
 }
@@ -577,6 +581,69 @@ pub struct DaemonReply {
     /// [`SyncMode`] of the current or last run; `u32::MAX` before the first.
     pub sync: u32,
     pub _reserved2: u32,
+}
+
+wire_enum! {
+    /// What a [`RunEvent`] tells.
+    pub enum RunEventKind as "run event" {
+        /// A run started with this controller, gains and options.
+        Start = 0 => "start",
+        /// From `tick` on, this controller (or these gains) ran.
+        Switch = 1 => "switch",
+    }
+}
+
+/// What fofpidd runs, published by its supervisor on `NS/daemon/run_events` when a run starts
+/// and at every switch or gain change it carried out, with the exact gains: a recording that
+/// has them can be replayed with its whole history.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[repr(C)]
+#[type_name("fofpid.RunEvent.v1")]
+pub struct RunEvent {
+    pub run_id: u64,
+    /// [`RunEventKind`].
+    pub kind: u32,
+    /// Controller code, and its gains in the controller's table form (as in a `load`).
+    pub controller: u32,
+    pub gains: [[f64; MAX_PARAMS]; 3],
+    /// rad/s per joint, 0 for none.
+    pub filters: [f64; 3],
+    /// [`Method`], its memory, feed-forward (0/1).
+    pub method: u32,
+    pub gl_memory: u32,
+    pub feedforward: u32,
+    /// Start: [`SyncMode`]; switch: [`TransferKind`].
+    pub mode: u32,
+    /// Switch: the ramp's periods.
+    pub ramp_periods: u32,
+    /// Start: the scenario's `WireEnum` code as the client gave it (`u32::MAX`: not given).
+    pub scenario: u32,
+    /// Start: the run's ticks; switch: the tick of the state it took over at.
+    pub tick: u64,
+    /// Switch: the telemetry sample it took over at.
+    pub seq: u64,
+    pub publish_ns: u64,
+}
+
+impl Default for RunEvent {
+    fn default() -> Self {
+        RunEvent {
+            run_id: 0,
+            kind: 0,
+            controller: u32::MAX,
+            gains: [[0.0; MAX_PARAMS]; 3],
+            filters: [0.0; 3],
+            method: 0,
+            gl_memory: 0,
+            feedforward: 0,
+            mode: 0,
+            ramp_periods: 0,
+            scenario: u32::MAX,
+            tick: 0,
+            seq: 0,
+            publish_ns: 0,
+        }
+    }
 }
 
 /// A switch of controller (or of gains) during a run, as the cycle carried it out.

@@ -35,6 +35,8 @@ pub const TELEMETRY_RUN_SUBSCRIBERS: usize = 2;
 /// half a second at 1 kHz; a watcher that falls further behind loses the oldest samples
 /// (the sequence numbers show it), and the daemon never waits for it.
 pub const WATCH_BUFFER: usize = 512;
+/// Run events a subscriber holds (a run's start and its switches between two drains).
+pub const RUN_EVENT_BUFFER: usize = 64;
 /// Subscribers of the joint states and of the torques: the two services, the run's client,
 /// recorders.
 pub const STREAM_SUBSCRIBERS: usize = 8;
@@ -248,6 +250,10 @@ impl Names {
     /// The torque commands for watchers, relayed by the daemon's supervisor thread.
     pub fn torque_watch(&self) -> String {
         self.name("torque/watch")
+    }
+    /// What fofpidd runs: each run's start and every switch, with the exact gains.
+    pub fn run_events(&self) -> String {
+        self.name("daemon/run_events")
     }
     pub fn daemon_control(&self) -> String {
         self.name("daemon/control")
@@ -597,6 +603,17 @@ pubsub!(
     telemetry_watch,
     WATCH_BUFFER,
     WATCH_BUFFER,
+    MAX_WATCHERS
+);
+
+pubsub!(
+    open_run_events,
+    run_event_publisher,
+    run_event_subscriber,
+    RunEvent,
+    run_events,
+    RUN_EVENT_BUFFER,
+    RUN_EVENT_BUFFER,
     MAX_WATCHERS
 );
 

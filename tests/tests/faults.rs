@@ -196,6 +196,9 @@ fn sigkill_of_the_plant_faults_the_daemon_within_its_deadline() {
         let (status, v, err) = client_result(client);
         assert!(!status.success(), "{sync}: the client exited 0: {v}");
         assert_eq!(v["valid"], Value::Bool(false), "{sync}: {v} {err}");
+        // A peer's fault: the verdict `fault`, exit 4 (README's table).
+        assert_eq!(v["outcome"], "fault", "{sync}: {v} {err}");
+        assert_eq!(status.code(), Some(4), "{sync}: {v}");
         let problems = v["problems"].to_string();
         assert!(problems.contains("fofpidd faulted"), "{sync}: {problems}");
         assert!(csv_rows(&csv) > 100, "{sync}: samples not kept");
@@ -258,6 +261,8 @@ fn sigkill_of_the_daemon_engages_the_plants_safe_action_within_its_deadline() {
         let (status, v, err) = client_result(client);
         assert!(!status.success(), "{sync}: the client exited 0: {v}");
         assert_eq!(v["valid"], Value::Bool(false), "{sync}: {v} {err}");
+        assert_eq!(v["outcome"], "fault", "{sync}: {v} {err}");
+        assert_eq!(status.code(), Some(4), "{sync}: {v}");
         let problems = v["problems"].to_string();
         assert!(
             problems.contains("plant-sim") || problems.contains("fofpidd"),

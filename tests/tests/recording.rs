@@ -121,8 +121,11 @@ fn a_recorded_lockstep_run_reads_back_and_replays_bit_for_bit() {
     assert_eq!(schemas["/tf"], "foxglove.FrameTransforms");
     assert_eq!(topics["/fofpid/scene"][0], 301);
     assert_eq!(topics["/tf"][0], 301);
+    // And fofpidd's start event of the run.
+    assert_eq!(topics["/fofpid/run_events"].len(), 1);
+    assert_eq!(schemas["/fofpid/run_events"], "fofpid.RunEvent");
     let stats = summary.stats.expect("statistics");
-    assert_eq!(stats.message_count, 30_002 + 2 * 301);
+    assert_eq!(stats.message_count, 30_002 + 2 * 301 + 1);
     // The telemetry's torque is what the plant received.
     for (t, c) in tel.iter().zip(torques) {
         assert_eq!(t["tau"], c["tau"]);
@@ -261,8 +264,21 @@ fn record_sees_every_message_of_another_clients_run() {
     consecutive(&topics["/fofpid/telemetry"], "seq");
     consecutive(&topics["/fofpid/joint_state"], "seq");
     consecutive(&topics["/fofpid/torque"], "seq");
-    // Without `run --mcap` the recording cannot know the gains: replay says so.
-    let rep = bin("fofpidctl").arg("replay").arg(&file).output().unwrap();
-    let e = String::from_utf8_lossy(&rep.stderr);
-    assert!(!rep.status.success() && e.contains("run --mcap"), "{e}");
+    // fofpidd published what it ran (the run's start event, with the exact gains and the
+    // scenario its client set up): `record` alone replays the run, bit for bit.
+    assert_eq!(topics["/fofpid/run_events"].len(), 1, "{said}");
+    let rep = bin("fofpidctl")
+        .args(["replay", "--json"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(
+        rep.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&rep.stdout),
+        String::from_utf8_lossy(&rep.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&rep.stdout).unwrap();
+    assert_eq!(r["identical"], true, "{r}");
+    assert_eq!(r["samples"], 2_001, "{r}");
 }

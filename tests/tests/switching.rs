@@ -553,3 +553,98 @@ fn a_recorded_run_with_a_switch_replays_bit_for_bit() {
     assert_eq!(r["identical"], true, "{r}");
     assert_eq!(r["samples"], 3_001, "{r}");
 }
+
+/// `fofpidctl record` alone, started before a lockstep run that switches fofpd-fopid →
+/// ob-fofpid at 1 s and whose gains another client changes at 2 s: fofpidd's run events (the
+/// start, the switch, the gain change, each with its exact gains and tick) are in the file,
+/// and `replay` re-runs the run with both, every sample bit for bit.
+#[test]
+fn record_alone_replays_a_run_with_a_switch_and_a_gain_change() {
+    let sys = start("switch-record");
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("live.mcap");
+    let mut rec = bin("fofpidctl")
+        .args([
+            "record",
+            "--duration",
+            "60",
+            "--namespace",
+            &sys.namespace,
+            "--out",
+        ])
+        .arg(&file)
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(700));
+    let runner = bin("fofpidctl")
+        .args([
+            "run",
+            "--controller",
+            "fofpd-fopid",
+            "--sync",
+            "lockstep",
+            "--pace",
+            "realtime",
+            "--duration",
+            "3",
+            "--switch-at",
+            "1",
+            "--switch-to",
+            "ob-fofpid",
+            "--json",
+            "--namespace",
+            &sys.namespace,
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // After the switch (a staged change replaces a staged switch), the gain change at 2 s.
+    let until = Instant::now() + Duration::from_secs(10);
+    loop {
+        let st = json_of(&ctl(&sys, &["status", "--json"]));
+        if st["switch"]["count"].as_u64() == Some(1) {
+            break;
+        }
+        assert!(Instant::now() < until, "no switch: {st}");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let set = ctl(
+        &sys,
+        &["set", "--joint", "2", "Kp=4.5", "--at", "2", "--json"],
+    );
+    assert!(
+        set.status.success(),
+        "{}",
+        String::from_utf8_lossy(&set.stderr)
+    );
+    assert_eq!(json_of(&set)["seq"], 2000);
+    let out = runner.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        json_of(&out)["switched_at"],
+        serde_json::json!([{"seq": 1000, "t": 1.0}, {"seq": 2000, "t": 2.0}])
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    e2e_tests::signal(&rec, libc::SIGINT);
+    assert!(rec.wait().unwrap().success());
+    let rep = bin("fofpidctl")
+        .args(["replay", "--json"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(
+        rep.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&rep.stdout),
+        String::from_utf8_lossy(&rep.stderr)
+    );
+    let r: Value = serde_json::from_slice(&rep.stdout).unwrap();
+    assert_eq!(r["identical"], true, "{r}");
+    assert_eq!(r["samples"], 3_001, "{r}");
+}
