@@ -173,35 +173,8 @@ fn bumpless_switch_during_a_lockstep_run_equals_offline() {
 #[test]
 fn gain_change_during_a_free_run_and_a_refused_one() {
     let sys = start("set");
-    let runner = bin("fofpidctl")
-        .args([
-            "run",
-            "--controller",
-            "fofpd-i",
-            "--scenario",
-            "tracking",
-            "--sync",
-            "free",
-            "--duration",
-            "3",
-            "--json",
-            "--namespace",
-            &sys.namespace,
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    // Wait for the run to be in progress.
-    let until = Instant::now() + Duration::from_secs(10);
-    loop {
-        let st = json_of(&ctl(&sys, &["status", "--json"]));
-        if st["state"] == "running" {
-            break;
-        }
-        assert!(Instant::now() < until, "the run did not start: {st}");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let runner = background_run(&sys, "3", &[]);
+    wait_running(&sys);
     std::thread::sleep(Duration::from_millis(500));
     // Out of range: refused by name and range, nothing staged.
     let bad = ctl(&sys, &["set", "--joint", "2", "mu=1.5"]);

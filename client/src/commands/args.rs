@@ -118,6 +118,15 @@ pub fn stop_flag() -> Result<Arc<AtomicBool>> {
     Ok(stop)
 }
 
+/// A number within `lo..=hi`, for a flag's value parser (the error says the range).
+pub fn number_in(s: &str, lo: f64, hi: f64) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
+    if !(lo..=hi).contains(&v) {
+        return Err(format!("{v} is outside {lo} to {hi}"));
+    }
+    Ok(v)
+}
+
 /// Parses a comma-separated list of numbers, naming the flag in errors.
 pub fn parse_list(flag: &str, s: &str) -> Result<Vec<f64>> {
     s.split(',')
@@ -182,11 +191,7 @@ pub struct SwitchArgs {
 }
 
 fn switch_time(s: &str) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
-    if !(1e-3..=3600.0).contains(&v) {
-        return Err(format!("{v} is outside 0.001 to 3600"));
-    }
-    Ok(v)
+    number_in(s, 1e-3, 3600.0)
 }
 
 impl SwitchArgs {

@@ -32,7 +32,7 @@ fn kinds() -> impl TypedValueParser<Value = Kind> {
     })
 }
 
-use super::args::NamespaceArgs;
+use super::args::{number_in, NamespaceArgs};
 
 /// Inject a fault into the running plant-sim's current run (set up or in progress), at run
 /// time --at (default: now) for --for seconds (default: to the end of the run). What fofpidd
@@ -61,21 +61,14 @@ pub struct Args {
     value: Option<f64>,
 }
 
-fn parse_in(s: &str, lo: f64, hi: f64) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
-    if !(lo..=hi).contains(&v) {
-        return Err(format!("{v} is outside {lo} to {hi}"));
-    }
-    Ok(v)
-}
 fn seconds(s: &str) -> Result<f64, String> {
-    parse_in(s, 0.0, 86_400.0)
+    number_in(s, 0.0, 86_400.0)
 }
 fn seconds_positive(s: &str) -> Result<f64, String> {
-    parse_in(s, 1e-3, 86_400.0)
+    number_in(s, 1e-3, 86_400.0)
 }
 fn value(s: &str) -> Result<f64, String> {
-    parse_in(s, -1e3, 1e3)
+    number_in(s, -1e3, 1e3)
 }
 
 pub fn exec(args: Args) -> Result<()> {

@@ -49,11 +49,7 @@ pub struct Args {
 }
 
 fn duration_s(s: &str) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
-    if !(0.01..=3600.0).contains(&v) {
-        return Err(format!("{v} is outside 0.01 to 3600"));
-    }
-    Ok(v)
+    super::args::number_in(s, 0.01, 3600.0)
 }
 
 pub fn exec(args: Args) -> Result<()> {

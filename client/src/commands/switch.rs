@@ -10,7 +10,7 @@ use ops::connection::Connection;
 use ops::switch::{self, SwitchOrder};
 use shm_schema::{DaemonReply, DaemonRequest};
 
-use super::args::{NamespaceArgs, TransferArgs, GAINS_HELP};
+use super::args::{number_in, NamespaceArgs, TransferArgs, GAINS_HELP};
 use super::run::switch_json;
 
 /// Switch the running fofpidd to another controller (or the same with other gains) during
@@ -49,18 +49,11 @@ struct AtArgs {
     timeout: f64,
 }
 
-fn parse_in(s: &str, lo: f64, hi: f64) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
-    if !(lo..=hi).contains(&v) {
-        return Err(format!("{v} is outside {lo} to {hi}"));
-    }
-    Ok(v)
-}
 fn at_time(s: &str) -> Result<f64, String> {
-    parse_in(s, 0.0, 3600.0)
+    number_in(s, 0.0, 3600.0)
 }
 fn timeout_s(s: &str) -> Result<f64, String> {
-    parse_in(s, 0.1, 3600.0)
+    number_in(s, 0.1, 3600.0)
 }
 
 /// Change gains of the running controller during the run in progress: `NAME=VALUE` for the
