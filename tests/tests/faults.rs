@@ -280,7 +280,16 @@ fn sigkill_of_the_daemon_engages_the_plants_safe_action_within_its_deadline() {
 
 #[test]
 fn sigkill_of_the_client_returns_the_daemon_to_idle_by_itself() {
-    let sys = system("kclient");
+    // The client's lease (1 s) is what this is about: the services' state and torque
+    // deadlines at 100 ms, so that a scheduling stall of this VM (10 ms deadlines are below
+    // what it was calibrated to need) cannot fault the run first (seen once in CI).
+    let sys = start_with(
+        "kclient",
+        SystemOptions {
+            deadline_ms: Some(100),
+            ..Default::default()
+        },
+    );
     let csv = tmp("kclient.csv");
     let mut client = run_in_background(&sys, "lockstep", &csv);
     wait_running(&sys, &mut client);
