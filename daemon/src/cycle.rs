@@ -101,9 +101,8 @@ pub struct Cycle {
     saturated: u32,
     /// The joint (1-3, 0: none) and value behind the last bad state, bad output or fallback.
     fault_detail: (u32, f64),
-    /// Test deployments: the next output is made NaN (`inject --fault nan-output`).
+    /// Test deployments: the next output is made NaN (`inject --fault controller-nan`).
     poison: bool,
-    fallback_used: bool,
     run_id: u64,
     seq: u64,
     last_state_seq: Option<u64>,
@@ -126,7 +125,6 @@ impl Cycle {
             saturated: 0,
             fault_detail: (0, 0.0),
             poison: false,
-            fallback_used: false,
             run_id: 0,
             seq: 0,
             last_state_seq: None,
@@ -158,11 +156,6 @@ impl Cycle {
     /// Arms `f` as the fallback of this controller.
     pub fn set_fallback(&mut self, f: Fallback) {
         self.fallback = Some(f);
-    }
-
-    /// Whether the fallback has taken over (and runs now).
-    pub fn fallback_active(&self) -> bool {
-        self.fallback_used
     }
 
     /// The joint (1-3, 0: none) and value behind the last bad state, bad output or fallback.
@@ -327,7 +320,6 @@ impl Cycle {
         let failed = std::mem::replace(&mut self.controller, f.controller);
         self.retire(failed);
         self.abandon_switch();
-        self.fallback_used = true;
         self.saturated = 0;
         let (e, ddr) = if f.hold {
             self.hold = Some(*q);
