@@ -86,6 +86,9 @@ struct Run {
     watch: StateWatch,
     /// The state the last cycle used (the timer trigger re-uses it when no new one came).
     last_state: Option<JointState>,
+    /// The plant's last state when it aborted the run (its aborted message, numbered one
+    /// above): the run ended there, whether this loop read that state or not.
+    plant_ended_at: Option<u64>,
 }
 
 /// Why a slice of cycles returned.
@@ -195,6 +198,7 @@ impl Engine {
                         self.cfg.first_state_ns,
                     ),
                     last_state: None,
+                    plant_ended_at: None,
                 });
                 let sh = &self.links.shared;
                 sh.run_id.store(run_id, Ordering::Relaxed);
@@ -293,7 +297,10 @@ impl Engine {
             joint,
             value,
             run_id: run.id,
-            seq: run.last_state.map_or(0, |s| s.seq),
+            seq: run
+                .plant_ended_at
+                .or(run.last_state.map(|s| s.seq))
+                .unwrap_or(0),
             at_ns: self.clock.now_ns(),
             last_ok_ns: run.watch.last_fresh_ns(),
             waited_ns: run.watch.waited_ns(),
@@ -331,27 +338,40 @@ impl Engine {
         Ok(latest)
     }
 
-    /// Waits for a fresh state of the run, spinning only within the poller's bounds; `None`
-    /// when `until` passes first or the state deadline expires (then `watch` says so).
-    fn wait_for_state(
-        &self,
-        run: &mut Run,
-        until: u64,
-    ) -> Result<Option<(JointState, Wake)>, DaemonError> {
+    /// The wait of every cycle, both triggers: the state this cycle runs on and when it was
+    /// read, or `None` when `until` passes first or the state deadline expires (then
+    /// `run.watch` says so). Freshness is decided here, once, and the watch kept here.
+    ///
+    /// - Timer (free coupling, armed): sleeps to the tick's deadline and looks once; with no
+    ///   fresh state the cycle runs stale on the last one, and the tick counts one period.
+    /// - State (lockstep, or before the timer is armed): looks until a fresh state comes,
+    ///   spinning only within the poller's bounds.
+    fn wait(&self, run: &mut Run, until: u64) -> Result<Option<(JointState, Wake)>, DaemonError> {
         let clock = self.clock;
+        let tick = run.timer.and_then(|t| t.deadline());
+        if let Some(deadline) = tick {
+            sleep_until_ns(deadline);
+        }
         let spin_until = clock.now_ns() + self.cfg.spin_ns;
         // States come once a period: expect the next one a period after the last.
         let expected = run.last_state.map(|s| s.publish_ns + PERIOD_NS);
         loop {
             let now = clock.now_ns();
-            if let Some(s) = self.latest_state(run.id)? {
-                if run.watch.is_fresh(s.seq) {
-                    let wake = Wake {
-                        read_ns: now,
-                        latency_ns: now as i64 - s.publish_ns as i64,
-                    };
-                    return Ok(Some((s, wake)));
-                }
+            let fresh = self
+                .latest_state(run.id)?
+                .filter(|s| run.watch.is_fresh(s.seq));
+            // The wake-up's latency: from the tick's deadline, or from the state's publish.
+            let wake = |s: &JointState| Wake {
+                read_ns: now,
+                latency_ns: now as i64 - tick.unwrap_or(s.publish_ns) as i64,
+            };
+            if let Some(s) = fresh {
+                run.watch.fresh(s.seq, s.publish_ns, now);
+                return Ok(Some((s, wake(&s))));
+            }
+            if tick.is_some() {
+                run.watch.stale_tick(now);
+                return Ok(run.last_state.map(|s| (s, wake(&s))));
             }
             run.watch.observe(now);
             if now >= until || run.watch.expired().is_some() {
@@ -389,25 +409,7 @@ impl Engine {
         let clock = self.clock;
         loop {
             // Wait, and read.
-            let got = match run.timer.and_then(|t| t.deadline()) {
-                Some(deadline) => {
-                    sleep_until_ns(deadline);
-                    let woke = clock.now_ns();
-                    let wake = Wake {
-                        read_ns: woke,
-                        latency_ns: woke as i64 - deadline as i64,
-                    };
-                    match self.latest_state(run.id)? {
-                        Some(s) if run.watch.is_fresh(s.seq) => Some((s, wake)),
-                        // No fresh state since the last cycle: a stale cycle on the last one.
-                        _ => {
-                            run.watch.stale_tick(woke);
-                            run.last_state.map(|s| (s, wake))
-                        }
-                    }
-                }
-                None => self.wait_for_state(run, until)?,
-            };
+            let got = self.wait(run, until)?;
             if let Some(cause) = run.watch.expired() {
                 return Ok(Slice::End {
                     cause,
@@ -418,17 +420,17 @@ impl Engine {
             let Some((s, wake)) = got else {
                 return Ok(Slice::Budget);
             };
-            if run.watch.is_fresh(s.seq) {
-                run.watch.fresh(s.seq, s.publish_ns, wake.read_ns);
-            }
-            run.last_state = Some(s);
+            // The plant's aborted message comes after its last state, numbered one above it:
+            // the run ends at that state, the number plant-sim's own messages give.
             if s.flags & STATE_ABORTED != 0 {
+                run.plant_ended_at = Some(s.seq.saturating_sub(1));
                 return Ok(Slice::End {
                     cause: Cause::PlantAborted,
                     fault: false,
                     said: false,
                 });
             }
+            run.last_state = Some(s);
             // A switch that came while this cycle waited is staged now, so it is due at this
             // very state (a ring's peek and pop: no allocation, no lock).
             if matches!(self.links.inbox.peek(), Ok(ToCycle::Switch(_))) {

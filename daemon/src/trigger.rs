@@ -6,11 +6,12 @@
 //! - [`StatePoller`] (in `timing`, shared with the benchmark's transport floor): how to wait
 //!   for the next joint state without spinning unbounded under SCHED_FIFO: spin for a while
 //!   after a cycle and in a short window around the expected arrival, sleep otherwise.
-//! - [`StateWatch`]: the deadline on fresh joint states.
+//! - [`StateWatch`]: the deadline on fresh joint states ([`PeerDeadline`], plant-sim's too).
 
 use arm::PERIOD_NS;
 use shm_schema::Cause;
 pub use timing::poll::{StatePoller, Wait};
+use timing::{Expired, PeerDeadline};
 
 /// Absolute-deadline timer for free coupling.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -58,18 +59,11 @@ impl TimerTrigger {
 
 /// The deadline on fresh joint states: a run faults when no fresh state (its sequence number
 /// above the last one) came for `deadline_ns` of waiting, or the first one for
-/// `first_deadline_ns`.
-///
-/// Waiting is counted as the loop observed it, each observation adding at most `max_gap_ns`,
-/// so the daemon's own stalls (descheduling, VM pauses) do not count against the plant; with
-/// the timer trigger each tick without a fresh state adds one period.
+/// `first_deadline_ns`. The counting is [`PeerDeadline`]'s, the same policy plant-sim keeps
+/// on torques; this adds what makes a state fresh and when the last one was published.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct StateWatch {
-    deadline_ns: u64,
-    first_deadline_ns: u64,
-    max_gap_ns: u64,
-    waited_ns: u64,
-    last_obs: Option<u64>,
+    deadline: PeerDeadline,
     last_seq: Option<u64>,
     /// Publish time of the last fresh state.
     last_fresh_ns: u64,
@@ -78,11 +72,7 @@ pub struct StateWatch {
 impl StateWatch {
     pub fn new(deadline_ns: u64, first_deadline_ns: u64) -> Self {
         StateWatch {
-            deadline_ns,
-            first_deadline_ns,
-            max_gap_ns: 500_000,
-            waited_ns: 0,
-            last_obs: None,
+            deadline: PeerDeadline::new(deadline_ns, first_deadline_ns),
             last_seq: None,
             last_fresh_ns: 0,
         }
@@ -97,27 +87,22 @@ impl StateWatch {
     pub fn fresh(&mut self, seq: u64, publish_ns: u64, now: u64) {
         self.last_seq = Some(seq);
         self.last_fresh_ns = publish_ns;
-        self.waited_ns = 0;
-        self.last_obs = Some(now);
+        self.deadline.heard(now);
     }
 
     /// The loop looked at `now` and found nothing fresh.
     pub fn observe(&mut self, now: u64) {
-        if let Some(t) = self.last_obs {
-            self.waited_ns += now.saturating_sub(t).min(self.max_gap_ns);
-        }
-        self.last_obs = Some(now);
+        self.deadline.looked(now);
     }
 
     /// A timer tick found nothing fresh: one period of waiting.
     pub fn stale_tick(&mut self, now: u64) {
-        self.waited_ns += PERIOD_NS;
-        self.last_obs = Some(now);
+        self.deadline.missed_tick(now, PERIOD_NS);
     }
 
     /// Waiting counted so far, ns.
     pub fn waited_ns(&self) -> u64 {
-        self.waited_ns
+        self.deadline.waited_ns()
     }
 
     pub fn last_fresh_ns(&self) -> u64 {
@@ -130,10 +115,10 @@ impl StateWatch {
 
     /// Whether the deadline has passed, and which one.
     pub fn expired(&self) -> Option<Cause> {
-        match self.last_seq {
-            None => (self.waited_ns >= self.first_deadline_ns).then_some(Cause::FirstStateTimeout),
-            Some(_) => (self.waited_ns >= self.deadline_ns).then_some(Cause::StateTimeout),
-        }
+        self.deadline.expired().map(|e| match e {
+            Expired::First => Cause::FirstStateTimeout,
+            Expired::Later => Cause::StateTimeout,
+        })
     }
 }
 

@@ -143,7 +143,8 @@ pub enum Cut {
     Interrupted,
     /// Nothing arrived for too long, or a peer stopped answering; the text says what is known.
     Stalled(String),
-    /// A peer ended the run: `who` (fofpidd or plant-sim), why, and at which state or tick.
+    /// A peer ended the run: `who` (fofpidd or plant-sim), why, and at which state (the last
+    /// state of the run: both peers number an event by the state it came after).
     Peer {
         who: &'static str,
         cause: Cause,
@@ -166,14 +167,13 @@ impl Cut {
                 at,
                 fault,
             } => Some(format!(
-                "{who} {} at {} {at}: {}",
+                "{who} {} at state {at}: {}",
                 match (*who, fault) {
                     ("fofpidd", true) => "faulted",
                     ("fofpidd", false) => "ended the run",
                     (_, true) => "engaged its safe action",
                     _ => "aborted the run",
                 },
-                if *who == "fofpidd" { "state" } else { "tick" },
                 cause.describe()
             )),
         }
@@ -435,7 +435,8 @@ impl Collector {
         }
         if s.flags & STATE_ABORTED != 0 {
             let safe = s.flags & STATE_SAFE != 0;
-            return self.peer_cut("plant-sim", s.cause, s.seq, safe);
+            // The aborted message is numbered one above the run's last state.
+            return self.peer_cut("plant-sim", s.cause, s.seq.saturating_sub(1), safe);
         }
         if !self.free {
             return Progress::Continue;
@@ -951,7 +952,7 @@ mod tests {
         let run = c.finish(Cut::None, peers(SyncMode::Free));
         assert!(!run.timing.valid);
         assert!(
-            run.problems[0].contains("plant-sim engaged its safe action at tick 1"),
+            run.problems[0].contains("plant-sim engaged its safe action at state 1"),
             "{:?}",
             run.problems
         );
@@ -963,7 +964,8 @@ mod tests {
         assert_eq!(c.state(&aborted), Progress::Cut);
         let run = c.finish(Cut::Stalled("silence".into()), peers(SyncMode::Lockstep));
         assert!(
-            run.problems[0].contains("aborted the run") && run.problems[0].contains("signal"),
+            run.problems[0].contains("aborted the run at state 3")
+                && run.problems[0].contains("signal"),
             "{:?}",
             run.problems
         );

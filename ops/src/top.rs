@@ -117,7 +117,7 @@ pub fn draw(f: &mut Frame, m: &Monitor) {
             .into(),
         ]),
         Line::from(format!(
-            "plant-sim {plant} · tick {} · late {} · missing {}",
+            "plant-sim {plant} · state {} · late {} · missing {}",
             m.plant.map_or(0, |p| p.tick),
             m.plant.map_or(0, |p| p.late),
             m.plant.map_or(0, |p| p.missing)

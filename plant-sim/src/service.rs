@@ -22,7 +22,7 @@ use nalgebra::Vector3;
 use shm_schema::wire::RunSetup;
 use shm_schema::*;
 use svc::notify::Notifier;
-use timing::{monotonic_ns, sleep_until_ns};
+use timing::{monotonic_ns, sleep_until_ns, PeerDeadline};
 
 use crate::config::Config;
 use crate::PlantError;
@@ -30,8 +30,6 @@ use hardware::{Fault, FaultKind, HardwarePlant, PlantDesc};
 
 /// Busy-poll for a torque this long before sleeping between polls.
 const SPIN_NS: u64 = 300_000;
-/// A look for a torque counts at most this much waiting: the plant's own stalls do not count.
-const MAX_GAP_NS: u64 = 500_000;
 /// How often an idle plant looks for commands.
 const IDLE_POLL_NS: u64 = 2 * PERIOD_NS;
 
@@ -473,7 +471,8 @@ impl PlantService {
         Ok(latest)
     }
 
-    /// Engages the safe action at tick `k` for `cause`, and records it.
+    /// Engages the safe action at state `k` (the last state published) for `cause`, and
+    /// records it.
     /// Returns what was seen of the daemon when the torque deadline passed ("; fofpidd … is
     /// alive and running: it was late …"), empty for any other cause.
     fn engage(
@@ -515,8 +514,8 @@ impl PlantService {
         tracing::warn!(
             run_id,
             cause = cause.as_str(),
-            tick = k,
-            "run {run_id}, tick {k}: safe action `{action}` engaged: {} ({:.1} ms without a torque){peer}",
+            state = k,
+            "run {run_id}, state {k}: safe action `{action}` engaged: {} ({:.1} ms without a torque){peer}",
             cause.describe(),
             waited_ns as f64 / 1e6
         );
@@ -554,17 +553,18 @@ impl PlantService {
         published: u64,
         stop: &AtomicBool,
     ) -> Result<Answer, PlantError> {
+        // The torque deadline: fofpidd's state deadline's policy (own stalls do not count).
         let deadline_ns = self.cfg.torque_ms * 1_000_000;
+        let mut torque = PeerDeadline::new(deadline_ns, deadline_ns);
+        torque.start(published);
         let spin_until = published + SPIN_NS;
-        let mut waited = 0u64;
-        let mut last_look = published;
         loop {
             if let Some(c) = self.latest_torque(setup.run_id)? {
                 if c.status & STATUS_SAFE != 0 {
                     let cause = Cause::from_wire(c.cause).unwrap_or(Cause::DaemonSafe);
-                    self.engage(setup.run_id, k, Cause::DaemonSafe, published, waited);
+                    self.engage(setup.run_id, k, Cause::DaemonSafe, published, torque.waited_ns());
                     self.message = format!(
-                        "run {} aborted at tick {k}: the daemon commanded its safe torque ({})",
+                        "run {} aborted at state {k}: the daemon commanded its safe torque ({})",
                         setup.run_id,
                         cause.describe()
                     );
@@ -575,12 +575,12 @@ impl PlantService {
                 }
             }
             let now = monotonic_ns();
-            waited += now.saturating_sub(last_look).min(MAX_GAP_NS);
-            last_look = now;
-            if waited >= deadline_ns {
+            torque.looked(now);
+            if torque.expired().is_some() {
+                let waited = torque.waited_ns();
                 let peer = self.engage(setup.run_id, k, Cause::TorqueTimeout, published, waited);
                 self.message = format!(
-                    "run {} aborted at tick {k}: no torque answered state {k} within {} ms{peer}",
+                    "run {} aborted at state {k}: no torque answered it within {} ms{peer}",
                     setup.run_id, self.cfg.torque_ms,
                 );
                 return Ok(Answer::End(Cause::TorqueTimeout));
@@ -620,13 +620,17 @@ impl PlantService {
         let mut round_trip = 0;
         let mut held = Vector3::zeros();
         let mut have_torque = false;
-        // Free coupling: ticks since the last fresh torque, as waiting time.
-        let mut waited = 0u64;
+        // Free coupling: each period without a fresh torque is a period of waiting.
+        let mut torque = PeerDeadline::new(deadline_ns, deadline_ns);
         let mut last_fresh_ns = monotonic_ns();
+        torque.start(last_fresh_ns);
         let mut next_tick = monotonic_ns();
         let mut end: Option<Cause> = None;
         let ticks = setup.scenario.ticks;
         let mut k = 0;
+        // Every message numbers a run's events by the state they came after: the last state
+        // published (fofpidd's messages give the same number for the same event).
+        let mut last_published = 0;
         let mut last_m = (Vector3::zeros(), Vector3::zeros());
         while k <= ticks {
             self.tick = k;
@@ -671,6 +675,7 @@ impl PlantService {
                 continue;
             }
             let published = self.publish(&setup, &last_m, k, round_trip, hw_flags, Cause::None)?;
+            last_published = k;
             if k == ticks {
                 break;
             }
@@ -688,7 +693,6 @@ impl PlantService {
                         if monotonic_ns().saturating_sub(self.last_poll_ns) > PERIOD_NS {
                             if let Some(cause) = self.interrupted(stop)? {
                                 end = Some(cause);
-                                k += 1;
                                 break;
                             }
                         }
@@ -703,6 +707,7 @@ impl PlantService {
                     sleep_until_ns(next_tick);
                     match self.latest_torque(setup.run_id)? {
                         Some(c) if c.status & STATUS_SAFE != 0 => {
+                            let waited = torque.waited_ns();
                             self.engage(setup.run_id, k, Cause::DaemonSafe, last_fresh_ns, waited);
                         }
                         Some(c) => {
@@ -711,11 +716,11 @@ impl PlantService {
                             }
                             held = Vector3::from(c.tau);
                             have_torque = true;
-                            waited = 0;
                             last_fresh_ns = monotonic_ns();
+                            torque.heard(last_fresh_ns);
                             if self.safe.take().is_some() {
                                 tracing::info!(
-                                    "run {}, tick {k}: torques are back; safe action released",
+                                    "run {}, state {k}: torques are back; safe action released",
                                     setup.run_id
                                 );
                             }
@@ -726,10 +731,11 @@ impl PlantService {
                             } else {
                                 self.missing += 1;
                             }
-                            waited += PERIOD_NS;
+                            torque.missed_tick(monotonic_ns(), PERIOD_NS);
                         }
                     }
-                    if waited >= deadline_ns {
+                    if torque.expired().is_some() {
+                        let waited = torque.waited_ns();
                         self.engage(setup.run_id, k, Cause::TorqueTimeout, last_fresh_ns, waited);
                     }
                     match self.safe {
@@ -759,11 +765,13 @@ impl PlantService {
                 self.message = format!("run {} complete: {ticks} ticks", setup.run_id);
             }
             Some(cause) => {
-                // The last state of the run, flagged: whoever still listens learns why.
+                // A last message, flagged, numbered after the last state (so it is fresh to
+                // the daemon): whoever still listens learns why.
+                let k = last_published;
                 let _ = self.publish(&setup, &last_m, k + 1, 0, STATE_ABORTED, cause);
                 if !matches!(cause, Cause::TorqueTimeout | Cause::DaemonSafe) {
                     self.message = format!(
-                        "run {} aborted at tick {k}: {}",
+                        "run {} aborted at state {k}: {}",
                         setup.run_id,
                         cause.describe()
                     );
@@ -783,7 +791,7 @@ impl PlantService {
                 tracing::warn!(
                     run_id = setup.run_id,
                     cause = cause.as_str(),
-                    tick = k,
+                    state = k,
                     "{}",
                     self.message
                 );

@@ -685,7 +685,8 @@ pub struct FaultRecord {
     /// The joint (1-3) the cause was seen on; 0 when it is not a joint's.
     pub joint: u32,
     pub run_id: u64,
-    /// The state (plant: the tick) at which it was noticed.
+    /// The run's last state when it was noticed (both services number an event by the
+    /// state it came after; a bad state or output: that state).
     pub seq: u64,
     /// CLOCK_MONOTONIC ns when it was noticed.
     pub at_ns: u64,

@@ -326,6 +326,53 @@ fn sigkill_of_the_client_returns_the_daemon_to_idle_by_itself() {
     assert_next_run_valid(&sys);
 }
 
+/// The number after "at state " in `msg`.
+fn state_in(msg: &str, after: &str) -> u64 {
+    msg.split(after)
+        .nth(1)
+        .and_then(|r| r.split(|c: char| !c.is_ascii_digit()).next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no `{after}N` in: {msg}"))
+}
+
+/// One numbering: when the plant gives up on a stopped daemon in lockstep, plant-sim, fofpidd
+/// (once resumed) and the client name the same state for the same event.
+#[test]
+fn both_services_and_the_client_number_the_same_event_alike() {
+    let sys = system("numbering");
+    let csv = tmp("numbering.csv");
+    let mut client = run_in_background(&sys, "lockstep", &csv);
+    wait_running(&sys, &mut client);
+    assert!(sys.signal(DAEMON, libc::SIGSTOP));
+    std::thread::sleep(Duration::from_millis(200));
+    assert!(sys.signal(DAEMON, libc::SIGCONT));
+    let (status, v, err) = client_result(client);
+    assert_eq!(status.code(), Some(4), "{v} {err}");
+    let p = sys.connection().plant_status().unwrap();
+    assert_eq!(p.fault.cause(), Cause::TorqueTimeout, "{}", p.message());
+    let plant_at = state_in(&p.message(), "aborted at state ");
+    assert_eq!(p.fault.seq, plant_at, "{}", p.message());
+    assert!(wait_for(Duration::from_secs(5), || daemon_state(&sys)
+        != Some(DaemonState::Running)));
+    let d = sys.connection().daemon_status().unwrap();
+    assert_eq!(d.fault.cause(), Cause::PlantAborted, "{}", d.message());
+    assert_eq!(
+        state_in(&d.message(), "ended at state "),
+        plant_at,
+        "fofpidd: {} / plant-sim: {}",
+        d.message(),
+        p.message()
+    );
+    assert_eq!(d.fault.seq, plant_at);
+    let problems = v["problems"].to_string();
+    assert!(
+        problems.contains(&format!("at state {plant_at}:")),
+        "plant-sim at state {plant_at}; the client: {problems}"
+    );
+    eprintln!("plant-sim: {}\nfofpidd: {}", p.message(), d.message());
+    assert_next_run_valid(&sys);
+}
+
 #[test]
 fn sigstop_of_the_plant_in_a_free_run_faults_and_is_never_valid() {
     let sys = system("stop-plant");

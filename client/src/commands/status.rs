@@ -114,7 +114,7 @@ fn print_status(d: &DaemonReply, p: Option<&PlantReply>, json: bool) {
         Some(p) => {
             let msg = p.message();
             println!(
-                "plant-sim: {}, tick {}, late {}, missing {}{}",
+                "plant-sim: {}, state {}, late {}, missing {}{}",
                 p.state().map_or("unknown", |s| s.as_str()),
                 p.tick,
                 p.late,
