@@ -23,8 +23,8 @@ cleanup() {
     rm -rf "$work"
 }
 trap cleanup EXIT
-"$bin/plant-sim" --namespace "$ns" --torque-deadline-ms 100 2>"$work/plant.log" & pids+=($!)
-"$bin/fofpidd" --namespace "$ns" --state-deadline 100 2>"$work/daemon.log" & pids+=($!)
+"$bin/plant-sim" --namespace "$ns" --torque-ms 100 2>"$work/plant.log" & pids+=($!)
+"$bin/fofpidd" --namespace "$ns" --state-periods 100 2>"$work/daemon.log" & pids+=($!)
 for _ in $(seq 100); do
     "$bin/fofpidctl" status --namespace "$ns" >/dev/null 2>&1 && break
     sleep 0.1

@@ -1,87 +1,87 @@
-//! `fofpidd`'s configuration: a TOML file (`--config`), overridden by command-line flags, checked
-//! in one place with errors that name the file, the key and what is allowed.
+//! `fofpidd`'s configuration: every setting defined once in [`PARAMS`] (key, type, default,
+//! range, help), which makes the flags, reads and checks the TOML file (`--config`) with errors
+//! that name the file, the key and what is allowed, and prints `--check-config`. Flags win over
+//! the file; the file over the defaults.
 //!
-//! ```toml
-//! namespace = "fofpid"
-//! trigger = "timer"          # timer | state
-//! priority = 80              # SCHED_FIFO 1-99, 0 = default scheduler
-//! cpu = 1                    # pin the cycle thread (optional)
-//! lock_memory = true
-//! cpu_dma_latency_us = 0     # hold /dev/cpu_dma_latency at this (0-10000 µs) while running
-//! hold_cpu_dma_latency = true  # false: leave CPU idle states to the kernel (saves power)
-//! phase_us = 500             # timer trigger: deadline after the plant's publish, 0-999
-//! spin_us = 300              # busy-poll after a cycle, 0-1000
-//! allow_inject = false       # accept `inject` (cycle stalls) for watchdog tests
-//!
-//! [deadlines]
-//! state_periods = 3          # no fresh joint state for this many periods → fault, 1-1000
-//! first_state_ms = 1000      # the first state of a run, 10-60000
-//! client_ms = 1000           # the run's client must renew within this, 100-600000
-//!
-//! [limits]
-//! max_gl_memory = 10000      # largest Grünwald–Letnikov memory a load may ask for, 1-10000
-//!
-//! [log]
-//! format = "text"            # text | json
-//! level = "info"             # error | warn | info | debug | trace
-//!
-//! [startup]                  # optional: a controller loaded at start
-//! controller = "fofpd-fopid"
-//! gains = "tuned"            # a built-in set or a gain file
-//!
-//! [fallback]                 # optional: takes over in the same cycle when the loaded
-//! controller = "iofpd-i"     # controller's output is not finite (or stays saturated)
-//! gains = "tuned"
-//! reference = "hold"         # hold | trajectory: hold the joints where they are, or track
-//! saturated_ms = 0           # also take over after this long at the torque limit, 0-60000 (0: never)
-//! ```
+//! `fofpidd --help` lists every setting with its range, default and file key; the shipped
+//! `deploy/fofpidd.toml` is a commented file with each of them (a test holds it to [`PARAMS`]).
 
 use std::path::{Path, PathBuf};
 
 use control::operators::MAX_GL_MEMORY;
 use control::ControllerId;
-use serde::{Deserialize, Serialize};
-use shm_schema::{Trigger, DEFAULT_NAMESPACE};
-use svc::config::{read_toml, Origin};
-use svc::log::{LogFormat, LEVELS};
+use serde::Serialize;
+use shm_schema::Trigger;
+use svc::log::LogFormat;
+use svc::params::{self, Flag, Param, Settings, Value};
 use svc::ConfigError;
 
-#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct DeadlinesFile {
-    pub state_periods: Option<u64>,
-    pub first_state_ms: Option<u64>,
-    pub client_ms: Option<u64>,
+fn controller_ok(s: &str) -> Result<(), String> {
+    s.parse::<ControllerId>()
+        .map(|_| ())
+        .map_err(|_| control::structures::valid_controllers())
 }
 
-#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct LimitsFile {
-    pub max_gl_memory: Option<u64>,
-}
-
-#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct LogFile {
-    pub format: Option<LogFormat>,
-    pub level: Option<String>,
-}
-
-#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct StartupFile {
-    pub controller: String,
-    pub gains: String,
-}
-
-#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct FallbackFile {
-    pub controller: String,
-    pub gains: Option<String>,
-    pub reference: Option<String>,
-    pub saturated_ms: Option<u64>,
-}
+/// Every setting of fofpidd: the file's key, the flag, the type and range, the default, the help.
+pub const PARAMS: &[Param] = &[
+    params::NAMESPACE,
+    Param::choice("trigger", Flag::Value("trigger"), &["timer", "state"], "timer").help(
+        "What starts a cycle in free coupling: a timer a phase after the plant's publish, or each fresh state",
+    ),
+    Param::int("priority", Flag::Value("priority"), 0, 99, Some(80))
+        .help("SCHED_FIFO priority of the cycle thread; 0 keeps the default scheduler"),
+    Param::int("cpu", Flag::Value("cpu"), 0, 1023, None).help("Pin the cycle thread to this CPU"),
+    Param::bool("lock_memory", Flag::Switch("no-mlock"), true)
+        .help("Lock the process's memory (mlockall), so no page fault stalls the cycle"),
+    Param::int("cpu_dma_latency_us", Flag::Value("cpu-dma-latency-us"), 0, 10_000, Some(0)).help(
+        "Hold /dev/cpu_dma_latency at this many µs while running, as cyclictest does: keeps CPUs out of deep idle states, which halves the timer's wake-up median on a VM, at the cost of power",
+    ),
+    Param::bool("hold_cpu_dma_latency", Flag::Switch("no-cpu-dma-latency"), true)
+        .help("Hold the cpu_dma_latency request while running (false leaves CPU idle states to the kernel and saves power)"),
+    Param::int("phase_us", Flag::Value("phase-us"), 0, 999, Some(500))
+        .help("Timer trigger: how long after the plant publishes a state the cycle wakes, µs"),
+    Param::int("spin_us", Flag::Value("spin-us"), 0, 1000, Some(300))
+        .help("Waiting for a state: busy-poll this long after a cycle before sleeping, µs"),
+    Param::bool("allow_inject", Flag::Switch("allow-inject"), false)
+        .help("Accept `inject` commands (cycle stalls, a NaN output) for fault tests; never in production"),
+    Param::path("nominal", Flag::Value("nominal")).help(
+        "The controllers' model for feedback linearisation from this plant file's [arm], instead of Table I's (model mismatch on purpose)",
+    ),
+    params::STATE_PERIODS,
+    Param::int("deadlines.first_state_ms", Flag::Value("first-state-ms"), 10, 60_000, Some(1000))
+        .help("The first joint state of a run must come within this many ms"),
+    params::CLIENT_MS,
+    Param::int(
+        "limits.max_gl_memory",
+        Flag::Value("max-gl-memory"),
+        1,
+        MAX_GL_MEMORY as i64,
+        Some(MAX_GL_MEMORY as i64),
+    )
+    .help("Largest Grünwald–Letnikov memory a load may ask for"),
+    params::LOG_FORMAT,
+    params::LOG_LEVEL,
+    Param::text("startup.controller", Flag::None, None)
+        .help("A controller loaded at start (with startup.gains)")
+        .checked(controller_ok)
+        .in_optional_section(),
+    Param::text("startup.gains", Flag::None, None)
+        .help("Its gains: a built-in set or a gain file")
+        .in_optional_section(),
+    Param::text("fallback.controller", Flag::None, None)
+        .help("Takes over in the same cycle when the loaded controller's output is not finite (or stays saturated)")
+        .checked(controller_ok)
+        .in_optional_section(),
+    Param::text("fallback.gains", Flag::None, Some("tuned"))
+        .help("The fallback's gains: a built-in set or a gain file")
+        .in_optional_section(),
+    Param::choice("fallback.reference", Flag::None, &["hold", "trajectory"], "hold")
+        .help("Hold the joints where they are at the take-over, or track the trajectory")
+        .in_optional_section(),
+    Param::int("fallback.saturated_ms", Flag::None, 0, 60_000, Some(0))
+        .help("Also take over after this long at the torque limit (0: never)")
+        .in_optional_section(),
+];
 
 /// The checked `[fallback]`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -94,37 +94,12 @@ pub struct FallbackSetting {
     pub saturated_ms: u64,
 }
 
-/// The file, every key optional (defaults below).
-#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct ConfigFile {
-    pub namespace: Option<String>,
-    pub trigger: Option<String>,
-    pub priority: Option<i64>,
-    pub cpu: Option<i64>,
-    pub lock_memory: Option<bool>,
-    pub cpu_dma_latency_us: Option<u64>,
-    pub hold_cpu_dma_latency: Option<bool>,
-    pub phase_us: Option<u64>,
-    pub spin_us: Option<u64>,
-    pub allow_inject: Option<bool>,
-    /// A plant file whose [arm] is the controllers' model (feedback linearisation).
-    pub nominal: Option<PathBuf>,
-    #[serde(default)]
-    pub deadlines: DeadlinesFile,
-    #[serde(default)]
-    pub limits: LimitsFile,
-    #[serde(default)]
-    pub log: LogFile,
-    pub startup: Option<StartupFile>,
-    pub fallback: Option<FallbackFile>,
-}
-
-/// The checked configuration the daemon runs with.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+/// The checked configuration the daemon runs with: [`PARAMS`]' values, typed, under the
+/// same names.
+#[derive(Clone, Debug)]
 pub struct Config {
     pub namespace: String,
-    pub trigger: String,
+    pub trigger: Trigger,
     pub priority: i32,
     pub cpu: Option<u16>,
     pub lock_memory: bool,
@@ -145,195 +120,91 @@ pub struct Config {
     pub startup: Option<(String, String)>,
     /// The fallback controller, if one is configured.
     pub fallback: Option<FallbackSetting>,
-    /// Where the file values came from, if a file was read.
-    pub file: Option<PathBuf>,
+    /// Every value and where it came from (`--check-config` prints them).
+    pub settings: Settings,
 }
 
 impl Config {
-    pub fn trigger(&self) -> Trigger {
-        self.trigger.parse().unwrap_or(Trigger::Timer)
+    /// Where the file values came from, if a file was read.
+    pub fn file(&self) -> Option<&Path> {
+        self.settings.file.as_deref()
     }
 }
 
-/// Command-line values that override the file.
-#[derive(Clone, Debug, Default)]
-pub struct Overrides {
-    pub namespace: Option<String>,
-    pub trigger: Option<Trigger>,
-    pub priority: Option<i32>,
-    pub cpu: Option<u16>,
-    pub no_mlock: bool,
-    pub cpu_dma_latency_us: Option<u64>,
-    pub no_cpu_dma_latency: bool,
-    pub phase_us: Option<u64>,
-    pub spin_us: Option<u64>,
-    pub allow_inject: bool,
-    pub nominal: Option<PathBuf>,
-    pub state_periods: Option<u64>,
-    pub log_format: Option<LogFormat>,
-    pub log_level: Option<String>,
+/// Reads `file` (if any), merges it with the defaults and `flags`, and checks everything.
+pub fn load(file: Option<&Path>, flags: &[(&'static str, Value)]) -> Result<Config, ConfigError> {
+    let table = file.map(params::read_table).transpose()?;
+    let settings = params::resolve(PARAMS, file.zip(table.as_ref()), flags)?;
+    from_settings(settings)
 }
 
-impl ConfigFile {
-    pub fn read(path: &Path) -> Result<Self, ConfigError> {
-        read_toml(path)
-    }
+/// A configuration file's text, checked as `load` would (for tests and fuzzing).
+pub fn parse(text: &str, path: &Path) -> Result<Config, ConfigError> {
+    let table = params::parse_table(text, path)?;
+    from_settings(params::resolve(PARAMS, Some((path, &table)), &[])?)
 }
 
-/// Merges defaults, the file and the flags, and checks every value.
-pub fn resolve(file: Option<(&Path, ConfigFile)>, o: &Overrides) -> Result<Config, ConfigError> {
-    let (origin, f, path) = match file {
-        Some((p, f)) => (Origin::file(p), f, Some(p.to_path_buf())),
-        None => (Origin::flags(), ConfigFile::default(), None),
-    };
-    let namespace = o
-        .namespace
-        .clone()
-        .or(f.namespace.clone())
-        .unwrap_or_else(|| DEFAULT_NAMESPACE.into());
-    shm_schema::Names::new(&namespace).map_err(|_| {
-        origin.bad(
-            "namespace",
-            &namespace,
-            "1-64 characters from A-Z a-z 0-9 - _",
-        )
-    })?;
-    let trigger = match (o.trigger, &f.trigger) {
-        (Some(t), _) => t,
-        (None, Some(t)) => t
-            .parse::<Trigger>()
-            .map_err(|_| origin.bad("trigger", t, "timer, state"))?,
-        (None, None) => Trigger::Timer,
-    };
-    let priority = match o.priority {
-        Some(p) => p,
-        None => origin.range("priority", f.priority.unwrap_or(80), 0, 99)? as i32,
-    };
-    let cpu = match (o.cpu, f.cpu) {
-        (Some(c), _) => Some(c),
-        (None, Some(c)) => Some(origin.range("cpu", c, 0, 1023)? as u16),
-        (None, None) => None,
-    };
-    let d = &f.deadlines;
-    let level = o
-        .log_level
-        .clone()
-        .or(f.log.level.clone())
-        .unwrap_or_else(|| "info".into());
-    if !LEVELS.contains(&level.as_str()) {
-        return Err(origin.bad("log.level", &level, LEVELS.join(", ")));
-    }
-    let startup = match &f.startup {
-        None => None,
-        Some(s) => {
-            let id: ControllerId = s.controller.parse().map_err(|_| {
-                origin.bad(
-                    "startup.controller",
-                    &s.controller,
-                    control::structures::valid_controllers(),
-                )
-            })?;
-            control::GainSet::resolve(&s.gains, id)
-                .map_err(|e| origin.bad("startup.gains", &s.gains, e.to_string()))?;
-            Some((s.controller.clone(), s.gains.clone()))
+/// The typed configuration, with the checks that involve more than one key.
+pub fn from_settings(s: Settings) -> Result<Config, ConfigError> {
+    let origin = s
+        .file
+        .as_deref()
+        .map_or_else(svc::config::Origin::flags, svc::config::Origin::file);
+    // A controller and its gains: the gains must exist for that controller.
+    let pair = |section: &str| -> Result<Option<(String, String)>, ConfigError> {
+        let (ck, gk) = (format!("{section}.controller"), format!("{section}.gains"));
+        match (s.text(&ck), s.text(&gk)) {
+            (None, None) => Ok(None),
+            (Some(c), Some(g)) => {
+                let id: ControllerId = c
+                    .parse()
+                    .map_err(|_| origin.bad(&ck, c, control::structures::valid_controllers()))?;
+                control::GainSet::resolve(g, id).map_err(|e| origin.bad(&gk, g, e.to_string()))?;
+                Ok(Some((c.to_string(), g.to_string())))
+            }
+            (None, Some(_)) => {
+                Err(origin.bad(&ck, "(missing)", format!("[{section}] needs a controller")))
+            }
+            (Some(_), None) => {
+                Err(origin.bad(&gk, "(missing)", format!("[{section}] needs gains")))
+            }
         }
     };
-    let fallback = match &f.fallback {
-        None => None,
-        Some(fb) => {
-            let id: ControllerId = fb.controller.parse().map_err(|_| {
-                origin.bad(
-                    "fallback.controller",
-                    &fb.controller,
-                    control::structures::valid_controllers(),
-                )
-            })?;
-            let gains = fb.gains.clone().unwrap_or_else(|| "tuned".into());
-            control::GainSet::resolve(&gains, id)
-                .map_err(|e| origin.bad("fallback.gains", &gains, e.to_string()))?;
-            let hold = match fb.reference.as_deref().unwrap_or("hold") {
-                "hold" => true,
-                "trajectory" => false,
-                other => return Err(origin.bad("fallback.reference", other, "hold, trajectory")),
-            };
-            Some(FallbackSetting {
-                controller: fb.controller.clone(),
-                gains,
-                hold,
-                saturated_ms: origin.range(
-                    "fallback.saturated_ms",
-                    fb.saturated_ms.unwrap_or(0),
-                    0,
-                    60_000,
-                )?,
-            })
-        }
-    };
+    let startup = pair("startup")?;
+    let fallback = pair("fallback")?.map(|(controller, gains)| FallbackSetting {
+        controller,
+        gains,
+        hold: s.text("fallback.reference") != Some("trajectory"),
+        saturated_ms: s.uint("fallback.saturated_ms"),
+    });
     Ok(Config {
-        namespace,
-        trigger: trigger.as_str().into(),
-        priority,
-        cpu,
-        lock_memory: !o.no_mlock && f.lock_memory.unwrap_or(true),
-        cpu_dma_latency_us: if o.no_cpu_dma_latency || f.hold_cpu_dma_latency == Some(false) {
-            None
-        } else {
-            Some(o.cpu_dma_latency_us.map_or_else(
-                || {
-                    origin.range(
-                        "cpu_dma_latency_us",
-                        f.cpu_dma_latency_us.unwrap_or(0),
-                        0,
-                        10_000,
-                    )
-                },
-                Ok,
-            )?)
+        namespace: s.text("namespace").unwrap_or_default().to_string(),
+        trigger: s
+            .text("trigger")
+            .and_then(|t| t.parse().ok())
+            .unwrap_or(Trigger::Timer),
+        priority: s.int("priority").unwrap_or(0) as i32,
+        cpu: s.int("cpu").map(|c| c as u16),
+        lock_memory: s.bool("lock_memory"),
+        cpu_dma_latency_us: s
+            .bool("hold_cpu_dma_latency")
+            .then(|| s.uint("cpu_dma_latency_us")),
+        phase_us: s.uint("phase_us"),
+        spin_us: s.uint("spin_us"),
+        allow_inject: s.bool("allow_inject"),
+        nominal: s.text("nominal").map(PathBuf::from),
+        state_periods: s.uint(params::STATE_PERIODS.key),
+        first_state_ms: s.uint("deadlines.first_state_ms"),
+        client_ms: s.uint(params::CLIENT_MS.key),
+        max_gl_memory: s.uint("limits.max_gl_memory"),
+        log_format: match s.text("log.format") {
+            Some("json") => LogFormat::Json,
+            _ => LogFormat::Text,
         },
-        phase_us: o.phase_us.map_or_else(
-            || origin.range("phase_us", f.phase_us.unwrap_or(500), 0, 999),
-            Ok,
-        )?,
-        spin_us: o.spin_us.map_or_else(
-            || origin.range("spin_us", f.spin_us.unwrap_or(300), 0, 1000),
-            Ok,
-        )?,
-        allow_inject: o.allow_inject || f.allow_inject.unwrap_or(false),
-        nominal: o.nominal.clone().or(f.nominal.clone()),
-        state_periods: o.state_periods.map_or_else(
-            || {
-                origin.range(
-                    "deadlines.state_periods",
-                    d.state_periods.unwrap_or(3),
-                    1,
-                    1000,
-                )
-            },
-            Ok,
-        )?,
-        first_state_ms: origin.range(
-            "deadlines.first_state_ms",
-            d.first_state_ms.unwrap_or(1000),
-            10,
-            60_000,
-        )?,
-        client_ms: origin.range(
-            "deadlines.client_ms",
-            d.client_ms.unwrap_or(1000),
-            100,
-            600_000,
-        )?,
-        max_gl_memory: origin.range(
-            "limits.max_gl_memory",
-            f.limits.max_gl_memory.unwrap_or(MAX_GL_MEMORY as u64),
-            1,
-            MAX_GL_MEMORY as u64,
-        )?,
-        log_format: o.log_format.or(f.log.format).unwrap_or_default(),
-        log_level: level,
+        log_level: s.text("log.level").unwrap_or("info").to_string(),
         startup,
         fallback,
-        file: path,
+        settings: s,
     })
 }
 
@@ -342,33 +213,36 @@ mod tests {
     use super::*;
 
     fn parse(text: &str) -> Result<Config, ConfigError> {
-        let f: ConfigFile = toml::from_str(text).map_err(|e| ConfigError::Syntax {
-            file: "t.toml".into(),
-            message: e.to_string(),
-        })?;
-        resolve(Some((Path::new("t.toml"), f)), &Overrides::default())
+        super::parse(text, Path::new("t.toml"))
     }
 
     #[test]
     fn defaults_and_overrides() {
-        let c = resolve(None, &Overrides::default()).unwrap();
+        let c = load(None, &[]).unwrap();
         assert_eq!((c.priority, c.state_periods, c.client_ms), (80, 3, 1000));
-        assert_eq!(c.trigger(), Trigger::Timer);
+        assert_eq!(c.trigger, Trigger::Timer);
+        assert_eq!(c.max_gl_memory, MAX_GL_MEMORY as u64);
         let c =
             parse("priority = 10\ntrigger = \"state\"\n[deadlines]\nstate_periods = 7\n").unwrap();
         assert_eq!(
-            (c.priority, c.state_periods, c.trigger()),
+            (c.priority, c.state_periods, c.trigger),
             (10, 7, Trigger::State)
         );
-        let f: ConfigFile = toml::from_str("priority = 10").unwrap();
-        let o = Overrides {
-            priority: Some(50),
-            no_mlock: true,
-            ..Default::default()
-        };
-        let c = resolve(Some((Path::new("t.toml"), f)), &o).unwrap();
+        let dir = std::env::temp_dir().join(format!("fofpidd-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("t.toml");
+        std::fs::write(&f, "priority = 10").unwrap();
+        let c = load(
+            Some(&f),
+            &[
+                ("priority", Value::Int(50)),
+                ("lock_memory", Value::Bool(false)),
+            ],
+        )
+        .unwrap();
         assert_eq!((c.priority, c.lock_memory), (50, false), "flags win");
         assert_eq!(c.cpu_dma_latency_us, Some(0), "held at 0 µs by default");
+        let _ = std::fs::remove_dir_all(&dir);
         let c = parse("hold_cpu_dma_latency = false").unwrap();
         assert_eq!(c.cpu_dma_latency_us, None);
         let e = parse("cpu_dma_latency_us = 20000").unwrap_err().to_string();
@@ -410,8 +284,15 @@ mod tests {
             e.contains("startup.controller") && e.contains("fofpd-fopid"),
             "{e}"
         );
+        let e = parse("[startup]\ncontroller = \"fofpd-i\"")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("startup.gains") && e.contains("needs gains"),
+            "{e}"
+        );
         let e = parse("colour = true").unwrap_err().to_string();
-        assert!(e.contains("unknown field `colour`"), "{e}");
+        assert!(e.contains("unknown key `colour`"), "{e}");
     }
 
     #[test]
@@ -422,6 +303,7 @@ mod tests {
             (f.gains.as_str(), f.hold, f.saturated_ms),
             ("tuned", true, 0)
         );
+        assert!(parse("").unwrap().fallback.is_none(), "no [fallback]: none");
         let e = parse("[fallback]\ncontroller = \"ob-iofpid\"\nreference = \"home\"")
             .unwrap_err()
             .to_string();
@@ -452,5 +334,15 @@ mod tests {
         );
         let g = control::GainSet::resolve("hardware", ControllerId::FofpdFopid).unwrap();
         assert!(g.gains.filters().iter().all(Option::is_some));
+    }
+
+    /// `--check-config` prints a file that reads back to the same configuration.
+    #[test]
+    fn the_printed_configuration_reads_back() {
+        let c = parse("priority = 7\n[fallback]\ncontroller = \"ob-iofpid\"\n").unwrap();
+        let text = c.settings.to_toml();
+        let again = parse(&text).unwrap();
+        assert_eq!(again.settings.to_toml(), text);
+        assert_eq!((again.priority, again.fallback), (7, c.fallback));
     }
 }

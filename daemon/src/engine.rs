@@ -33,7 +33,7 @@ pub struct EngineConfig {
     pub phase_ns: u64,
     pub spin_ns: u64,
     /// No fresh state for this long (periods) during a run → fault.
-    pub state_deadline_periods: u64,
+    pub state_periods: u64,
     /// The first state of a run must come within this, ns.
     pub first_state_ns: u64,
 }
@@ -194,7 +194,7 @@ impl Engine {
                     id: run_id,
                     timer: timer.then(|| TimerTrigger::new(self.cfg.phase_ns)),
                     watch: StateWatch::new(
-                        self.cfg.state_deadline_periods * PERIOD_NS,
+                        self.cfg.state_periods * PERIOD_NS,
                         self.cfg.first_state_ns,
                     ),
                     last_state: None,

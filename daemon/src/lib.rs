@@ -97,10 +97,10 @@ pub fn start(cfg: &Config, process: ProcessRt<'_>) -> Result<Started, DaemonErro
     let run_event_pub = shm_schema::run_event_publisher(&node, &names)?;
     let shared = Arc::new(Shared::default());
     let engine_cfg = EngineConfig {
-        trigger: cfg.trigger(),
+        trigger: cfg.trigger,
         phase_ns: cfg.phase_us * 1000,
         spin_ns: cfg.spin_us * 1000,
-        state_deadline_periods: cfg.state_periods,
+        state_periods: cfg.state_periods,
         first_state_ns: cfg.first_state_ms * 1_000_000,
     };
     let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
@@ -158,7 +158,7 @@ pub fn start(cfg: &Config, process: ProcessRt<'_>) -> Result<Started, DaemonErro
             shared,
         },
         SupervisorConfig {
-            trigger: cfg.trigger(),
+            trigger: cfg.trigger,
             rt: rt.to_wire(CYCLE_THREAD),
             max_gl_memory: cfg.max_gl_memory as u32,
             client_timeout: Duration::from_millis(cfg.client_ms),

@@ -2,10 +2,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use clap::Parser;
-use fofpidd::config::{self, ConfigFile, Overrides};
-use shm_schema::Trigger;
-use svc::log::LogFormat;
+use clap::{CommandFactory, FromArgMatches, Parser};
+use fofpidd::config;
 
 /// fofpidd: the fractional-order fuzzy PID controller daemon.
 ///
@@ -22,77 +20,29 @@ struct Args {
     /// TOML configuration file (see the README's "Run it as a service"); flags override it.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
-    /// Check the configuration, print it as TOML and exit without starting.
+    /// Check the configuration, print it as TOML (a file that reads back the same) and exit
+    /// without starting.
     #[arg(long)]
     check_config: bool,
-    /// Prefix of every service name, so several systems share one machine [default: fofpid].
-    #[arg(long)]
-    namespace: Option<String>,
-    /// What starts a cycle in free coupling [default: timer].
-    #[arg(long, value_enum)]
-    trigger: Option<Trigger>,
-    /// SCHED_FIFO priority of the cycle thread (1-99); 0 keeps the default scheduler [default: 80].
-    #[arg(long, value_parser = clap::value_parser!(i32).range(0..=99))]
-    priority: Option<i32>,
-    /// Do not lock memory (mlockall).
-    #[arg(long)]
-    no_mlock: bool,
-    /// Hold /dev/cpu_dma_latency at this many µs while running (0-10000), as cyclictest does:
-    /// keeps CPUs out of deep idle states, which halves the timer's wake-up median on a VM,
-    /// at the cost of power [default: 0].
-    #[arg(long, value_parser = clap::value_parser!(u64).range(0..=10_000))]
-    cpu_dma_latency_us: Option<u64>,
-    /// Leave CPU idle states to the kernel (no /dev/cpu_dma_latency request).
-    #[arg(long, conflicts_with = "cpu_dma_latency_us")]
-    no_cpu_dma_latency: bool,
-    /// Pin the cycle thread to this CPU (0-1023).
-    #[arg(long, value_parser = clap::value_parser!(u16).range(0..1024))]
-    cpu: Option<u16>,
-    /// Timer trigger: how long after the plant publishes a state the cycle wakes, µs (0-999) [default: 500].
-    #[arg(long, value_parser = clap::value_parser!(u64).range(0..1000))]
-    phase_us: Option<u64>,
-    /// Waiting for a state: busy-poll this long after a cycle before sleeping, µs (0-1000) [default: 300].
-    #[arg(long, value_parser = clap::value_parser!(u64).range(0..=1000))]
-    spin_us: Option<u64>,
-    /// No fresh joint state for this many periods during a run → fault (1-1000) [default: 3].
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1000))]
-    state_deadline: Option<u64>,
-    /// The controllers' model for feedback linearisation from this plant file's [arm], instead
-    /// of Table I's (model mismatch on purpose).
-    #[arg(long, value_name = "FILE")]
-    nominal: Option<PathBuf>,
-    /// Accept `inject` commands (cycle stalls, for watchdog tests); never in production.
-    #[arg(long)]
-    allow_inject: bool,
-    /// Log lines on stderr as text (timestamps; colour only on a terminal) or JSON [default: text];
-    /// when stderr is the systemd journal, its native protocol instead (levels as priorities).
-    #[arg(long, value_enum)]
-    log_format: Option<LogFormat>,
-    /// Log level: error, warn, info, debug or trace [default: info]; RUST_LOG overrides it.
-    #[arg(long)]
-    log_level: Option<String>,
+}
+
+/// The command line: `Args` and a flag for every setting of `config::PARAMS`.
+fn cli() -> clap::Command {
+    svc::params::augment(Args::command(), config::PARAMS)
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
-    let cfg = match configure(&args) {
+    let matches = cli().get_matches();
+    let cfg = match configure(&matches) {
         Ok(c) => c,
         Err(e) => {
             eprintln!("error: {e:#}");
             return ExitCode::FAILURE;
         }
     };
-    if args.check_config {
-        match toml::to_string(&cfg) {
-            Ok(t) => {
-                print!("{t}");
-                return ExitCode::SUCCESS;
-            }
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::FAILURE;
-            }
-        }
+    if matches.get_flag("check_config") {
+        print!("{}", cfg.settings.to_toml());
+        return ExitCode::SUCCESS;
     }
     let sink = svc::log::init(cfg.log_format, &cfg.log_level, "fofpidd");
     match run(&cfg, sink) {
@@ -104,28 +54,10 @@ fn main() -> ExitCode {
     }
 }
 
-fn configure(args: &Args) -> anyhow::Result<config::Config> {
-    let file = match &args.config {
-        Some(p) => Some((p.as_path(), ConfigFile::read(p)?)),
-        None => None,
-    };
-    let o = Overrides {
-        namespace: args.namespace.clone(),
-        trigger: args.trigger,
-        priority: args.priority,
-        cpu: args.cpu,
-        no_mlock: args.no_mlock,
-        cpu_dma_latency_us: args.cpu_dma_latency_us,
-        no_cpu_dma_latency: args.no_cpu_dma_latency,
-        phase_us: args.phase_us,
-        spin_us: args.spin_us,
-        allow_inject: args.allow_inject,
-        nominal: args.nominal.clone(),
-        state_periods: args.state_deadline,
-        log_format: args.log_format,
-        log_level: args.log_level.clone(),
-    };
-    let cfg = config::resolve(file, &o)?;
+fn configure(m: &clap::ArgMatches) -> anyhow::Result<config::Config> {
+    let args = Args::from_arg_matches(m)?;
+    let flags = svc::params::given(config::PARAMS, m);
+    let cfg = config::load(args.config.as_deref(), &flags)?;
     // Checked before anything starts, and by --check-config.
     if let Some(p) = &cfg.nominal {
         hardware::PlantDesc::read_nominal(p)?;
@@ -187,12 +119,10 @@ fn run(cfg: &config::Config, sink: svc::log::Sink) -> anyhow::Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use clap::CommandFactory;
-
     /// `--help` explains every option.
     #[test]
     fn every_option_has_help() {
-        let cmd = super::Args::command();
+        let cmd = super::cli();
         cmd.clone().debug_assert();
         for arg in cmd.get_arguments() {
             if ["help", "version"].contains(&arg.get_id().as_str()) {

@@ -181,14 +181,16 @@ pub fn print(r: &CalibrateReport) {
         "To set on this machine ({}× the longest wake-up seen, plus a period):",
         svc::calibration::MARGIN
     );
-    println!(
-        "  fofpidd:   deadlines.state_periods = {}   (or --state-deadline {})",
-        c.state_periods, c.state_periods
-    );
-    println!(
-        "  plant-sim: deadlines.torque_ms = {}       (or --torque-deadline-ms {})",
-        c.torque_ms, c.torque_ms
-    );
+    for (who, p, v) in [
+        ("fofpidd:  ", svc::params::STATE_PERIODS, c.state_periods),
+        ("plant-sim:", svc::params::TORQUE_MS, c.torque_ms),
+    ] {
+        println!(
+            "  {who} {} = {v}   (or {} {v})",
+            p.key,
+            p.flag_name().unwrap_or_default()
+        );
+    }
     if c.state_periods <= 3 && c.torque_ms <= 3 {
         println!("  (the defaults, 3 periods / 3 ms, hold here)");
     }

@@ -114,8 +114,9 @@ impl System {
         };
         let (mut plant_args, mut daemon_args) = (opts.plant_args.clone(), opts.daemon_args.clone());
         if let Some(ms) = opts.deadline_ms {
-            plant_args.extend(["--torque-deadline-ms".to_string(), ms.to_string()]);
-            daemon_args.extend(["--state-deadline".to_string(), ms.to_string()]);
+            let flag = |p: svc::params::Param| p.flag_name().unwrap_or_default();
+            plant_args.extend([flag(svc::params::TORQUE_MS), ms.to_string()]);
+            daemon_args.extend([flag(svc::params::STATE_PERIODS), ms.to_string()]);
         }
         sys.spawn(PLANT, plant_args)?;
         sys.spawn(DAEMON, daemon_args)?;

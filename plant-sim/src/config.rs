@@ -1,170 +1,93 @@
-//! `plant-sim`'s configuration: a TOML file (`--config`), overridden by flags, checked in one
-//! place with errors that name the file, the key and what is allowed.
+//! `plant-sim`'s configuration: every setting defined once in [`PARAMS`] (key, type, default,
+//! range, help), which makes the flags, reads and checks the TOML file (`--config`) by key, and
+//! prints `--check-config`. Flags win over the file; the file over the defaults.
 //!
-//! ```toml
-//! namespace = "fofpid"
-//! priority = 0               # SCHED_FIFO 1-99 for the plant's loop, 0 = default scheduler
-//! cpu = 0                    # pin the plant (optional)
-//! lock_memory = false
-//! safe_action = "brake"      # brake (joints held) | zero-torque
-//!
-//! [deadlines]
-//! torque_ms = 3              # no torque for this long → safe action, 1-1000
-//! client_ms = 1000           # the run's client must renew within this, 100-600000
-//!
-//! [log]
-//! format = "text"            # text | json
-//! level = "info"
-//! ```
+//! `plant-sim --help` lists every setting with its range, default and file key; the shipped
+//! `deploy/plant-sim.toml` is a commented file with each of them (a test holds it to [`PARAMS`]).
 
 use std::path::{Path, PathBuf};
 
-use serde::{Deserialize, Serialize};
-use shm_schema::{SafeAction, DEFAULT_NAMESPACE};
-use svc::config::{read_toml, Origin};
-use svc::log::{LogFormat, LEVELS};
+use shm_schema::SafeAction;
+use svc::log::LogFormat;
+use svc::params::{self, Flag, Param, Settings, Value};
 use svc::ConfigError;
 
-#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct DeadlinesFile {
-    pub torque_ms: Option<u64>,
-    pub client_ms: Option<u64>,
-}
+/// Every setting of plant-sim: the file's key, the flag, the type and range, the default, the help.
+pub const PARAMS: &[Param] = &[
+    params::NAMESPACE,
+    Param::int("priority", Flag::Value("priority"), 0, 99, Some(0))
+        .help("SCHED_FIFO priority of the plant's loop; 0 keeps the default scheduler"),
+    Param::int("cpu", Flag::Value("cpu"), 0, 1023, None).help("Pin the plant to this CPU"),
+    Param::bool("lock_memory", Flag::Switch("mlock"), false).help("Lock the process's memory (mlockall)"),
+    Param::choice("safe_action", Flag::Value("safe-action"), &["brake", "zero-torque"], "brake")
+        .help("What to do when torques stop coming: hold the joints (brakes) or apply no torque"),
+    Param::path("plant", Flag::Value("plant")).help(
+        "Plant description file (TOML: arm, encoders, noise, delay, torque and rate limits, motor lag, friction; see the README's \"Use it as a hardware stand-in\"); none: the ideal plant",
+    ),
+    params::TORQUE_MS,
+    params::CLIENT_MS,
+    params::LOG_FORMAT,
+    params::LOG_LEVEL,
+];
 
-#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct LogFile {
-    pub format: Option<LogFormat>,
-    pub level: Option<String>,
-}
-
-#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct ConfigFile {
-    pub namespace: Option<String>,
-    pub priority: Option<i64>,
-    pub cpu: Option<i64>,
-    pub lock_memory: Option<bool>,
-    pub safe_action: Option<String>,
-    /// A plant description file (arm, sensors, actuators, friction); none: the ideal plant.
-    pub plant: Option<PathBuf>,
-    #[serde(default)]
-    pub deadlines: DeadlinesFile,
-    #[serde(default)]
-    pub log: LogFile,
-}
-
-impl ConfigFile {
-    pub fn read(path: &Path) -> Result<Self, ConfigError> {
-        read_toml(path)
-    }
-}
-
-/// The checked configuration.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+/// The checked configuration: [`PARAMS`]' values, typed, under the same names.
+#[derive(Clone, Debug)]
 pub struct Config {
     pub namespace: String,
     pub priority: i32,
     pub cpu: Option<u16>,
     pub lock_memory: bool,
-    pub safe_action: String,
+    pub safe_action: SafeAction,
     /// The plant description file, if any (checked when read at start).
     pub plant: Option<PathBuf>,
     pub torque_ms: u64,
     pub client_ms: u64,
     pub log_format: LogFormat,
     pub log_level: String,
-    pub file: Option<PathBuf>,
+    /// Every value and where it came from (`--check-config` prints them).
+    pub settings: Settings,
 }
 
-impl Config {
-    pub fn safe_action(&self) -> SafeAction {
-        self.safe_action.parse().unwrap_or(SafeAction::Brake)
-    }
+/// Reads `file` (if any), merges it with the defaults and `flags`, and checks everything.
+pub fn load(file: Option<&Path>, flags: &[(&'static str, Value)]) -> Result<Config, ConfigError> {
+    let table = file.map(params::read_table).transpose()?;
+    Ok(from_settings(params::resolve(
+        PARAMS,
+        file.zip(table.as_ref()),
+        flags,
+    )?))
 }
 
-/// Command-line values that override the file.
-#[derive(Clone, Debug, Default)]
-pub struct Overrides {
-    pub namespace: Option<String>,
-    pub priority: Option<i32>,
-    pub cpu: Option<u16>,
-    pub lock_memory: bool,
-    pub safe_action: Option<SafeAction>,
-    pub plant: Option<PathBuf>,
-    pub torque_ms: Option<u64>,
-    pub log_format: Option<LogFormat>,
-    pub log_level: Option<String>,
+/// A configuration file's text, checked as `load` would (for tests and fuzzing).
+pub fn parse(text: &str, path: &Path) -> Result<Config, ConfigError> {
+    let table = params::parse_table(text, path)?;
+    Ok(from_settings(params::resolve(
+        PARAMS,
+        Some((path, &table)),
+        &[],
+    )?))
 }
 
-pub fn resolve(file: Option<(&Path, ConfigFile)>, o: &Overrides) -> Result<Config, ConfigError> {
-    let (origin, f, path) = match file {
-        Some((p, f)) => (Origin::file(p), f, Some(p.to_path_buf())),
-        None => (Origin::flags(), ConfigFile::default(), None),
-    };
-    let namespace = o
-        .namespace
-        .clone()
-        .or(f.namespace.clone())
-        .unwrap_or_else(|| DEFAULT_NAMESPACE.into());
-    shm_schema::Names::new(&namespace).map_err(|_| {
-        origin.bad(
-            "namespace",
-            &namespace,
-            "1-64 characters from A-Z a-z 0-9 - _",
-        )
-    })?;
-    let safe = match (o.safe_action, &f.safe_action) {
-        (Some(a), _) => a,
-        (None, Some(a)) => a
-            .parse::<SafeAction>()
-            .map_err(|_| origin.bad("safe_action", a, "brake, zero-torque"))?,
-        (None, None) => SafeAction::Brake,
-    };
-    let level = o
-        .log_level
-        .clone()
-        .or(f.log.level.clone())
-        .unwrap_or_else(|| "info".into());
-    if !LEVELS.contains(&level.as_str()) {
-        return Err(origin.bad("log.level", &level, LEVELS.join(", ")));
-    }
-    Ok(Config {
-        namespace,
-        priority: match o.priority {
-            Some(p) => p,
-            None => origin.range("priority", f.priority.unwrap_or(0), 0, 99)? as i32,
+fn from_settings(s: Settings) -> Config {
+    Config {
+        namespace: s.text("namespace").unwrap_or_default().to_string(),
+        priority: s.int("priority").unwrap_or(0) as i32,
+        cpu: s.int("cpu").map(|c| c as u16),
+        lock_memory: s.bool("lock_memory"),
+        safe_action: s
+            .text("safe_action")
+            .and_then(|a| a.parse().ok())
+            .unwrap_or(SafeAction::Brake),
+        plant: s.text("plant").map(PathBuf::from),
+        torque_ms: s.uint(params::TORQUE_MS.key),
+        client_ms: s.uint(params::CLIENT_MS.key),
+        log_format: match s.text("log.format") {
+            Some("json") => LogFormat::Json,
+            _ => LogFormat::Text,
         },
-        cpu: match (o.cpu, f.cpu) {
-            (Some(c), _) => Some(c),
-            (None, Some(c)) => Some(origin.range("cpu", c, 0, 1023)? as u16),
-            (None, None) => None,
-        },
-        lock_memory: o.lock_memory || f.lock_memory.unwrap_or(false),
-        safe_action: safe.as_str().into(),
-        plant: o.plant.clone().or(f.plant.clone()),
-        torque_ms: o.torque_ms.map_or_else(
-            || {
-                origin.range(
-                    "deadlines.torque_ms",
-                    f.deadlines.torque_ms.unwrap_or(3),
-                    1,
-                    1000,
-                )
-            },
-            Ok,
-        )?,
-        client_ms: origin.range(
-            "deadlines.client_ms",
-            f.deadlines.client_ms.unwrap_or(1000),
-            100,
-            600_000,
-        )?,
-        log_format: o.log_format.or(f.log.format).unwrap_or_default(),
-        log_level: level,
-        file: path,
-    })
+        log_level: s.text("log.level").unwrap_or("info").to_string(),
+        settings: s,
+    }
 }
 
 #[cfg(test)]
@@ -172,16 +95,17 @@ mod tests {
     use super::*;
 
     fn parse(text: &str) -> Result<Config, ConfigError> {
-        let f: ConfigFile = toml::from_str(text).unwrap();
-        resolve(Some((Path::new("p.toml"), f)), &Overrides::default())
+        super::parse(text, Path::new("p.toml"))
     }
 
     #[test]
     fn defaults_file_and_errors() {
-        let c = resolve(None, &Overrides::default()).unwrap();
-        assert_eq!((c.torque_ms, c.safe_action()), (3, SafeAction::Brake));
+        let c = load(None, &[]).unwrap();
+        assert_eq!((c.torque_ms, c.safe_action), (3, SafeAction::Brake));
         let c = parse("safe_action = \"zero-torque\"\n[deadlines]\ntorque_ms = 10").unwrap();
-        assert_eq!((c.torque_ms, c.safe_action()), (10, SafeAction::ZeroTorque));
+        assert_eq!((c.torque_ms, c.safe_action), (10, SafeAction::ZeroTorque));
+        let c = load(None, &[("deadlines.torque_ms", Value::Int(50))]).unwrap();
+        assert_eq!(c.torque_ms, 50, "a flag");
         let e = parse("safe_action = \"coast\"").unwrap_err().to_string();
         assert!(
             e.contains("p.toml") && e.contains("safe_action") && e.contains("brake, zero-torque"),
@@ -192,5 +116,9 @@ mod tests {
             e.contains("deadlines.torque_ms") && e.contains("1 to 1000"),
             "{e}"
         );
+        let e = parse("[deadlines]\nstate_periods = 3")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown key `deadlines.state_periods`"), "{e}");
     }
 }

@@ -3,11 +3,9 @@ use std::process::ExitCode;
 
 use anyhow::{bail, Context, Result};
 use arm::{ArmParams, Dynamics};
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use nalgebra::Vector3;
-use plant_sim::config::{self, ConfigFile, Overrides};
-use shm_schema::SafeAction;
-use svc::log::LogFormat;
+use plant_sim::config;
 
 /// plant-sim: the three-link arm's stand-in hardware process.
 ///
@@ -24,38 +22,10 @@ struct Cli {
     /// TOML configuration file (see the README's "Run it as a service"); flags override it.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
-    /// Check the configuration, print it as TOML and exit without starting.
+    /// Check the configuration, print it as TOML (a file that reads back the same) and exit
+    /// without starting.
     #[arg(long)]
     check_config: bool,
-    /// Prefix of every service name, so several systems share one machine [default: fofpid].
-    #[arg(long)]
-    namespace: Option<String>,
-    /// SCHED_FIFO priority of the plant's loop (1-99); 0 keeps the default scheduler [default: 0].
-    #[arg(long, value_parser = clap::value_parser!(i32).range(0..=99))]
-    priority: Option<i32>,
-    /// Pin the plant to this CPU (0-1023).
-    #[arg(long, value_parser = clap::value_parser!(u16).range(0..1024))]
-    cpu: Option<u16>,
-    /// Lock memory (mlockall).
-    #[arg(long)]
-    mlock: bool,
-    /// Plant description file (TOML: arm, encoders, noise, delay, torque and rate limits, motor
-    /// lag, friction; see the README's "Use it as a hardware stand-in"); none: the ideal plant.
-    #[arg(long, value_name = "FILE")]
-    plant: Option<PathBuf>,
-    /// What to do when torques stop coming [default: brake].
-    #[arg(long, value_enum)]
-    safe_action: Option<SafeAction>,
-    /// No torque for this long engages the safe action, ms (1-1000) [default: 3].
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1000))]
-    torque_deadline_ms: Option<u64>,
-    /// Log lines on stderr as text or JSON [default: text]; when stderr is the systemd
-    /// journal, its native protocol instead (levels as priorities).
-    #[arg(long, value_enum)]
-    log_format: Option<LogFormat>,
-    /// Log level: error, warn, info, debug or trace [default: info]; RUST_LOG overrides it.
-    #[arg(long)]
-    log_level: Option<String>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -106,8 +76,15 @@ fn vec3(flag: &str, s: &str) -> Result<Vector3<f64>> {
     Ok(Vector3::new(v[0], v[1], v[2]))
 }
 
+/// The command line: `Cli` and a flag for every setting of `config::PARAMS`.
+fn cli() -> clap::Command {
+    svc::params::augment(Cli::command(), config::PARAMS)
+}
+
 fn main() -> ExitCode {
-    match run(Cli::parse()) {
+    let m = cli().get_matches();
+    let parsed = Cli::from_arg_matches(&m).map_err(anyhow::Error::from);
+    match parsed.and_then(|c| run(c, &m)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
@@ -116,31 +93,17 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(cli: Cli) -> Result<()> {
+fn run(cli: Cli, m: &clap::ArgMatches) -> Result<()> {
     match cli.command {
         None => {
-            let file = match &cli.config {
-                Some(p) => Some((p.as_path(), ConfigFile::read(p)?)),
-                None => None,
-            };
-            let o = Overrides {
-                namespace: cli.namespace.clone(),
-                priority: cli.priority,
-                cpu: cli.cpu,
-                lock_memory: cli.mlock,
-                safe_action: cli.safe_action,
-                plant: cli.plant.clone(),
-                torque_ms: cli.torque_deadline_ms,
-                log_format: cli.log_format,
-                log_level: cli.log_level.clone(),
-            };
-            let cfg = config::resolve(file, &o)?;
+            let flags = svc::params::given(config::PARAMS, m);
+            let cfg = config::load(cli.config.as_deref(), &flags)?;
             // The plant file is checked before anything starts (and by --check-config).
             if let Some(p) = &cfg.plant {
                 hardware::PlantDesc::read(p)?;
             }
             if cli.check_config {
-                print!("{}", toml::to_string(&cfg)?);
+                print!("{}", cfg.settings.to_toml());
                 return Ok(());
             }
             serve(cfg)
@@ -221,12 +184,10 @@ fn serve(cfg: config::Config) -> Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use clap::CommandFactory;
-
     /// `--help` explains every option of every subcommand.
     #[test]
     fn every_option_has_help() {
-        let cmd = super::Cli::command();
+        let cmd = super::cli();
         cmd.clone().debug_assert();
         let subs = cmd.get_subcommands().collect::<Vec<_>>();
         for c in std::iter::once(&cmd).chain(subs) {

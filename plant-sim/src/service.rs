@@ -486,7 +486,7 @@ impl PlantService {
         if self.safe.is_some() {
             return String::new();
         }
-        let action = self.cfg.safe_action();
+        let action = self.cfg.safe_action;
         self.safe = Some(action);
         // A run's record is its first safe action (free coupling may engage again after the
         // torques came back, e.g. on the daemon's safe torque at a stop).
@@ -562,7 +562,13 @@ impl PlantService {
             if let Some(c) = self.latest_torque(setup.run_id)? {
                 if c.status & STATUS_SAFE != 0 {
                     let cause = Cause::from_wire(c.cause).unwrap_or(Cause::DaemonSafe);
-                    self.engage(setup.run_id, k, Cause::DaemonSafe, published, torque.waited_ns());
+                    self.engage(
+                        setup.run_id,
+                        k,
+                        Cause::DaemonSafe,
+                        published,
+                        torque.waited_ns(),
+                    );
                     self.message = format!(
                         "run {} aborted at state {k}: the daemon commanded its safe torque ({})",
                         setup.run_id,

@@ -126,9 +126,9 @@ pub fn default_path() -> Option<PathBuf> {
 /// Which deadline a service checks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Deadline {
-    /// fofpidd's `deadlines.state_periods` (`--state-deadline`), in periods of 1 ms.
+    /// fofpidd's [`crate::params::STATE_PERIODS`], in periods of 1 ms.
     State(u64),
-    /// plant-sim's `deadlines.torque_ms` (`--torque-deadline-ms`).
+    /// plant-sim's [`crate::params::TORQUE_MS`].
     Torque(u64),
 }
 
@@ -144,10 +144,11 @@ pub fn check(deadline: Deadline) -> Result<String, String> {
 
 /// [`check`] against the calibration at `path`.
 pub fn check_at(path: &Path, deadline: Deadline) -> Result<String, String> {
-    let (ms, key, flag) = match deadline {
-        Deadline::State(p) => (p, "deadlines.state_periods", "--state-deadline"),
-        Deadline::Torque(ms) => (ms, "deadlines.torque_ms", "--torque-deadline-ms"),
+    let (ms, param) = match deadline {
+        Deadline::State(p) => (p, crate::params::STATE_PERIODS),
+        Deadline::Torque(ms) => (ms, crate::params::TORQUE_MS),
     };
+    let (key, flag) = (param.key, param.flag_name().unwrap_or_default());
     let cal = match Calibration::read(path) {
         Ok(Some(c)) => c,
         Ok(None) => {
@@ -250,12 +251,12 @@ mod tests {
         std::fs::write(&path, cal().to_toml()).unwrap();
         let w = check_at(&path, Deadline::State(3)).unwrap_err();
         assert!(
-            w.contains("deadlines.state_periods = 50") && w.contains("--state-deadline 50"),
+            w.contains("deadlines.state_periods = 50") && w.contains("--state-periods 50"),
             "{w}"
         );
         assert!(check_at(&path, Deadline::State(50)).is_ok());
         let w = check_at(&path, Deadline::Torque(3)).unwrap_err();
-        assert!(w.contains("--torque-deadline-ms 10"), "{w}");
+        assert!(w.contains("--torque-ms 10"), "{w}");
         assert!(check_at(&path, Deadline::Torque(10)).is_ok());
         std::fs::write(&path, "state_periods = \"x\"").unwrap();
         let e = check_at(&path, Deadline::Torque(5)).unwrap_err();

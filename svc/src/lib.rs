@@ -7,6 +7,8 @@
 //! - [`signals`]: SIGTERM/SIGINT set a flag, a second one exits at once;
 //! - [`instance`]: one instance per namespace, dead iceoryx2 nodes cleaned on start;
 //! - [`config`]: errors that name the file, the key and what is allowed;
+//! - [`params`]: each setting defined once (key, type, default, range, help) for the flag,
+//!   the file and `--check-config`;
 //! - [`calibration`]: what `fofpidctl calibrate` measured this machine to need, checked
 //!   against the deadlines at start.
 
@@ -15,6 +17,7 @@ pub mod config;
 pub mod instance;
 pub mod log;
 pub mod notify;
+pub mod params;
 pub mod rt;
 pub mod signals;
 

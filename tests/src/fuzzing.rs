@@ -255,19 +255,22 @@ pub fn files(data: &[u8]) {
             }
         }
         2 => {
-            if let Ok(f) = toml::from_str::<fofpidd::config::ConfigFile>(text) {
-                let _ = fofpidd::config::resolve(
-                    Some((Path::new("fofpidd.toml"), f)),
-                    &fofpidd::config::Overrides::default(),
-                );
+            // A file that is accepted prints (`--check-config`) as one that reads back the same.
+            let path = Path::new("fofpidd.toml");
+            if let Ok(c) = fofpidd::config::parse(text, path) {
+                let printed = c.settings.to_toml();
+                let again = fofpidd::config::parse(&printed, path)
+                    .expect("fofpidd's printed configuration reads back");
+                assert_eq!(again.settings.to_toml(), printed);
             }
         }
         _ => {
-            if let Ok(f) = toml::from_str::<plant_sim::config::ConfigFile>(text) {
-                let _ = plant_sim::config::resolve(
-                    Some((Path::new("plant-sim.toml"), f)),
-                    &plant_sim::config::Overrides::default(),
-                );
+            let path = Path::new("plant-sim.toml");
+            if let Ok(c) = plant_sim::config::parse(text, path) {
+                let printed = c.settings.to_toml();
+                let again = plant_sim::config::parse(&printed, path)
+                    .expect("plant-sim's printed configuration reads back");
+                assert_eq!(again.settings.to_toml(), printed);
             }
         }
     }

@@ -126,3 +126,43 @@ fn shipped_configs_check_and_bad_ones_name_file_and_key() {
         .unwrap();
     assert!(String::from_utf8_lossy(&out.stdout).contains("priority = 20"));
 }
+
+/// The shipped files are documentation of every setting: each key of the service's table
+/// appears in its file (set, or commented out), in its section, and a range written in a
+/// key's comment ("1-1000") is the table's range.
+#[test]
+fn shipped_configs_show_every_setting_with_the_tables_range() {
+    use svc::params::{Kind, Param};
+    let tables: [(&str, &[Param]); 2] = [
+        ("fofpidd.toml", fofpidd::config::PARAMS),
+        ("plant-sim.toml", plant_sim::config::PARAMS),
+    ];
+    for (file, params) in tables {
+        let text = std::fs::read_to_string(repo().join("deploy").join(file)).unwrap();
+        for p in params {
+            let (section, name) = p.key.split_once('.').unwrap_or(("", p.key));
+            // The key's line in its section (a `[section]` line may be commented out too).
+            let mut current = "";
+            let line = text.lines().find(|l| {
+                let l = l.trim_start_matches(['#', ' ']);
+                if let Some(s) = l.strip_prefix('[') {
+                    current = s.split(']').next().unwrap_or("");
+                    return false;
+                }
+                current == section
+                    && l.split('=').next().map(str::trim) == Some(name)
+                    && l.contains('=')
+            });
+            let line = line.unwrap_or_else(|| panic!("{file} does not show `{}`", p.key));
+            if let (Kind::Int { min, max }, Some(comment)) = (p.kind, line.split_once(" # ")) {
+                let range = comment.1.split_whitespace().find_map(|w| {
+                    let (a, b) = w.trim_end_matches([',', ')', ';']).split_once('-')?;
+                    Some((a.parse::<i64>().ok()?, b.parse::<i64>().ok()?))
+                });
+                if let Some(r) = range {
+                    assert_eq!(r, (min, max), "{file}: `{}`: {line}", p.key);
+                }
+            }
+        }
+    }
+}
