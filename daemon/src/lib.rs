@@ -95,6 +95,10 @@ pub fn start(cfg: &Config, process: ProcessRt<'_>) -> Result<Started, DaemonErro
     let (watch_torque_tx, watch_torque) = rtrb::RingBuffer::new(8192);
     let watch_torque_pub = shm_schema::torque_watch_publisher(&node, &names)?;
     let run_event_pub = shm_schema::run_event_publisher(&node, &names)?;
+    // Clients wake the supervisor after a request; without the event, it answers at its poll.
+    let wake = shm_schema::daemon_wake_listener(&node, &names)
+        .map_err(|e| tracing::warn!("no wake-up event, commands wait for the 1 ms poll: {e}"))
+        .ok();
     let shared = Arc::new(Shared::default());
     let engine_cfg = EngineConfig {
         trigger: cfg.trigger,
@@ -153,6 +157,7 @@ pub fn start(cfg: &Config, process: ProcessRt<'_>) -> Result<Started, DaemonErro
             watch,
             watch_pub,
             run_event_pub,
+            wake,
             watch_torque,
             watch_torque_pub,
             shared,

@@ -112,6 +112,7 @@ pub struct Supervisor {
     watch_torque: rtrb::Consumer<TorqueCommand>,
     watch_torque_pub: iceoryx2::port::publisher::Publisher<ipc::Service, TorqueCommand, ()>,
     run_event_pub: iceoryx2::port::publisher::Publisher<ipc::Service, RunEvent, ()>,
+    wake: Option<shm_schema::WakeListener>,
     shared: Arc<Shared>,
     cfg: SupervisorConfig,
     hist: [TimingHistogram; 4],
@@ -148,6 +149,8 @@ pub struct SupervisorLinks {
     pub watch_torque_pub: iceoryx2::port::publisher::Publisher<ipc::Service, TorqueCommand, ()>,
     /// What the cycle runs: each run's start and every switch (`NS/daemon/run_events`).
     pub run_event_pub: iceoryx2::port::publisher::Publisher<ipc::Service, RunEvent, ()>,
+    /// Clients notify it after a request: the wait between polls ends at once.
+    pub wake: Option<shm_schema::WakeListener>,
     pub shared: Arc<Shared>,
 }
 
@@ -170,6 +173,7 @@ impl Supervisor {
             watch_torque: links.watch_torque,
             watch_torque_pub: links.watch_torque_pub,
             run_event_pub: links.run_event_pub,
+            wake: links.wake,
             shared: links.shared,
             cfg,
             hist: std::array::from_fn(|_| TimingHistogram::new()),
@@ -359,7 +363,15 @@ impl Supervisor {
                     "the cycle thread ended unexpectedly".into(),
                 ));
             }
-            std::thread::sleep(POLL);
+            // Until the next poll, or until a client says it sent a request.
+            match &self.wake {
+                Some(w) => {
+                    if w.timed_wait(|_| {}, POLL).is_err() {
+                        std::thread::sleep(POLL);
+                    }
+                }
+                None => std::thread::sleep(POLL),
+            }
         }
         self.notifier.stopping();
         self.finish(cause);

@@ -16,6 +16,8 @@ pub struct Connection {
     pub names: Names,
     node: Node<ipc::Service>,
     daemon: Client<ipc::Service, DaemonRequest, (), DaemonReply, ()>,
+    /// Notified after each request to fofpidd, so its supervisor answers at once.
+    wake: Option<shm_schema::WakeNotifier>,
     plant: Client<ipc::Service, PlantRequest, (), PlantReply, ()>,
     /// Made on first use: a command-only client (`status`, `stop`) takes none of the
     /// run telemetry's few subscriber places.
@@ -26,6 +28,7 @@ pub struct Connection {
 
 fn request<Req, Rep>(
     client: &Client<ipc::Service, Req, (), Rep, ()>,
+    wake: Option<&shm_schema::WakeNotifier>,
     req: Req,
     who: &'static str,
     service: String,
@@ -39,6 +42,10 @@ where
         service: service.clone(),
         detail: format!("request not sent: {e:?}"),
     })?;
+    // The server answers at its next poll anyway; the wake-up makes that now.
+    if let Some(w) = wake {
+        let _ = w.notify();
+    }
     if pending.number_of_server_connections() == 0 {
         return Err(OpsError::NotRunning {
             who,
@@ -82,6 +89,8 @@ impl Connection {
         shm_schema::check_peer_user(&format!("plant-sim-{ns}"), "plant-sim", ns)?;
         Ok(Connection {
             daemon: daemon_client(&node, &names)?,
+            // Best effort: without it, fofpidd answers at its next poll (≤ 1 ms).
+            wake: shm_schema::daemon_wake_notifier(&node, &names).ok(),
             plant: plant_client(&node, &names)?,
             telemetry: std::cell::OnceCell::new(),
             watch: std::cell::OnceCell::new(),
@@ -124,6 +133,7 @@ impl Connection {
     pub fn daemon(&self, req: DaemonRequest) -> Result<DaemonReply> {
         let r = request(
             &self.daemon,
+            self.wake.as_ref(),
             req,
             "fofpidd",
             self.names.daemon_control(),
@@ -136,6 +146,7 @@ impl Connection {
     pub fn plant(&self, req: PlantRequest) -> Result<PlantReply> {
         let r = request(
             &self.plant,
+            None,
             req,
             "plant-sim",
             self.names.plant_control(),

@@ -258,6 +258,11 @@ impl Names {
     pub fn daemon_control(&self) -> String {
         self.name("daemon/control")
     }
+    /// An event a client notifies after each request to fofpidd, so its supervisor answers
+    /// at once instead of at its next poll.
+    pub fn daemon_wake(&self) -> String {
+        self.name("daemon/wake")
+    }
     pub fn plant_control(&self) -> String {
         self.name("plant/control")
     }
@@ -716,3 +721,61 @@ reqres!(
     PlantReply,
     plant_control
 );
+
+/// fofpidd's supervisor waits on this between polls of its control service.
+pub type WakeListener = iceoryx2::port::listener::Listener<ipc::Service>;
+/// A client notifies it after each request to fofpidd.
+pub type WakeNotifier = iceoryx2::port::notifier::Notifier<ipc::Service>;
+
+fn open_daemon_wake(
+    node: &Node<ipc::Service>,
+    names: &Names,
+) -> Result<
+    (
+        iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+        String,
+    ),
+    TransportError,
+> {
+    let n = names.daemon_wake();
+    let svc = node
+        .service_builder(&service_name(&n)?)
+        .event()
+        .max_listeners(2)
+        .max_notifiers(MAX_CONTROL_CLIENTS)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(|e| TransportError::Service {
+            service: n.clone(),
+            detail: format!("{e:?}"),
+        })?;
+    Ok((svc, n))
+}
+
+/// The supervisor's side of `NS/daemon/wake`.
+pub fn daemon_wake_listener(
+    node: &Node<ipc::Service>,
+    names: &Names,
+) -> Result<WakeListener, TransportError> {
+    let (svc, n) = open_daemon_wake(node, names)?;
+    svc.listener_builder()
+        .create()
+        .map_err(|e| TransportError::Service {
+            service: n,
+            detail: format!("{e:?}"),
+        })
+}
+
+/// A client's side of `NS/daemon/wake`.
+pub fn daemon_wake_notifier(
+    node: &Node<ipc::Service>,
+    names: &Names,
+) -> Result<WakeNotifier, TransportError> {
+    let (svc, n) = open_daemon_wake(node, names)?;
+    svc.notifier_builder()
+        .create()
+        .map_err(|e| TransportError::Service {
+            service: n,
+            detail: format!("{e:?}"),
+        })
+}
