@@ -9,9 +9,8 @@ use control::switching::{Handover, Transfer};
 use control::Controller;
 use nalgebra::Vector3;
 use shm_schema::{
-    Cause, JointState, SwitchRecord, Telemetry, TorqueCommand, TransferKind, WireEnum, STATE_FINAL,
-    STATUS_SAFE, TELEMETRY_BAD_STATE, TELEMETRY_FALLBACK, TELEMETRY_FINAL, TELEMETRY_STALE,
-    TELEMETRY_SWITCH,
+    Cause, JointState, SwitchRecord, Telemetry, TorqueCommand, WireEnum, STATE_FINAL, STATUS_SAFE,
+    TELEMETRY_BAD_STATE, TELEMETRY_FALLBACK, TELEMETRY_FINAL, TELEMETRY_STALE, TELEMETRY_SWITCH,
 };
 use timing::Clock;
 
@@ -212,17 +211,13 @@ impl Cycle {
         if let Some((cut_short, _)) = self.outgoing.replace((old, Handover::new(next.transfer))) {
             self.retire(cut_short);
         }
-        let (transfer, ramp_periods) = match next.transfer {
-            Transfer::Bumpless => (TransferKind::Bumpless, 0),
-            Transfer::Plain => (TransferKind::Plain, 0),
-            Transfer::Ramp(n) => (TransferKind::Ramp, n),
-        };
+        let (transfer, ramp_periods) = crate::load::transfer_fields(next.transfer);
         self.last_switch = SwitchRecord {
             count: self.last_switch.count + 1,
             pending: 0,
             from: from.code(),
             to: self.controller.id().code(),
-            transfer: transfer.to_wire(),
+            transfer,
             ramp_periods,
             unmatched: 0,
             gains_only: next.gains_only as u32,

@@ -34,6 +34,17 @@ pub fn decode(
     ))
 }
 
+/// `transfer`'s wire fields (`DaemonReply.switch`'s, `DaemonRequest`'s): kind and ramp periods;
+/// [`decode_switch`] reads them back.
+pub fn transfer_fields(transfer: Transfer) -> (u32, u32) {
+    let (kind, n) = match transfer {
+        Transfer::Bumpless => (TransferKind::Bumpless, 0),
+        Transfer::Plain => (TransferKind::Plain, 0),
+        Transfer::Ramp(n) => (TransferKind::Ramp, n),
+    };
+    (kind.to_wire(), n)
+}
+
 /// The take-over of a `switch` or `set` and the run tick it is due at (`None`: the next
 /// state), every field checked and named in the error.
 pub fn decode_switch(req: &DaemonRequest) -> Result<(Transfer, Option<u64>), String> {

@@ -19,7 +19,6 @@ use std::time::{Duration, Instant};
 
 use arm::ScenarioId;
 use control::operators::FractionalMethod;
-use control::switching::Transfer;
 use control::{ControlOptions, ControllerId, GainSet};
 use serde_json::{json, Value};
 use shm_schema::{
@@ -330,11 +329,8 @@ struct SwitchMeta {
 impl SwitchMeta {
     fn of(s: &engine::Switch) -> SwitchMeta {
         let c = s.gains.controller();
-        let (transfer, ramp_periods) = match s.transfer {
-            Transfer::Bumpless => ("bumpless", 0),
-            Transfer::Plain => ("plain", 0),
-            Transfer::Ramp(n) => ("ramp", n),
-        };
+        let (kind, ramp_periods) = crate::switch::transfer_fields(s.transfer);
+        let transfer = TransferKind::from_wire(kind).map_or("?", |k| k.as_str());
         SwitchMeta {
             tick: s.tick,
             controller: c.as_str().into(),
@@ -357,12 +353,12 @@ impl SwitchMeta {
                 .with_filters(self.filters.map(|f| (f != 0.0).then_some(f))),
             "recording",
         )?;
-        let transfer = match self.transfer.as_str() {
-            "bumpless" => Transfer::Bumpless,
-            "plain" => Transfer::Plain,
-            "ramp" => Transfer::Ramp(self.ramp_periods),
-            _ => return Err(bad("transfer")),
-        };
+        let transfer = self
+            .transfer
+            .parse::<TransferKind>()
+            .ok()
+            .and_then(|k| crate::switch::transfer_of(k.to_wire(), self.ramp_periods))
+            .ok_or_else(|| bad("transfer"))?;
         Ok(engine::Switch {
             tick: self.tick,
             gains: g.gains,
@@ -983,12 +979,9 @@ impl Recording {
             v["run_id"].as_u64() == run_id
                 && v["kind"].as_u64() == Some(RunEventKind::Switch.to_wire() as u64)
         }) {
-            let transfer = match TransferKind::from_wire(u32_of(v, "mode")?) {
-                Some(TransferKind::Bumpless) => Transfer::Bumpless,
-                Some(TransferKind::Plain) => Transfer::Plain,
-                Some(TransferKind::Ramp) => Transfer::Ramp(u32_of(v, "ramp_periods")?),
-                None => return Err(bad("a switch's transfer")),
-            };
+            let transfer =
+                crate::switch::transfer_of(u32_of(v, "mode")?, u32_of(v, "ramp_periods")?)
+                    .ok_or_else(|| bad("a switch's transfer"))?;
             switches.push(engine::Switch {
                 tick: v["tick"].as_u64().ok_or_else(|| bad("tick"))?,
                 gains: gains_of(v)?.gains,
@@ -1171,7 +1164,7 @@ mod tests {
                 gains: GainSet::resolve("hardware", ControllerId::ObFofpid)
                     .unwrap()
                     .gains,
-                transfer: Transfer::Ramp(40),
+                transfer: control::switching::Transfer::Ramp(40),
             }],
         };
         let back = RunInfo::from_metadata(&info.to_metadata()).unwrap();

@@ -20,12 +20,23 @@ pub struct SwitchOrder {
     pub transfer: Transfer,
 }
 
-fn transfer_fields(t: Transfer) -> (u32, u32) {
+/// `t`'s wire fields: kind and ramp periods (the client's side; fofpidd's is
+/// `fofpidd::load`).
+pub fn transfer_fields(t: Transfer) -> (u32, u32) {
     match t {
         Transfer::Bumpless => (TransferKind::Bumpless.to_wire(), 0),
         Transfer::Plain => (TransferKind::Plain.to_wire(), 0),
         Transfer::Ramp(n) => (TransferKind::Ramp.to_wire(), n),
     }
+}
+
+/// The transfer of wire fields `kind` and `ramp_periods` (`None`: not a kind there is).
+pub fn transfer_of(kind: u32, ramp_periods: u32) -> Option<Transfer> {
+    Some(match TransferKind::from_wire(kind)? {
+        TransferKind::Bumpless => Transfer::Bumpless,
+        TransferKind::Plain => Transfer::Plain,
+        TransferKind::Ramp => Transfer::Ramp(ramp_periods),
+    })
 }
 
 /// The `switch` request of `order`.

@@ -66,13 +66,9 @@ fn daemon_request(req: &DaemonRequest) {
     if matches!(kind, DaemonCommand::Switch | DaemonCommand::Set) {
         // What fofpidd checks of every switch; a decoded one encodes back the same.
         if let Ok((transfer, at_tick)) = fofpidd::load::decode_switch(req) {
-            let (kind, periods) = match transfer {
-                control::switching::Transfer::Bumpless => (shm_schema::TransferKind::Bumpless, 0),
-                control::switching::Transfer::Plain => (shm_schema::TransferKind::Plain, 0),
-                control::switching::Transfer::Ramp(n) => (shm_schema::TransferKind::Ramp, n),
-            };
+            let (kind, periods) = fofpidd::load::transfer_fields(transfer);
             let again = DaemonRequest {
-                transfer: shm_schema::WireEnum::to_wire(kind),
+                transfer: kind,
                 ramp_periods: periods,
                 at_t: at_tick.map_or(f64::NAN, |k| k as f64 * arm::TS),
                 ..*req
