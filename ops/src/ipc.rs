@@ -132,16 +132,16 @@ pub fn run(
         {
             match c.state(sample.payload()) {
                 Progress::Continue => {}
-                Progress::Diverged => break 'collect Cut::None,
+                // The plant's stream (free coupling) is ahead of the daemon, which reads each
+                // state a phase after its publish: let fofpidd see the diverged state and give
+                // its own account (a fault naming the joint and value) before anything stops it.
+                Progress::Diverged => {
+                    drain_for(&telemetry, &mut c, GRACE);
+                    break 'collect Cut::None;
+                }
                 Progress::Cut => {
                     // The daemon's sample of the same cycle may still be on its way.
-                    let until = Instant::now() + GRACE;
-                    while Instant::now() < until {
-                        while let Ok(Some(s)) = telemetry.receive() {
-                            let _ = c.telemetry(s.payload());
-                        }
-                        std::thread::sleep(Duration::from_millis(1));
-                    }
+                    drain_for(&telemetry, &mut c, GRACE);
                     c.prefer_daemon_account();
                     break 'collect Cut::None;
                 }
@@ -261,6 +261,25 @@ pub fn run(
     }
     run.outcome = crate::collect::Outcome::of(&run);
     Ok(run)
+}
+
+/// Takes the daemon's telemetry for `span` (its last samples of a run that ended).
+fn drain_for(
+    telemetry: &iceoryx2::port::subscriber::Subscriber<
+        iceoryx2::prelude::ipc::Service,
+        Telemetry,
+        (),
+    >,
+    c: &mut Collector,
+    span: Duration,
+) {
+    let until = Instant::now() + span;
+    while Instant::now() < until {
+        while let Ok(Some(s)) = telemetry.receive() {
+            let _ = c.telemetry(s.payload());
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
 }
 
 /// Renews run `run_id` at both peers; why the run cannot go on, if it cannot. A peer that has
