@@ -136,12 +136,12 @@ pub fn run(
                 // state a phase after its publish: let fofpidd see the diverged state and give
                 // its own account (a fault naming the joint and value) before anything stops it.
                 Progress::Diverged => {
-                    drain_for(&telemetry, &mut c, GRACE);
+                    drain_for(telemetry, &mut c, GRACE);
                     break 'collect Cut::None;
                 }
                 Progress::Cut => {
                     // The daemon's sample of the same cycle may still be on its way.
-                    drain_for(&telemetry, &mut c, GRACE);
+                    drain_for(telemetry, &mut c, GRACE);
                     c.prefer_daemon_account();
                     break 'collect Cut::None;
                 }
