@@ -1,0 +1,110 @@
+#!/usr/bin/env python3
+"""An independent ROS 2 peer for fofpid-ros2's end-to-end test: Eclipse Cyclone DDS (the
+`cyclonedds` package from PyPI, no ROS installation), with the ROS 2 type and topic names.
+
+It reads /joint_states until the states stop, and, a few seconds after the first one, sends
+each --request on /fofpid/request and waits for its answer on /fofpid/reply. Writes JSON:
+{"states": [[sec, nanosec, q1, q2, q3], ...], "replies": [...], "first_state_s": ...}.
+"""
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass
+
+from cyclonedds.core import Policy, Qos
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.idl import IdlStruct
+from cyclonedds.idl.types import float64, int32, sequence, uint32
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+from cyclonedds.util import duration
+
+
+@dataclass
+class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
+    sec: int32
+    nanosec: uint32
+
+
+@dataclass
+class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
+    stamp: Time
+    frame_id: str
+
+
+@dataclass
+class JointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
+    header: Header
+    name: sequence[str]
+    position: sequence[float64]
+    velocity: sequence[float64]
+    effort: sequence[float64]
+
+
+@dataclass
+class String(IdlStruct, typename="std_msgs::msg::dds_::String_"):
+    data: str
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--request", action="append", default=[])
+    ap.add_argument("--after", type=float, default=3.0, help="s after the first state")
+    ap.add_argument("--quiet-end", type=float, default=2.0, help="no state for this long: done")
+    ap.add_argument("--limit", type=float, default=60.0, help="give up after this long, s")
+    a = ap.parse_args()
+
+    dp = DomainParticipant(0)
+    sensor = Qos(
+        Policy.Reliability.BestEffort,
+        Policy.Durability.Volatile,
+        Policy.History.KeepLast(1000),
+    )
+    reliable = Qos(
+        Policy.Reliability.Reliable(duration(milliseconds=100)),
+        Policy.Durability.Volatile,
+        Policy.History.KeepLast(10),
+    )
+    states = DataReader(dp, Topic(dp, "rt/joint_states", JointState), qos=sensor)
+    replies = DataReader(dp, Topic(dp, "rt/fofpid/reply", String), qos=reliable)
+    requests = DataWriter(dp, Topic(dp, "rt/fofpid/request", String), qos=reliable)
+
+    got, answers = [], []
+    start = time.monotonic()
+    first = None
+    last = None
+    pending = list(a.request)
+    waiting = None
+    while time.monotonic() - start < a.limit:
+        for s in states.take(N=1000):
+            now = time.monotonic()
+            first = first or now
+            last = now
+            got.append([s.header.stamp.sec, s.header.stamp.nanosec] + list(s.position))
+        for r in replies.take(N=10):
+            answers.append(json.loads(r.data))
+            waiting = None
+        now = time.monotonic()
+        if first and waiting is None and pending and now - first > a.after:
+            waiting = pending.pop(0)
+            requests.write(String(data=waiting))
+        if last and now - last > a.quiet_end and not pending and waiting is None:
+            break
+        time.sleep(0.002)
+    json.dump(
+        {
+            "states": got,
+            "replies": answers,
+            "first_state_s": None if first is None else first - start,
+        },
+        open(a.out, "w"),
+    )
+    print(f"peer: {len(got)} states, {len(answers)} replies", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
