@@ -10,6 +10,10 @@
 #
 # BIN=DIR takes the binaries from DIR (default target/release). The deadlines are the ones
 # fofpidctl's own systems use (100 ms): this measures the watchers, not the machine's tail.
+# WATCH=ros2 attaches the ROS 2 bridge instead (fofpid-ros2 --every 1, built with
+# `cargo build --release -p fofpid-ros2 --features dds`) with an independent ROS 2 peer reading
+# /joint_states (ros2/tests/ros2_peer.py, Python `cyclonedds`), both in a network namespace
+# of their own (root).
 set -euo pipefail
 pairs=${1:-3}
 [[ $pairs =~ ^[0-9]+$ ]] && (( pairs >= 1 && pairs <= 100 )) || { echo "PAIRS must be 1-100" >&2; exit 2; }
@@ -17,9 +21,13 @@ bin=${BIN:-target/release}
 ns=wcost-$$
 work=$(mktemp -d)
 pids=()
+watch=${WATCH:-all}
+[[ $watch == all || $watch == ros2 ]] || { echo "WATCH must be all or ros2" >&2; exit 2; }
+netns=""
 cleanup() {
     for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
     wait 2>/dev/null || true
+    [[ -n $netns ]] && ip netns del "$netns" 2>/dev/null
     rm -rf "$work"
 }
 trap cleanup EXIT
@@ -34,7 +42,21 @@ ctl() { exec "$bin/fofpidctl" "$@" --namespace "$ns"; }
 for i in $(seq "$pairs"); do
     for mode in none watchers; do
         w=()
-        if [[ $mode == watchers ]]; then
+        if [[ $mode == watchers && $watch == ros2 ]]; then
+            if [[ -z $netns ]]; then
+                netns=fofpid-cost-$$
+                ip netns add "$netns"
+                ip netns exec "$netns" ip link set lo up
+                ip netns exec "$netns" ip link set lo multicast on
+            fi
+            # `ip netns exec` execs the program: $! is the bridge (or the peer) itself.
+            ip netns exec "$netns" "$bin/fofpid-ros2" --namespace "$ns" --every 1 \
+                --fofpidctl "$bin/fofpidctl" 2>"$work/bridge-$i.log" & w+=($!)
+            ip netns exec "$netns" python3 "$(dirname "$0")/../ros2/tests/ros2_peer.py" \
+                --out "$work/peer-$i.json" --quiet-end 3 --limit 40 2>"$work/peer-$i.out" &
+            peer=$!
+            sleep 2
+        elif [[ $mode == watchers ]]; then
             (ctl top --plain >/dev/null 2>&1) & w+=($!)
             (ctl exporter --listen 127.0.0.1:0 >/dev/null 2>&1) & w+=($!)
             (ctl record --out "$work/rec-$i.mcap" >"$work/rec-$i.out" 2>&1) & w+=($!)
@@ -53,7 +75,10 @@ for i in $(seq "$pairs"); do
         (ctl run --controller fofpd-fopid --sync free --json >"$work/$mode-$i.json" 2>"$work/$mode-$i.err") || true
         for p in "${w[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
         for p in "${w[@]}"; do wait "$p" 2>/dev/null || true; done
-        if [[ $mode == watchers ]]; then
+        if [[ $mode == watchers && $watch == ros2 ]]; then
+            wait "$peer" 2>/dev/null || true
+            sed 's/^/  ROS 2 /' "$work/peer-$i.out"
+        elif [[ $mode == watchers ]]; then
             sed -n 's/^recorded [^:]*: /  record: /p' "$work/rec-$i.out"
             [[ -s $work/client-$i.out ]] && sed 's/^/  foxglove client received: /' "$work/client-$i.out"
         fi

@@ -70,6 +70,84 @@ pub fn torque(c: &TorqueCommand) -> msgs::Float64MultiArray {
     }
 }
 
+/// The tool's path: one pose every [`PATH_EVERY`] states, the last [`PATH_POSES`] of them.
+pub struct EndEffectorPath {
+    poses: std::collections::VecDeque<msgs::PoseStamped>,
+    run_id: u64,
+}
+
+/// A pose every 20 states (50 Hz)...
+pub const PATH_EVERY: u64 = 20;
+/// ...for the last 10 s.
+pub const PATH_POSES: usize = 500;
+
+impl Default for EndEffectorPath {
+    fn default() -> Self {
+        EndEffectorPath {
+            poses: std::collections::VecDeque::with_capacity(PATH_POSES),
+            run_id: 0,
+        }
+    }
+}
+
+impl EndEffectorPath {
+    /// Takes state `s` into the path (a new run starts a new path).
+    pub fn push(&mut self, s: &WireState) {
+        if s.run_id != self.run_id {
+            self.poses.clear();
+            self.run_id = s.run_id;
+        }
+        if !s.seq.is_multiple_of(PATH_EVERY) || s.q.iter().any(|q| !q.is_finite()) {
+            return;
+        }
+        let (x, y) =
+            arm::kinematics::end_effector(&arm::ArmParams::NOMINAL, &nalgebra::Vector3::from(s.q));
+        if self.poses.len() == PATH_POSES {
+            self.poses.pop_front();
+        }
+        self.poses.push_back(msgs::PoseStamped {
+            header: world(s.t),
+            pose: msgs::Pose {
+                position: msgs::Point { x, y, z: 0.0 },
+                orientation: msgs::Quaternion {
+                    w: 1.0,
+                    ..Default::default()
+                },
+            },
+        });
+    }
+
+    /// The path so far, as nav_msgs/Path in frame `world`.
+    pub fn message(&self) -> msgs::Path {
+        let t = self
+            .poses
+            .back()
+            .map_or(msgs::Time::default(), |p| p.header.stamp);
+        msgs::Path {
+            header: msgs::Header {
+                stamp: t,
+                frame_id: "world".into(),
+            },
+            poses: self.poses.iter().cloned().collect(),
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.poses.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.poses.is_empty()
+    }
+}
+
+fn world(t: f64) -> msgs::Header {
+    msgs::Header {
+        stamp: stamp(t),
+        frame_id: "world".into(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -91,6 +169,31 @@ mod tests {
             assert_eq!(s.sec as u64 * 1000 + s.nanosec as u64 / 1_000_000, k);
             assert_eq!(s.nanosec % 1_000_000, 0);
         }
+    }
+
+    #[test]
+    fn the_path_keeps_the_last_ten_seconds_of_one_run() {
+        let mut p = EndEffectorPath::default();
+        let state = |run_id, seq: u64| WireState {
+            run_id,
+            seq,
+            t: seq as f64 * arm::TS,
+            q: [0.0, 0.0, 0.0],
+            ..Default::default()
+        };
+        for k in 0..=20_000 {
+            p.push(&state(1, k));
+        }
+        assert_eq!(p.len(), PATH_POSES);
+        let m = p.message();
+        assert_eq!(m.header.frame_id, "world");
+        assert_eq!(m.header.stamp, stamp(20.0));
+        // Straight out along x: the links' lengths summed.
+        let x = m.poses[0].pose.position.x;
+        let p0 = arm::ArmParams::NOMINAL;
+        assert!((x - p0.l.iter().sum::<f64>()).abs() < 1e-12, "{x}");
+        p.push(&state(2, 0));
+        assert_eq!(p.len(), 1, "a new run starts a new path");
     }
 
     #[test]

@@ -7,7 +7,8 @@ use clap::Parser;
 /// A process of its own beside the system (the daemon's cycle does no extra work, and no DDS
 /// stack shares the real-time process): it reads what fofpidd and plant-sim publish for
 /// watchers over iceoryx2 and serves it as a ROS 2 node (`/fofpid/bridge`) — `/joint_states`,
-/// `/fofpid/desired_joint_states`, `/fofpid/torque`, `/diagnostics` — and carries out
+/// `/fofpid/desired_joint_states`, `/fofpid/torque`, `/fofpid/end_effector_path`,
+/// `/diagnostics` — and carries out
 /// live-operations requests from `/fofpid/request` (a fofpidctl command line: `status`,
 /// `switch …`, `set …`, `stop`, `run …`), answering each on `/fofpid/reply` with fofpidctl's
 /// output (a refusal in fofpidd's own words). DDS discovery uses multicast: on a shared host run
@@ -307,6 +308,11 @@ mod bridge {
         let torque_pub = ros
             .create_publisher::<msgs::Float64MultiArray>(&t, None)
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let t = pub_of(&mut ros, &msgs::PATH)?;
+        let path_pub = ros
+            .create_publisher::<msgs::Path>(&t, None)
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let mut path = ros2_bridge::EndEffectorPath::default();
         let t = pub_of(&mut ros, &msgs::DIAGNOSTICS)?;
         let diag_pub = ros
             .create_publisher::<msgs::DiagnosticArray>(&t, None)
@@ -342,6 +348,10 @@ mod bridge {
         while !stop.load(Ordering::Relaxed) {
             while let Some(s) = states.receive()? {
                 let s = *s.payload();
+                path.push(&s);
+                if s.seq % 100 == 0 && !path.is_empty() {
+                    let _ = path_pub.publish(path.message());
+                }
                 if (s.seq % every == 0 || s.flags & STATE_FINAL != 0)
                     && js_pub.publish(ros2_bridge::measured(&s)).is_ok()
                 {

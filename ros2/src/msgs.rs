@@ -86,6 +86,44 @@ pub const WARN: u8 = 1;
 pub const ERROR: u8 = 2;
 pub const STALE: u8 = 3;
 
+/// geometry_msgs/msg/Point.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Point {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+
+/// geometry_msgs/msg/Quaternion.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Quaternion {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+    pub w: f64,
+}
+
+/// geometry_msgs/msg/Pose.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Pose {
+    pub position: Point,
+    pub orientation: Quaternion,
+}
+
+/// geometry_msgs/msg/PoseStamped.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PoseStamped {
+    pub header: Header,
+    pub pose: Pose,
+}
+
+/// nav_msgs/msg/Path.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Path {
+    pub header: Header,
+    pub poses: Vec<PoseStamped>,
+}
+
 /// A topic the bridge serves: its ROS name, ROS type (package, name), and QoS.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TopicSpec {
@@ -137,13 +175,21 @@ pub const TORQUE: TopicSpec = TopicSpec {
     direction: Direction::Publish,
     what: "the torques fofpidd commanded, N·m, joints 1–3",
 };
+pub const PATH: TopicSpec = TopicSpec {
+    name: "/fofpid/end_effector_path",
+    package: "nav_msgs",
+    type_name: "Path",
+    qos: Qos::State,
+    direction: Direction::Publish,
+    what: "the tool's path in the arm's plane (frame `world`, z = 0) over the last 10 s, for RViz, 10 Hz",
+};
 pub const DIAGNOSTICS: TopicSpec = TopicSpec {
     name: "/diagnostics",
     package: "diagnostic_msgs",
     type_name: "DiagnosticArray",
     qos: Qos::State,
     direction: Direction::Publish,
-    what: "fofpidd's and plant-sim's state, fault, and fofpidd's timing percentiles, once a second",
+    what: "fofpidd's and plant-sim's state, message and fault, and fofpidd's timing p50/p99/max, once a second",
 };
 pub const REQUEST: TopicSpec = TopicSpec {
     name: "/fofpid/request",
@@ -164,7 +210,15 @@ pub const REPLY: TopicSpec = TopicSpec {
 };
 
 /// Every topic, for `--help`, the README and the tests.
-pub const TYPES: [TopicSpec; 6] = [JOINT_STATES, DESIRED, TORQUE, DIAGNOSTICS, REQUEST, REPLY];
+pub const TYPES: [TopicSpec; 7] = [
+    JOINT_STATES,
+    DESIRED,
+    TORQUE,
+    PATH,
+    DIAGNOSTICS,
+    REQUEST,
+    REPLY,
+];
 
 impl TopicSpec {
     /// The DDS type name ROS 2 gives the type (`sensor_msgs::msg::dds_::JointState_`).

@@ -169,9 +169,12 @@ fn a_ros2_peer_sees_the_run_and_switches_the_controller() {
     let head: Vec<&str> = lines.next().unwrap().split(',').collect();
     let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
     let (ct, cq) = (col("t"), [col("theta1"), col("theta2"), col("theta3")]);
+    let (cx, cy) = (col("x"), col("y"));
+    let mut tool = Vec::new();
     let rows: Vec<(f64, [f64; 3])> = lines
         .map(|l| {
             let f: Vec<&str> = l.split(',').collect();
+            tool.push((f[cx].parse::<f64>().unwrap(), f[cy].parse::<f64>().unwrap()));
             (f[ct].parse().unwrap(), cq.map(|c| f[c].parse().unwrap()))
         })
         .collect();
@@ -210,6 +213,19 @@ fn a_ros2_peer_sees_the_run_and_switches_the_controller() {
         "only {:.2} % reached the peer",
         100.0 * share
     );
+
+    // The tool's path for RViz: its newest pose is the run's end effector at that state.
+    let path = &peer["path"];
+    assert_eq!(path["frame_id"], "world", "{path}");
+    let last = path["last"].as_array().expect("a path reached the peer");
+    let k = (last[0].as_u64().unwrap() * 1000 + last[1].as_u64().unwrap() / 1_000_000) as usize;
+    let (x, y) = (last[2].as_f64().unwrap(), last[3].as_f64().unwrap());
+    assert!(
+        (x - tool[k].0).abs() < 1e-12 && (y - tool[k].1).abs() < 1e-12,
+        "path at state {k}: ({x}, {y}), the run: {:?}",
+        tool[k]
+    );
+    eprintln!("end-effector path: {} poses, the newest at state {k}", path["poses"]);
 
     // The switch requested from ROS 2 happened in the run; the refused change says why.
     let replies = peer["replies"].as_array().unwrap();

@@ -9,6 +9,7 @@ each --request on /fofpid/request and waits for its answer on /fofpid/reply. Wri
 
 import argparse
 import json
+import signal
 import sys
 import time
 from dataclasses import dataclass
@@ -49,6 +50,39 @@ class String(IdlStruct, typename="std_msgs::msg::dds_::String_"):
     data: str
 
 
+@dataclass
+class Point(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
+    x: float64
+    y: float64
+    z: float64
+
+
+@dataclass
+class Quaternion(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
+    x: float64
+    y: float64
+    z: float64
+    w: float64
+
+
+@dataclass
+class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
+    position: Point
+    orientation: Quaternion
+
+
+@dataclass
+class PoseStamped(IdlStruct, typename="geometry_msgs::msg::dds_::PoseStamped_"):
+    header: Header
+    pose: Pose
+
+
+@dataclass
+class Path(IdlStruct, typename="nav_msgs::msg::dds_::Path_"):
+    header: Header
+    poses: sequence[PoseStamped]
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", required=True)
@@ -72,20 +106,67 @@ def main():
     states = DataReader(dp, Topic(dp, "rt/joint_states", JointState), qos=sensor)
     replies = DataReader(dp, Topic(dp, "rt/fofpid/reply", String), qos=reliable)
     requests = DataWriter(dp, Topic(dp, "rt/fofpid/request", String), qos=reliable)
+    latched = Qos(
+        Policy.Reliability.Reliable(duration(milliseconds=100)),
+        Policy.Durability.TransientLocal,
+        Policy.History.KeepLast(1),
+    )
+    paths = DataReader(dp, Topic(dp, "rt/fofpid/end_effector_path", Path), qos=latched)
 
+    # SIGTERM (a benchmark ending it) still writes what was read.
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     got, answers = [], []
     start = time.monotonic()
+    try:
+        read(a, states, replies, requests, got, answers, paths)
+    except KeyboardInterrupt:
+        pass
+    first = getattr(read, "first", None)
+    json.dump(
+        {
+            "states": got,
+            "replies": answers,
+            "first_state_s": None if first is None else first - start,
+            "path": getattr(read, "path", None),
+        },
+        open(a.out, "w"),
+    )
+    print(f"peer: {len(got)} states, {len(answers)} replies", file=sys.stderr)
+
+
+def read(a, states, replies, requests, got, answers, paths):
+    start = time.monotonic()
+    read.first = None
     first = None
     last = None
     pending = list(a.request)
     waiting = None
     while time.monotonic() - start < a.limit:
         for s in states.take(N=1000):
+            # A writer that leaves sends an invalid sample (dispose/unregister): not a state.
+            if not isinstance(s, JointState):
+                continue
             now = time.monotonic()
             first = first or now
+            read.first = first
             last = now
             got.append([s.header.stamp.sec, s.header.stamp.nanosec] + list(s.position))
+        for p in paths.take(N=10):
+            if isinstance(p, Path) and p.poses:
+                last_pose = p.poses[-1]
+                read.path = {
+                    "poses": len(p.poses),
+                    "last": [
+                        last_pose.header.stamp.sec,
+                        last_pose.header.stamp.nanosec,
+                        last_pose.pose.position.x,
+                        last_pose.pose.position.y,
+                    ],
+                    "frame_id": p.header.frame_id,
+                }
         for r in replies.take(N=10):
+            if not isinstance(r, String):
+                continue
             answers.append(json.loads(r.data))
             waiting = None
         now = time.monotonic()
@@ -95,15 +176,6 @@ def main():
         if last and now - last > a.quiet_end and not pending and waiting is None:
             break
         time.sleep(0.002)
-    json.dump(
-        {
-            "states": got,
-            "replies": answers,
-            "first_state_s": None if first is None else first - start,
-        },
-        open(a.out, "w"),
-    )
-    print(f"peer: {len(got)} states, {len(answers)} replies", file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -66,7 +66,7 @@ fn control_core_and_arm_link_nothing_impure() {
 
 /// The README's table: each process crate (and each library an outside program may bind),
 /// what it links and what it must never link (`cargo tree -e normal`).
-const LAYOUT: [(&str, &[&str], &[&str]); 5] = [
+const LAYOUT: [(&str, &[&str], &[&str]); 6] = [
     (
         "fofpidd",
         &[
@@ -134,6 +134,19 @@ const LAYOUT: [(&str, &[&str], &[&str]); 5] = [
             "fofpid-svc",
             "fofpid-ops",
             "fofpid-timing",
+        ],
+    ),
+    // The ROS 2 bridge: a watcher and a client, never a service; its DDS stack only with
+    // `--features dds`, so the main build (default features) never compiles it.
+    (
+        "fofpid-ros2",
+        &["fofpid-ops", "shm-schema", "fofpid-svc", "iceoryx2"],
+        &[
+            "fofpidd",
+            "plant-sim",
+            "fofpidctl",
+            "rustdds",
+            "ros2-client",
         ],
     ),
     // The offline loop: only the offline tools link it.

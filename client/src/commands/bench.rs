@@ -50,6 +50,12 @@ pub struct Args {
     /// Directory for the outputs (made if missing).
     #[arg(long, value_name = "DIR", default_value = "bench-results")]
     out: PathBuf,
+    /// A shell command attached to the benchmark's own system for its whole length, `{ns}`
+    /// replaced by the system's namespace (a watcher or the ROS 2 bridge, to see what it costs
+    /// the cycle), e.g. `--attach 'fofpidctl top --plain --namespace {ns} >/dev/null'`; ended
+    /// (SIGTERM to its process group) when the benchmark ends.
+    #[arg(long, value_name = "CMD")]
+    attach: Option<String>,
 }
 
 pub fn exec(args: Args) -> Result<()> {
@@ -86,6 +92,7 @@ pub fn exec(args: Args) -> Result<()> {
         plant_cpu,
         load: args.load,
         os_floor: args.os_floor,
+        attach: args.attach,
     };
     let report = bench::run(opts, command_line, &stop);
     print!("{}", bench::markdown(&report));

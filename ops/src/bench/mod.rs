@@ -104,6 +104,31 @@ pub struct BenchOptions {
     pub plant_cpu: usize,
     pub load: Load,
     pub os_floor: OsFloor,
+    /// A shell command run beside the system for the whole benchmark (`{ns}`: its namespace).
+    pub attach: Option<String>,
+}
+
+/// The `--attach` command, in a process group of its own, ended with it.
+struct Attached(std::process::Child);
+
+impl Attached {
+    fn start(cmd: &str, namespace: &str) -> std::io::Result<Attached> {
+        use std::os::unix::process::CommandExt;
+        let child = std::process::Command::new("sh")
+            .arg("-c")
+            .arg(cmd.replace("{ns}", namespace))
+            .process_group(0)
+            .spawn()?;
+        Ok(Attached(child))
+    }
+}
+
+impl Drop for Attached {
+    fn drop(&mut self) {
+        // SAFETY: kill(2) on the process group this benchmark made for the command.
+        unsafe { libc::kill(-(self.0.id() as i32), libc::SIGTERM) };
+        let _ = self.0.wait();
+    }
 }
 
 /// One timing figure of the benchmark, in ns.
@@ -223,6 +248,21 @@ pub fn run(opts: BenchOptions, command_line: String, stop: &AtomicBool) -> Bench
             acc.problem(format!("cannot start fofpidd and plant-sim: {e}"));
             None
         }
+    };
+    let _attached = match (&opts.attach, &sys) {
+        (Some(cmd), Some(sys)) => match Attached::start(cmd, &sys.namespace) {
+            Ok(a) => {
+                tracing::info!("attached `{cmd}` to namespace {}", sys.namespace);
+                // Its start-up (discovery, connections) is not the steady cost measured.
+                std::thread::sleep(std::time::Duration::from_secs(3));
+                Some(a)
+            }
+            Err(e) => {
+                acc.problem(format!("--attach `{cmd}`: cannot start: {e}"));
+                None
+            }
+        },
+        _ => None,
     };
     let slice_s = opts.slice_s.clamp(1, opts.duration_s);
     let slices = opts.duration_s.div_ceil(slice_s);
