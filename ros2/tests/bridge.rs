@@ -225,7 +225,10 @@ fn a_ros2_peer_sees_the_run_and_switches_the_controller() {
         "path at state {k}: ({x}, {y}), the run: {:?}",
         tool[k]
     );
-    eprintln!("end-effector path: {} poses, the newest at state {k}", path["poses"]);
+    eprintln!(
+        "end-effector path: {} poses, the newest at state {k}",
+        path["poses"]
+    );
 
     // The switch requested from ROS 2 happened in the run; the refused change says why.
     let replies = peer["replies"].as_array().unwrap();

@@ -125,6 +125,11 @@ fn builtin_floor_and_missing_load_tool_still_measure() {
             "builtin",
             "--load",
             "cpu",
+            "--attach",
+            &format!(
+                "echo {{ns}} > {}/attached; exec /bin/sleep 6061",
+                dir.path().display()
+            ),
             "--out",
         ])
         .arg(dir.path())
@@ -159,6 +164,13 @@ fn builtin_floor_and_missing_load_tool_still_measure() {
             >= 900
     );
     assert!(json["figures"].get("lockstep_round_trip").is_none());
+    // --attach ran beside the benchmark's own system, with its namespace, and was ended.
+    let ns = std::fs::read_to_string(dir.path().join("attached")).unwrap();
+    assert!(!ns.trim().is_empty() && !ns.contains("{ns}"), "{ns}");
+    let left = std::fs::read_dir("/proc").unwrap().flatten().any(|e| {
+        std::fs::read(e.path().join("cmdline")).is_ok_and(|c| c == b"/bin/sleep\x006061\x00")
+    });
+    assert!(!left, "the attached command outlived the benchmark");
 }
 
 #[test]
