@@ -124,13 +124,6 @@ pub struct Config {
     pub settings: Settings,
 }
 
-impl Config {
-    /// Where the file values came from, if a file was read.
-    pub fn file(&self) -> Option<&Path> {
-        self.settings.file.as_deref()
-    }
-}
-
 /// Reads `file` (if any), merges it with the defaults and `flags`, and checks everything.
 pub fn load(file: Option<&Path>, flags: &[(&'static str, Value)]) -> Result<Config, ConfigError> {
     let table = file.map(params::read_table).transpose()?;

@@ -141,6 +141,15 @@ mod bridge {
         .map_err(|e| anyhow::anyhow!("topic {}: {e:?}", t.name))
     }
 
+    fn publisher<M: serde::Serialize>(
+        ros: &mut ros2_client::Node,
+        t: &TopicSpec,
+    ) -> anyhow::Result<ros2_client::Publisher<M>> {
+        let tp = topic(ros, t)?;
+        ros.create_publisher::<M>(&tp, None)
+            .map_err(|e| anyhow::anyhow!("{}: {e:?}", t.name))
+    }
+
     fn fofpidctl(args: &super::Args) -> PathBuf {
         if let Some(p) = &args.fofpidctl {
             return p.clone();
@@ -292,39 +301,17 @@ mod bridge {
                 NodeOptions::new().enable_rosout(true),
             )
             .map_err(|e| anyhow::anyhow!("the ROS 2 node: {e:?}"))?;
-        let pub_of = |ros: &mut ros2_client::Node, t: &TopicSpec| {
-            let tp = topic(ros, t)?;
-            anyhow::Ok(tp)
-        };
-        let t = pub_of(&mut ros, &msgs::JOINT_STATES)?;
-        let js_pub = ros
-            .create_publisher::<msgs::JointState>(&t, None)
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        let t = pub_of(&mut ros, &msgs::DESIRED)?;
-        let desired_pub = ros
-            .create_publisher::<msgs::JointState>(&t, None)
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        let t = pub_of(&mut ros, &msgs::TORQUE)?;
-        let torque_pub = ros
-            .create_publisher::<msgs::Float64MultiArray>(&t, None)
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        let t = pub_of(&mut ros, &msgs::PATH)?;
-        let path_pub = ros
-            .create_publisher::<msgs::Path>(&t, None)
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let js_pub = publisher::<msgs::JointState>(&mut ros, &msgs::JOINT_STATES)?;
+        let desired_pub = publisher::<msgs::JointState>(&mut ros, &msgs::DESIRED)?;
+        let torque_pub = publisher::<msgs::Float64MultiArray>(&mut ros, &msgs::TORQUE)?;
+        let path_pub = publisher::<msgs::Path>(&mut ros, &msgs::PATH)?;
         let mut path = ros2_bridge::EndEffectorPath::default();
-        let t = pub_of(&mut ros, &msgs::DIAGNOSTICS)?;
-        let diag_pub = ros
-            .create_publisher::<msgs::DiagnosticArray>(&t, None)
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        let t = pub_of(&mut ros, &msgs::REPLY)?;
-        let reply_pub = ros
-            .create_publisher::<msgs::StringMsg>(&t, None)
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        let t = pub_of(&mut ros, &msgs::REQUEST)?;
+        let diag_pub = publisher::<msgs::DiagnosticArray>(&mut ros, &msgs::DIAGNOSTICS)?;
+        let reply_pub = publisher::<msgs::StringMsg>(&mut ros, &msgs::REPLY)?;
+        let t = topic(&ros, &msgs::REQUEST)?;
         let request_sub = ros
             .create_subscription::<msgs::StringMsg>(&t, None)
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            .map_err(|e| anyhow::anyhow!("{}: {e:?}", msgs::REQUEST.name))?;
         // The node's own services (graph, parameters, rosout) run on the spinner.
         let spinner = ros.spinner().map_err(|e| anyhow::anyhow!("{e:?}"))?;
         let (spun_tx, spun_rx) = mpsc::channel::<()>();
