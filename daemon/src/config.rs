@@ -40,7 +40,7 @@ pub const PARAMS: &[Param] = &[
         .help("Hold the cpu_dma_latency request while running (false leaves CPU idle states to the kernel and saves power)"),
     Param::int("phase_us", Flag::Value("phase-us"), 0, 999, Some(500))
         .help("Timer trigger: how long after the plant publishes a state the cycle wakes, µs"),
-    Param::int("spin_us", Flag::Value("spin-us"), 0, 1000, Some(300))
+    Param::int("spin_us", Flag::Value("spin-us"), 0, 1000, Some(timing::poll::SPIN_AFTER_CYCLE_US as i64))
         .help("Waiting for a state: busy-poll this long after a cycle before sleeping, µs"),
     Param::bool("allow_inject", Flag::Switch("allow-inject"), false)
         .help("Accept `inject` commands (cycle stalls, a NaN output) for fault tests; never in production"),

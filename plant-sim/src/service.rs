@@ -22,14 +22,13 @@ use nalgebra::Vector3;
 use shm_schema::wire::RunSetup;
 use shm_schema::*;
 use svc::notify::Notifier;
+use timing::poll::{TORQUE_POLL_NS, TORQUE_SPIN_NS};
 use timing::{monotonic_ns, sleep_until_ns, PeerDeadline};
 
 use crate::config::Config;
 use crate::PlantError;
 use hardware::{Fault, FaultKind, HardwarePlant, PlantDesc};
 
-/// Busy-poll for a torque this long before sleeping between polls.
-const SPIN_NS: u64 = 300_000;
 /// How often an idle plant looks for commands.
 const IDLE_POLL_NS: u64 = 2 * PERIOD_NS;
 
@@ -557,7 +556,7 @@ impl PlantService {
         let deadline_ns = self.cfg.torque_ms * 1_000_000;
         let mut torque = PeerDeadline::new(deadline_ns, deadline_ns);
         torque.start(published);
-        let spin_until = published + SPIN_NS;
+        let spin_until = published + TORQUE_SPIN_NS;
         loop {
             if let Some(c) = self.latest_torque(setup.run_id)? {
                 if c.status & STATUS_SAFE != 0 {
@@ -599,7 +598,7 @@ impl PlantService {
             if now < spin_until {
                 std::hint::spin_loop();
             } else {
-                sleep_until_ns(now + 20_000);
+                sleep_until_ns(now + TORQUE_POLL_NS);
             }
         }
     }

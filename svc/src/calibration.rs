@@ -1,5 +1,6 @@
-//! What this machine was measured to need: `fofpidctl calibrate` records how late it wakes a
-//! thread of each scheduling class the services use, and the deadlines that would have held;
+//! What this machine was measured to need: `fofpidctl calibrate` records how long each side
+//! of a lockstep exchange, run the way the services wait, waited for the other, and the
+//! deadlines that would have held;
 //! both services read the record at start and say once, plainly, when their configured
 //! deadline is below it (or that no record exists and what their default assumes). They never
 //! change a deadline themselves: the 3-period / 3 ms defaults are right for a machine that
@@ -17,11 +18,11 @@ pub const STEPS_MS: [u64; 9] = [3, 5, 10, 20, 50, 100, 200, 500, 1000];
 /// tail (on the shared VMs measured, 10 minutes saw about 4× what one minute saw).
 pub const MARGIN: f64 = 4.0;
 
-/// How late one thread woke from absolute-deadline sleeps 1 ms apart.
+/// One side's waits in `fofpidctl calibrate`'s lockstep exchange, as the services count them.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Lateness {
-    /// SCHED_FIFO priority of the thread; 0: SCHED_OTHER.
+    /// SCHED_FIFO priority of the side waited for; 0: SCHED_OTHER.
     pub priority: i32,
     pub samples: u64,
     pub p50_us: f64,
@@ -40,11 +41,12 @@ pub struct Calibration {
     pub machine: String,
     /// How long it measured, s.
     pub seconds: u64,
-    /// A SCHED_FIFO thread at the daemon's priority: how late fofpidd's cycle wakes, which
-    /// is what the plant's torque deadline waits through.
+    /// The plant's waits for the daemon's side (SCHED_FIFO at the daemon's priority) to
+    /// answer a state: what the plant's torque deadline counts.
     pub fifo: Lateness,
-    /// A SCHED_OTHER thread, plant-sim's default class: how late its states come, which is
-    /// what the daemon's state deadline waits through.
+    /// The daemon's waits for the plant's side (plant-sim's class) to publish the next
+    /// state, less the period it normally takes: what the daemon's state deadline counts
+    /// beyond one period.
     pub other: Lateness,
     /// The daemon's fresh-state deadline that covers `other`'s tail, periods (ms).
     pub state_periods: u64,
@@ -160,28 +162,42 @@ pub fn check_at(path: &Path, deadline: Deadline) -> Result<String, String> {
         }
         Err(e) => return Err(format!("{e}; deadlines not checked")),
     };
-    let (need, tail, class) = match deadline {
+    let class = |p: i32| {
+        if p > 0 {
+            format!("SCHED_FIFO {p}")
+        } else {
+            "SCHED_OTHER".to_string()
+        }
+    };
+    let (need, seen) = match deadline {
         Deadline::State(_) => (
             cal.state_periods,
-            cal.other.max_us,
-            "SCHED_OTHER (plant-sim's)",
+            format!(
+                "plant-sim's side ({}) publish a state up to {:.1} ms past its period",
+                class(cal.other.priority),
+                cal.other.max_us / 1000.0
+            ),
         ),
-        Deadline::Torque(_) => (cal.torque_ms, cal.fifo.max_us, "SCHED_FIFO (fofpidd's)"),
+        Deadline::Torque(_) => (
+            cal.torque_ms,
+            format!(
+                "fofpidd's side ({}) answer a state up to {:.1} ms late",
+                class(cal.fifo.priority),
+                cal.fifo.max_us / 1000.0
+            ),
+        ),
     };
     if ms < need {
         Err(format!(
-            "the deadline {key} = {ms} ({ms} ms) is below what this machine needs: {} a {class} \
-             thread wake up to {:.1} ms late; set {key} = {need} (or {flag} {need}) in this \
-             service, or expect runs to end in faults (the peer late, not dead)",
+            "the deadline {key} = {ms} ({ms} ms) is below what this machine needs: {} {seen}; \
+             set {key} = {need} (or {flag} {need}) in this service, or expect runs to end in \
+             faults (the peer late, not dead)",
             cal.origin(),
-            tail / 1000.0
         ))
     } else {
         Ok(format!(
-            "the deadline {key} = {ms} ms covers what this machine needs ({need} ms: {} a {class} \
-             thread wake up to {:.1} ms late)",
+            "the deadline {key} = {ms} ms covers what this machine needs ({need} ms: {} {seen})",
             cal.origin(),
-            tail / 1000.0
         ))
     }
 }

@@ -12,6 +12,14 @@ pub enum Wait {
     SleepUntil(u64),
 }
 
+/// plant-sim's wait for the torque answering a state it published (lockstep): spin this long
+/// after the publish, ns (the answer usually comes within it) ...
+pub const TORQUE_SPIN_NS: u64 = 300_000;
+/// ... then look again after sleeps of this long, ns.
+pub const TORQUE_POLL_NS: u64 = 20_000;
+/// fofpidd's default spin after each cycle, µs (its `spin_us`).
+pub const SPIN_AFTER_CYCLE_US: u64 = 300;
+
 /// Bounded spinning while waiting for a state.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct StatePoller {

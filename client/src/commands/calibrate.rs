@@ -8,8 +8,9 @@ use ops::calibrate::{self, CalibrateRequest};
 
 use super::args::stop_flag;
 
-/// Measure how late this machine wakes fofpidd's and plant-sim's threads, say which deadlines
-/// would have held and which to set, and record it where both services look at start (they
+/// Measure how long fofpidd and plant-sim would wait for each other on this machine (a
+/// lockstep exchange between a thread of each, each waiting as the service does), say which
+/// deadlines would have held and which to set, and record it where both services look at start (they
 /// then warn, once, when their deadline is below it). Run it before starting the services by
 /// hand on a shared or virtual machine; the services' defaults (3 periods / 3 ms) are for a
 /// machine that keeps a 1 kHz loop on time.
@@ -24,6 +25,10 @@ pub struct Args {
     /// Pin the real-time thread to this CPU, as fofpidd's `--cpu` (0-1023).
     #[arg(long, value_parser = clap::value_parser!(u16).range(0..=1023))]
     cpu: Option<u16>,
+    /// SCHED_FIFO priority of the plant's thread, as plant-sim's `--priority` (0-99; 0, the
+    /// default, keeps the default scheduler, as plant-sim does).
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(i32).range(0..=99))]
+    plant_priority: i32,
     /// Where to record the result; default: $FOFPID_CALIBRATION, else
     /// $XDG_STATE_HOME/fofpid/calibration.toml, else ~/.local/state/fofpid/calibration.toml,
     /// which is where fofpidd and plant-sim look.
@@ -60,7 +65,7 @@ pub fn exec(args: Args) -> Result<()> {
     let stop = stop_flag()?;
     let bar = indicatif::ProgressBar::new(args.seconds);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} s  measuring wake-ups")
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} s  measuring a lockstep exchange")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let r = calibrate::calibrate(
@@ -68,6 +73,7 @@ pub fn exec(args: Args) -> Result<()> {
             seconds: args.seconds,
             priority: args.priority,
             cpu: args.cpu.map(usize::from),
+            plant_priority: args.plant_priority,
         },
         &stop,
         |s| bar.set_position(s),
