@@ -199,7 +199,10 @@ pub fn calibrate(
         finished.store(true, Ordering::Relaxed);
         let d = daemon.join();
         let (torque, pp) = p.unwrap_or_else(|_| {
-            (TimingHistogram::new(), vec!["the plant's side panicked".into()])
+            (
+                TimingHistogram::new(),
+                vec!["the plant's side panicked".into()],
+            )
         });
         let ((state, state_late), dp) = d.unwrap_or_else(|_| {
             (
@@ -217,8 +220,16 @@ pub fn calibrate(
             pp,
         )
     });
-    problems.extend(daemon_problems.into_iter().map(|p| format!("the daemon's side: {p}")));
-    problems.extend(plant_problems.into_iter().map(|p| format!("the plant's side: {p}")));
+    problems.extend(
+        daemon_problems
+            .into_iter()
+            .map(|p| format!("the daemon's side: {p}")),
+    );
+    problems.extend(
+        plant_problems
+            .into_iter()
+            .map(|p| format!("the plant's side: {p}")),
+    );
     let rows = STEPS_MS
         .into_iter()
         .map(|ms| {
@@ -269,11 +280,17 @@ pub fn print(r: &CalibrateReport) {
     println!("  wait                                                      p50      p99    p99.9      max");
     for (name, l) in [
         (
-            format!("plant-sim for fofpidd's answer ({})", class(c.fifo.priority)),
+            format!(
+                "plant-sim for fofpidd's answer ({})",
+                class(c.fifo.priority)
+            ),
             c.fifo,
         ),
         (
-            format!("fofpidd for the next state, past a period ({})", class(c.other.priority)),
+            format!(
+                "fofpidd for the next state, past a period ({})",
+                class(c.other.priority)
+            ),
             c.other,
         ),
     ] {

@@ -65,8 +65,10 @@ pub fn exec(args: Args) -> Result<()> {
     let stop = stop_flag()?;
     let bar = indicatif::ProgressBar::new(args.seconds);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} s  measuring a lockstep exchange")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} s  measuring a lockstep exchange",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let r = calibrate::calibrate(
         CalibrateRequest {
