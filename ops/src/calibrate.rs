@@ -270,26 +270,16 @@ pub fn print(r: &CalibrateReport) {
         "A lockstep exchange on {}, {} s, each side waiting as the service does (µs):",
         c.machine, c.seconds
     );
-    let class = |p: i32| {
-        if p > 0 {
-            format!("SCHED_FIFO {p}")
-        } else {
-            "SCHED_OTHER".to_string()
-        }
-    };
     println!("  wait                                                      p50      p99    p99.9      max");
     for (name, l) in [
         (
-            format!(
-                "plant-sim for fofpidd's answer ({})",
-                class(c.fifo.priority)
-            ),
+            format!("plant-sim for fofpidd's answer ({})", c.fifo.class()),
             c.fifo,
         ),
         (
             format!(
                 "fofpidd for the next state, past a period ({})",
-                class(c.other.priority)
+                c.other.class()
             ),
             c.other,
         ),

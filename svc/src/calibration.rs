@@ -31,6 +31,17 @@ pub struct Lateness {
     pub max_us: f64,
 }
 
+impl Lateness {
+    /// The scheduling class of the side: `SCHED_FIFO 80` or `SCHED_OTHER`.
+    pub fn class(&self) -> String {
+        if self.priority > 0 {
+            format!("SCHED_FIFO {}", self.priority)
+        } else {
+            "SCHED_OTHER".to_string()
+        }
+    }
+}
+
 /// One calibration of a machine.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -162,31 +173,28 @@ pub fn check_at(path: &Path, deadline: Deadline) -> Result<String, String> {
         }
         Err(e) => return Err(format!("{e}; deadlines not checked")),
     };
-    let class = |p: i32| {
-        if p > 0 {
-            format!("SCHED_FIFO {p}")
-        } else {
-            "SCHED_OTHER".to_string()
-        }
-    };
-    let (need, seen) = match deadline {
+    // Who was waited for, and how their lateness is said.
+    let (need, side, did, late, l) = match deadline {
         Deadline::State(_) => (
             cal.state_periods,
-            format!(
-                "plant-sim's side ({}) publish a state up to {:.1} ms past its period",
-                class(cal.other.priority),
-                cal.other.max_us / 1000.0
-            ),
+            "plant-sim's",
+            "publish a state",
+            "past its period",
+            cal.other,
         ),
         Deadline::Torque(_) => (
             cal.torque_ms,
-            format!(
-                "fofpidd's side ({}) answer a state up to {:.1} ms late",
-                class(cal.fifo.priority),
-                cal.fifo.max_us / 1000.0
-            ),
+            "fofpidd's",
+            "answer a state",
+            "late",
+            cal.fifo,
         ),
     };
+    let seen = format!(
+        "{side} side ({}) {did} up to {:.1} ms {late}",
+        l.class(),
+        l.max_us / 1000.0
+    );
     if ms < need {
         Err(format!(
             "the deadline {key} = {ms} ({ms} ms) is below what this machine needs: {} {seen}; \
