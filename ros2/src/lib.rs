@@ -106,7 +106,7 @@ impl EndEffectorPath {
             self.poses.pop_front();
         }
         self.poses.push_back(msgs::PoseStamped {
-            header: world(s.t),
+            header: world(stamp(s.t)),
             pose: msgs::Pose {
                 position: msgs::Point { x, y, z: 0.0 },
                 orientation: msgs::Quaternion {
@@ -124,10 +124,7 @@ impl EndEffectorPath {
             .back()
             .map_or(msgs::Time::default(), |p| p.header.stamp);
         msgs::Path {
-            header: msgs::Header {
-                stamp: t,
-                frame_id: "world".into(),
-            },
+            header: world(t),
             poses: self.poses.iter().cloned().collect(),
         }
     }
@@ -141,9 +138,10 @@ impl EndEffectorPath {
     }
 }
 
-fn world(t: f64) -> msgs::Header {
+/// A header in the arm's frame, `world`.
+fn world(stamp: msgs::Time) -> msgs::Header {
     msgs::Header {
-        stamp: stamp(t),
+        stamp,
         frame_id: "world".into(),
     }
 }
