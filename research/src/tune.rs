@@ -92,6 +92,10 @@ pub struct ArmObjective {
     /// A derivative filter cut-off (rad/s, one for all joints) as the point's last
     /// coordinate (`--tune-filter`).
     pub tune_filter: bool,
+    /// Per rig, how many times its sensor floor it may score before it counts as much as a
+    /// rig at its floor under [`OverSeeds::WorstFloorRatio`] (`--margin-tolerance` for the
+    /// delay-margin rigs); empty for 1 on every rig.
+    pub tolerances: Vec<f64>,
 }
 
 /// How `tune --plant FILE --seeds K` combines the K noise realisations' scores.
@@ -148,6 +152,7 @@ impl ArmObjective {
             rigs: vec![Rig::IDEAL],
             over_seeds: OverSeeds::Mean,
             tune_filter: false,
+            tolerances: Vec::new(),
         }
     }
 
@@ -219,16 +224,20 @@ impl ArmObjective {
         let n_rigs = self.rigs.len() as f64;
         let worst = self.over_seeds == OverSeeds::Worst;
         let floor_ratio = self.over_seeds == OverSeeds::WorstFloorRatio;
-        // Each rig's sensor floor over the objective's scenarios (only for the floor ratio).
+        // Each rig's sensor floor over the objective's scenarios, times its tolerance (only
+        // for the floor ratio).
         let floors: Vec<f64> = if floor_ratio {
             self.rigs
                 .iter()
-                .map(|rig| {
+                .enumerate()
+                .map(|(r, rig)| {
                     let d = rig.hardware.unwrap_or_default();
-                    self.scenarios
+                    let floor: f64 = self
+                        .scenarios
                         .iter()
                         .map(|(s, _)| engine::sensor_floor(&d, s))
-                        .sum()
+                        .sum();
+                    floor * self.tolerances.get(r).copied().unwrap_or(1.0)
                 })
                 .collect()
         } else {
@@ -551,6 +560,9 @@ mod tests {
                 .and_then(|v| v.as_integer())
                 .unwrap_or(0) as usize;
             obj.rigs = plant_rigs(desc, None, &seeds, margin);
+            if let Some(t) = t.get("margin_tolerance").and_then(|v| v.as_float()) {
+                obj.tolerances = rig_tolerances(seeds.len(), margin, t);
+            }
             obj.over_seeds = [
                 OverSeeds::Mean,
                 OverSeeds::Worst,
@@ -630,6 +642,13 @@ mod tests {
             o.eval(&x, want / 2.0) >= want / 2.0,
             "a cut-off on the ratio stops it"
         );
+        // A tolerance divides its rig's ratio: the second rig held to 3× its floor.
+        o.tolerances = rig_tolerances(1, 1, 3.0);
+        assert_eq!(o.tolerances, [1.0, 3.0]);
+        let tolerant = (a / floor(1)).max(b / (3.0 * floor(2)));
+        assert_eq!(o.eval(&x, f64::INFINITY).to_bits(), tolerant.to_bits());
+        assert!(o.eval(&x, tolerant / 2.0) >= tolerant / 2.0);
+        o.tolerances.clear();
         o.over_seeds = OverSeeds::Worst;
         // With a filter as the last coordinate the score changes, and the file says so.
         o.over_seeds = OverSeeds::Mean;
@@ -744,6 +763,7 @@ mod tests {
             seeds: 1,
             over_seeds: OverSeeds::Mean,
             delay_margin: 0,
+            margin_tolerance: 1.0,
             tune_filter: false,
         };
         let a = tune(&req(None, false), |_| true).unwrap();
@@ -787,6 +807,7 @@ mod tests {
             seeds: 1,
             over_seeds: OverSeeds::Mean,
             delay_margin: 0,
+            margin_tolerance: 1.0,
             tune_filter: false,
         };
         let a = tune(&req, |_| true).unwrap();
@@ -861,12 +882,27 @@ pub struct TuneRequest {
     /// delay (a delay margin: the gains must hold with a later measurement than the file's);
     /// 0 for none. The rigs are then (seed, file), (seed, file + margin) for each seed.
     pub delay_margin: usize,
+    /// With `delay_margin` and [`OverSeeds::WorstFloorRatio`]: a margin rig's ratio to its
+    /// floor is divided by this (1 to [`MAX_MARGIN_TOLERANCE`]; 1 holds both rigs alike), so
+    /// the later measurement must be survived within this many times what the file's rig
+    /// scores, and the file's own tracking is what is minimised.
+    pub margin_tolerance: f64,
     /// Tune a derivative filter cut-off (rad/s, one for all joints) with the gains.
     pub tune_filter: bool,
 }
 
 /// The largest `--delay-margin`, samples.
 pub const MAX_DELAY_MARGIN: usize = 10;
+/// The largest `--margin-tolerance`.
+pub const MAX_MARGIN_TOLERANCE: f64 = 100.0;
+
+/// The tolerances of [`plant_rigs`]'s rigs, in its order: 1 for the file's, `tolerance` for
+/// each margin rig.
+pub fn rig_tolerances(seeds: usize, delay_margin: usize, tolerance: f64) -> Vec<f64> {
+    (0..seeds)
+        .flat_map(|_| std::iter::once(1.0).chain((delay_margin > 0).then_some(tolerance)))
+        .collect()
+}
 
 /// The rigs of `tune --plant`: for each noise seed, the file's plant and, with a delay margin,
 /// the same plant with `margin` more samples of delay (capped at the sensor's longest).
@@ -962,6 +998,19 @@ pub fn tune(
             .collect();
         obj.rigs = plant_rigs(desc, nominal, &list, req.delay_margin);
     }
+    let tolerance = req.margin_tolerance;
+    if !(1.0..=MAX_MARGIN_TOLERANCE).contains(&tolerance)
+        || (tolerance != 1.0
+            && (req.delay_margin == 0 || req.over_seeds != OverSeeds::WorstFloorRatio))
+    {
+        return Err(ResearchError::invalid(
+            format!("--margin-tolerance {tolerance}"),
+            "1 to 100, and other than 1 only with --delay-margin N and --over-seeds worst-floor-ratio",
+        ));
+    }
+    if tolerance != 1.0 {
+        obj.tolerances = rig_tolerances(seeds, req.delay_margin, tolerance);
+    }
     if req.over_seeds == OverSeeds::WorstFloorRatio
         && obj.rigs.iter().any(|rig| {
             let d = rig.hardware.unwrap_or_default();
@@ -1046,6 +1095,9 @@ pub fn tune(
         if req.delay_margin > 0 {
             t.insert("delay_margin".into(), (req.delay_margin as i64).into());
         }
+        if req.margin_tolerance != 1.0 {
+            t.insert("margin_tolerance".into(), req.margin_tolerance.into());
+        }
     }
     t.insert("score".into(), outcome.best_f.into());
     t.insert("seed".into(), (s.seed as i64).into());
@@ -1111,6 +1163,10 @@ pub fn tune(
                 req.over_seeds.as_str(),
                 if req.delay_margin > 0 {
                     format!(" --delay-margin {}", req.delay_margin)
+                } else {
+                    String::new()
+                } + &if req.margin_tolerance != 1.0 {
+                    format!(" --margin-tolerance {}", req.margin_tolerance)
                 } else {
                     String::new()
                 }

@@ -133,3 +133,45 @@ fn interrupted_tuning_keeps_the_best_so_far() {
     assert!(text.contains("interrupted early"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `--margin-tolerance` is refused, naming the flag and what is allowed, outside its range
+/// and without the delay margin and floor-ratio combination it weighs; nothing is written.
+#[test]
+fn margin_tolerance_is_refused_where_it_means_nothing() {
+    let dir = tmpdir("tol");
+    let out = dir.join("g.toml");
+    let plant = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../deploy/plants/realistic.toml"
+    );
+    let cases: [&[&str]; 3] = [
+        &["--margin-tolerance", "0.5"],
+        &["--margin-tolerance", "101"],
+        &["--margin-tolerance", "3", "--plant", plant, "--seeds", "2"],
+    ];
+    for extra in cases {
+        let o = bin("fofpidctl")
+            .args([
+                "tune",
+                "--controller",
+                "ob-fofpid",
+                "--fixtures",
+                "1",
+                "--quiet",
+            ])
+            .args(extra)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{extra:?} accepted");
+        assert!(
+            err.contains("--margin-tolerance")
+                && (err.contains("1-100") || err.contains("1 to 100")),
+            "{extra:?}: {err}"
+        );
+        assert!(!out.exists(), "{extra:?} wrote a gain file");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -84,6 +84,12 @@ pub struct Args {
     /// file's); recorded in the file. Doubles the runs per candidate.
     #[arg(long, default_value_t = 0, requires = "plant", value_parser = clap::value_parser!(u64).range(0..=10))]
     delay_margin: u64,
+    /// With --delay-margin and --over-seeds worst-floor-ratio: the margin rigs may score this
+    /// many times their sensor floor for each time the file's rig scores its own (1-100; 1
+    /// holds both alike). Above 1 the file's tracking is minimised while the later
+    /// measurement is only required to be survived within that factor; recorded in the file.
+    #[arg(long, default_value_t = 1.0, value_parser = tolerance)]
+    margin_tolerance: f64,
     /// Tune a low-pass cut-off on the derivative paths too (one for all joints, 20-3000
     /// rad/s), written as `derivative_cutoff_rad_s` in each joint's table.
     #[arg(long)]
@@ -139,6 +145,15 @@ impl Lanes {
     }
 }
 
+fn tolerance(s: &str) -> Result<f64, String> {
+    let t: f64 = s.parse().map_err(|e| format!("{e}"))?;
+    if (1.0..=tune::MAX_MARGIN_TOLERANCE).contains(&t) {
+        Ok(t)
+    } else {
+        Err(format!("{t} is not in 1-{}", tune::MAX_MARGIN_TOLERANCE))
+    }
+}
+
 fn parse_objective(s: &str) -> Result<ObjectiveKind, String> {
     s.parse()
         .map_err(|e: research::ResearchError| e.to_string())
@@ -180,6 +195,7 @@ pub fn exec(args: Args) -> Result<()> {
         seeds: args.seeds as usize,
         over_seeds: args.over_seeds,
         delay_margin: args.delay_margin as usize,
+        margin_tolerance: args.margin_tolerance,
         tune_filter: args.tune_filter,
     };
     req.settings.validate()?;
