@@ -7,13 +7,17 @@
 #                                case Kd2 = 0, Kp2 = Ko, so ob-fofpid's tuned gains, refined
 #                                and mapped onto it, seed longer fofpd-fopid runs (same SPEC sign box)
 #   control/gains/hardware/ID.toml  for the hardware stand-in: tracking on deploy/plants/realistic.toml
-#                                (4096-count encoders, noise, delay, lag, friction): the worst ratio
-#                                to the sensor floor of the file's plant and of the same plant with
-#                                two more samples of delay (a delay margin), on the file's noise
-#                                seed, with a tuned derivative filter cut-off, started from the
-#                                tuned set; all eight controllers
+#                                (4096-count encoders, noise, delay, lag, friction) on the file's
+#                                noise seed, with a tuned derivative filter cut-off, all eight
+#                                controllers, in two stages: first (docs/gains/hardware-stage1/)
+#                                the worst ratio to the sensor floor of the file's plant and of the
+#                                same plant with two more samples of delay (a delay margin), from
+#                                the tuned set; then the same with the margin plant allowed 3 times
+#                                the file's ratio (--margin-tolerance: the file's tracking is
+#                                minimised, the later measurement only has to be survived), from
+#                                the tuned set (docs/gains/hardware-stage2/) and then from all three
 # Usage: scripts/tune-shipped.sh [tuned|robust|refine|hardware|all]
-#   (a full `all` takes about 70 min on 2 cores; `hardware` about 25)
+#   (a full `all` takes about 85 min on 2 cores; `hardware` about 55)
 # The seeds and settings are recorded in each file; the result does not depend on the thread count.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -35,10 +39,19 @@ if [[ $what == robust || $what == all ]]; then
   done
 fi
 if [[ $what == hardware || $what == all ]]; then
+  hw="--players 40 --teams 5 --fixtures 100 --seed 1 --bounds signs --objective tracking
+      --plant deploy/plants/realistic.toml --seeds 1 --delay-margin 2 --over-seeds worst-floor-ratio --tune-filter --quiet"
+  tol=3
   for c in fofpd-fopid ob-fofpid tb-fofpid fofpd-i iofpd-iopid ob-iofpid tb-iofpid iofpd-i; do
-    $ctl tune --controller "$c" --players 40 --teams 5 --fixtures 100 --seed 1 --bounds signs \
-      --init tuned --objective tracking --plant deploy/plants/realistic.toml --seeds 1 --delay-margin 2 \
-      --over-seeds worst-floor-ratio --tune-filter --out "control/gains/hardware/$c.toml" --history "control/gains/hardware/$c.history.csv" --quiet
+    s1=docs/gains/hardware-stage1/$c s2=docs/gains/hardware-stage2/$c
+    # shellcheck disable=SC2086
+    $ctl tune --controller "$c" $hw --init tuned --out "$s1.toml" --history "$s1.history.csv"
+    # shellcheck disable=SC2086
+    $ctl tune --controller "$c" $hw --init tuned --margin-tolerance "$tol" --out "$s2.toml" --history "$s2.history.csv"
+    # Both starts in one league: which one leads to the better set differs by structure.
+    # shellcheck disable=SC2086
+    $ctl tune --controller "$c" $hw --init tuned --init "$s1.toml" --init "$s2.toml" --margin-tolerance "$tol" \
+      --out "control/gains/hardware/$c.toml" --history "control/gains/hardware/$c.history.csv"
   done
 fi
 if [[ $what == refine || $what == all ]]; then
