@@ -394,6 +394,12 @@ pub struct Row {
     pub divergent: bool,
     /// When a divergent run was stopped, s.
     pub stop_s: Option<f64>,
+    /// On a plant file (`--plant`): the ITSE of the arm's true states beside the measured
+    /// `itse` (`None` when it diverged) and the point's sensor floor (`engine::sensor_floor`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub true_itse: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensor_floor: Option<f64>,
 }
 
 /// A sweep's (or a shard's) results: what is written as JSON.
@@ -516,6 +522,8 @@ pub fn run_on(
                     itse: o.metrics.itse,
                     divergent: o.metrics.divergent,
                     stop_s: o.metrics.stop_s,
+                    true_itse: o.true_itse,
+                    sensor_floor: plant.map(|d| engine::sensor_floor(d, &spec.scenario_at(p))),
                 })
                 .collect::<Vec<_>>()
         })
@@ -649,13 +657,21 @@ impl SweepResult {
             .map_err(|e| ResearchError::invalid(name, format!("not a sweep JSON file: {e}")))
     }
 
-    /// One row per controller and point: `point,PARAM…,controller,gains,itse,divergent,stop_s`.
+    /// One row per controller and point: `point,PARAM…,controller,gains,itse,divergent,stop_s`;
+    /// on a plant file also `,sensor_floor,itse_over_floor,true_itse` (the measured ITSE's
+    /// ratio to the point's sensor floor, then the arm's true states' ITSE).
     pub fn to_csv(&self) -> String {
+        let on_plant = self.spec.plant.is_some();
         let mut s = String::from("point");
         for p in self.spec.params() {
             let _ = write!(s, ",{}", p.as_str());
         }
-        s += ",controller,gains,itse,divergent,stop_s\n";
+        s += ",controller,gains,itse,divergent,stop_s";
+        s += if on_plant {
+            ",sensor_floor,itse_over_floor,true_itse\n"
+        } else {
+            "\n"
+        };
         let origin = |id: ControllerId| {
             self.spec
                 .controllers
@@ -669,7 +685,7 @@ impl SweepResult {
             for v in &r.values {
                 let _ = write!(s, ",{v}");
             }
-            let _ = writeln!(
+            let _ = write!(
                 s,
                 ",{},{},{},{},{}",
                 r.controller,
@@ -678,6 +694,20 @@ impl SweepResult {
                 r.divergent,
                 opt(r.stop_s)
             );
+            if on_plant {
+                let ratio = match (r.itse, r.sensor_floor) {
+                    (Some(i), Some(f)) if f > 0.0 => Some(i / f),
+                    _ => None,
+                };
+                let _ = write!(
+                    s,
+                    ",{},{},{}",
+                    opt(r.sensor_floor),
+                    opt(ratio),
+                    opt(r.true_itse)
+                );
+            }
+            s.push('\n');
         }
         s
     }
@@ -796,6 +826,8 @@ mod tests {
                         itse: Some(1.0),
                         divergent: false,
                         stop_s: None,
+                        true_itse: None,
+                        sensor_floor: None,
                     })
                 })
                 .collect();

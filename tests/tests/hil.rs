@@ -568,6 +568,34 @@ fn a_sweep_on_a_plant_file_runs_the_stand_ins_loop() {
     };
     assert_eq!(itse(&ideal), itse(&paper));
     assert!(itse(&ideal).iter().zip(itse(&real)).all(|(a, b)| *a != b));
+    // On a plant file each row has both error figures and its sensor floor, the CSV too
+    // (the measured ITSE's ratio to the floor beside them); the ideal sweep's rows do not.
+    for r in real["rows"].as_array().unwrap() {
+        let floor = r["sensor_floor"].as_f64().expect("a floor on a plant file");
+        assert!((5e-5..7e-5).contains(&floor), "{r}");
+        assert!(r["true_itse"].as_f64().is_some_and(|t| t > 0.0), "{r}");
+    }
+    assert!(ideal["rows"][0].get("sensor_floor").is_none());
+    let csv = std::fs::read_to_string(dir.path().join("real.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(
+        header[header.len() - 3..],
+        ["sensor_floor", "itse_over_floor", "true_itse"],
+        "{csv}"
+    );
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        if f[col("itse")].is_empty() {
+            continue; // diverged: no ITSE, no ratio
+        }
+        let v = |name: &str| f[col(name)].parse::<f64>().unwrap();
+        let ratio = v("itse") / v("sensor_floor");
+        assert!((v("itse_over_floor") / ratio - 1.0).abs() < 1e-6, "{line}");
+    }
+    let ideal_csv = std::fs::read_to_string(dir.path().join("ideal.csv")).unwrap();
+    assert!(!ideal_csv.lines().next().unwrap().contains("sensor_floor"));
 }
 
 /// `run --plant FILE`: plant-sim reads the file for that run only; the next run without it is
