@@ -9,15 +9,16 @@
 #   control/gains/hardware/ID.toml  for the hardware stand-in: tracking on deploy/plants/realistic.toml
 #                                (4096-count encoders, noise, delay, lag, friction) on the file's
 #                                noise seed, with a tuned derivative filter cut-off, all eight
-#                                controllers, in two stages: first (docs/gains/hardware-stage1/)
+#                                controllers, in three stages: first (docs/gains/hardware-stage1/)
 #                                the worst ratio to the sensor floor of the file's plant and of the
 #                                same plant with two more samples of delay (a delay margin), from
 #                                the tuned set; then the same with the margin plant allowed 3 times
 #                                the file's ratio (--margin-tolerance: the file's tracking is
 #                                minimised, the later measurement only has to be survived), from
-#                                the tuned set (docs/gains/hardware-stage2/) and then from all three
+#                                the tuned set (docs/gains/hardware-stage2/), and then from all three
+#                                sets in one league (control/gains/hardware/)
 # Usage: scripts/tune-shipped.sh [tuned|robust|refine|hardware|all]
-#   (a full `all` takes about 85 min on 2 cores; `hardware` about 55)
+#   (a full `all` takes about 100 min on 2 cores; `hardware` about 55)
 # The seeds and settings are recorded in each file; the result does not depend on the thread count.
 set -euo pipefail
 cd "$(dirname "$0")/.."
