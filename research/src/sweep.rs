@@ -476,6 +476,11 @@ pub fn run_on(
     };
     let options = spec.options()?;
     let points = shard.range(spec.points());
+    // On a plant file, each point's sensor floor, once for all controllers.
+    let floors: Vec<Option<f64>> = points
+        .clone()
+        .map(|p| plant.map(|d| engine::sensor_floor(d, &spec.scenario_at(p))))
+        .collect();
     // Controller-major, so a batch holds one structure.
     let jobs: Vec<(usize, usize)> = (0..gains.len())
         .flat_map(|c| points.clone().map(move |p| (p, c)))
@@ -523,7 +528,7 @@ pub fn run_on(
                     divergent: o.metrics.divergent,
                     stop_s: o.metrics.stop_s,
                     true_itse: o.true_itse,
-                    sensor_floor: plant.map(|d| engine::sensor_floor(d, &spec.scenario_at(p))),
+                    sensor_floor: floors[p - points.start],
                 })
                 .collect::<Vec<_>>()
         })

@@ -1005,7 +1005,7 @@ pub fn tune(
     {
         return Err(ResearchError::invalid(
             format!("--margin-tolerance {tolerance}"),
-            "1 to 100, and other than 1 only with --delay-margin N and --over-seeds worst-floor-ratio",
+            format!("1 to {MAX_MARGIN_TOLERANCE}, and other than 1 only with --delay-margin N and --over-seeds worst-floor-ratio"),
         ));
     }
     if tolerance != 1.0 {
