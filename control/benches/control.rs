@@ -23,7 +23,8 @@ fn controller_step(c: &mut Criterion) {
                 // A bounded, varying error so no branch of the fuzzy map is favoured.
                 let s = (k % 1000) as f64 * 1e-3;
                 let e = Vector3::new(0.05 * s, -0.03 * s, 0.02 - 0.04 * s);
-                black_box(ctrl.step(black_box(&e), &q, &dq, &Vector3::zeros()))
+                let z = Vector3::zeros();
+                black_box(ctrl.step(black_box(&e), &q, &dq, &z, &z))
             })
         });
     }

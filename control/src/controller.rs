@@ -1,5 +1,5 @@
 //! The full controller for the arm: three joint controllers, one per link, and feedback
-//! linearisation. `new` / `reset` / `step(e, q, dq) -> τ`; `step` does not allocate.
+//! linearisation. `new` / `reset` / `step(e, q, dq, θ̇r, θ̈r) -> τ`; `step` does not allocate.
 
 use arm::lanes::Real;
 use arm::ArmParams;
@@ -50,7 +50,7 @@ impl<R: Real> Controller<R> {
             id: gains[0].controller(),
             fuzzy: FuzzyPd::new(),
             joints: [joint(0), joint(1), joint(2)],
-            fl: FeedbackLinearisation::default(),
+            fl: FeedbackLinearisation::default().with_friction(gains),
             options,
         }
     }
@@ -62,7 +62,7 @@ impl<R: Real> Controller<R> {
     /// The arm model of the feedback linearisation (default Table I's, SPEC §8): a model that
     /// deliberately differs from the plant's studies model mismatch.
     pub fn set_model(&mut self, model: ArmParams) {
-        self.fl = FeedbackLinearisation::new(model);
+        self.fl.set_model(model);
     }
 
     pub fn options(&self) -> ControlOptions {
@@ -74,27 +74,30 @@ impl<R: Real> Controller<R> {
         self.joints.iter_mut().for_each(JointController::reset);
     }
 
-    /// Torque command for this tick. `ddr` is the reference acceleration, used only when
+    /// Torque command for this tick. `dr` is the reference velocity, used only by a friction
+    /// compensation in the gains; `ddr` the reference acceleration, used only when
     /// feed-forward is on. This is the daemon's cycle and the offline engine's scalar path.
     pub fn step(
         &mut self,
         e: &Vector3<R>,
         q: &Vector3<R>,
         dq: &Vector3<R>,
+        dr: &Vector3<R>,
         ddr: &Vector3<R>,
     ) -> Vector3<R> {
         self.step_with(
             e,
             q,
             dq,
+            dr,
             ddr,
             |j, f, e| j.step(f, e),
-            |fl, q, dq, v| fl.torque(q, dq, v),
+            |fl, q, dq, dr, v| fl.torque(q, dq, dr, v),
         )
     }
 
     /// The joint laws' output `v` for this tick (with `ddr` added when feed-forward is on):
-    /// [`Controller::step`] is `torque(q, dq, output(e, ddr))`, to the bit. A switch
+    /// [`Controller::step`] is `torque(q, dq, dr, output(e, ddr))`, to the bit. A switch
     /// ([`crate::switching`]) needs the two apart.
     pub fn output(&mut self, e: &Vector3<R>, ddr: &Vector3<R>) -> Vector3<R> {
         let f = &self.fuzzy;
@@ -106,9 +109,16 @@ impl<R: Real> Controller<R> {
         v
     }
 
-    /// The feedback linearisation's torque for output `v`.
-    pub fn torque(&self, q: &Vector3<R>, dq: &Vector3<R>, v: &Vector3<R>) -> Vector3<R> {
-        self.fl.torque(q, dq, v)
+    /// The feedback linearisation's torque for output `v` (with this controller's friction
+    /// compensation on reference velocity `dr`).
+    pub fn torque(
+        &self,
+        q: &Vector3<R>,
+        dq: &Vector3<R>,
+        dr: &Vector3<R>,
+        v: &Vector3<R>,
+    ) -> Vector3<R> {
+        self.fl.torque(q, dq, dr, v)
     }
 
     /// Every joint's operators settled as if the error had been `e` forever
@@ -124,15 +134,18 @@ impl<R: Real> Controller<R> {
     /// joints 1, 2, 3 in order) and `torque` (the feedback linearisation), so the offline
     /// engine's SIMD lanes run the same sequence with stages compiled for their vector unit.
     #[inline]
+    #[allow(clippy::too_many_arguments)]
     pub fn step_with(
         &mut self,
         e: &Vector3<R>,
         q: &Vector3<R>,
         dq: &Vector3<R>,
+        dr: &Vector3<R>,
         ddr: &Vector3<R>,
         mut joint: impl FnMut(&mut JointController<R>, &FuzzyPd, R) -> R,
         torque: impl FnOnce(
             &FeedbackLinearisation<R>,
+            &Vector3<R>,
             &Vector3<R>,
             &Vector3<R>,
             &Vector3<R>,
@@ -144,6 +157,6 @@ impl<R: Real> Controller<R> {
         if self.options.feedforward {
             v += ddr;
         }
-        torque(&self.fl, q, dq, &v)
+        torque(&self.fl, q, dq, dr, &v)
     }
 }

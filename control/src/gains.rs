@@ -42,6 +42,9 @@ pub trait JointGains: Copy + PartialEq + Serialize + DeserializeOwned {
     /// The derivative filter's cut-off, rad/s, if it has one.
     fn filter(&self) -> Option<f64>;
     fn set_filter(&mut self, cutoff: Option<f64>);
+    /// The friction compensation's `(viscous, Coulomb)` coefficients, each if it has one.
+    fn friction(&self) -> FrictionTerms;
+    fn set_friction(&mut self, terms: FrictionTerms);
 }
 
 /// The optional parameter of every structure, beyond Table III: a first-order low-pass on
@@ -50,6 +53,43 @@ pub trait JointGains: Copy + PartialEq + Serialize + DeserializeOwned {
 pub const FILTER_CUTOFF: &str = "derivative_cutoff_rad_s";
 /// The cut-offs a filter may have, rad/s: above 1, below the Nyquist rate of 1 kHz (π·1000).
 pub const FILTER_RANGE: (f64, f64) = (1.0, 3000.0);
+
+/// The other optional parameters of every structure: a friction compensation, a nominal
+/// friction model `b̂·θ̇r + f̂c·sign(θ̇r)` of the joint on the reference velocity, added to the
+/// feedback linearisation's torque (inside its ±200 N·m clamp), as a hardware engineer adds
+/// the friction they identified. Absent, nothing is added, as in the paper.
+pub const FRICTION_VISCOUS: &str = "friction_viscous_nm_s";
+/// The Coulomb coefficient `f̂c`, N·m (see [`FRICTION_VISCOUS`]).
+pub const FRICTION_COULOMB: &str = "friction_coulomb_nm";
+/// The largest viscous coefficient, N·m·s/rad, and Coulomb coefficient, N·m (the torque limit).
+pub const FRICTION_RANGE: (f64, f64) = (100.0, 200.0);
+
+/// One joint's friction compensation coefficients `(b̂, f̂c)`; `None`: that term is absent.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrictionTerms {
+    pub viscous: Option<f64>,
+    pub coulomb: Option<f64>,
+}
+
+impl FrictionTerms {
+    /// Whether the joint has any compensation.
+    pub fn is_some(&self) -> bool {
+        self.viscous.is_some() || self.coulomb.is_some()
+    }
+
+    /// The wire form `[b̂, f̂c]`, 0 for an absent term (a present one is never 0).
+    pub fn to_wire(self) -> [f64; 2] {
+        [self.viscous.unwrap_or(0.0), self.coulomb.unwrap_or(0.0)]
+    }
+
+    /// From [`FrictionTerms::to_wire`]'s form.
+    pub fn from_wire(w: [f64; 2]) -> FrictionTerms {
+        FrictionTerms {
+            viscous: (w[0] != 0.0).then_some(w[0]),
+            coulomb: (w[1] != 0.0).then_some(w[1]),
+        }
+    }
+}
 
 macro_rules! joint_gains {
     ($(#[$meta:meta])* $name:ident { $($key:literal => $field:ident),+ $(,)? }) => {
@@ -62,6 +102,13 @@ macro_rules! joint_gains {
             /// no filter, as in the paper.
             #[serde(rename = "derivative_cutoff_rad_s", default, skip_serializing_if = "Option::is_none")]
             pub filter: Option<f64>,
+            /// The friction compensation's viscous coefficient, N·m·s/rad
+            /// ([`FRICTION_VISCOUS`]); `None`: none.
+            #[serde(rename = "friction_viscous_nm_s", default, skip_serializing_if = "Option::is_none")]
+            pub friction_viscous: Option<f64>,
+            /// Its Coulomb coefficient, N·m ([`FRICTION_COULOMB`]); `None`: none.
+            #[serde(rename = "friction_coulomb_nm", default, skip_serializing_if = "Option::is_none")]
+            pub friction_coulomb: Option<f64>,
         }
 
         impl JointGains for $name {
@@ -70,17 +117,31 @@ macro_rules! joint_gains {
                 match name {
                     $($key => Some(self.$field),)+
                     FILTER_CUTOFF => self.filter,
+                    FRICTION_VISCOUS => self.friction_viscous,
+                    FRICTION_COULOMB => self.friction_coulomb,
                     _ => None,
                 }
             }
             fn from_lookup<E>(mut f: impl FnMut(&'static str) -> Result<f64, E>) -> Result<Self, E> {
-                Ok($name { $($field: f($key)?,)+ filter: None })
+                Ok($name {
+                    $($field: f($key)?,)+
+                    filter: None,
+                    friction_viscous: None,
+                    friction_coulomb: None,
+                })
             }
             fn filter(&self) -> Option<f64> {
                 self.filter
             }
             fn set_filter(&mut self, cutoff: Option<f64>) {
                 self.filter = cutoff;
+            }
+            fn friction(&self) -> FrictionTerms {
+                FrictionTerms { viscous: self.friction_viscous, coulomb: self.friction_coulomb }
+            }
+            fn set_friction(&mut self, terms: FrictionTerms) {
+                self.friction_viscous = terms.viscous;
+                self.friction_coulomb = terms.coulomb;
             }
         }
     };
@@ -224,7 +285,8 @@ impl Gains {
     pub fn validate(&self) -> Result<(), RangeError> {
         (0..3).try_for_each(|j| {
             check_joint(j, self.joint(j))?;
-            check_filter(j, self.filter_cutoff(j))
+            check_filter(j, self.filter_cutoff(j))?;
+            check_friction(j, self.friction_terms(j))
         })
     }
 
@@ -236,6 +298,42 @@ impl Gains {
     /// The cut-offs of the three joints (`None`: no filter).
     pub fn filters(&self) -> [Option<f64>; 3] {
         [0, 1, 2].map(|j| self.filter_cutoff(j))
+    }
+
+    /// Joint `joint`'s friction compensation coefficients.
+    pub fn friction_terms(&self, joint: usize) -> FrictionTerms {
+        with_joints!(self, j => j.get(joint).map(|g| g.friction()).unwrap_or_default())
+    }
+
+    /// The friction compensation of the three joints.
+    pub fn friction(&self) -> [FrictionTerms; 3] {
+        [0, 1, 2].map(|j| self.friction_terms(j))
+    }
+
+    /// [`Gains::friction`] in the wire's form (per joint `[b̂, f̂c]`, 0 for absent).
+    pub fn friction_wire(&self) -> [[f64; 2]; 3] {
+        self.friction().map(FrictionTerms::to_wire)
+    }
+
+    /// These gains with the friction compensation of wire form `w` (0: absent); the
+    /// result still to be validated.
+    pub fn with_friction_wire(self, w: [[f64; 2]; 3]) -> Gains {
+        self.with_friction(w.map(FrictionTerms::from_wire))
+    }
+
+    /// Whether any joint compensates friction.
+    pub fn compensates_friction(&self) -> bool {
+        self.friction().iter().any(FrictionTerms::is_some)
+    }
+
+    /// These gains with the friction compensation `terms` (per joint).
+    pub fn with_friction(mut self, terms: [FrictionTerms; 3]) -> Gains {
+        with_joints!(&mut self, j => {
+            for (g, t) in j.iter_mut().zip(terms) {
+                g.set_friction(t);
+            }
+        });
+        self
     }
 
     /// These gains with the derivative filters `cutoffs` (rad/s, per joint).
@@ -259,6 +357,36 @@ fn check_filter(joint: usize, cutoff: Option<f64>) -> Result<(), RangeError> {
         }),
         _ => Ok(()),
     }
+}
+
+fn check_friction(joint: usize, t: FrictionTerms) -> Result<(), RangeError> {
+    let terms = [
+        (
+            FRICTION_VISCOUS,
+            t.viscous,
+            FRICTION_RANGE.0,
+            "a viscous coefficient above 0 and at most 100 N·m·s/rad (omit the field for none)",
+        ),
+        (
+            FRICTION_COULOMB,
+            t.coulomb,
+            FRICTION_RANGE.1,
+            "a Coulomb coefficient above 0 and at most 200 N·m (omit the field for none)",
+        ),
+    ];
+    for (field, v, max, allowed) in terms {
+        if let Some(v) = v {
+            if !(v > 0.0 && v <= max) {
+                return Err(RangeError {
+                    joint: JOINTS[joint],
+                    field,
+                    value: v,
+                    allowed,
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The range check of one joint's parameters (see [`Gains::validate`]).
@@ -413,6 +541,7 @@ fn joints_of<T: JointGains>(
         })?;
         check_joint(j, T::NAMES.iter().filter_map(|n| Some((*n, g.param(n)?))))
             .and_then(|()| check_filter(j, g.filter()))
+            .and_then(|()| check_friction(j, g.friction()))
             .map_err(|e| ControlError::range(file, e))?;
         Ok(g)
     };
@@ -595,6 +724,13 @@ impl GainSet {
             if let Some(c) = self.gains.filter_cutoff(j) {
                 let _ = writeln!(s, "{FILTER_CUTOFF} = {c:?}");
             }
+            let f = self.gains.friction_terms(j);
+            if let Some(b) = f.viscous {
+                let _ = writeln!(s, "{FRICTION_VISCOUS} = {b:?}");
+            }
+            if let Some(c) = f.coulomb {
+                let _ = writeln!(s, "{FRICTION_COULOMB} = {c:?}");
+            }
         }
         s
     }
@@ -670,6 +806,65 @@ mod tests {
             e.contains("f.toml") && e.contains("[L1]") && e.contains(FILTER_CUTOFF),
             "{e}"
         );
+    }
+
+    /// Friction compensation terms in a file are read, written back, carried by the wire form
+    /// (0 for an absent term) and range-checked by joint and name; without them the set is
+    /// the paper's structure exactly.
+    #[test]
+    fn friction_compensation_in_files() {
+        let g = GainSet::resolve("tuned", ControllerId::FofpdI).unwrap();
+        assert!(!g.gains.compensates_friction());
+        assert!(!g.to_toml().contains("friction"));
+        let t = |viscous, coulomb| FrictionTerms { viscous, coulomb };
+        let terms = [t(Some(0.05), Some(0.1)), t(None, Some(0.25)), t(None, None)];
+        let f = GainSet::new(g.gains.with_friction(terms), "x").unwrap();
+        assert!(f.gains.compensates_friction());
+        let text = f.to_toml();
+        assert_eq!(text.matches("friction_viscous_nm_s = 0.05").count(), 1);
+        assert_eq!(text.matches("friction_coulomb_nm = ").count(), 2);
+        let back = GainSet::parse(&text, "x", None).unwrap();
+        assert_eq!(back.gains, f.gains);
+        assert_eq!(back.gains.friction(), terms);
+        assert_eq!(
+            g.gains.with_friction_wire(f.gains.friction_wire()),
+            f.gains,
+            "the wire form round-trips"
+        );
+        for (from, to, field) in [
+            (
+                "friction_coulomb_nm = 0.25",
+                "friction_coulomb_nm = -0.25",
+                "[L2]",
+            ),
+            (
+                "friction_viscous_nm_s = 0.05",
+                "friction_viscous_nm_s = 0.0",
+                "[L1]",
+            ),
+            (
+                "friction_viscous_nm_s = 0.05",
+                "friction_viscous_nm_s = 101.0",
+                "[L1]",
+            ),
+        ] {
+            let bad = text.replacen(from, to, 1);
+            let e = GainSet::parse(&bad, "f.toml", None)
+                .unwrap_err()
+                .to_string();
+            let name = from.split(' ').next().unwrap();
+            assert!(
+                e.contains("f.toml")
+                    && e.contains(field)
+                    && e.contains(name)
+                    && e.contains("omit the field"),
+                "{e}"
+            );
+        }
+        let nan = g
+            .gains
+            .with_friction_wire([[f64::NAN, 0.0], [0.0; 2], [0.0; 2]]);
+        assert!(nan.validate().is_err());
     }
 
     fn paper_text(id: ControllerId) -> String {

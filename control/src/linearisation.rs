@@ -1,15 +1,66 @@
 //! Feedback linearisation with the nominal model (SPEC §8):
 //! `τ_cmd = clamp(D̂(q) v + P̂ + R̂ + Ĝ(q), −200, 200)`, where `v` are the controllers' outputs
 //! taken as joint accelerations. The model is Table I's, never the plant's varied one.
+//!
+//! With a friction compensation in the gains ([`crate::gains::FRICTION_VISCOUS`]), its nominal
+//! friction on the reference velocity is added inside the clamp:
+//! `τ_cmd = clamp(D̂ v + P̂ + R̂ + Ĝ + b̂·θ̇r + f̂c·sign(θ̇r), −200, 200)` (sign(0) = 0, as the
+//! stand-in's friction). On the reference, not the measured velocity: a differenced 4096-count
+//! encoder's velocity moves in steps of 1.5 rad/s at 1 kHz, and its sign flips with the noise.
 
 use arm::lanes::Real;
 use arm::{ArmParams, Dynamics, TORQUE_LIMIT};
 use nalgebra::Vector3;
 
+use crate::gains::Gains;
+
 #[derive(Clone, Copy, Debug)]
 pub struct FeedbackLinearisation<R: Real = f64> {
     model: Dynamics<R>,
     limit: f64,
+    friction: Option<FrictionCompensation<R>>,
+}
+
+/// The friction compensation of every joint that has one: per lane `b̂` and `f̂c` (0 for an
+/// absent term: every lane of a batch compensates the same joints, its values its own).
+#[derive(Clone, Copy, Debug)]
+struct FrictionCompensation<R: Real> {
+    joints: [bool; 3],
+    viscous: [R; 3],
+    coulomb: [R; 3],
+}
+
+impl<R: Real> FrictionCompensation<R> {
+    /// Lane `i` is `gains[i]`'s compensation; `None` when no joint has one.
+    fn of(gains: &[Gains]) -> Option<Self> {
+        let joints = [0, 1, 2].map(|j| gains[0].friction_terms(j).is_some());
+        assert!(
+            gains
+                .iter()
+                .all(|g| [0, 1, 2].map(|j| g.friction_terms(j).is_some()) == joints),
+            "the lanes of a batch all compensate the friction of the same joints"
+        );
+        joints.iter().any(|b| *b).then(|| FrictionCompensation {
+            joints,
+            viscous: [0, 1, 2]
+                .map(|j| R::from_lanes(|i| gains[i].friction_terms(j).viscous.unwrap_or(0.0))),
+            coulomb: [0, 1, 2]
+                .map(|j| R::from_lanes(|i| gains[i].friction_terms(j).coulomb.unwrap_or(0.0))),
+        })
+    }
+
+    /// `tau` plus `b̂·θ̇r + f̂c·sign(θ̇r)` on each compensated joint, in that order.
+    #[inline(always)]
+    fn add(&self, tau: &mut Vector3<R>, dr: &Vector3<R>) {
+        let (one, zero) = (R::splat(1.0), R::zero());
+        for j in 0..3 {
+            if self.joints[j] {
+                let v = dr[j];
+                let s = R::select(v.gt(zero), one, R::select(v.lt(zero), -one, zero));
+                tau[j] += self.viscous[j] * v + self.coulomb[j] * s;
+            }
+        }
+    }
 }
 
 impl<R: Real> Default for FeedbackLinearisation<R> {
@@ -24,20 +75,50 @@ impl<R: Real> FeedbackLinearisation<R> {
         FeedbackLinearisation {
             model: Dynamics::lanes(|_| model),
             limit: TORQUE_LIMIT,
+            friction: None,
         }
     }
 
-    /// The torque command for acceleration command `v` at state `(q, dq)`. This is the one
-    /// place the command limit is enforced on the controller side.
-    pub fn torque(&self, q: &Vector3<R>, dq: &Vector3<R>, v: &Vector3<R>) -> Vector3<R> {
-        self.torque_inline(q, dq, v)
+    /// The nominal model replaced (in every lane), the friction compensation kept.
+    pub fn set_model(&mut self, model: ArmParams) {
+        self.model = Dynamics::lanes(|_| model);
+    }
+
+    /// This linearisation with lane `i` compensating `gains[i]`'s friction terms (none when
+    /// no joint has them). Panics if the lanes compensate different joints.
+    pub fn with_friction(mut self, gains: &[Gains]) -> Self {
+        self.friction = FrictionCompensation::of(gains);
+        self
+    }
+
+    /// The torque command for acceleration command `v` at state `(q, dq)` with reference
+    /// velocity `dr` (used by the friction compensation only). This is the one place the
+    /// command limit is enforced on the controller side.
+    pub fn torque(
+        &self,
+        q: &Vector3<R>,
+        dq: &Vector3<R>,
+        dr: &Vector3<R>,
+        v: &Vector3<R>,
+    ) -> Vector3<R> {
+        self.torque_inline(q, dq, dr, v)
     }
 
     /// The body of [`FeedbackLinearisation::torque`], always inlined: for a per-ISA stage.
     #[inline(always)]
-    pub fn torque_inline(&self, q: &Vector3<R>, dq: &Vector3<R>, v: &Vector3<R>) -> Vector3<R> {
+    pub fn torque_inline(
+        &self,
+        q: &Vector3<R>,
+        dq: &Vector3<R>,
+        dr: &Vector3<R>,
+        v: &Vector3<R>,
+    ) -> Vector3<R> {
         let lim = self.limit;
-        self.model.inverse(q, dq, v).map(|x| x.clamp(-lim, lim))
+        let mut tau = self.model.inverse(q, dq, v);
+        if let Some(f) = &self.friction {
+            f.add(&mut tau, dr);
+        }
+        tau.map(|x| x.clamp(-lim, lim))
     }
 }
 
@@ -52,7 +133,7 @@ mod tests {
         let q = Vector3::new(0.1, -0.6, -0.9);
         let dq = Vector3::new(0.2, 0.1, -0.3);
         let v = Vector3::new(1.0, -2.0, 0.5);
-        let tau = fl.torque(&q, &dq, &v);
+        let tau = fl.torque(&q, &dq, &Vector3::zeros(), &v);
         let ddq = Dynamics::new(ArmParams::NOMINAL).acceleration(&q, &dq, &tau);
         assert!((ddq - v).norm() < 1e-12);
     }
@@ -61,13 +142,38 @@ mod tests {
     fn command_is_clamped() {
         let fl = FeedbackLinearisation::<f64>::default();
         let big = Vector3::repeat(1e6);
-        assert_eq!(
-            fl.torque(&Vector3::zeros(), &Vector3::zeros(), &big),
-            Vector3::repeat(200.0)
-        );
-        assert_eq!(
-            fl.torque(&Vector3::zeros(), &Vector3::zeros(), &-big),
-            Vector3::repeat(-200.0)
-        );
+        let z = Vector3::zeros();
+        assert_eq!(fl.torque(&z, &z, &z, &big), Vector3::repeat(200.0));
+        assert_eq!(fl.torque(&z, &z, &z, &-big), Vector3::repeat(-200.0));
+    }
+
+    /// The compensation adds `b̂·θ̇r + f̂c·sign(θ̇r)` on the joints that have it, nothing on
+    /// the others, and nothing at all without it.
+    #[test]
+    fn friction_compensation_adds_its_nominal_friction() {
+        use crate::gains::FrictionTerms;
+        use crate::{ControllerId, GainSet};
+        let g = GainSet::resolve("paper", ControllerId::FofpdI)
+            .unwrap()
+            .gains;
+        let t = |b, c| FrictionTerms {
+            viscous: Some(b),
+            coulomb: Some(c),
+        };
+        let comp = g.with_friction([t(0.5, 0.25), FrictionTerms::default(), t(0.125, 2.0)]);
+        let plain = FeedbackLinearisation::<f64>::default().with_friction(&[g]);
+        let fl = FeedbackLinearisation::<f64>::default().with_friction(&[comp]);
+        let q = Vector3::new(0.1, -0.6, -0.9);
+        let dq = Vector3::new(0.2, 0.1, -0.3);
+        let v = Vector3::new(1.0, -2.0, 0.5);
+        let dr = Vector3::new(2.0, -1.0, -4.0);
+        let base = FeedbackLinearisation::<f64>::default().torque(&q, &dq, &dr, &v);
+        assert_eq!(plain.torque(&q, &dq, &dr, &v), base);
+        let tau = fl.torque(&q, &dq, &dr, &v);
+        assert_eq!(tau[0], base[0] + (0.5 * 2.0 + 0.25));
+        assert_eq!(tau[1], base[1]);
+        assert_eq!(tau[2], base[2] + (0.125 * -4.0 - 2.0));
+        let at_rest = fl.torque(&q, &dq, &Vector3::zeros(), &v);
+        assert_eq!(at_rest[0], base[0] + 0.0);
     }
 }

@@ -526,6 +526,8 @@ mod tests {
             ki: 0.0,
             ko: 1.0,
             filter: None,
+            friction_viscous: None,
+            friction_coulomb: None,
         };
         let mut c = JointController::new(
             &Gains::ObIofpid([j; 3]),

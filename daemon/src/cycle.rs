@@ -248,13 +248,13 @@ impl Cycle {
             }
         }
         // Holding (the fallback's reference): the position held, at rest.
-        let (e, ddr) = match self.hold {
-            Some(h) => (q - h, Vector3::zeros()),
-            None => (*e, reference::ddtheta(s.t)),
+        let (e, dr, ddr) = match self.hold {
+            Some(h) => (q - h, Vector3::zeros(), Vector3::zeros()),
+            None => (*e, reference::dtheta(s.t), reference::ddtheta(s.t)),
         };
         let e = &e;
         let mut tau = match self.outgoing.as_mut() {
-            None => self.controller.step(e, q, dq, &ddr),
+            None => self.controller.step(e, q, dq, &dr, &ddr),
             Some((old, h)) => {
                 let (v, done) = h.step(old, &mut self.controller, &self.e_prev, e, &ddr);
                 if switched {
@@ -266,7 +266,7 @@ impl Cycle {
                         self.retire(c);
                     }
                 }
-                self.controller.torque(q, dq, &v)
+                self.controller.torque(q, dq, &dr, &v)
             }
         };
         if self.poison {
@@ -316,15 +316,15 @@ impl Cycle {
         self.retire(failed);
         self.abandon_switch();
         self.saturated = 0;
-        let (e, ddr) = if f.hold {
+        let (e, dr, ddr) = if f.hold {
             self.hold = Some(*q);
-            (Vector3::zeros(), Vector3::zeros())
+            (Vector3::zeros(), Vector3::zeros(), Vector3::zeros())
         } else {
             let r = reference::theta(s.t);
-            (q - r, reference::ddtheta(s.t))
+            (q - r, reference::dtheta(s.t), reference::ddtheta(s.t))
         };
         self.controller.settle(&e);
-        let tau = self.controller.step(&e, q, dq, &ddr);
+        let tau = self.controller.step(&e, q, dq, &dr, &ddr);
         self.e_prev = e;
         tau
     }

@@ -14,7 +14,13 @@ pub fn decode(
     // 0 is no filter; anything else is a cut-off, checked with the gains.
     let filters = req.filters.map(|c| (c != 0.0).then_some(c));
     let gains = GainSet::from_table(req.controller, &req.gains, "wire")
-        .and_then(|g| GainSet::new(g.gains.with_filters(filters), "wire"))
+        .and_then(|g| {
+            let g = g
+                .gains
+                .with_filters(filters)
+                .with_friction_wire(req.friction);
+            GainSet::new(g, "wire")
+        })
         .map_err(|e| format!("gains: {e}"))?;
     let o = req
         .decode_load_options(max_gl_memory)
@@ -91,6 +97,7 @@ mod tests {
             g.controller().code(),
             g.gains.table(),
             g.gains.filters().map(|c| c.unwrap_or(0.0)),
+            g.gains.friction_wire(),
             o,
         )
     }
@@ -129,6 +136,29 @@ mod tests {
             "{e}"
         );
         req.filters[1] = f64::NAN;
+        assert!(decode(&req, 10).is_err());
+    }
+
+    /// The friction compensation travels with the gains; a bad coefficient is refused by name.
+    #[test]
+    fn friction_compensation_round_trips_and_is_checked() {
+        use control::gains::FrictionTerms;
+        let g = GainSet::resolve("hardware", ControllerId::FofpdI).unwrap();
+        let t = FrictionTerms {
+            viscous: Some(0.05),
+            coulomb: None,
+        };
+        let g = GainSet::new(g.gains.with_friction([t, FrictionTerms::default(), t]), "x").unwrap();
+        let (back, _) = decode(&request(&g, Method::Oustaloup, 0, false), 10).unwrap();
+        assert_eq!(back.gains, g.gains);
+        let mut req = request(&g, Method::Oustaloup, 0, false);
+        req.friction[2][1] = -1.0;
+        let e = decode(&req, 10).unwrap_err();
+        assert!(
+            e.contains("[L3]") && e.contains("friction_coulomb_nm"),
+            "{e}"
+        );
+        req.friction[2][1] = f64::NAN;
         assert!(decode(&req, 10).is_err());
     }
 

@@ -258,6 +258,7 @@ impl Supervisor {
             controller: gains.controller().code(),
             gains: gains.gains.table(),
             filters: gains.gains.filters().map(|c| c.unwrap_or(0.0)),
+            friction: gains.gains.friction_wire(),
             method: method.to_wire(),
             gl_memory,
             feedforward: options.feedforward as u32,
@@ -303,8 +304,22 @@ impl Supervisor {
                     *f = (v != 0.0).then_some(v);
                 }
             }
+            // NaN: the term as it runs.
+            let mut friction = running.gains.friction_wire();
+            for (f, v) in friction
+                .iter_mut()
+                .flatten()
+                .zip(req.friction.iter().flatten())
+            {
+                if !v.is_nan() {
+                    *f = *v;
+                }
+            }
             let g = GainSet::from_table(running.controller().code(), &table, "the changed gains")
-                .and_then(|g| GainSet::new(g.gains.with_filters(filters), "the changed gains"))
+                .and_then(|g| {
+                    let g = g.gains.with_filters(filters).with_friction_wire(friction);
+                    GainSet::new(g, "the changed gains")
+                })
                 .map_err(|e| format!("gains: {e}"))?;
             (g, *options)
         } else {

@@ -96,7 +96,8 @@ fn stages<R: Real>(c: &mut Criterion, label: &str, k: Kernels<R>) {
             // A bounded, varying error, as in a run.
             let s = (n % 1000) as f64 * 1e-3;
             let e = Vector3::new(0.05 * s, -0.03 * s, 0.02 - 0.04 * s).map(R::splat);
-            black_box(k.control(&mut ctrl, black_box(&e), &q, &dq, &Vector3::zeros()))
+            let z = Vector3::zeros();
+            black_box(k.control(&mut ctrl, black_box(&e), &q, &dq, &z, &z))
         })
     });
     let mut plant = Plant::<R>::of_scenarios(&vec![scenario; R::LANES]);

@@ -157,8 +157,9 @@ pub fn run_batch(
 }
 
 /// Runs `jobs` on `path`, `path.lanes()` at a time (the last group padded with copies of its
-/// first job, whose results are dropped). Jobs of different structures or lengths are grouped
-/// apart; the results come back in the order of `jobs`.
+/// first job, whose results are dropped). Jobs of different structures or lengths, or whose
+/// gains filter or compensate the friction of different joints (the lanes of one group share
+/// their operators' shape), are grouped apart; the results come back in the order of `jobs`.
 pub fn run_batch_with(
     path: BatchPath,
     jobs: &[Job],
@@ -171,7 +172,11 @@ pub fn run_batch_with(
     for (i, j) in jobs.iter().enumerate() {
         match groups.iter_mut().find(|g| {
             let f = &jobs[g[0]];
-            f.gains.controller() == j.gains.controller() && f.scenario.ticks == j.scenario.ticks
+            f.gains.controller() == j.gains.controller()
+                && f.scenario.ticks == j.scenario.ticks
+                && f.gains.filters().map(|c| c.is_some()) == j.gains.filters().map(|c| c.is_some())
+                && f.gains.friction().map(|t| t.is_some())
+                    == j.gains.friction().map(|t| t.is_some())
         }) {
             Some(g) => g.push(i),
             None => groups.push(vec![i]),

@@ -21,9 +21,15 @@ use nalgebra::Vector3;
 use crate::run::{Rig, RunOutcome, Score};
 use crate::Job;
 
-/// A controller step: `(controller, e, q, dq, ddθr) → τ`.
-pub type ControllerStep<R> =
-    fn(&mut Controller<R>, &Vector3<R>, &Vector3<R>, &Vector3<R>, &Vector3<R>) -> Vector3<R>;
+/// A controller step: `(controller, e, q, dq, θ̇r, θ̈r) → τ`.
+pub type ControllerStep<R> = fn(
+    &mut Controller<R>,
+    &Vector3<R>,
+    &Vector3<R>,
+    &Vector3<R>,
+    &Vector3<R>,
+    &Vector3<R>,
+) -> Vector3<R>;
 
 /// A plant step: integrate one period with the applied torque held.
 pub type PlantStep<R> = fn(&mut Plant<R>, &Vector3<R>);
@@ -51,9 +57,10 @@ impl<R: Real> Kernels<R> {
         e: &Vector3<R>,
         q: &Vector3<R>,
         dq: &Vector3<R>,
+        dr: &Vector3<R>,
         ddr: &Vector3<R>,
     ) -> Vector3<R> {
-        (self.controller)(c, e, q, dq, ddr)
+        (self.controller)(c, e, q, dq, dr, ddr)
     }
 
     /// One period of the arm with `tau` applied.
@@ -128,9 +135,10 @@ macro_rules! stages {
                 fl: &FeedbackLinearisation<R>,
                 q: &Vector3<R>,
                 dq: &Vector3<R>,
+                dr: &Vector3<R>,
                 v: &Vector3<R>,
             ) -> Vector3<R> {
-                fl.torque_inline(q, dq, v)
+                fl.torque_inline(q, dq, dr, v)
             }
 
             $(#[target_feature(enable = $feature)])?
@@ -144,15 +152,17 @@ macro_rules! stages {
                 e: &Vector3<R>,
                 q: &Vector3<R>,
                 dq: &Vector3<R>,
+                dr: &Vector3<R>,
                 ddr: &Vector3<R>,
             ) -> Vector3<R> {
                 c.step_with(
                     e,
                     q,
                     dq,
+                    dr,
                     ddr,
                     |j, f, e| unsafe { joint(j, f, e) },
-                    |fl, q, dq, v| unsafe { torque(fl, q, dq, v) },
+                    |fl, q, dq, dr, v| unsafe { torque(fl, q, dq, dr, v) },
                 )
             }
 

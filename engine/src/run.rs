@@ -136,13 +136,15 @@ impl<R: Real> PlantSide<R> for HardwarePlant<R> {
 /// The controller side of the loop: one controller (every batch), or one with switches
 /// during the run (scalar; [`simulate_switched`]).
 pub trait ControlSide<R: Real> {
-    /// The torque of tick `k` for error `e`.
+    /// The torque of tick `k` for error `e` (reference velocity `dr`, acceleration `ddr`).
+    #[allow(clippy::too_many_arguments)]
     fn control(
         &mut self,
         k: u64,
         e: &Vector3<R>,
         q: &Vector3<R>,
         dq: &Vector3<R>,
+        dr: &Vector3<R>,
         ddr: &Vector3<R>,
         kernels: &Kernels<R>,
     ) -> Vector3<R>;
@@ -156,10 +158,11 @@ impl<R: Real> ControlSide<R> for Controller<R> {
         e: &Vector3<R>,
         q: &Vector3<R>,
         dq: &Vector3<R>,
+        dr: &Vector3<R>,
         ddr: &Vector3<R>,
         kernels: &Kernels<R>,
     ) -> Vector3<R> {
-        kernels.control(self, e, q, dq, ddr)
+        kernels.control(self, e, q, dq, dr, ddr)
     }
 }
 
@@ -190,6 +193,7 @@ impl ControlSide<f64> for Switching<'_> {
         e: &Vector3<f64>,
         q: &Vector3<f64>,
         dq: &Vector3<f64>,
+        dr: &Vector3<f64>,
         ddr: &Vector3<f64>,
         _kernels: &Kernels<f64>,
     ) -> Vector3<f64> {
@@ -206,13 +210,13 @@ impl ControlSide<f64> for Switching<'_> {
             }
         }
         let tau = match self.outgoing.as_mut() {
-            None => self.active.step(e, q, dq, ddr),
+            None => self.active.step(e, q, dq, dr, ddr),
             Some((old, h)) => {
                 let (v, done) = h.step(old, &mut self.active, &self.e_prev, e, ddr);
                 if done {
                     self.outgoing = None;
                 }
-                self.active.torque(q, dq, &v)
+                self.active.torque(q, dq, dr, &v)
             }
         };
         self.e_prev = *e;
@@ -260,6 +264,7 @@ fn drive<R: Real, P: PlantSide<R>, C: ControlSide<R>>(
                 &e,
                 &q,
                 &dq,
+                &reference::dtheta(t).map(R::splat),
                 &reference::ddtheta(t).map(R::splat),
                 kernels,
             )

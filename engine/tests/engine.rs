@@ -3,6 +3,7 @@
 //! scalar run, on the ideal arm and on the hardware stand-in with every model and fault on.
 
 use arm::{ArmParams, ScenarioId};
+use control::gains::FrictionTerms;
 use control::{ControlOptions, ControllerId, FractionalMethod, GainSet, Gains};
 use engine::{run_batch_with, score, simulate, BatchPath, Job, Rig, RunOutcome, Score};
 use hardware::PlantDesc;
@@ -186,9 +187,10 @@ fn lanes_equal_scalar_runs(rig: &Rig, ticks: u64) {
         ScenarioId::Disturbance,
         ScenarioId::MassVariation,
     ];
-    let mut cases: Vec<(ControllerId, ControlOptions)> = ControllerId::ALL
+    // (structure, options, whether the lanes filter and compensate friction)
+    let mut cases: Vec<(ControllerId, ControlOptions, bool)> = ControllerId::ALL
         .iter()
-        .map(|id| (*id, ControlOptions::default()))
+        .map(|id| (*id, ControlOptions::default(), false))
         .collect();
     cases.push((
         ControllerId::FofpdFopid,
@@ -196,14 +198,30 @@ fn lanes_equal_scalar_runs(rig: &Rig, ticks: u64) {
             method: FractionalMethod::GrunwaldLetnikov { memory: 200 },
             feedforward: true,
         },
+        false,
     ));
-    for (id, options) in cases {
+    cases.push((ControllerId::FofpdI, ControlOptions::default(), true));
+    cases.push((ControllerId::TbFofpid, ControlOptions::default(), true));
+    for (id, options, extras) in cases {
         let mut jobs: Vec<Job> = (0..9)
             .map(|l| {
                 let mut scenario = scen[l % 4].scenario();
                 scenario.ticks = ticks;
+                let mut gains = lane_gains(id, l);
+                if extras {
+                    // Per lane its own values, on the same joints.
+                    let k = 1.0 + 0.1 * l as f64;
+                    let t = |viscous, coulomb| FrictionTerms { viscous, coulomb };
+                    gains = gains
+                        .with_filters([Some(200.0 * k), None, Some(900.0)])
+                        .with_friction([
+                            t(Some(0.05 * k), Some(0.1 * k)),
+                            t(None, Some(0.2)),
+                            t(Some(0.02 * k), None),
+                        ]);
+                }
                 Job {
-                    gains: lane_gains(id, l),
+                    gains,
                     scenario,
                     cutoff: f64::INFINITY,
                 }
@@ -305,6 +323,48 @@ fn a_realistic_plant_is_seeded_and_degrades_tracking() {
     let step = std::f64::consts::TAU / 4096.0;
     let q = a.trajectory[500].q[0] / step;
     assert!((q - q.round()).abs() < 1e-6, "{q}");
+}
+
+/// The friction compensation, given realistic.toml's own coefficients, takes out what the
+/// friction costs fofpd-i there (the measured ITSE falls by more than half); a batch that
+/// mixes sets with and without it runs each as its scalar run.
+#[test]
+fn compensating_the_plant_files_friction_takes_out_its_cost() {
+    let desc = plant(REALISTIC);
+    let rig = Rig::hardware(desc);
+    let g = tuned(ControllerId::FofpdI);
+    let f = desc.friction;
+    let terms = [0, 1, 2].map(|j| FrictionTerms {
+        viscous: Some(f.viscous[j]),
+        coulomb: Some(f.coulomb[j]),
+    });
+    let comp = g.with_friction(terms);
+    let s = ScenarioId::Tracking.scenario();
+    let o = ControlOptions::default();
+    let plain = simulate(&g, &s, &rig, o, false).metrics.itse.unwrap();
+    let with = simulate(&comp, &s, &rig, o, false).metrics.itse.unwrap();
+    assert!(with < 0.5 * plain, "compensated {with:e}, plain {plain:e}");
+    // On the ideal arm (no friction) the compensation is a disturbance of its own.
+    let ideal_plain = simulate(&g, &s, &Rig::IDEAL, o, false).metrics.itse;
+    let ideal_with = simulate(&comp, &s, &Rig::IDEAL, o, false).metrics.itse;
+    assert_ne!(ideal_plain, ideal_with);
+    let mut short = s;
+    short.ticks = 800;
+    let jobs: Vec<Job> = [g, comp, g, comp, comp]
+        .into_iter()
+        .map(|gains| Job {
+            gains,
+            scenario: short,
+            cutoff: f64::INFINITY,
+        })
+        .collect();
+    for path in BatchPath::available() {
+        let batch = run_batch_with(path, &jobs, &rig, o, true);
+        for (j, (_, out)) in jobs.iter().zip(&batch) {
+            let one = simulate(&j.gains, &j.scenario, &rig, o, true);
+            assert!(bits(out) == bits(&one), "{path:?}: samples differ");
+        }
+    }
 }
 
 fn run_fofpd_i(rig: &Rig) -> RunOutcome {

@@ -220,6 +220,7 @@ pub fn load_request(gains: &control::Gains, options: control::ControlOptions) ->
         gains.controller().code(),
         gains.table(),
         gains.filters().map(|c| c.unwrap_or(0.0)),
+        gains.friction_wire(),
         shm_schema::wire::LoadOptions {
             method,
             gl_memory,

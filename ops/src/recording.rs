@@ -64,6 +64,11 @@ pub(crate) const RUN_EVENT_FIELDS: &[(&str, Kind, &str)] = &[
         Kind::Vec3,
         "derivative filter cut-off per joint, rad/s (0: none)",
     ),
+    (
+        "friction",
+        Kind::Table,
+        "friction compensation per joint, [viscous N·m·s/rad, Coulomb N·m] (0: none)",
+    ),
     ("method", Kind::U32, "0 Oustaloup, 1 Grünwald–Letnikov"),
     ("gl_memory", Kind::U32, "Grünwald–Letnikov memory, samples"),
     ("feedforward", Kind::U32, "1: reference acceleration added"),
@@ -90,7 +95,7 @@ pub(crate) const RUN_EVENT_FIELDS: &[(&str, Kind, &str)] = &[
 pub(crate) fn run_event_json(e: &RunEvent) -> Value {
     json!({
         "run_id": e.run_id, "kind": e.kind, "controller": e.controller,
-        "gains": e.gains, "filters": e.filters, "method": e.method, "gl_memory": e.gl_memory,
+        "gains": e.gains, "filters": e.filters, "friction": e.friction, "method": e.method, "gl_memory": e.gl_memory,
         "feedforward": e.feedforward, "mode": e.mode, "ramp_periods": e.ramp_periods,
         "scenario": e.scenario, "tick": e.tick, "seq": e.seq, "publish_ns": e.publish_ns,
     })
@@ -322,6 +327,9 @@ struct SwitchMeta {
     gains: Vec<f64>,
     /// rad/s per joint, 0 for none.
     filters: [f64; 3],
+    /// Per joint `[viscous, Coulomb]`, 0 for none (absent in recordings made before it).
+    #[serde(default)]
+    friction: [[f64; 2]; 3],
     transfer: String,
     ramp_periods: u32,
 }
@@ -338,6 +346,7 @@ impl SwitchMeta {
                 .flat_map(|j| s.gains.joint(j).into_iter().map(|(_, v)| v))
                 .collect(),
             filters: s.gains.filters().map(|f| f.unwrap_or(0.0)),
+            friction: s.gains.friction_wire(),
             transfer: transfer.into(),
             ramp_periods,
         }
@@ -350,7 +359,8 @@ impl SwitchMeta {
         let g = GainSet::from_flat(c, &self.gains)?;
         let g = GainSet::new(
             g.gains
-                .with_filters(self.filters.map(|f| (f != 0.0).then_some(f))),
+                .with_filters(self.filters.map(|f| (f != 0.0).then_some(f)))
+                .with_friction_wire(self.friction),
             "recording",
         )?;
         let transfer = self
@@ -961,8 +971,13 @@ impl Recording {
             }
             let filters: [Option<f64>; 3] =
                 std::array::from_fn(|j| v["filters"][j].as_f64().filter(|c| *c != 0.0));
+            // Absent in recordings made before it: no compensation.
+            let friction: [[f64; 2]; 3] = std::array::from_fn(|j| {
+                std::array::from_fn(|t| v["friction"][j][t].as_f64().unwrap_or(0.0))
+            });
             let g = GainSet::from_table(code, &table, "recording")?;
-            Ok(GainSet::new(g.gains.with_filters(filters), "recording")?)
+            let g = g.gains.with_filters(filters).with_friction_wire(friction);
+            Ok(GainSet::new(g, "recording")?)
         };
         let set = gains_of(start)?;
         let scenario = ScenarioId::from_wire(u32_of(start, "scenario")?)

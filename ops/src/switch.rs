@@ -62,6 +62,7 @@ pub fn set_request(changes: &[(usize, usize, f64)], at_s: Option<f64>) -> Daemon
         kind: DaemonCommand::Set.to_wire(),
         gains,
         filters: [f64::NAN; 3],
+        friction: [[f64::NAN; 2]; 3],
         at_t: at_s.unwrap_or(f64::NAN),
         ..DaemonRequest::command(DaemonCommand::Set)
     }

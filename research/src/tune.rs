@@ -3,6 +3,7 @@
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use arm::{Scenario, ScenarioId};
+use control::gains::FrictionTerms;
 use control::{ControlOptions, ControllerId, GainSet};
 use engine::{run_batch_with, score, BatchPath, Job, Rig, Score};
 
@@ -96,6 +97,19 @@ pub struct ArmObjective {
     /// rig at its floor under [`OverSeeds::WorstFloorRatio`] (`--margin-tolerance` for the
     /// delay-margin rigs); empty for 1 on every rig.
     pub tolerances: Vec<f64>,
+    /// The friction compensation every candidate carries (fixed, not tuned:
+    /// `--compensate-friction` takes the plant file's friction); none by default.
+    pub friction: [FrictionTerms; 3],
+}
+
+/// The friction compensation of a plant file's `[friction]`: its coefficients as the
+/// controller's nominal ones (a term the file does not have, absent).
+pub fn friction_of(desc: &hardware::PlantDesc) -> [FrictionTerms; 3] {
+    let f = desc.friction;
+    [0, 1, 2].map(|j| FrictionTerms {
+        viscous: (f.viscous[j] != 0.0).then_some(f.viscous[j]),
+        coulomb: (f.coulomb[j] != 0.0).then_some(f.coulomb[j]),
+    })
 }
 
 /// How `tune --plant FILE --seeds K` combines the K noise realisations' scores.
@@ -153,6 +167,7 @@ impl ArmObjective {
             over_seeds: OverSeeds::Mean,
             tune_filter: false,
             tolerances: Vec::new(),
+            friction: [FrictionTerms::default(); 3],
         }
     }
 
@@ -168,13 +183,11 @@ impl ArmObjective {
         } else {
             GainSet::from_flat(self.controller, x)?
         };
-        match cutoff {
-            Some(c) => Ok(GainSet::new(
-                set.gains.with_filters([Some(c); 3]),
-                "values",
-            )?),
-            None => Ok(set),
+        let mut gains = set.gains.with_friction(self.friction);
+        if let Some(c) = cutoff {
+            gains = gains.with_filters([Some(c); 3]);
         }
+        Ok(GainSet::new(gains, "values")?)
     }
 }
 
@@ -563,6 +576,14 @@ mod tests {
             if let Some(t) = t.get("margin_tolerance").and_then(|v| v.as_float()) {
                 obj.tolerances = rig_tolerances(seeds.len(), margin, t);
             }
+            if t.get("compensate_friction").and_then(|v| v.as_bool()) == Some(true) {
+                obj.friction = friction_of(&desc);
+                assert_eq!(
+                    g.gains.friction(),
+                    obj.friction,
+                    "{id}: the file's friction"
+                );
+            }
             obj.over_seeds = [
                 OverSeeds::Mean,
                 OverSeeds::Worst,
@@ -765,6 +786,7 @@ mod tests {
             delay_margin: 0,
             margin_tolerance: 1.0,
             tune_filter: false,
+            compensate_friction: false,
         };
         let a = tune(&req(None, false), |_| true).unwrap();
         let b = tune(&req(Some(BatchPath::best()), false), |_| true).unwrap();
@@ -809,6 +831,7 @@ mod tests {
             delay_margin: 0,
             margin_tolerance: 1.0,
             tune_filter: false,
+            compensate_friction: false,
         };
         let a = tune(&req, |_| true).unwrap();
         let b = tune(&req, |_| true).unwrap();
@@ -889,6 +912,8 @@ pub struct TuneRequest {
     pub margin_tolerance: f64,
     /// Tune a derivative filter cut-off (rad/s, one for all joints) with the gains.
     pub tune_filter: bool,
+    /// With `plant`: every candidate compensates the file's friction ([`friction_of`]).
+    pub compensate_friction: bool,
 }
 
 /// The largest `--delay-margin`, samples.
@@ -997,6 +1022,20 @@ pub fn tune(
             .map(|r| desc.seed().wrapping_add(r))
             .collect();
         obj.rigs = plant_rigs(desc, nominal, &list, req.delay_margin);
+        if req.compensate_friction {
+            obj.friction = friction_of(&desc);
+            if !obj.friction.iter().any(FrictionTerms::is_some) {
+                return Err(ResearchError::invalid(
+                    "--compensate-friction",
+                    "needs --plant FILE with a [friction] table (this file has no friction)",
+                ));
+            }
+        }
+    } else if req.compensate_friction {
+        return Err(ResearchError::invalid(
+            "--compensate-friction",
+            "needs --plant FILE with a [friction] table",
+        ));
     }
     let tolerance = req.margin_tolerance;
     if !(1.0..=MAX_MARGIN_TOLERANCE).contains(&tolerance)
@@ -1098,6 +1137,9 @@ pub fn tune(
         if req.margin_tolerance != 1.0 {
             t.insert("margin_tolerance".into(), req.margin_tolerance.into());
         }
+        if req.compensate_friction {
+            t.insert("compensate_friction".into(), true.into());
+        }
     }
     t.insert("score".into(), outcome.best_f.into());
     t.insert("seed".into(), (s.seed as i64).into());
@@ -1169,6 +1211,10 @@ pub fn tune(
                     format!(" --margin-tolerance {}", req.margin_tolerance)
                 } else {
                     String::new()
+                } + if req.compensate_friction {
+                    " --compensate-friction"
+                } else {
+                    ""
                 }
             )
         } else {

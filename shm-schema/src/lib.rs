@@ -29,7 +29,7 @@ pub use services::*;
 /// Version of every payload below. Bump it with any change of layout or meaning.
 /// v2: fault causes, safe actions, leases and fault records. v5: torque commands numbered,
 /// the daemon's overruns counted for its life.
-pub const PROTOCOL_VERSION: u32 = 6;
+pub const PROTOCOL_VERSION: u32 = 7;
 /// Default namespace prefix of the service names.
 pub const DEFAULT_NAMESPACE: &str = "fofpid";
 /// Parameter slots per joint in a gain vector (the largest structures have 8).
@@ -438,7 +438,7 @@ pub const TELEMETRY_ABORTED: u32 = 16;
 
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.DaemonRequest.v4")]
+#[type_name("fofpid.DaemonRequest.v5")]
 pub struct DaemonRequest {
     pub protocol: u32,
     /// [`DaemonCommand`].
@@ -455,6 +455,9 @@ pub struct DaemonRequest {
     /// Per joint, the derivative filter's cut-off in rad/s (control's `Gains::filters`); 0:
     /// no filter.
     pub filters: [f64; 3],
+    /// Per joint, the friction compensation's `[viscous N·m·s/rad, Coulomb N·m]`
+    /// (control's `Gains::friction`); 0: that term absent.
+    pub friction: [[f64; 2]; 3],
     /// [`SyncMode`] of the run.
     pub sync: u32,
     pub _reserved: u32,
@@ -506,6 +509,7 @@ impl Default for DaemonRequest {
             feedforward: 0,
             gains: [[0.0; MAX_PARAMS]; 3],
             filters: [0.0; 3],
+            friction: [[0.0; 2]; 3],
             sync: SyncMode::Lockstep as u32,
             _reserved: 0,
             arg: 0,
@@ -598,7 +602,7 @@ wire_enum! {
 /// has them can be replayed with its whole history.
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.RunEvent.v1")]
+#[type_name("fofpid.RunEvent.v2")]
 pub struct RunEvent {
     pub run_id: u64,
     /// [`RunEventKind`].
@@ -608,6 +612,8 @@ pub struct RunEvent {
     pub gains: [[f64; MAX_PARAMS]; 3],
     /// rad/s per joint, 0 for none.
     pub filters: [f64; 3],
+    /// Per joint the friction compensation `[viscous, Coulomb]`, 0 for an absent term.
+    pub friction: [[f64; 2]; 3],
     /// [`Method`], its memory, feed-forward (0/1).
     pub method: u32,
     pub gl_memory: u32,
@@ -633,6 +639,7 @@ impl Default for RunEvent {
             controller: u32::MAX,
             gains: [[0.0; MAX_PARAMS]; 3],
             filters: [0.0; 3],
+            friction: [[0.0; 2]; 3],
             method: 0,
             gl_memory: 0,
             feedforward: 0,

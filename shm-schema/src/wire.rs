@@ -34,11 +34,13 @@ pub struct LoadOptions {
 impl DaemonRequest {
     /// `load` of the controller of code `controller` with its gain `table` (control's
     /// `ControllerId::code` and `Gains::table`), derivative filter cut-offs `filters` (rad/s,
-    /// 0 for none) and `options`.
+    /// 0 for none), friction compensation `friction` (`Gains::friction`'s wire form) and
+    /// `options`.
     pub fn load(
         controller: u32,
         table: [[f64; MAX_PARAMS]; 3],
         filters: [f64; 3],
+        friction: [[f64; 2]; 3],
         options: LoadOptions,
     ) -> Self {
         DaemonRequest {
@@ -49,6 +51,7 @@ impl DaemonRequest {
             feedforward: options.feedforward as u32,
             gains: table,
             filters,
+            friction,
             ..Default::default()
         }
     }
@@ -221,7 +224,7 @@ mod tests {
             gl_memory: 300,
             feedforward: true,
         };
-        let req = DaemonRequest::load(3, [[1.5; MAX_PARAMS]; 3], [0.0; 3], opts);
+        let req = DaemonRequest::load(3, [[1.5; MAX_PARAMS]; 3], [0.0; 3], [[0.0; 2]; 3], opts);
         assert_eq!(req.decode_load_options(1000), Ok(opts));
         assert_eq!((req.controller, req.gains[2][7]), (3, 1.5));
         let e = req.decode_load_options(10).unwrap_err().to_string();

@@ -107,6 +107,7 @@ fn daemon_request(req: &DaemonRequest) {
         gains.controller().code(),
         gains.gains.table(),
         gains.gains.filters().map(|c| c.unwrap_or(0.0)),
+        gains.gains.friction_wire(),
         wire,
     );
     let (g2, o2) = fofpidd::load::decode(&again, MAX_GL).expect("a decoded LOAD decodes again");

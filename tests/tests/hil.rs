@@ -43,13 +43,16 @@ fn realistic_plant_offline_equals_lockstep_bit_for_bit() {
         },
     );
     // A gain set with derivative filters (a different cut-off per joint): the daemon runs
-    // them as the offline loop does.
+    // them as the offline loop does ...
     let dir = tempfile::tempdir().unwrap();
     let filtered = dir.path().join("filtered.toml");
     let g = control::GainSet::resolve("tuned", control::ControllerId::FofpdFopid).unwrap();
+    // ... and a friction compensation (not on every joint, not both terms everywhere).
+    let t = |viscous, coulomb| control::gains::FrictionTerms { viscous, coulomb };
     let g = control::GainSet::new(
         g.gains
-            .with_filters([Some(150.0), Some(300.0), Some(600.0)]),
+            .with_filters([Some(150.0), Some(300.0), Some(600.0)])
+            .with_friction([t(Some(0.05), Some(0.1)), t(None, Some(0.1)), t(None, None)]),
         "test",
     )
     .unwrap();

@@ -175,3 +175,63 @@ fn margin_tolerance_is_refused_where_it_means_nothing() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `--compensate-friction` writes the plant file's friction as every joint's compensation,
+/// records itself, and is refused (naming the flag, writing nothing) on a file with no
+/// friction.
+#[test]
+fn compensating_friction_writes_the_plant_files_coefficients() {
+    let dir = tmpdir("friction");
+    let out = dir.join("g.toml");
+    let plants = concat!(env!("CARGO_MANIFEST_DIR"), "/../deploy/plants/");
+    let run = |plant: &str| {
+        bin("fofpidctl")
+            .args([
+                "tune",
+                "--controller",
+                "fofpd-i",
+                "--players",
+                "10",
+                "--teams",
+                "2",
+            ])
+            .args([
+                "--fixtures",
+                "1",
+                "--quiet",
+                "--compensate-friction",
+                "--plant",
+            ])
+            .arg(format!("{plants}{plant}"))
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    let o = run("realistic.toml");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let g = control::GainSet::load(&out, None).unwrap();
+    let desc =
+        hardware::PlantDesc::read_offline(std::path::Path::new(&format!("{plants}realistic.toml")))
+            .unwrap();
+    for (j, t) in g.gains.friction().iter().enumerate() {
+        assert_eq!(t.viscous, Some(desc.friction.viscous[j]), "L{}", j + 1);
+        assert_eq!(t.coulomb, Some(desc.friction.coulomb[j]), "L{}", j + 1);
+    }
+    let tuning = g.tuning.unwrap();
+    assert_eq!(tuning["compensate_friction"].as_bool(), Some(true));
+    assert!(tuning["command"]
+        .as_str()
+        .unwrap()
+        .contains("--compensate-friction"));
+    std::fs::remove_file(&out).unwrap();
+    let o = run("paper.toml");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("--compensate-friction") && err.contains("[friction]"),
+        "{err}"
+    );
+    assert!(!out.exists(), "a refused run wrote a gain file");
+    std::fs::remove_dir_all(&dir).ok();
+}

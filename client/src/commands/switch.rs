@@ -140,6 +140,7 @@ pub fn set(args: SetCmd) -> Result<()> {
     };
     let mut changes = Vec::new();
     let mut filters = [f64::NAN; 3];
+    let mut friction = [[f64::NAN; 2]; 3];
     for pair in &args.values {
         let (name, value) = pair
             .split_once('=')
@@ -155,9 +156,22 @@ pub fn set(args: SetCmd) -> Result<()> {
             }
             continue;
         }
+        // 0 takes the term away, as in the wire form.
+        let term = [
+            control::gains::FRICTION_VISCOUS,
+            control::gains::FRICTION_COULOMB,
+        ]
+        .iter()
+        .position(|n| *n == name);
+        if let Some(t) = term {
+            for &j in &joints {
+                friction[j][t] = v;
+            }
+            continue;
+        }
         let Some(i) = names.iter().position(|n| *n == name) else {
             bail!(
-                "`{name}` is not a parameter of {id}; its parameters: {}, derivative_cutoff_rad_s",
+                "`{name}` is not a parameter of {id}; its parameters: {}, derivative_cutoff_rad_s, friction_viscous_nm_s, friction_coulomb_nm (0: none)",
                 names.join(", ")
             );
         };
@@ -165,6 +179,7 @@ pub fn set(args: SetCmd) -> Result<()> {
     }
     let req = DaemonRequest {
         filters,
+        friction,
         ..switch::set_request(&changes, args.at.at)
     };
     carry_out(&conn, req, &args.at, args.json)

@@ -94,6 +94,12 @@ pub struct Args {
     /// rad/s), written as `derivative_cutoff_rad_s` in each joint's table.
     #[arg(long)]
     tune_filter: bool,
+    /// With --plant: every candidate compensates the file's [friction] (its coefficients as
+    /// the controller's nominal friction on the reference velocity, the friction a hardware
+    /// engineer identifies), written as `friction_viscous_nm_s` and `friction_coulomb_nm` in
+    /// each joint's table; fixed, not tuned.
+    #[arg(long, requires = "plant")]
+    compensate_friction: bool,
     /// Gain file to write (default tuned-CONTROLLER.toml); checked before tuning starts.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
@@ -197,6 +203,7 @@ pub fn exec(args: Args) -> Result<()> {
         delay_margin: args.delay_margin as usize,
         margin_tolerance: args.margin_tolerance,
         tune_filter: args.tune_filter,
+        compensate_friction: args.compensate_friction,
     };
     req.settings.validate()?;
     tune::bounds(id, &req.bounds)?;

@@ -35,6 +35,7 @@ fn main() {
             id.code(),
             g.gains.table(),
             g.gains.filters().map(|c| c.unwrap_or(0.0)),
+            g.gains.friction_wire(),
             LoadOptions {
                 method: Method::Oustaloup,
                 gl_memory: 0,
@@ -70,6 +71,7 @@ fn main() {
             g.controller().code(),
             g.gains.table(),
             [0.0; 3],
+            [[0.0; 2]; 3],
             LoadOptions {
                 method: Method::Oustaloup,
                 gl_memory: 0,
@@ -84,6 +86,7 @@ fn main() {
         let mut set = DaemonRequest::command(DaemonCommand::Set);
         set.gains = [[f64::NAN; shm_schema::MAX_PARAMS]; 3];
         set.filters = [f64::NAN; 3];
+        set.friction = [[f64::NAN; 2]; 3];
         set.gains[1][0] = 40.0;
         write(&dir, "control_messages", "set", Some(0), &bytes(&set));
     }
