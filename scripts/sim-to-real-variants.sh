@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # The README's "Controllers that survive real sensors" figures that are not in the sim-to-real
 # table: the shipped `hardware` sets on one-change variants of the plant files, with the
-# derivative filter's cut-off lowered, and the sets tuned without a delay margin
-# (docs/gains/hardware-no-margin/, their commands in their [tuning] records).
+# derivative filter's cut-off lowered, the sets tuned without a delay margin
+# (docs/gains/hardware-no-margin/, their commands in their [tuning] records), and the sets with
+# their friction compensation taken out, on the ideal arm (which has no friction) and on the
+# realistic plant.
 # Usage: scripts/sim-to-real-variants.sh [BIN_DIR]   (default target/release; about 10 s)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -35,3 +37,9 @@ done
 echo "# the sets tuned without a delay margin, seeds 101-110"
 "$ctl" sim-to-real --gains nomargin=docs/gains/hardware-no-margin --plant $r --plant $c --out "$w/s2r" |
   grep -E '^\| (controller|sensor|fofpd-fopid|ob-fofpid|tb-fofpid) '
+echo "# the hardware sets without their friction compensation (both keys taken out)"
+for id in fofpd-i ob-fofpid tb-fofpid fofpd-fopid; do
+  grep -v '^friction_' control/gains/hardware/$id.toml >"$w/nofc.toml"
+  ideal=$("$ctl" simulate --controller $id --gains "$w/nofc.toml" --json | python3 -c 'import json,sys; print("%.3e" % json.load(sys.stdin)["itse"])')
+  echo "$id without compensation: ideal ITSE $ideal; realistic $(ratio $id "$w/nofc.toml" $r)"
+done

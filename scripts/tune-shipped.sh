@@ -15,10 +15,13 @@
 #                                the tuned set; then the same with the margin plant allowed 3 times
 #                                the file's ratio (--margin-tolerance: the file's tracking is
 #                                minimised, the later measurement only has to be survived), from
-#                                the tuned set (docs/gains/hardware-stage2/), and then from all three
-#                                sets in one league (control/gains/hardware/)
+#                                the tuned set (docs/gains/hardware-stage2/), then from all three
+#                                sets in one league (docs/gains/hardware-stage3/), and last the
+#                                same objective with the file's friction compensated
+#                                (--compensate-friction), from the tuned and the stage-3 sets
+#                                (control/gains/hardware/)
 # Usage: scripts/tune-shipped.sh [tuned|robust|refine|hardware|all]
-#   (a full `all` takes about 100 min on 2 cores; `hardware` about 55)
+#   (a full `all` takes about 120 min on 2 cores; `hardware` about 75)
 # The seeds and settings are recorded in each file; the result does not depend on the thread count.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -44,7 +47,7 @@ if [[ $what == hardware || $what == all ]]; then
       --plant deploy/plants/realistic.toml --seeds 1 --delay-margin 2 --over-seeds worst-floor-ratio --tune-filter --quiet"
   tol=3
   for c in fofpd-fopid ob-fofpid tb-fofpid fofpd-i iofpd-iopid ob-iofpid tb-iofpid iofpd-i; do
-    s1=docs/gains/hardware-stage1/$c s2=docs/gains/hardware-stage2/$c
+    s1=docs/gains/hardware-stage1/$c s2=docs/gains/hardware-stage2/$c s3=docs/gains/hardware-stage3/$c
     # shellcheck disable=SC2086
     $ctl tune --controller "$c" $hw --init tuned --out "$s1.toml" --history "$s1.history.csv"
     # shellcheck disable=SC2086
@@ -52,6 +55,10 @@ if [[ $what == hardware || $what == all ]]; then
     # Both starts in one league: which one leads to the better set differs by structure.
     # shellcheck disable=SC2086
     $ctl tune --controller "$c" $hw --init tuned --init "$s1.toml" --init "$s2.toml" --margin-tolerance "$tol" \
+      --out "$s3.toml" --history "$s3.history.csv"
+    # The friction the file declares, compensated (a nominal friction on the reference velocity).
+    # shellcheck disable=SC2086
+    $ctl tune --controller "$c" $hw --init tuned --init "$s3.toml" --margin-tolerance "$tol" --compensate-friction \
       --out "control/gains/hardware/$c.toml" --history "control/gains/hardware/$c.history.csv"
   done
 fi

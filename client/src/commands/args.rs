@@ -11,7 +11,7 @@ use control::{ControlOptions, ControllerId, FractionalMethod, GainSet};
 use shm_schema::{Pace, SyncMode, DEFAULT_NAMESPACE};
 
 /// Help text of every `--gains` flag.
-pub const GAINS_HELP: &str = "Gain set: `tuned` (MVPA on the paper's objective, all eight), `robust` (MVPA on all five scenarios, the four FO structures), `hardware` (MVPA on deploy/plants/realistic.toml's sensors and drives, with derivative filters, all eight), `paper` (Table III as printed), or a TOML gain file (`./NAME` for a file named like a built-in set)";
+pub const GAINS_HELP: &str = "Gain set: `tuned` (MVPA on the paper's objective, all eight), `robust` (MVPA on all five scenarios, the four FO structures), `hardware` (MVPA on deploy/plants/realistic.toml's sensors and drives, with derivative filters and its friction compensated, all eight), `paper` (Table III as printed), or a TOML gain file (`./NAME` for a file named like a built-in set)";
 
 /// Which controller, scenario and gain set a command runs.
 #[derive(Args, Clone, Debug)]
