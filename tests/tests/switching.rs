@@ -200,6 +200,24 @@ fn gain_change_during_a_free_run_and_a_refused_one() {
     let latency = rec["latency_periods"].as_f64().unwrap();
     eprintln!("gain change applied {latency:.2} periods after the command: {rec}");
     assert!(latency <= 2.0, "{rec}");
+    // The friction compensation: a negative coefficient refused by name, a good one applied.
+    let bad = ctl(&sys, &["set", "--joint", "3", "friction_coulomb_nm=-0.1"]);
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(!bad.status.success());
+    assert!(
+        err.contains("[L3]") && err.contains("friction_coulomb_nm") && err.contains("omit"),
+        "{err}"
+    );
+    let comp = ctl(
+        &sys,
+        &["set", "--joint", "all", "friction_coulomb_nm=0.1", "--json"],
+    );
+    assert!(
+        comp.status.success(),
+        "{}",
+        String::from_utf8_lossy(&comp.stderr)
+    );
+    assert_eq!(json_of(&comp)["gains_only"], Value::Bool(true));
 
     let out = runner.wait_with_output().unwrap();
     assert!(
@@ -211,7 +229,7 @@ fn gain_change_during_a_free_run_and_a_refused_one() {
     assert_eq!(run["valid"], Value::Bool(true), "{run}");
     assert_eq!(run["timing"]["missing_samples"], 0, "{run}");
     let marks = run["switched_at"].as_array().unwrap();
-    assert_eq!(marks.len(), 1, "{run}");
+    assert_eq!(marks.len(), 2, "{run}");
     assert_eq!(marks[0]["seq"], rec["seq"], "{run}");
 }
 
