@@ -33,6 +33,36 @@ pub fn bin_path(name: &str) -> PathBuf {
     p
 }
 
+/// A file path `name` in a fresh private directory (not a predictable shared path), the
+/// directory removed with whatever is in it when this drops, even if the test fails.
+pub struct ScratchFile {
+    _dir: tempfile::TempDir,
+    path: PathBuf,
+}
+
+impl std::ops::Deref for ScratchFile {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        &self.path
+    }
+}
+
+impl AsRef<std::path::Path> for ScratchFile {
+    fn as_ref(&self) -> &std::path::Path {
+        &self.path
+    }
+}
+
+/// [`ScratchFile`] `name` in a new directory whose name starts with `prefix`.
+pub fn scratch_file(prefix: &str, name: &str) -> ScratchFile {
+    let dir = tempfile::Builder::new()
+        .prefix(prefix)
+        .tempdir()
+        .expect("a scratch directory");
+    let path = dir.path().join(name);
+    ScratchFile { _dir: dir, path }
+}
+
 pub fn bin(name: &str) -> Command {
     Command::new(bin_path(name))
 }

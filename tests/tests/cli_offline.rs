@@ -97,8 +97,11 @@ fn null_metrics_where_spec_says_na() {
 
 #[test]
 fn csv_has_every_sample_and_column() {
-    let dir = std::env::temp_dir().join(format!("fofpid-csv-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir_guard = tempfile::Builder::new()
+        .prefix("fofpid-csv-")
+        .tempdir()
+        .unwrap();
+    let dir = dir_guard.path().to_path_buf();
     let path = dir.join("run.csv");
     let v = run_json(
         bin("fofpidctl")
@@ -143,8 +146,11 @@ fn unknown_ids_list_the_valid_ones() {
 
 #[test]
 fn bad_gain_file_names_file_joint_and_field() {
-    let dir = std::env::temp_dir().join(format!("fofpid-gains-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir_guard = tempfile::Builder::new()
+        .prefix("fofpid-gains-")
+        .tempdir()
+        .unwrap();
+    let dir = dir_guard.path().to_path_buf();
     let path = dir.join("bad.toml");
     std::fs::write(
         &path,

@@ -148,10 +148,8 @@ fn assert_next_run_valid(sys: &TestSystem) {
     panic!("the system does not serve a VALID run again: {last}");
 }
 
-fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("faults-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
+fn tmp(name: &str) -> e2e_tests::ScratchFile {
+    e2e_tests::scratch_file("faults-", name)
 }
 
 #[test]

@@ -105,7 +105,7 @@ fn lockstep_equals_offline_bit_for_bit() {
 #[test]
 fn free_realtime_run_is_valid_with_plausible_timing() {
     let sys = start("free");
-    let csv = std::env::temp_dir().join(format!("free-{}.csv", std::process::id()));
+    let csv = e2e_tests::scratch_file("free-", "free.csv");
     let started = Instant::now();
     let out = ctl(
         &sys,
@@ -224,8 +224,11 @@ impl Drop for KillOnDrop {
 #[test]
 fn daemon_rejects_bad_gains_and_keeps_serving() {
     let sys = start("badgains");
-    let dir = std::env::temp_dir().join(format!("badgains-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir_guard = tempfile::Builder::new()
+        .prefix("badgains-")
+        .tempdir()
+        .unwrap();
+    let dir = dir_guard.path().to_path_buf();
     let path = dir.join("g.toml");
     std::fs::write(
         &path,

@@ -57,7 +57,11 @@ fn itse_text(v: &Value) -> String {
 
 #[test]
 fn report_structure_figures_and_numbers() {
-    let dir = std::env::temp_dir().join(format!("report-{}", std::process::id()));
+    let dir_guard = tempfile::Builder::new()
+        .prefix("report-")
+        .tempdir()
+        .unwrap();
+    let dir = dir_guard.path().to_path_buf();
     let (md, js) = report(&dir, "offline");
     let runs = js["runs"].as_array().unwrap();
     assert_eq!(runs.len(), 40);
@@ -163,8 +167,16 @@ fn name_to_id(name: &str) -> &'static str {
 #[test]
 fn report_via_ipc_equals_offline() {
     let _one_at_a_time = e2e_tests::exclusive();
-    let a = std::env::temp_dir().join(format!("report-ipc-{}", std::process::id()));
-    let b = std::env::temp_dir().join(format!("report-off-{}", std::process::id()));
+    let a_guard = tempfile::Builder::new()
+        .prefix("report-ipc-")
+        .tempdir()
+        .unwrap();
+    let a = a_guard.path().to_path_buf();
+    let b_guard = tempfile::Builder::new()
+        .prefix("report-off-")
+        .tempdir()
+        .unwrap();
+    let b = b_guard.path().to_path_buf();
     let (md, ipc) = report(&a, "ipc");
     let (_, off) = report(&b, "offline");
     assert!(

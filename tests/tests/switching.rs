@@ -2,7 +2,7 @@
 //! bumpless at the switch, the same run offline to the bit, gain changes applied within two
 //! periods, bad values refused with the run untouched.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
@@ -19,8 +19,8 @@ fn json_of(out: &std::process::Output) -> Value {
     })
 }
 
-fn tmp(name: &str) -> PathBuf {
-    std::env::temp_dir().join(format!("switch-{}-{name}.csv", std::process::id()))
+fn tmp(name: &str) -> e2e_tests::ScratchFile {
+    e2e_tests::scratch_file("switch-", &format!("{name}.csv"))
 }
 
 /// Per period, the torques of a trajectory CSV (the final row, measured only, left out).
@@ -56,7 +56,7 @@ const SWITCH: [&str; 4] = ["--switch-at", "5", "--switch-to", "ob-fofpid"];
 #[test]
 fn bumpless_switch_during_a_lockstep_run_equals_offline() {
     let sys = start("switch");
-    let run = |extra: &[&str], csv: &PathBuf| {
+    let run = |extra: &[&str], csv: &Path| {
         let mut args = vec![
             "run",
             "--controller",
@@ -245,10 +245,13 @@ fn switch_without_a_run_is_refused() {
 
 /// A system whose fofpidd accepts `inject` and, with `fallback`, has `ob-iofpid` (tuned) as
 /// its `[fallback]`, holding the arm.
-fn system_with(tag: &str, fallback: bool) -> (e2e_tests::TestSystem, Option<PathBuf>) {
+fn system_with(
+    tag: &str,
+    fallback: bool,
+) -> (e2e_tests::TestSystem, Option<e2e_tests::ScratchFile>) {
     let mut daemon_args = vec!["--allow-inject".to_string()];
     let config = fallback.then(|| {
-        let p = std::env::temp_dir().join(format!("fallback-{}-{tag}.toml", std::process::id()));
+        let p = e2e_tests::scratch_file("fallback-", &format!("{tag}.toml"));
         std::fs::write(
             &p,
             "[fallback]\ncontroller = \"ob-iofpid\"\ngains = \"tuned\"\nreference = \"hold\"\n",

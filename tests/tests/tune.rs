@@ -5,10 +5,12 @@ use std::time::{Duration, Instant};
 use e2e_tests::bin;
 use serde_json::Value;
 
-fn tmpdir(tag: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("tune-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A fresh private directory, removed when the guard drops.
+fn tmpdir(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("tune-{tag}-"))
+        .tempdir()
+        .unwrap()
 }
 
 fn tune(dir: &std::path::Path, name: &str, threads: &str) -> String {
@@ -45,9 +47,10 @@ fn tune(dir: &std::path::Path, name: &str, threads: &str) -> String {
 #[test]
 fn reduced_tuning_is_reproducible_and_usable() {
     let _one_at_a_time = e2e_tests::exclusive();
-    let dir = tmpdir("repro");
-    let a = tune(&dir, "a", "1");
-    let b = tune(&dir, "b", "2");
+    let dir_guard = tmpdir("repro");
+    let dir = dir_guard.path();
+    let a = tune(dir, "a", "1");
+    let b = tune(dir, "b", "2");
     // Identical but for the wall time.
     let strip = |s: &str| {
         s.lines()
@@ -89,14 +92,14 @@ fn reduced_tuning_is_reproducible_and_usable() {
             "a divergent best must carry the penalty score, got {score}"
         ),
     }
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// Ctrl-C (SIGINT) stops a tuning run and still writes the best gains found so far.
 #[test]
 fn interrupted_tuning_keeps_the_best_so_far() {
     let _one_at_a_time = e2e_tests::exclusive();
-    let dir = tmpdir("int");
+    let dir_guard = tmpdir("int");
+    let dir = dir_guard.path();
     let out = dir.join("int.toml");
     let mut child = bin("fofpidctl")
         .args([
@@ -131,14 +134,14 @@ fn interrupted_tuning_keeps_the_best_so_far() {
         .unwrap();
     assert!((1..1000).contains(&done), "{done}");
     assert!(text.contains("interrupted early"));
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// `--margin-tolerance` is refused, naming the flag and what is allowed, outside its range
 /// and without the delay margin and floor-ratio combination it weighs; nothing is written.
 #[test]
 fn margin_tolerance_is_refused_where_it_means_nothing() {
-    let dir = tmpdir("tol");
+    let dir_guard = tmpdir("tol");
+    let dir = dir_guard.path();
     let out = dir.join("g.toml");
     let plant = concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -173,7 +176,6 @@ fn margin_tolerance_is_refused_where_it_means_nothing() {
         );
         assert!(!out.exists(), "{extra:?} wrote a gain file");
     }
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// `--compensate-friction` writes the plant file's friction as every joint's compensation,
@@ -181,7 +183,8 @@ fn margin_tolerance_is_refused_where_it_means_nothing() {
 /// friction.
 #[test]
 fn compensating_friction_writes_the_plant_files_coefficients() {
-    let dir = tmpdir("friction");
+    let dir_guard = tmpdir("friction");
+    let dir = dir_guard.path();
     let out = dir.join("g.toml");
     let plants = concat!(env!("CARGO_MANIFEST_DIR"), "/../deploy/plants/");
     let run = |plant: &str| {
@@ -233,5 +236,4 @@ fn compensating_friction_writes_the_plant_files_coefficients() {
         "{err}"
     );
     assert!(!out.exists(), "a refused run wrote a gain file");
-    std::fs::remove_dir_all(&dir).ok();
 }
