@@ -270,6 +270,45 @@ fn a_builtin_set_name_wins_over_a_directory_of_that_name() {
     );
 }
 
+/// A set that compensates friction, simulated on a plant without friction, says what that
+/// means on stderr (the JSON on stdout unchanged); on a plant with friction, or a set without
+/// compensation, nothing is said.
+#[test]
+fn compensation_without_friction_is_pointed_out() {
+    let plant = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../deploy/plants/realistic.toml"
+    );
+    for (gains, with_plant, said) in [
+        ("hardware", false, true),
+        ("hardware", true, false),
+        ("tuned", false, false),
+    ] {
+        let mut cmd = bin("fofpidctl");
+        cmd.args([
+            "simulate",
+            "--controller",
+            "fofpd-i",
+            "--gains",
+            gains,
+            "--json",
+        ]);
+        if with_plant {
+            cmd.args(["--plant", plant]);
+        }
+        let out = cmd.output().unwrap();
+        assert!(out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(
+            err.contains("compensates joint friction"),
+            said,
+            "{gains} {with_plant}: {err}"
+        );
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert!(v["itse"].as_f64().is_some(), "{v}");
+    }
+}
+
 /// `sim-to-real`: the table, its JSON and figure for a gain set on a plant file, each figure
 /// beside the file's sensor floor; the shipped `hardware` fofpd-fopid within 3× of the floor on
 /// seeds it was not tuned on; a bad seed range is refused naming the flag.

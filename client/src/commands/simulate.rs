@@ -53,6 +53,14 @@ pub fn exec(args: Args) -> Result<()> {
         hardware: desc,
         nominal,
     };
+    // A compensation for friction the plant does not have pushes the arm instead: say so.
+    if gains.gains.compensates_friction() && desc.is_none_or(|d| d.friction.is_none()) {
+        eprintln!(
+            "note: {} compensates joint friction (its friction_* keys) but this plant has none: \
+             the compensation acts as a disturbance here (take the keys out for a frictionless arm)",
+            gains.origin
+        );
+    }
     // The scenario on the rig's arm (for the trajectory's end-effector positions).
     let scen = rig.scenario(&sid.scenario());
     let switches = args.switch.offline(args.control.options())?;
