@@ -81,6 +81,11 @@ pub trait Real:
     fn is_finite(self) -> Self::Mask;
     /// `a` where `m`, else `b`.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// Per lane 1, −1 or 0 by the sign of the value (0 for ±0 and NaN): friction's sign(q̇).
+    fn sign(self) -> Self {
+        let (one, zero) = (Self::one(), Self::zero());
+        Self::select(self.gt(zero), one, Self::select(self.lt(zero), -one, zero))
+    }
 
     fn abs(self) -> Self;
     /// `round_ties_even`.

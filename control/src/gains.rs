@@ -64,6 +64,14 @@ pub const FRICTION_COULOMB: &str = "friction_coulomb_nm";
 /// The largest viscous coefficient, N·m·s/rad, and Coulomb coefficient, N·m (the torque limit).
 pub const FRICTION_RANGE: (f64, f64) = (100.0, 200.0);
 
+/// Per joint, whether a set has a derivative filter and a friction compensation
+/// ([`Gains::shape`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GainsShape {
+    pub filter: [bool; 3],
+    pub friction: [bool; 3],
+}
+
 /// One joint's friction compensation coefficients `(b̂, f̂c)`; `None`: that term is absent.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FrictionTerms {
@@ -319,6 +327,15 @@ impl Gains {
     /// result still to be validated.
     pub fn with_friction_wire(self, w: [[f64; 2]; 3]) -> Gains {
         self.with_friction(w.map(FrictionTerms::from_wire))
+    }
+
+    /// Which joints filter their derivatives and which compensate friction: the lanes of one
+    /// batch must agree on it (their operators are built per joint for every lane alike).
+    pub fn shape(&self) -> GainsShape {
+        GainsShape {
+            filter: self.filters().map(|c| c.is_some()),
+            friction: self.friction().map(|t| t.is_some()),
+        }
     }
 
     /// Whether any joint compensates friction.

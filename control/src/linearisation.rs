@@ -33,11 +33,9 @@ struct FrictionCompensation<R: Real> {
 impl<R: Real> FrictionCompensation<R> {
     /// Lane `i` is `gains[i]`'s compensation; `None` when no joint has one.
     fn of(gains: &[Gains]) -> Option<Self> {
-        let joints = [0, 1, 2].map(|j| gains[0].friction_terms(j).is_some());
+        let joints = gains[0].shape().friction;
         assert!(
-            gains
-                .iter()
-                .all(|g| [0, 1, 2].map(|j| g.friction_terms(j).is_some()) == joints),
+            gains.iter().all(|g| g.shape().friction == joints),
             "the lanes of a batch all compensate the friction of the same joints"
         );
         joints.iter().any(|b| *b).then(|| FrictionCompensation {
@@ -52,12 +50,10 @@ impl<R: Real> FrictionCompensation<R> {
     /// `tau` plus `b̂·θ̇r + f̂c·sign(θ̇r)` on each compensated joint, in that order.
     #[inline(always)]
     fn add(&self, tau: &mut Vector3<R>, dr: &Vector3<R>) {
-        let (one, zero) = (R::splat(1.0), R::zero());
         for j in 0..3 {
             if self.joints[j] {
                 let v = dr[j];
-                let s = R::select(v.gt(zero), one, R::select(v.lt(zero), -one, zero));
-                tau[j] += self.viscous[j] * v + self.coulomb[j] * s;
+                tau[j] += self.viscous[j] * v + self.coulomb[j] * v.sign();
             }
         }
     }

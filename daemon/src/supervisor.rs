@@ -289,35 +289,22 @@ impl Supervisor {
             let Some((running, options)) = &self.running else {
                 return Err("no controller loaded: send LOAD first".into());
             };
+            // In each wire field NaN keeps the value as it runs.
             let mut table: [[f64; MAX_PARAMS]; 3] = running.gains.table();
             let n = running.controller().param_names().len();
             for (row, new) in table.iter_mut().zip(&req.gains) {
-                for (x, v) in row.iter_mut().zip(new).take(n) {
-                    if !v.is_nan() {
-                        *x = *v;
-                    }
-                }
+                keep_unless_nan(&mut row[..n], &new[..n]);
             }
-            let mut filters = running.gains.filters();
-            for (f, v) in filters.iter_mut().zip(req.filters) {
-                if !v.is_nan() {
-                    *f = (v != 0.0).then_some(v);
-                }
-            }
-            // NaN: the term as it runs.
+            let mut filters = running.gains.filters().map(|c| c.unwrap_or(0.0));
+            keep_unless_nan(&mut filters, &req.filters);
             let mut friction = running.gains.friction_wire();
-            for (f, v) in friction
-                .iter_mut()
-                .flatten()
-                .zip(req.friction.iter().flatten())
-            {
-                if !v.is_nan() {
-                    *f = *v;
-                }
-            }
+            keep_unless_nan(friction.as_flattened_mut(), req.friction.as_flattened());
             let g = GainSet::from_table(running.controller().code(), &table, "the changed gains")
                 .and_then(|g| {
-                    let g = g.gains.with_filters(filters).with_friction_wire(friction);
+                    let g = g
+                        .gains
+                        .with_filters(filters.map(|c| (c != 0.0).then_some(c)))
+                        .with_friction_wire(friction);
                     GainSet::new(g, "the changed gains")
                 })
                 .map_err(|e| format!("gains: {e}"))?;
@@ -796,6 +783,16 @@ impl Supervisor {
                 }
                 self.reply(false, &m)
             }
+        }
+    }
+}
+
+/// `set`'s merge of one wire field: each value of `new` replaces its slot in `running`, except
+/// NaN, which keeps it.
+fn keep_unless_nan(running: &mut [f64], new: &[f64]) {
+    for (x, v) in running.iter_mut().zip(new) {
+        if !v.is_nan() {
+            *x = *v;
         }
     }
 }

@@ -174,9 +174,7 @@ pub fn run_batch_with(
             let f = &jobs[g[0]];
             f.gains.controller() == j.gains.controller()
                 && f.scenario.ticks == j.scenario.ticks
-                && f.gains.filters().map(|c| c.is_some()) == j.gains.filters().map(|c| c.is_some())
-                && f.gains.friction().map(|t| t.is_some())
-                    == j.gains.friction().map(|t| t.is_some())
+                && f.gains.shape() == j.gains.shape()
         }) {
             Some(g) => g.push(i),
             None => groups.push(vec![i]),

@@ -103,11 +103,9 @@ impl Friction {
     /// The friction torque at velocity `dq` (to subtract from the applied torque).
     #[inline]
     pub fn torque<R: Real>(&self, dq: &Vector3<R>) -> Vector3<R> {
-        let (one, zero) = (R::splat(1.0), R::zero());
         Vector3::from_fn(|j, _| {
             let v = dq[j];
-            let s = R::select(v.gt(zero), one, R::select(v.lt(zero), -one, zero));
-            R::splat(self.viscous[j]) * v + R::splat(self.coulomb[j]) * s
+            R::splat(self.viscous[j]) * v + R::splat(self.coulomb[j]) * v.sign()
         })
     }
 }
