@@ -741,7 +741,11 @@ impl Supervisor {
                     cause: Cause::Stopped,
                 });
                 if r.is_ok() {
-                    self.event = Event::Stopped;
+                    // A stop after the run already ended (a client cleaning up after a
+                    // fault) keeps the account of how it ended.
+                    if !matches!(self.event, Event::Ended { .. }) {
+                        self.event = Event::Stopped;
+                    }
                     self.lease = None;
                 }
                 r.map_err(str::to_string)

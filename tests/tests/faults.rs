@@ -352,6 +352,8 @@ fn both_services_and_the_client_number_the_same_event_alike() {
     assert_eq!(p.fault.seq, plant_at, "{}", p.message());
     assert!(wait_for(Duration::from_secs(5), || daemon_state(&sys)
         != Some(DaemonState::Running)));
+    // A stop after the end (as a client cleaning up sends) keeps the account of the end.
+    let _ = sys.connection().stop_both();
     let d = sys.connection().daemon_status().unwrap();
     assert_eq!(d.fault.cause(), Cause::PlantAborted, "{}", d.message());
     assert_eq!(
