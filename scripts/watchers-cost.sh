@@ -11,7 +11,7 @@
 # BIN=DIR takes the binaries from DIR (default target/release). The deadlines are the ones
 # fofpidctl's own systems use (100 ms): this measures the watchers, not the machine's tail.
 # WATCH=ros2 attaches the ROS 2 bridge instead (fofpid-ros2 --every 1, built with
-# `cargo build --release -p fofpid-ros2 --features dds`) with an independent ROS 2 peer reading
+# `cargo build --release --features fofpid-ros2/dds`) with an independent ROS 2 peer reading
 # /joint_states (ros2/tests/ros2_peer.py, Python `cyclonedds`), both in a network namespace
 # of their own (root).
 set -euo pipefail

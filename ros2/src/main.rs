@@ -92,7 +92,7 @@ fn domain(args: &Args) -> anyhow::Result<u16> {
 mod bridge {
     pub fn run(_: &super::Args) -> anyhow::Result<()> {
         anyhow::bail!(
-            "this fofpid-ros2 was built without its DDS stack; build it with `cargo build --release -p fofpid-ros2 --features dds`"
+            "this fofpid-ros2 was built without its DDS stack; build it with `cargo build --release --features fofpid-ros2/dds`"
         )
     }
 }

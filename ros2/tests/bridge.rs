@@ -5,8 +5,8 @@
 //! during a 10 s lockstep real-time run and checks them against the run's own CSV, switches
 //! the controller through `/fofpid/request`, and sends a gain change fofpidd refuses.
 //!
-//! Run: `cargo build --workspace --release && cargo test --release -p fofpid-ros2 --features
-//! dds` (the system's binaries must be built; `.ci/run` does both). Skips, saying why, without
+//! Run: `cargo build --workspace --release && cargo test --workspace --release --features
+//! fofpid-ros2/dds --test bridge` (the system's binaries must be built; `.ci/run` does both). Skips, saying why, without
 //! root (`ip netns`), or without `cyclonedds` for python3 (`pip install cyclonedds`).
 
 #![cfg(feature = "dds")]

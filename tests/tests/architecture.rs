@@ -182,6 +182,86 @@ fn every_process_crate_links_what_the_readme_says_and_never_the_rest() {
     }
 }
 
+/// Each package of the workspace's build and its features (`cargo tree --workspace -f "{p} {f}"`),
+/// with `extra` arguments; `None` (and why) when cargo cannot resolve it here.
+fn features(extra: &[&str]) -> Result<std::collections::BTreeMap<String, Vec<String>>, String> {
+    let run = |offline: bool| {
+        let mut c = Command::new(env!("CARGO"));
+        c.args([
+            "tree",
+            "--workspace",
+            "-e",
+            "normal,build",
+            "--prefix",
+            "none",
+        ])
+        .args(["-f", "{p} [{f}]"])
+        .args(extra)
+        .current_dir(env!("CARGO_MANIFEST_DIR"));
+        if offline {
+            c.arg("--offline");
+        }
+        c.output().expect("cargo tree")
+    };
+    // Offline first; the DDS crates are fetched only once something asks for them.
+    let mut out = run(true);
+    if !out.status.success() {
+        out = run(false);
+    }
+    if !out.status.success() {
+        return Err(String::from_utf8_lossy(&out.stderr).into_owned());
+    }
+    let mut map = std::collections::BTreeMap::<String, Vec<String>>::new();
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        let Some((pkg, feats)) = line.split_once(" [") else {
+            continue;
+        };
+        let pkg = pkg.trim_end_matches(" (*)").to_string();
+        let feats = feats
+            .trim_end_matches(" (*)")
+            .trim_end_matches(']')
+            .to_string();
+        let e = map.entry(pkg).or_default();
+        if !e.contains(&feats) {
+            e.push(feats);
+            e.sort();
+        }
+    }
+    Ok(map)
+}
+
+/// CI's DDS step (`cargo test --workspace --features fofpid-ros2/dds ... --test bridge`) reuses
+/// the main build's crates only if the DDS stack turns on no feature the main build lacks in a
+/// crate both link (otherwise every crate above it compiles again: minutes on 2 cores). The
+/// pins in `ros2/Cargo.toml` keep the two equal; this fails, naming the crate, when they drift.
+#[test]
+fn the_dds_build_changes_no_shared_crates_features() {
+    let (main, dds) = match (features(&[]), features(&["--features", "fofpid-ros2/dds"])) {
+        (Ok(m), Ok(d)) => (m, d),
+        (Err(e), _) | (_, Err(e)) => {
+            eprintln!("skipped: cargo tree cannot resolve the workspace here (offline, and the DDS crates not fetched?): {e}");
+            return;
+        }
+    };
+    assert!(
+        dds.len() > main.len(),
+        "the DDS build adds no crate: is the `dds` feature still there?"
+    );
+    let drift: Vec<String> = main
+        .iter()
+        .filter(|(pkg, _)| !pkg.starts_with("fofpid-ros2 "))
+        .filter_map(|(pkg, f)| {
+            let d = dds.get(pkg)?;
+            (d != f).then(|| format!("{pkg}: main {f:?}, with dds {d:?}"))
+        })
+        .collect();
+    assert!(
+        drift.is_empty(),
+        "--features fofpid-ros2/dds changes the features of crates the main build shares; pin them in ros2/Cargo.toml:\n{}",
+        drift.join("\n")
+    );
+}
+
 #[test]
 fn control_core_and_arm_code_read_no_clock_and_log_nothing() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
