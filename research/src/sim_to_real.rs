@@ -39,6 +39,8 @@ pub struct Row {
     pub controller: &'static str,
     pub fractional: bool,
     pub set: String,
+    /// Whether the set compensates a nominal friction (its gain file's friction keys).
+    pub compensates_friction: bool,
     /// `tracking` on the ideal plant.
     pub ideal: Option<f64>,
     pub plants: Vec<PlantCell>,
@@ -101,6 +103,7 @@ pub fn evaluate(
                 controller: id.as_str(),
                 fractional: id.is_fractional(),
                 set: label.clone(),
+                compensates_friction: g.gains.compensates_friction(),
                 ideal,
                 plants,
             }
@@ -131,6 +134,9 @@ pub fn markdown(rows: &[Row], plants: &[(String, hardware::PlantDesc)], seeds: &
     for (name, d) in plants {
         let _ = writeln!(s, "- `{name}`: {}", d.describe());
     }
+    if rows.iter().any(|r| r.compensates_friction) {
+        s += "\nA set marked *compensates friction* adds its gain file's nominal friction (`friction_viscous_nm_s`, `friction_coulomb_nm`) on the reference velocity to the torque; on the ideal plant, which has no friction, that is a disturbance.\n";
+    }
     s += "\n| controller | gains | ideal |";
     for (name, _) in plants {
         let _ = write!(s, " {name}: measured (× floor) | {name}: true |");
@@ -146,7 +152,12 @@ pub fn markdown(rows: &[Row], plants: &[(String, hardware::PlantDesc)], seeds: &
     }
     s += "\n";
     for r in rows {
-        let _ = write!(s, "| {} | {} | {} |", r.controller, r.set, sci(r.ideal));
+        let set = if r.compensates_friction {
+            format!("{}, compensates friction", r.set)
+        } else {
+            r.set.clone()
+        };
+        let _ = write!(s, "| {} | {set} | {} |", r.controller, sci(r.ideal));
         for c in &r.plants {
             let measured = if c.stable == c.seeds {
                 format!("{} ({})", sci(c.measured), times(c.over_floor()))

@@ -350,6 +350,13 @@ fn sim_to_real_puts_each_set_beside_the_sensor_floor() {
         );
         let floor = p["floor"].as_f64().unwrap();
         assert!(floor > 5e-5 && floor < 7e-5, "{r}");
+        // Every shipped `hardware` set compensates the realistic file's friction, and says so.
+        assert_eq!(r["compensates_friction"], Value::Bool(true), "{r}");
+        let line = format!(
+            "| {} | hardware, compensates friction |",
+            r["controller"].as_str().unwrap()
+        );
+        assert!(md.contains(&line), "no `{line}` in:\n{md}");
         if r["controller"] == "fofpd-fopid" {
             let ratio = p["measured"].as_f64().unwrap() / floor;
             assert!(ratio < 3.0, "hardware fofpd-fopid at {ratio:.2}× the floor");
