@@ -182,22 +182,19 @@ fn every_process_crate_links_what_the_readme_says_and_never_the_rest() {
     }
 }
 
-/// Each package of the workspace's build and its features (`cargo tree --workspace -f "{p} {f}"`),
-/// with `extra` arguments; `None` (and why) when cargo cannot resolve it here.
-fn features(extra: &[&str]) -> Result<std::collections::BTreeMap<String, Vec<String>>, String> {
+/// Each package of the workspace's build and its features (`cargo tree --workspace -f "{p} {f}"`)
+/// over the dependency kinds `edges`, with `extra` arguments; the error when cargo cannot
+/// resolve it here.
+fn features(
+    edges: &str,
+    extra: &[&str],
+) -> Result<std::collections::BTreeMap<String, Vec<String>>, String> {
     let run = |offline: bool| {
         let mut c = Command::new(env!("CARGO"));
-        c.args([
-            "tree",
-            "--workspace",
-            "-e",
-            "normal,build",
-            "--prefix",
-            "none",
-        ])
-        .args(["-f", "{p} [{f}]"])
-        .args(extra)
-        .current_dir(env!("CARGO_MANIFEST_DIR"));
+        c.args(["tree", "--workspace", "-e", edges, "--prefix", "none"])
+            .args(["-f", "{p} [{f}]"])
+            .args(extra)
+            .current_dir(env!("CARGO_MANIFEST_DIR"));
         if offline {
             c.arg("--offline");
         }
@@ -236,7 +233,10 @@ fn features(extra: &[&str]) -> Result<std::collections::BTreeMap<String, Vec<Str
 /// pins in `ros2/Cargo.toml` keep the two equal; this fails, naming the crate, when they drift.
 #[test]
 fn the_dds_build_changes_no_shared_crates_features() {
-    let (main, dds) = match (features(&[]), features(&["--features", "fofpid-ros2/dds"])) {
+    let (main, dds) = match (
+        features("normal,build", &[]),
+        features("normal,build", &["--features", "fofpid-ros2/dds"]),
+    ) {
         (Ok(m), Ok(d)) => (m, d),
         (Err(e), _) | (_, Err(e)) => {
             eprintln!("skipped: cargo tree cannot resolve the workspace here (offline, and the DDS crates not fetched?): {e}");
@@ -258,6 +258,37 @@ fn the_dds_build_changes_no_shared_crates_features() {
     assert!(
         drift.is_empty(),
         "--features fofpid-ros2/dds changes the features of crates the main build shares; pin them in ros2/Cargo.toml:\n{}",
+        drift.join("\n")
+    );
+}
+
+/// The README's second command reuses the first one's crates only if the tests'
+/// dev-dependencies turn on no feature in a crate the build links (otherwise every crate
+/// above it compiles again: `boon` turned on syn's `fold` and `visit`, and the test command
+/// compiled serde and nearly everything else a second time). The pin in `tests/Cargo.toml`
+/// keeps them equal; this fails, naming the crate, when they drift.
+#[test]
+fn the_test_build_changes_no_crates_features() {
+    let (build, test) = match (
+        features("normal,build", &[]),
+        features("normal,build,dev", &[]),
+    ) {
+        (Ok(b), Ok(t)) => (b, t),
+        (Err(e), _) | (_, Err(e)) => {
+            eprintln!("skipped: cargo tree cannot resolve the workspace here: {e}");
+            return;
+        }
+    };
+    let drift: Vec<String> = build
+        .iter()
+        .filter_map(|(pkg, f)| {
+            let t = test.get(pkg)?;
+            (t != f).then(|| format!("{pkg}: build {f:?}, with the tests {t:?}"))
+        })
+        .collect();
+    assert!(
+        drift.is_empty(),
+        "the tests' dev-dependencies change the features of crates `cargo build --release` links; pin them in tests/Cargo.toml:\n{}",
         drift.join("\n")
     );
 }
