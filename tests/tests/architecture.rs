@@ -185,10 +185,7 @@ fn every_process_crate_links_what_the_readme_says_and_never_the_rest() {
 /// Each package of the workspace's build and its features (`cargo tree --workspace -f "{p} {f}"`)
 /// over the dependency kinds `edges`, with `extra` arguments; the error when cargo cannot
 /// resolve it here.
-fn features(
-    edges: &str,
-    extra: &[&str],
-) -> Result<std::collections::BTreeMap<String, Vec<String>>, String> {
+fn features(edges: &str, extra: &[&str]) -> Result<FeatureMap, String> {
     let run = |offline: bool| {
         let mut c = Command::new(env!("CARGO"));
         c.args(["tree", "--workspace", "-e", edges, "--prefix", "none"])
@@ -208,7 +205,7 @@ fn features(
     if !out.status.success() {
         return Err(String::from_utf8_lossy(&out.stderr).into_owned());
     }
-    let mut map = std::collections::BTreeMap::<String, Vec<String>>::new();
+    let mut map = FeatureMap::new();
     for line in String::from_utf8_lossy(&out.stdout).lines() {
         let Some((pkg, feats)) = line.split_once(" [") else {
             continue;
@@ -227,39 +224,55 @@ fn features(
     Ok(map)
 }
 
+type FeatureMap = std::collections::BTreeMap<String, Vec<String>>;
+
+/// One build's features against another's (`(edges, extra)` each, as [`features`]): fails,
+/// naming each package (but those starting with `skip`) whose features differ, with `fix`
+/// saying what to do; `None` (said on stderr) when cargo cannot resolve the workspace here.
+fn assert_same_features(
+    base: (&str, &[&str]),
+    other: (&str, &[&str]),
+    skip: &str,
+    labels: [&str; 2],
+    fix: &str,
+) -> Option<(FeatureMap, FeatureMap)> {
+    let (a, b) = match (features(base.0, base.1), features(other.0, other.1)) {
+        (Ok(a), Ok(b)) => (a, b),
+        (Err(e), _) | (_, Err(e)) => {
+            eprintln!("skipped: cargo tree cannot resolve the workspace here (offline, and a crate not fetched?): {e}");
+            return None;
+        }
+    };
+    let drift: Vec<String> = a
+        .iter()
+        .filter(|(pkg, _)| skip.is_empty() || !pkg.starts_with(skip))
+        .filter_map(|(pkg, f)| {
+            let o = b.get(pkg)?;
+            (o != f).then(|| format!("{pkg}: {} {f:?}, {} {o:?}", labels[0], labels[1]))
+        })
+        .collect();
+    assert!(drift.is_empty(), "{fix}:\n{}", drift.join("\n"));
+    Some((a, b))
+}
+
 /// CI's DDS step (`cargo test --workspace --features fofpid-ros2/dds ... --test bridge`) reuses
 /// the main build's crates only if the DDS stack turns on no feature the main build lacks in a
 /// crate both link (otherwise every crate above it compiles again: minutes on 2 cores). The
 /// pins in `ros2/Cargo.toml` keep the two equal; this fails, naming the crate, when they drift.
 #[test]
 fn the_dds_build_changes_no_shared_crates_features() {
-    let (main, dds) = match (
-        features("normal,build", &[]),
-        features("normal,build", &["--features", "fofpid-ros2/dds"]),
+    if let Some((main, dds)) = assert_same_features(
+        ("normal,build", &[]),
+        ("normal,build", &["--features", "fofpid-ros2/dds"]),
+        "fofpid-ros2 ",
+        ["main", "with dds"],
+        "--features fofpid-ros2/dds changes the features of crates the main build shares; pin them in ros2/Cargo.toml",
     ) {
-        (Ok(m), Ok(d)) => (m, d),
-        (Err(e), _) | (_, Err(e)) => {
-            eprintln!("skipped: cargo tree cannot resolve the workspace here (offline, and the DDS crates not fetched?): {e}");
-            return;
-        }
-    };
-    assert!(
-        dds.len() > main.len(),
-        "the DDS build adds no crate: is the `dds` feature still there?"
-    );
-    let drift: Vec<String> = main
-        .iter()
-        .filter(|(pkg, _)| !pkg.starts_with("fofpid-ros2 "))
-        .filter_map(|(pkg, f)| {
-            let d = dds.get(pkg)?;
-            (d != f).then(|| format!("{pkg}: main {f:?}, with dds {d:?}"))
-        })
-        .collect();
-    assert!(
-        drift.is_empty(),
-        "--features fofpid-ros2/dds changes the features of crates the main build shares; pin them in ros2/Cargo.toml:\n{}",
-        drift.join("\n")
-    );
+        assert!(
+            dds.len() > main.len(),
+            "the DDS build adds no crate: is the `dds` feature still there?"
+        );
+    }
 }
 
 /// The README's second command reuses the first one's crates only if the tests'
@@ -269,27 +282,12 @@ fn the_dds_build_changes_no_shared_crates_features() {
 /// keeps them equal; this fails, naming the crate, when they drift.
 #[test]
 fn the_test_build_changes_no_crates_features() {
-    let (build, test) = match (
-        features("normal,build", &[]),
-        features("normal,build,dev", &[]),
-    ) {
-        (Ok(b), Ok(t)) => (b, t),
-        (Err(e), _) | (_, Err(e)) => {
-            eprintln!("skipped: cargo tree cannot resolve the workspace here: {e}");
-            return;
-        }
-    };
-    let drift: Vec<String> = build
-        .iter()
-        .filter_map(|(pkg, f)| {
-            let t = test.get(pkg)?;
-            (t != f).then(|| format!("{pkg}: build {f:?}, with the tests {t:?}"))
-        })
-        .collect();
-    assert!(
-        drift.is_empty(),
-        "the tests' dev-dependencies change the features of crates `cargo build --release` links; pin them in tests/Cargo.toml:\n{}",
-        drift.join("\n")
+    assert_same_features(
+        ("normal,build", &[]),
+        ("normal,build,dev", &[]),
+        "",
+        ["build", "with the tests"],
+        "the tests' dev-dependencies change the features of crates `cargo build --release` links; pin them in tests/Cargo.toml",
     );
 }
 
