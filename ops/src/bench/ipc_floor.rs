@@ -1,5 +1,6 @@
 //! Phase 3: the raw iceoryx2 round trip, a `JointState` pinged from the plant's CPU and answered by
-//! `fofpidctl bench-echo` from the daemon's, waiting as fofpidd waits.
+//! `fofpidctl bench-echo` from the daemon's, waiting as fofpidd waits. The two loops are the
+//! `fofpid-ipc-floor` crate's (built at fofpidd's optimisation); this starts and places them.
 
 use super::*;
 
@@ -42,7 +43,7 @@ pub(super) fn measure(
             for w in warnings {
                 tracing::warn!("iceoryx2 floor: {w}");
             }
-            ping(&state_pub, &torque_sub, cycles, stop)
+            ::ipc_floor::ping(&state_pub, &torque_sub, cycles, stop).map_err(floor_error)
         })
         .join()
         .unwrap_or_else(|_| {
@@ -74,97 +75,19 @@ impl Drop for KillOnDrop {
     }
 }
 
-type StatePub =
-    iceoryx2::port::publisher::Publisher<iceoryx2::service::ipc::Service, JointState, ()>;
-type TorqueSub =
-    iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, TorqueCommand, ()>;
+// ---------------------------------------------------------------- load
 
-/// The plant's side of the floor: a state once a millisecond, then bounded spinning for its
-/// answer, as plant-sim waits for a torque.
-pub(super) fn ping(
-    state_pub: &StatePub,
-    torque_sub: &TorqueSub,
-    cycles: u64,
-    stop: &AtomicBool,
-) -> Result<(Histogram<u64>, u64)> {
-    let send = |seq: u64, flags: u32| -> Result<u64> {
-        let publish_ns = monotonic_ns();
-        let s = JointState {
-            seq,
-            t: seq as f64 * 1e-3,
-            publish_ns,
-            flags,
-            ..Default::default()
-        };
-        state_pub
-            .send_copy(s)
-            .map_err(|e| OpsError::invalid("iceoryx2 floor", format!("send failed: {e:?}")))?;
-        Ok(publish_ns)
-    };
-    // Wait for the echo to connect: its first answer to a probe.
-    let connect_until = Instant::now() + Duration::from_secs(10);
-    let mut probe = u64::MAX / 2;
-    'connect: loop {
-        send(probe, 0)?;
-        let t = Instant::now() + Duration::from_millis(20);
-        while Instant::now() < t {
-            while let Ok(Some(c)) = torque_sub.receive() {
-                if c.answers_seq == probe {
-                    break 'connect;
-                }
-            }
-            std::thread::sleep(Duration::from_micros(200));
-        }
-        if Instant::now() > connect_until || stop.load(Ordering::Relaxed) {
-            return Err(OpsError::invalid(
-                "iceoryx2 floor",
-                "fofpidctl bench-echo did not answer within 10 s",
-            ));
-        }
-        probe += 1;
+/// The floor's failures, named as the benchmark's.
+fn floor_error(e: ::ipc_floor::FloorError) -> OpsError {
+    match e {
+        ::ipc_floor::FloorError::Transport(t) => OpsError::Transport(t),
+        e => OpsError::invalid("iceoryx2 floor", e.to_string()),
     }
-    let mut h = TimingHistogram::new();
-    let mut lost = 0;
-    let mut next = monotonic_ns() + PERIOD_NS;
-    for k in 0..cycles {
-        if stop.load(Ordering::Relaxed) {
-            break;
-        }
-        sleep_until_ns(next);
-        next += PERIOD_NS;
-        let published = send(k, 0)?;
-        let spin_until = published + 300_000;
-        let give_up = published + 100 * PERIOD_NS;
-        'wait: loop {
-            while let Ok(Some(c)) = torque_sub.receive() {
-                if c.answers_seq == k {
-                    h.record(monotonic_ns() as i64 - published as i64);
-                    break 'wait;
-                }
-            }
-            let now = monotonic_ns();
-            if now > give_up {
-                lost += 1;
-                break;
-            }
-            if now < spin_until {
-                std::hint::spin_loop();
-            } else {
-                sleep_until_ns(now + 20_000);
-            }
-        }
-        if next < monotonic_ns() {
-            // Late: skip the missed ticks rather than bursting.
-            next = monotonic_ns() + PERIOD_NS;
-        }
-    }
-    let _ = send(cycles, STATE_FINAL);
-    Ok((h.histogram().clone(), lost))
 }
 
-/// `fofpidctl bench-echo`: the daemon's side of the floor. Answers every joint state with a
-/// torque command and nothing else, waiting with the daemon's [`StatePoller`]; ends at the
-/// final state, or after 10 s without one.
+/// `fofpidctl bench-echo`: the daemon's side of the floor ([`::ipc_floor::echo`]). Answers every
+/// joint state with a torque command and nothing else; ends at the final state, or after 10 s
+/// without one. Returns how many it answered.
 pub fn echo(
     namespace: &str,
     cpu: usize,
@@ -172,55 +95,5 @@ pub fn echo(
     spin_us: u64,
     stop: &AtomicBool,
 ) -> Result<u64> {
-    let names = Names::new(namespace)?;
-    let node = shm_schema::node(&format!("fofpidctl-echo-{}", std::process::id()))?;
-    let state_sub = shm_schema::joint_state_subscriber(&node, &names)?;
-    let torque_pub = shm_schema::torque_publisher(&node, &names)?;
-    let _ = svc::rt::lock_memory();
-    let warnings = svc::rt::apply_to_thread_problems(priority, Some(cpu));
-    for w in warnings {
-        tracing::warn!("bench-echo: {w}");
-    }
-    let poller = StatePoller::new(spin_us * 1000);
-    let mut answered = 0u64;
-    let mut spin_until = monotonic_ns() + poller.spin_ns;
-    let mut expected: Option<u64> = None;
-    let mut last_rx = monotonic_ns();
-    loop {
-        if let Some(s) = state_sub
-            .receive()
-            .map_err(|e| OpsError::invalid("bench-echo", format!("receive failed: {e:?}")))?
-        {
-            let s = *s.payload();
-            let read_ns = monotonic_ns();
-            let c = TorqueCommand {
-                answers_seq: s.seq,
-                state_publish_ns: s.publish_ns,
-                read_ns,
-                publish_ns: monotonic_ns(),
-                ..Default::default()
-            };
-            torque_pub
-                .send_copy(c)
-                .map_err(|e| OpsError::invalid("bench-echo", format!("send failed: {e:?}")))?;
-            answered += 1;
-            if s.flags & STATE_FINAL != 0 {
-                return Ok(answered);
-            }
-            last_rx = monotonic_ns();
-            spin_until = last_rx + poller.spin_ns;
-            expected = Some(s.publish_ns + PERIOD_NS);
-            continue;
-        }
-        let now = monotonic_ns();
-        if now - last_rx > 10_000_000_000 || stop.load(Ordering::Relaxed) {
-            return Ok(answered);
-        }
-        match poller.wait(now, spin_until, expected) {
-            Wait::Spin => std::hint::spin_loop(),
-            Wait::SleepUntil(t) => sleep_until_ns(t),
-        }
-    }
+    ::ipc_floor::echo(namespace, cpu, priority, spin_us, stop).map_err(floor_error)
 }
-
-// ---------------------------------------------------------------- load

@@ -35,8 +35,7 @@ use std::time::{Duration, Instant};
 use arm::{ScenarioId, PERIOD_NS};
 use control::{ControlOptions, ControllerId, GainSet};
 use hdrhistogram::Histogram;
-use shm_schema::{JointState, Names, Pace, SyncMode, TorqueCommand, Trigger, STATE_FINAL};
-use timing::poll::{StatePoller, Wait};
+use shm_schema::{Names, Pace, SyncMode, Trigger};
 use timing::{monotonic_ns, sleep_until_ns, TimingHistogram};
 
 use crate::ipc::{self, RunSettings};
