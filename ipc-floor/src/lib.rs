@@ -30,13 +30,16 @@ pub enum FloorError {
     NoAnswer,
 }
 
+/// The ping's ports, made by the caller on the thread that runs [`ping`] (iceoryx2's ports stay
+/// on the thread that made them).
 pub type StatePub =
     iceoryx2::port::publisher::Publisher<iceoryx2::service::ipc::Service, JointState, ()>;
 pub type TorqueSub =
     iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, TorqueCommand, ()>;
 
 /// The plant's side of the floor: a state once a millisecond, then bounded spinning for its
-/// answer, as plant-sim waits for a torque.
+/// answer, as plant-sim waits for a torque. Returns the round trips (ns, from publishing a
+/// state to receiving its answer) and how many states got no answer within 100 periods.
 pub fn ping(
     state_pub: &StatePub,
     torque_sub: &TorqueSub,
