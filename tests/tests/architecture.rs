@@ -337,3 +337,79 @@ fn rust_files(dir: &Path) -> Vec<std::path::PathBuf> {
     }
     out
 }
+
+/// Every `.rs` file under a crate's `src/` is compiled: a crate root (`lib.rs`, `main.rs`,
+/// `src/bin/*.rs`) or a module its parent declares (`mod name;`). A file left behind when its
+/// `mod` line went (an old copy of the loop, say) is read by people and by the purity check
+/// above but built by nobody.
+#[test]
+fn every_source_file_is_a_module_of_its_crate() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let manifest = std::fs::read_to_string(root.join("Cargo.toml")).expect("workspace manifest");
+    let members: Vec<&str> = manifest
+        .lines()
+        .find(|l| l.starts_with("members"))
+        .expect("workspace members")
+        .split('"')
+        .skip(1)
+        .step_by(2)
+        .collect();
+    assert!(members.len() >= 10, "members: {members:?}");
+    let mut orphans = Vec::new();
+    let mut checked = 0;
+    for member in members {
+        let src = root.join(member).join("src");
+        if !src.is_dir() {
+            continue;
+        }
+        for path in rust_files(&src) {
+            checked += 1;
+            let stem = path
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .expect("file name");
+            let dir = path.parent().expect("parent");
+            if dir == src && (stem == "lib" || stem == "main") || dir == src.join("bin") {
+                continue;
+            }
+            // `a/b.rs` and `a/b/mod.rs` are module `b`, declared in `a.rs`, `a/mod.rs`, or
+            // the crate root when `a` is `src`.
+            let (name, dir) = if stem == "mod" {
+                let name = dir.file_name().and_then(|s| s.to_str()).expect("dir name");
+                (name, dir.parent().expect("parent"))
+            } else {
+                (stem, dir)
+            };
+            let parents = if dir == src {
+                vec![src.join("lib.rs"), src.join("main.rs")]
+            } else {
+                vec![dir.join("mod.rs"), dir.with_extension("rs")]
+            };
+            let declared = parents.iter().any(|p| {
+                std::fs::read_to_string(p).is_ok_and(|text| {
+                    text.lines().any(|l| {
+                        let l = l.trim_start();
+                        let l = l
+                            .strip_prefix("pub ")
+                            .or_else(|| l.strip_prefix("pub(crate) "))
+                            .unwrap_or(l);
+                        l == format!("mod {name};") || l == format!("mod {name} {{")
+                    })
+                })
+            });
+            if !declared {
+                orphans.push(
+                    path.strip_prefix(&root)
+                        .unwrap_or(&path)
+                        .display()
+                        .to_string(),
+                );
+            }
+        }
+    }
+    assert!(checked >= 100, "only {checked} files found");
+    assert!(
+        orphans.is_empty(),
+        "source files no crate compiles (declare them with `mod` or delete them): {orphans:?}"
+    );
+}
