@@ -380,3 +380,59 @@ fn sim_to_real_puts_each_set_beside_the_sensor_floor() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+/// `scripts/plant-mca.sh` on the built fofpidctl: it finds the AVX2 plant kernel's model
+/// evaluation (the LDLᵀ solve's three reciprocals, and no other division) and llvm-mca's
+/// figures for Zen 1 are consistent (the predicted cycles never below the resource bound).
+/// Skips, saying so, without llvm-objdump and llvm-mca (Debian's `llvm`).
+#[test]
+fn plant_mca_finds_the_model_evaluation() {
+    let has = |tool: &str| {
+        Command::new(tool)
+            .arg("--version")
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    if !has("llvm-mca") || !has("llvm-objdump") {
+        eprintln!("skipped: llvm-mca or llvm-objdump not installed (Debian: apt-get install llvm)");
+        return;
+    }
+    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let out = Command::new(repo.join("scripts/plant-mca.sh"))
+        .arg("avx2_x4")
+        .env("BIN", e2e_tests::bin_path("fofpidctl"))
+        .env("CPUS", "znver1")
+        .output()
+        .expect("scripts/plant-mca.sh");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let counts = text
+        .lines()
+        .find(|l| l.contains("instructions:"))
+        .unwrap_or_else(|| panic!("no counts: {text}"));
+    let number_before = |line: &str, word: &str| -> f64 {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let i = words
+            .iter()
+            .position(|w| w.trim_end_matches(',') == word)
+            .unwrap_or_else(|| panic!("no `{word}` in {line}"));
+        words[i - 1].parse().unwrap_or_else(|_| panic!("{line}"))
+    };
+    assert!(number_before(counts, "instructions:") >= 100.0, "{counts}");
+    assert_eq!(number_before(counts, "divisions"), 3.0, "{counts}");
+    let zen1 = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("znver1"))
+        .unwrap_or_else(|| panic!("no znver1 line: {text}"));
+    let cycles = number_before(zen1, "cycles");
+    let bound: f64 = zen1
+        .split_whitespace()
+        .last()
+        .and_then(|w| w.parse().ok())
+        .unwrap_or_else(|| panic!("{zen1}"));
+    assert!(bound > 0.0 && cycles >= bound, "{zen1}");
+}
