@@ -75,8 +75,6 @@ impl Drop for KillOnDrop {
     }
 }
 
-// ---------------------------------------------------------------- load
-
 /// The floor's failures, named as the benchmark's.
 fn floor_error(e: ::ipc_floor::FloorError) -> OpsError {
     match e {
@@ -85,9 +83,7 @@ fn floor_error(e: ::ipc_floor::FloorError) -> OpsError {
     }
 }
 
-/// `fofpidctl bench-echo`: the daemon's side of the floor ([`::ipc_floor::echo`]). Answers every
-/// joint state with a torque command and nothing else; ends at the final state, or after 10 s
-/// without one. Returns how many it answered.
+/// `fofpidctl bench-echo`: [`::ipc_floor::echo`], its errors named as the benchmark's.
 pub fn echo(
     namespace: &str,
     cpu: usize,
