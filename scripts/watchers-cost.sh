@@ -4,7 +4,9 @@
 # `exporter`, `record` and `foxglove` attached (and a Foxglove client subscribed to every
 # channel, scripts/foxglove-client.py, when Python's `websockets` is installed), PAIRS of
 # each (default 3). Prints, per run and
-# as medians: the daemon's wake-up latency p99 and max, overruns, lost samples and the verdict.
+# as medians: the daemon's wake-up latency p99 and max, overruns, lost samples and the verdict,
+# and the watcher processes' own CPU time (user + system, from their start to the run's end;
+# with WATCH=ros2 the bridge's, not the Python peer's).
 #
 #   cargo build --release && scripts/watchers-cost.sh [PAIRS]
 #
@@ -73,6 +75,16 @@ for i in $(seq "$pairs"); do
             fi
         fi
         (ctl run --controller fofpd-fopid --sync free --json >"$work/$mode-$i.json" 2>"$work/$mode-$i.err") || true
+        # The watchers' own CPU time since they started (user + system, from /proc), before
+        # they are stopped: what they cost the machine beside the cycle.
+        ticks=0
+        for p in "${w[@]}"; do
+            # Fields 14 and 15 (utime, stime), counted after the `(comm)` field's closing paren.
+            st=($(sed 's/^.*) //' "/proc/$p/stat" 2>/dev/null)) || continue
+            (( ${#st[@]} > 12 )) || continue
+            ticks=$((ticks + st[11] + st[12]))
+        done
+        echo "$ticks $(getconf CLK_TCK)" >"$work/cpu-$mode-$i.txt"
         for p in "${w[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
         for p in "${w[@]}"; do wait "$p" 2>/dev/null || true; done
         if [[ $mode == watchers && $watch == ros2 ]]; then
@@ -96,13 +108,16 @@ for mode in rows:
             print(f"{mode} run {i}: no result:", open(f"{work}/{mode}-{i}.err").read()[-300:])
             continue
         t = v["timing"]
-        r = (t["wake_latency"]["p99_us"], t["wake_latency"]["max_us"], t["overruns"], t["missing_samples"], v["valid"])
+        ticks, hz = map(int, open(f"{work}/cpu-{mode}-{i}.txt").read().split())
+        r = (t["wake_latency"]["p99_us"], t["wake_latency"]["max_us"], t["overruns"], t["missing_samples"], v["valid"], ticks / hz)
         rows[mode].append(r)
-        print(f"{mode:9} run {i}: wake p99 {r[0]:8.1f} µs  max {r[1]:8.1f} µs  overruns {r[2]}  lost samples {r[3]}  valid {r[4]}")
+        cpu = f"  watchers' CPU {r[5]:.2f} s" if mode == "watchers" else ""
+        print(f"{mode:9} run {i}: wake p99 {r[0]:8.1f} µs  max {r[1]:8.1f} µs  overruns {r[2]}  lost samples {r[3]}  valid {r[4]}{cpu}")
 for mode, rs in rows.items():
     if rs:
         med = statistics.median(r[0] for r in rs)
-        print(f"{mode:9} median wake p99 {med:.1f} µs, overruns {sum(r[2] for r in rs)}, lost samples {sum(r[3] for r in rs)}, valid {sum(r[4] for r in rs)}/{len(rs)}")
+        cpu = f", watchers' CPU median {statistics.median(r[5] for r in rs):.2f} s" if mode == "watchers" else ""
+        print(f"{mode:9} median wake p99 {med:.1f} µs, overruns {sum(r[2] for r in rs)}, lost samples {sum(r[3] for r in rs)}, valid {sum(r[4] for r in rs)}/{len(rs)}{cpu}")
 a, b = rows["none"], rows["watchers"]
 if a and b:
     ma, mb = statistics.median(r[0] for r in a), statistics.median(r[0] for r in b)
