@@ -10,9 +10,12 @@
 # usage: scripts/systemd-e2e.sh BIN_DIR [OUT_DIR]
 #   BIN_DIR holds fofpidd, plant-sim, fofpidctl (e.g. target/release).
 # It skips (exit 0, saying why on a line that starts with SKIP) where it cannot run: not
-# root, no debootstrap or systemd-nspawn, no Debian mirror. The Debian root is cached as a
-# tarball under target/systemd-e2e/ (keyed by suite and package list; FOFPID_E2E_CACHE moves
-# it); every run unpacks a fresh copy into a private temporary directory.
+# root, neither mmdebstrap nor debootstrap, no systemd-nspawn, no Debian mirror. The Debian
+# root is built with mmdebstrap where it is installed (about twice as fast as debootstrap: it
+# downloads with apt and writes the tarball itself; 27 s against 60 s on Zen 1), else with
+# debootstrap, and cached as a tarball under target/systemd-e2e/ (keyed by tool, suite and
+# package list; FOFPID_E2E_CACHE moves it, FOFPID_E2E_BOOTSTRAP=debootstrap picks the older
+# tool); every run unpacks a fresh copy into a private temporary directory.
 set -euo pipefail
 
 repo=$(cd "$(dirname "$0")/.." && pwd)
@@ -28,8 +31,21 @@ skip() {
   exit 0
 }
 
-[ "$(id -u)" = 0 ] || skip "needs root (debootstrap and systemd-nspawn)"
-command -v debootstrap >/dev/null || skip "debootstrap is not installed (apt-get install debootstrap)"
+[ "$(id -u)" = 0 ] || skip "needs root (mmdebstrap or debootstrap, and systemd-nspawn)"
+tool=${FOFPID_E2E_BOOTSTRAP:-}
+case "$tool" in
+  "") if command -v mmdebstrap >/dev/null; then
+        tool=mmdebstrap
+      elif command -v debootstrap >/dev/null; then
+        tool=debootstrap
+      else
+        skip "neither mmdebstrap nor debootstrap is installed (apt-get install mmdebstrap)"
+      fi ;;
+  mmdebstrap | debootstrap)
+    command -v "$tool" >/dev/null || skip "FOFPID_E2E_BOOTSTRAP=$tool, which is not installed" ;;
+  *) echo "error: FOFPID_E2E_BOOTSTRAP must be mmdebstrap or debootstrap, not \`$tool'" >&2
+     exit 2 ;;
+esac
 command -v systemd-nspawn >/dev/null || skip "systemd-nspawn is not installed (apt-get install systemd-container)"
 for b in fofpidd plant-sim fofpidctl; do
   [ -x "$bin/$b" ] || { echo "error: $bin/$b is missing (cargo build --release)" >&2; exit 2; }
@@ -37,7 +53,7 @@ done
 
 cache=${FOFPID_E2E_CACHE:-$repo/target/systemd-e2e}
 mkdir -p "$cache"
-key="$suite-minbase-$(printf '%s' "$packages" | sha256sum | cut -c1-12)"
+key="$tool-$suite-minbase-$(printf '%s' "$packages" | sha256sum | cut -c1-12)"
 tarball="$cache/$key.tar"
 
 work=$(mktemp -d /var/tmp/fofpid-systemd-e2e.XXXXXX)
@@ -46,16 +62,25 @@ trap cleanup EXIT
 
 t0=$(date +%s.%N)
 if [ ! -s "$tarball" ]; then
-  echo "building the Debian root ($suite, minbase + $packages) into $tarball ..."
-  if ! debootstrap --variant=minbase --include="$packages" "$suite" "$work/build" "$mirror" \
-    >"$work/debootstrap.log" 2>&1; then
-    tail -5 "$work/debootstrap.log"
-    skip "debootstrap of $suite from $mirror failed (no mirror reachable?)"
-  fi
+  echo "building the Debian root ($suite, minbase + $packages) with $tool into $tarball ..."
   # Nothing of the host is in it; the tarball is written whole, then renamed.
-  tar -C "$work/build" -cf "$tarball.part.$$" .
+  if [ "$tool" = mmdebstrap ]; then
+    if ! mmdebstrap --variant=minbase --format=tar --include="$packages" "$suite" "$tarball.part.$$" "$mirror" \
+      >"$work/bootstrap.log" 2>&1; then
+      tail -5 "$work/bootstrap.log"
+      rm -f "$tarball.part.$$"
+      skip "mmdebstrap of $suite from $mirror failed (no mirror reachable?)"
+    fi
+  else
+    if ! debootstrap --variant=minbase --include="$packages" "$suite" "$work/build" "$mirror" \
+      >"$work/bootstrap.log" 2>&1; then
+      tail -5 "$work/bootstrap.log"
+      skip "debootstrap of $suite from $mirror failed (no mirror reachable?)"
+    fi
+    tar -C "$work/build" -cf "$tarball.part.$$" .
+    rm -rf "$work/build"
+  fi
   mv "$tarball.part.$$" "$tarball"
-  rm -rf "$work/build"
 fi
 root="$work/root"
 mkdir -p "$root"

@@ -3,7 +3,8 @@
 //! steps and checks, inside: READY, `status` against `ps -L`, a VALID run as the service user,
 //! restart after `kill -9`, the watchdog's restart after SIGSTOP, warnings at journald's
 //! warning priority with the run's fields, root's permission message, and stop. Skips,
-//! saying why, where it cannot boot a root (not root, no debootstrap or nspawn, no mirror).
+//! saying why, where it cannot boot a root (not root, neither mmdebstrap nor debootstrap, no
+//! nspawn, no mirror).
 
 use std::path::PathBuf;
 use std::process::Command;
