@@ -138,7 +138,6 @@ const PRUNE: [[(u8, u8); BLOCKS]; SETS + 1] = [
 ];
 
 /// [`PRUNE`] from the output membership table.
-#[cfg(test)]
 fn prune_table(out_mf: &[[f64; POINTS]; SETS]) -> [[(u8, u8); BLOCKS]; SETS + 1] {
     let needed = |s_star: usize, n: usize| -> u8 {
         let bound = FIRES.min(out_mf[s_star][n]);
@@ -587,134 +586,35 @@ mod isa {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use proptest::prelude::*;
+/// What `tests/control/fuzzy.rs` compares with the definitions: the centroid's internals, which are
+/// not part of the interface.
+#[doc(hidden)]
+pub mod check {
+    use super::{FuzzyPd, POINTS, SETS};
+    use arm::lanes::F64x8;
 
-    #[test]
-    fn spec_check_values() {
-        let f = FuzzyPd::new();
-        let a = f.eval(3.0, -2.0);
-        let b = f.eval(10.0, 10.0);
-        assert!((a - 0.935078267142907).abs() < 1e-12, "{a:.17}");
-        assert!((b - 8.932404907648596).abs() < 1e-12, "{b:.17}");
-        assert_eq!(f.eval(0.0, 0.0), 0.0);
+    /// The centroid's pruning table as written out, and as computed from the output sets.
+    pub type Prune = [[(u8, u8); super::BLOCKS]; SETS + 1];
+    pub const PRUNE: Prune = super::PRUNE;
+    pub fn prune_table(f: &FuzzyPd) -> Prune {
+        super::prune_table(&f.out_mf)
     }
-
-    #[test]
-    fn neighbours_cross_at_one_half() {
-        let f = FuzzyPd::new();
-        let m = f.fuzzify(5.0);
-        assert!(
-            (m[4] - 0.5).abs() < 1e-12 && (m[5] - 0.5).abs() < 1e-12,
-            "{m:?}"
-        );
+    /// The output sets' memberships at the universe's points.
+    pub fn out_mf(f: &FuzzyPd) -> &[[f64; POINTS]; SETS] {
+        &f.out_mf
     }
-
-    #[test]
-    fn inputs_are_clamped_to_the_universe() {
-        let f = FuzzyPd::new();
-        assert_eq!(f.eval(1e6, -3.0), f.eval(10.0, -3.0));
-        assert_eq!(f.eval(2.0, f64::INFINITY), f.eval(2.0, 10.0));
+    /// The universe's point `n`.
+    pub fn grid(n: usize) -> f64 {
+        super::grid(n)
     }
-
-    #[test]
-    fn every_vector_unit_gives_the_same_bits() {
-        let f = FuzzyPd::new();
-        let variants = isa::all();
-        for k in 0..20_000 {
-            let a = (k as f64 * 0.37).sin() * 11.0;
-            let b = (k as f64 * 0.11).cos() * 10.5;
-            let w = f.rule_strengths(a, b);
-            let want = defuzzify::<F64x8>(&f, &w);
-            for (name, v) in &variants {
-                assert_eq!(v(&f, &w).to_bits(), want.to_bits(), "{name} at ({a}, {b})");
-            }
-        }
+    /// The centroid in plain `f64` arithmetic.
+    pub fn defuzzify_portable(f: &FuzzyPd, w: &[f64; SETS]) -> f64 {
+        super::defuzzify::<F64x8>(f, w)
     }
-
-    #[test]
-    fn nan_in_nan_out() {
-        let f = FuzzyPd::new();
-        assert!(f.eval(f64::NAN, 1.0).is_nan());
-        assert!(f.eval(1.0, f64::NAN).is_nan());
-    }
-
-    #[test]
-    fn the_written_out_prune_table_is_the_computed_one() {
-        assert_eq!(PRUNE, prune_table(&FuzzyPd::new().out_mf));
-    }
-
-    /// Some output set always fires at least [`FIRES`] (what the centroid's pruning rests
-    /// on), over the whole universe and past it.
-    #[test]
-    fn some_set_always_fires_at_least_the_bound() {
-        let f = FuzzyPd::new();
-        let mut worst = f64::INFINITY;
-        for i in 0..=600 {
-            for j in 0..=600 {
-                let (a, b) = (-12.0 + 0.04 * i as f64, -12.0 + 0.04 * j as f64);
-                let w = f.rule_strengths(a, b);
-                worst = worst.min(w.iter().fold(0.0f64, |m, &x| m.max(x)));
-            }
-        }
-        assert!((FIRES..0.51).contains(&worst), "{worst}");
-    }
-
-    /// The blocked, vectorised, pruned sums are the straightforward per-point definition over
-    /// all seven sets (pair `n` into partial sum `n mod 8`), written out plainly here, on a
-    /// grid over the universe and past it.
-    #[test]
-    fn blocked_centroid_is_the_plain_definition() {
-        let f = FuzzyPd::new();
-        let inputs: Vec<(f64, f64)> = (0..=84)
-            .flat_map(|i| (0..=84).map(move |j| (-10.5 + 0.25 * i as f64, -10.5 + 0.25 * j as f64)))
-            .chain([
-                (3.0, -2.0),
-                (10.0, 10.0),
-                (0.3, 0.1),
-                (-7.5, 2.25),
-                (0.0, 0.0),
-                (1e-9, -3e-12),
-            ])
-            .collect();
-        for (a, b) in inputs {
-            let w = f.rule_strengths(a, b);
-            let agg: Vec<f64> = (0..POINTS)
-                .map(|n| (0..SETS).fold(0.0f64, |m, s| w[s].min(f.out_mf[s][n]).max(m)))
-                .collect();
-            let (mut num, mut den) = ([0.0f64; 8], [0.0f64; 8]);
-            for n in 0..POINTS / 2 {
-                let m = POINTS - 1 - n;
-                num[n % 8] += grid(n) * agg[n] + grid(m) * agg[m];
-                den[n % 8] += agg[n] + agg[m];
-            }
-            let t = |v: [f64; 8]| ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]));
-            let u = t(num) / (t(den) + agg[POINTS / 2]);
-            assert_eq!(
-                f.eval(a, b).to_bits(),
-                if a == 0.0 && b == 0.0 {
-                    0.0f64.to_bits()
-                } else {
-                    u.to_bits()
-                },
-                "({a}, {b})"
-            );
-        }
-    }
-
-    proptest! {
-        #[test]
-        fn odd_symmetry_exact(a in -15.0..15.0f64, b in -15.0..15.0f64) {
-            let f = FuzzyPd::new();
-            prop_assert_eq!(f.eval(-a, -b), -f.eval(a, b));
-        }
-
-        #[test]
-        fn output_bounded(a in -100.0..100.0f64, b in -100.0..100.0f64) {
-            let u = FuzzyPd::new().eval(a, b);
-            prop_assert!(u.abs() <= 8.9325, "{u}");
-        }
+    /// One vector unit's centroid.
+    pub type Centroid = fn(&FuzzyPd, &[f64; SETS]) -> f64;
+    /// The centroid on every vector unit this CPU has, by name.
+    pub fn variants() -> Vec<(&'static str, Centroid)> {
+        super::isa::all()
     }
 }
