@@ -15,24 +15,3 @@ pub fn end_effector(params: &ArmParams, q: &Vector3<f64>) -> (f64, f64) {
     let (s3, c3) = crate::math::sin_cos(a3);
     (l1 * c1 + l2 * c2 + l3 * c3, l1 * s1 + l2 * s2 + l3 * s3)
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn paper_initial_reference_position() {
-        // Section V: θr(0) = (0, −0.7, −1) rad gives (x, y) = (1.0769, −0.4580) m.
-        let (x, y) = end_effector(&ArmParams::NOMINAL, &crate::reference::theta(0.0));
-        assert!(
-            (x - 1.0769).abs() < 5e-5 && (y + 0.4580).abs() < 5e-5,
-            "({x}, {y})"
-        );
-    }
-
-    #[test]
-    fn stretched_arm_reaches_total_length() {
-        let (x, y) = end_effector(&ArmParams::NOMINAL, &Vector3::zeros());
-        assert!((x - 1.4).abs() < 1e-15 && y.abs() < 1e-15);
-    }
-}

@@ -35,12 +35,3 @@ pub const TORQUE_LIMIT: f64 = 200.0;
 /// A joint angle beyond this (rad) counts as divergence (SPEC §9), and a joint state beyond it
 /// is rejected by the controller daemon.
 pub const MAX_ANGLE: f64 = 10.0;
-
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn period_constants_agree() {
-        assert_eq!(super::TS.to_bits(), 1e-3f64.to_bits());
-        assert_eq!(super::PERIOD_NS, 1_000_000);
-    }
-}

@@ -586,8 +586,8 @@ mod isa {
     }
 }
 
-/// What `tests/control/fuzzy.rs` compares with the definitions: the centroid's internals, which are
-/// not part of the interface.
+/// What `tests/control/fuzzy.rs` compares with the definitions: the centroid's internals,
+/// which are not part of the interface.
 #[doc(hidden)]
 pub mod check {
     use super::{FuzzyPd, POINTS, SETS};
