@@ -336,6 +336,8 @@ fn injected_faults_get_their_daemon_reaction_and_then_a_valid_run() {
 /// (the file's plant is the ideal one, to the bit); with the realistic file, the ratios move.
 #[test]
 fn report_puts_the_plant_beside_the_ideal() {
+    // Two offline reports on both cores: a heavy load beside this binary's real-time runs.
+    let _heavy = e2e_tests::exclusive();
     let dir = tempfile::tempdir().unwrap();
     for (name, ideal) in [("paper", true), ("realistic", false)] {
         let out_dir = dir.path().join(name);

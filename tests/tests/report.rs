@@ -57,6 +57,10 @@ fn itse_text(v: &Value) -> String {
 
 #[test]
 fn report_structure_figures_and_numbers() {
+    // Forty offline runs on both cores: a heavy load beside this binary's real-time test
+    // (`report_via_ipc_equals_offline`, whose plant-sim was once more than 100 ms late behind
+    // it), so one at a time.
+    let _heavy = e2e_tests::exclusive();
     let dir_guard = tempfile::Builder::new()
         .prefix("report-")
         .tempdir()
