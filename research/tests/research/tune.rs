@@ -65,16 +65,21 @@ fn shipped_sets_reproduce_their_recorded_scores() {
     }
 }
 
+/// deploy/plants/realistic.toml, read as the offline tools read it.
+fn realistic_plant() -> hardware::PlantDesc {
+    let file = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../deploy/plants/realistic.toml"
+    );
+    hardware::PlantDesc::read_offline(std::path::Path::new(file)).unwrap()
+}
+
 /// The shipped `hardware` sets, re-scored on deploy/plants/realistic.toml with the noise
 /// seeds, delay margin, combination and filter their record names, give their recorded
 /// scores to the last bit.
 #[test]
 fn shipped_hardware_sets_reproduce_their_recorded_scores() {
-    let file = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../deploy/plants/realistic.toml"
-    );
-    let desc = hardware::PlantDesc::read_offline(std::path::Path::new(file)).unwrap();
+    let desc = realistic_plant();
     let ids = control::gains::builtin_controllers("hardware");
     assert_eq!(ids.len(), 8);
     for id in ids {
@@ -138,11 +143,7 @@ fn shipped_hardware_sets_reproduce_their_recorded_scores() {
 /// objectives; one seed is the plain objective; cut-offs stop a candidate as before.
 #[test]
 fn seeds_combine_as_mean_or_worst() {
-    let file = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../deploy/plants/realistic.toml"
-    );
-    let desc = hardware::PlantDesc::read_offline(std::path::Path::new(file)).unwrap();
+    let desc = realistic_plant();
     let g = GainSet::resolve("tuned", ControllerId::ObFofpid).unwrap();
     let x = g.flat();
     let one = |seed: u64| {
