@@ -28,7 +28,15 @@ fn gauge(out: &mut String, name: &str, help: &str, v: f64) {
     let _ = writeln!(out, "# HELP {name} {help}\n# TYPE {name} gauge\n{name} {v}");
 }
 
-fn histogram(out: &mut String, name: &str, help: &str, h: &timing::TimingHistogram, sum_ns: f64) {
+/// Appends `h` to `out` as a Prometheus histogram `name` in seconds (cumulative buckets,
+/// `_sum` from `sum_ns`, `_count`).
+pub fn histogram(
+    out: &mut String,
+    name: &str,
+    help: &str,
+    h: &timing::TimingHistogram,
+    sum_ns: f64,
+) {
     let _ = writeln!(out, "# HELP {name} {help}\n# TYPE {name} histogram");
     let h = h.histogram();
     for le in BUCKETS_S {
@@ -232,26 +240,4 @@ pub fn serve(
         }
     });
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn histogram_buckets_are_cumulative() {
-        let mut h = timing::TimingHistogram::new();
-        for ns in [500, 1_500, 3_000, 40_000, 20_000_000] {
-            h.record(ns);
-        }
-        let mut o = String::new();
-        histogram(&mut o, "x_seconds", "help", &h, 20_045_000.0);
-        assert!(o.contains("x_seconds_bucket{le=\"1e-6\"} 1\n"), "{o}");
-        assert!(o.contains("x_seconds_bucket{le=\"5e-6\"} 3\n"), "{o}");
-        assert!(o.contains("x_seconds_bucket{le=\"5e-5\"} 4\n"), "{o}");
-        assert!(o.contains("x_seconds_bucket{le=\"1e-2\"} 4\n"), "{o}");
-        assert!(o.contains("x_seconds_bucket{le=\"+Inf\"} 5\n"), "{o}");
-        assert!(o.contains("x_seconds_count 5\n"), "{o}");
-        assert!(o.contains("x_seconds_sum 0.020045\n"), "{o}");
-    }
 }

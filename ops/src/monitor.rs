@@ -20,9 +20,10 @@ use crate::Result;
 /// watchers off the cores the cycle runs on.
 pub const WATCH_POLL: std::time::Duration = std::time::Duration::from_millis(10);
 
-/// Sparkline length (points) and how many samples each point covers (its maximum).
+/// Sparkline length (points).
 pub const SPARK_POINTS: usize = 120;
-const SPARK_STRIDE: u64 = 25;
+/// How many samples each sparkline point covers (it shows their maximum).
+pub const SPARK_STRIDE: u64 = 25;
 
 /// Everything a monitor has seen, ready to show.
 pub struct Monitor {
@@ -261,54 +262,5 @@ impl Monitor {
     /// The figures' names, in [`figure`] order.
     pub fn names() -> [&'static str; 4] {
         figure::NAMES
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn t(run_id: u64, seq: u64, flags: u32) -> Telemetry {
-        Telemetry {
-            run_id,
-            seq,
-            wake_latency_ns: 20_000 + seq as i64,
-            compute_ns: 1_500,
-            round_trip_ns: 5_000,
-            flags,
-            e: [1e-3, -2e-3, 3e-3],
-            ..Default::default()
-        }
-    }
-
-    #[test]
-    fn counts_runs_gaps_stale_and_faults() {
-        let Ok(mut m) = Monitor::open(&format!("montest-{}", std::process::id())) else {
-            return; // no iceoryx2 on this machine: the e2e tests cover it
-        };
-        for s in 0..100 {
-            m.sample(&t(1, s, 0));
-        }
-        m.sample(&t(1, 105, TELEMETRY_STALE));
-        m.sample(&t(2, 0, 0));
-        m.sample(&t(2, 1, TELEMETRY_FAULT));
-        assert_eq!(
-            (
-                m.samples_total,
-                m.runs_total,
-                m.gaps_total,
-                m.stale_total,
-                m.faults_total
-            ),
-            (103, 2, 1, 1, 1)
-        );
-        assert_eq!(m.since_start[0].count(), 103);
-        assert_eq!(m.spark.len(), 103 / SPARK_STRIDE as usize);
-        assert_eq!(m.last_e, [1e-3, -2e-3, 3e-3]);
-        assert!(
-            m.plain_line().contains("runs 2 gaps 1"),
-            "{}",
-            m.plain_line()
-        );
     }
 }

@@ -102,21 +102,3 @@ pub fn now_utc() -> String {
 }
 
 // ---------------------------------------------------------------- outputs
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_machine_is_described() {
-        let m = machine();
-        assert!(!m.kernel.is_empty() && m.cpus > 0, "{m:?}");
-    }
-
-    #[test]
-    fn civil_date() {
-        let d = now_utc();
-        assert_eq!(d.len(), 20, "{d}");
-        assert!(d.starts_with("20"), "{d}");
-    }
-}
