@@ -12,3 +12,26 @@ fn help_lists_subcommands() {
         assert!(text.contains(cmd), "--help lacks {cmd}: {text}");
     }
 }
+
+/// `--help` explains every subcommand and every option (clap's own consistency checks too,
+/// where clap is built with debug assertions).
+#[test]
+fn every_subcommand_and_option_has_help() {
+    use clap::CommandFactory;
+    let cmd = fofpidctl::Cli::command();
+    cmd.clone().debug_assert();
+    for sub in cmd.get_subcommands() {
+        assert!(sub.get_about().is_some(), "{} has no help", sub.get_name());
+        for arg in sub.get_arguments() {
+            if ["help", "version"].contains(&arg.get_id().as_str()) {
+                continue;
+            }
+            assert!(
+                arg.get_help().is_some() || arg.get_long_help().is_some(),
+                "fofpidctl {} --{} has no help text",
+                sub.get_name(),
+                arg.get_id()
+            );
+        }
+    }
+}
