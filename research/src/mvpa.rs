@@ -167,8 +167,8 @@ pub struct Outcome {
     pub fixtures: usize,
 }
 
-struct League<'a, O: Objective> {
-    obj: &'a O,
+struct League<'a> {
+    obj: &'a dyn Objective,
     bounds: &'a Bounds,
     x: Vec<Vec<f64>>,
     f: Vec<f64>,
@@ -176,7 +176,7 @@ struct League<'a, O: Objective> {
     evaluations: u64,
 }
 
-impl<O: Objective> League<'_, O> {
+impl League<'_> {
     /// Evaluates `cands` in parallel, each against its own cutoff.
     fn evaluate(&mut self, cands: &[Vec<f64>], cutoffs: &[f64]) -> Vec<f64> {
         self.evaluations += cands.len() as u64;
@@ -227,9 +227,9 @@ pub fn minimize<O: Objective>(
     obj: &O,
     bounds: &Bounds,
     settings: Settings,
-    progress: impl FnMut(&FixtureReport) -> bool,
+    mut progress: impl FnMut(&FixtureReport) -> bool,
 ) -> Result<Outcome> {
-    minimize_from(obj, bounds, settings, &[], progress)
+    run(obj, bounds, settings, &[], &mut progress)
 }
 
 /// As [`minimize`], with the first players set to `initial` (clipped to the box) instead of
@@ -241,6 +241,20 @@ pub fn minimize_from<O: Objective>(
     settings: Settings,
     initial: &[Vec<f64>],
     mut progress: impl FnMut(&FixtureReport) -> bool,
+) -> Result<Outcome> {
+    run(obj, bounds, settings, initial, &mut progress)
+}
+
+/// The body of [`minimize_from`], compiled once in this crate: the objective and the progress
+/// callback behind `dyn` (one indirect call per batch of candidates, each a whole simulation),
+/// so a caller's own objective or closure does not make its crate compile the algorithm and
+/// rayon's parallel iterators again.
+fn run(
+    obj: &dyn Objective,
+    bounds: &Bounds,
+    settings: Settings,
+    initial: &[Vec<f64>],
+    progress: &mut dyn FnMut(&FixtureReport) -> bool,
 ) -> Result<Outcome> {
     settings.validate()?;
     let n = settings.players;

@@ -469,6 +469,18 @@ pub fn run_on(
     plant: Option<&hardware::PlantDesc>,
     progress: impl Fn(usize, usize) -> bool + Sync,
 ) -> Result<SweepResult> {
+    run_with(spec, gains, shard, path, plant, &progress)
+}
+
+/// The body of [`run_on`], compiled once in this crate whatever closure a caller passes.
+fn run_with(
+    spec: &SweepSpec,
+    gains: &[GainSet],
+    shard: Shard,
+    path: Option<BatchPath>,
+    plant: Option<&hardware::PlantDesc>,
+    progress: &(dyn Fn(usize, usize) -> bool + Sync),
+) -> Result<SweepResult> {
     spec.validate()?;
     let rig = Rig {
         hardware: plant.copied(),

@@ -585,6 +585,14 @@ pub fn tune(
     req: &TuneRequest,
     mut on_fixture: impl FnMut(&crate::mvpa::FixtureReport) -> bool,
 ) -> Result<TuneResult> {
+    tune_with(req, &mut on_fixture)
+}
+
+/// The body of [`tune`], compiled once in this crate whatever closure a caller passes.
+fn tune_with(
+    req: &TuneRequest,
+    on_fixture: &mut dyn FnMut(&crate::mvpa::FixtureReport) -> bool,
+) -> Result<TuneResult> {
     let (b, _) = bounds(req.controller, &req.bounds)?;
     let per_joint = req.controller.param_names().len();
     let b = if req.tie_joints {
