@@ -227,9 +227,9 @@ pub fn minimize<O: Objective>(
     obj: &O,
     bounds: &Bounds,
     settings: Settings,
-    mut progress: impl FnMut(&FixtureReport) -> bool,
+    progress: impl FnMut(&FixtureReport) -> bool,
 ) -> Result<Outcome> {
-    run(obj, bounds, settings, &[], &mut progress)
+    minimize_from(obj, bounds, settings, &[], progress)
 }
 
 /// As [`minimize`], with the first players set to `initial` (clipped to the box) instead of
