@@ -6,7 +6,8 @@
 //! the client's verdict and the services' status and fault records name what was done. Every
 //! step has a deadline (a step that passes it is a hang, and the soak goes on); the services'
 //! file descriptors, memory, iceoryx2 nodes and shared-memory segments are read after every
-//! run. The seed replays the same schedule.
+//! run — the nodes and segments of this system alone, so that other systems on the machine
+//! (a service, a test) neither hide a leak nor fake one. The seed replays the same schedule.
 
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -131,9 +132,10 @@ pub struct Resources {
     pub plant_rss_kib: u64,
     pub daemon_fds: u64,
     pub plant_fds: u64,
-    /// iceoryx2 nodes on the machine (alive or dead).
+    /// iceoryx2 nodes of this system, alive or dead: its services' (named after its
+    /// namespace) and those of the clients the soak started (`fofpidctl-PID`).
     pub nodes: u64,
-    /// Shared-memory segments of iceoryx2 (`/dev/shm/iox2_*`).
+    /// iceoryx2 shared-memory segments (`/dev/shm/iox2_*`) that the two services have mapped.
     pub shm_segments: u64,
 }
 
@@ -178,28 +180,64 @@ fn fds(pid: u32) -> u64 {
     std::fs::read_dir(format!("/proc/{pid}/fd")).map_or(0, |d| d.count() as u64)
 }
 
-fn resources(sys: &System) -> Resources {
+/// Whether iceoryx2 node `name` belongs to the system of namespace `ns`: a service's node
+/// (`fofpidd-NS`, `fofpidd-NS-cycle`, `plant-sim-NS`, `plant-sim-NS-watch`) or a node of one of
+/// the soak's own processes (`fofpidctl-PID`, PID in `clients`).
+pub fn ours(name: &str, ns: &str, clients: &[u32]) -> bool {
+    let service = ["fofpidd-", "plant-sim-"].iter().any(|p| {
+        name.strip_prefix(p)
+            .and_then(|rest| rest.strip_prefix(ns))
+            .is_some_and(|tail| matches!(tail, "" | "-cycle" | "-watch"))
+    });
+    service
+        || name
+            .strip_prefix("fofpidctl-")
+            .and_then(|pid| pid.parse::<u32>().ok())
+            .is_some_and(|pid| clients.contains(&pid))
+}
+
+/// The distinct iceoryx2 segments (`/dev/shm/iox2_*`) that the processes `pids` have mapped.
+fn mapped_segments(pids: &[u32]) -> u64 {
+    let mut seen = std::collections::BTreeSet::new();
+    for pid in pids {
+        let Ok(maps) = std::fs::read_to_string(format!("/proc/{pid}/maps")) else {
+            continue;
+        };
+        for path in maps.lines().filter_map(|l| l.split_whitespace().nth(5)) {
+            if path.starts_with("/dev/shm/iox2_") {
+                seen.insert(path.to_string());
+            }
+        }
+    }
+    seen.len() as u64
+}
+
+fn resources(sys: &System, clients: &[u32]) -> Resources {
     let (d, p) = (sys.pid(DAEMON).unwrap_or(0), sys.pid(PLANT).unwrap_or(0));
     let mut nodes = 0;
     let _ = iceoryx2::node::Node::<iceoryx2::prelude::ipc::Service>::list(
         iceoryx2::config::Config::global_config(),
-        |_| {
-            nodes += 1;
+        |state| {
+            use iceoryx2::node::{NodeState, NodeView};
+            let name = match &state {
+                NodeState::Alive(v) => v.details().as_ref().map(|d| d.name().to_string()),
+                NodeState::Dead(v) => v.details().as_ref().map(|d| d.name().to_string()),
+                // Without details there is no name to tell whose it is.
+                NodeState::Inaccessible(_) | NodeState::Undefined(_) => None,
+            };
+            if name.is_some_and(|n| ours(&n, &sys.namespace, clients)) {
+                nodes += 1;
+            }
             iceoryx2::prelude::CallbackProgression::Continue
         },
     );
-    let shm = std::fs::read_dir("/dev/shm").map_or(0, |d| {
-        d.filter_map(|e| e.ok())
-            .filter(|e| e.file_name().to_string_lossy().starts_with("iox2_"))
-            .count() as u64
-    });
     Resources {
         daemon_rss_kib: rss_kib(d),
         plant_rss_kib: rss_kib(p),
         daemon_fds: fds(d),
         plant_fds: fds(p),
         nodes,
-        shm_segments: shm,
+        shm_segments: mapped_segments(&[d, p]),
     }
 }
 
@@ -315,12 +353,23 @@ pub fn soak(
     let total = Duration::from_secs_f64(req.minutes * 60.0);
     let mut episodes = Vec::new();
     let mut restarts = 0;
+    // The soak's own processes, whose iceoryx2 nodes count as the system's: this one (its
+    // connections) and every client it starts.
+    let mut clients = vec![std::process::id()];
     let mut start = None;
     let mut lives: Vec<Life> = Vec::new();
     let mut i = 0;
     while started.elapsed() < total && !stop.load(Ordering::Relaxed) {
         let (action, at_s, free) = schedule(req.seed, i, req.deadline_ms, req.run_s);
-        let ep = episode(&mut sys, req, action, at_s, free, &mut restarts);
+        let ep = episode(
+            &mut sys,
+            req,
+            action,
+            at_s,
+            free,
+            &mut restarts,
+            &mut clients,
+        );
         let mut ep = ep.unwrap_or_else(|e| (false, format!("error: {e}"), false));
         // The next run needs both services idle and answering: bounded, else a hang.
         let ready = wait_for(Duration::from_secs(10), || {
@@ -346,7 +395,7 @@ pub fn soak(
             hang: ep.2,
         });
         if start.is_none() {
-            start = Some(resources(&sys));
+            start = Some(resources(&sys, &clients));
         }
         for who in [DAEMON, PLANT] {
             let Some(pid) = sys.pid(who) else { continue };
@@ -371,7 +420,7 @@ pub fn soak(
         i += 1;
         progress(i, started.elapsed().as_secs());
     }
-    let end = resources(&sys);
+    let end = resources(&sys, &clients);
     let mut summary: Vec<(String, u64, u64, u64)> = Vec::new();
     for e in &episodes {
         match summary.iter_mut().find(|s| s.0 == e.action) {
@@ -406,9 +455,11 @@ fn episode(
     at_s: f64,
     free: bool,
     restarts: &mut u64,
+    clients: &mut Vec<u32>,
 ) -> Result<(bool, String, bool)> {
     let ns = sys.namespace.clone();
     let mut c = client(&ns, free, req.run_s)?;
+    clients.push(c.id());
     // Until the run is under way (bounded).
     let running = wait_for(Duration::from_secs(10), || {
         sys.connection()
@@ -645,9 +696,9 @@ pub fn print(r: &ChaosReport) {
         ),
         ("fofpidd open fds", r.start.daemon_fds, r.end.daemon_fds),
         ("plant-sim open fds", r.start.plant_fds, r.end.plant_fds),
-        ("iceoryx2 nodes", r.start.nodes, r.end.nodes),
+        ("iceoryx2 nodes of this system", r.start.nodes, r.end.nodes),
         (
-            "shared-memory segments",
+            "shared-memory segments the services map",
             r.start.shm_segments,
             r.end.shm_segments,
         ),
