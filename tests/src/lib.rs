@@ -1,4 +1,4 @@
-//! Helpers for the end-to-end tests in `tests/tests/`: they run the real binaries
+//! Helpers for the end-to-end tests in `tests/tests/` (one binary, `e2e/`): they run the real binaries
 //! (`fofpidd`, `plant-sim`, `fofpidctl`) as separate processes, started by the same launcher
 //! `fofpidctl demo` uses.
 
@@ -69,7 +69,8 @@ pub fn bin(name: &str) -> Command {
 
 /// One test at a time runs real-time systems or heavy loads, across test processes (cargo and
 /// nextest alike): on a 2-core machine, parallel systems starve each other and their
-/// deadlines fire. Held until dropped.
+/// deadlines fire. Held until dropped. (The chaos soak, with 100 ms deadlines, runs without
+/// it: `e2e/chaos.rs`.)
 pub struct Exclusive(File);
 
 impl Drop for Exclusive {

@@ -1,13 +1,17 @@
 //! `fofpidctl soak --chaos`, short: two minutes with a fixed seed against a system of its own.
 //! Every run's verdict must name the fault that was done, no step may hang, and the services
 //! may not collect file descriptors, iceoryx2 nodes or shared-memory segments.
+//!
+//! Not under the test lock: its deadlines are 100 ms, so the other tests' systems and loads on
+//! the machine's other core cannot fire them, and it counts only its own system's nodes and
+//! segments (`ops::chaos`). So its two minutes pass beside the other end-to-end tests instead
+//! of after them; a verdict it gets wrong because of them is still a failure.
 
-use e2e_tests::{bin, exclusive};
+use e2e_tests::bin;
 use serde_json::Value;
 
 #[test]
 fn two_minutes_of_chaos_every_verdict_right_no_hang_no_leak() {
-    let _one = exclusive();
     let dir = tempfile::tempdir().unwrap();
     let out_path = dir.path().join("chaos.json");
     let out = bin("fofpidctl")
@@ -44,7 +48,8 @@ fn two_minutes_of_chaos_every_verdict_right_no_hang_no_leak() {
         r["summary"]
     );
     // No leak: over each process's life its descriptors stay where they were after its first
-    // run, and the machine's iceoryx2 nodes and segments where they were at the start.
+    // run, and the system's iceoryx2 nodes and the segments its services map where they were
+    // after the first run.
     for l in r["lives"].as_array().unwrap() {
         let (a, b) = (
             l["fds_first"].as_u64().unwrap(),
