@@ -615,13 +615,22 @@ fn episode(
                 && !valid,
             "the plant's torque-timeout safe action, an INVALID run",
         ),
+        // A killed peer is seen by whichever side looks first: the other service's deadline,
+        // or the client's lease renewal, which finds the peer's service gone as soon as any
+        // process on the machine has created an iceoryx2 node (that removes dead nodes'
+        // services) and then ends the run itself, its verdict naming the peer.
         Action::KillPlant => ok(
-            dfault == Some(Cause::StateTimeout) && dmsg.contains("plant-sim is gone") && !valid,
-            "the daemon's state-timeout fault saying plant-sim is gone, an INVALID run",
+            ((dfault == Some(Cause::StateTimeout) && dmsg.contains("plant-sim is gone"))
+                || problems.contains("plant-sim is not running"))
+                && !valid,
+            "the daemon's state-timeout fault saying plant-sim is gone (or the client's \
+             verdict that plant-sim stopped running), an INVALID run",
         ),
         Action::KillDaemon => ok(
-            pfault == Some(Cause::TorqueTimeout) && !valid,
-            "the plant's torque-timeout safe action, an INVALID run",
+            (pfault == Some(Cause::TorqueTimeout) || problems.contains("fofpidd is not running"))
+                && !valid,
+            "the plant's torque-timeout safe action (or the client's verdict that fofpidd \
+             stopped running), an INVALID run",
         ),
         Action::KillClient => {
             // Both services end the run by themselves when the lease runs out.
