@@ -202,58 +202,83 @@ fn lanes_equal_scalar_runs(rig: &Rig, ticks: u64) {
     ));
     cases.push((ControllerId::FofpdI, ControlOptions::default(), true));
     cases.push((ControllerId::TbFofpid, ControlOptions::default(), true));
-    for (id, options, extras) in cases {
-        let mut jobs: Vec<Job> = (0..9)
-            .map(|l| {
-                let mut scenario = scen[l % 4].scenario();
-                scenario.ticks = ticks;
-                let mut gains = lane_gains(id, l);
-                if extras {
-                    // Per lane its own values, on the same joints.
-                    let k = 1.0 + 0.1 * l as f64;
-                    let t = |viscous, coulomb| FrictionTerms { viscous, coulomb };
-                    gains = gains
-                        .with_filters([Some(200.0 * k), None, Some(900.0)])
-                        .with_friction([
-                            t(Some(0.05 * k), Some(0.1 * k)),
-                            t(None, Some(0.2)),
-                            t(Some(0.02 * k), None),
-                        ]);
-                }
-                Job {
-                    gains,
-                    scenario,
-                    cutoff: f64::INFINITY,
-                }
-            })
-            .collect();
-        // One lane with a cut-off it will pass, to see the lanes stop independently.
-        jobs[1].cutoff = 1e-9;
-        let scalar: Vec<(Score, RunOutcome)> = jobs
-            .iter()
-            .map(|j| {
-                (
-                    score(&j.gains, &j.scenario, rig, options, j.cutoff),
-                    simulate(&j.gains, &j.scenario, rig, options, true),
-                )
-            })
-            .collect();
-        for path in BatchPath::available() {
-            let batch = run_batch_with(path, &jobs, rig, options, true);
-            for (l, job) in jobs.iter().enumerate() {
-                let (sc, one) = &scalar[l];
-                let (bscore, bout) = &batch[l];
-                assert_eq!(bscore, sc, "{id} lane {l} {path:?}");
-                if job.cutoff.is_finite() {
-                    continue;
-                }
-                assert_eq!(bout.trajectory.len(), one.trajectory.len(), "{id} lane {l}");
-                assert!(
-                    bits(bout) == bits(one),
-                    "{id} lane {l} {path:?}: samples differ"
-                );
-                assert_eq!(bout.metrics, one.metrics, "{id} lane {l} {path:?}");
+    // The cases are independent: as many at a time as there are cores, so that the test
+    // takes about its cases' time divided by the cores, not their sum.
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    std::thread::scope(|s| {
+        for _ in 0..threads {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(&(id, options, extras)) = cases.get(i) else {
+                    break;
+                };
+                lanes_equal_scalar_case(rig, ticks, &scen, id, options, extras);
+            });
+        }
+    });
+}
+
+/// One case of [`lanes_equal_scalar_runs`]: nine lanes of structure `id`, every batch path
+/// against the scalar runs.
+fn lanes_equal_scalar_case(
+    rig: &Rig,
+    ticks: u64,
+    scen: &[ScenarioId; 4],
+    id: ControllerId,
+    options: ControlOptions,
+    extras: bool,
+) {
+    let mut jobs: Vec<Job> = (0..9)
+        .map(|l| {
+            let mut scenario = scen[l % 4].scenario();
+            scenario.ticks = ticks;
+            let mut gains = lane_gains(id, l);
+            if extras {
+                // Per lane its own values, on the same joints.
+                let k = 1.0 + 0.1 * l as f64;
+                let t = |viscous, coulomb| FrictionTerms { viscous, coulomb };
+                gains = gains
+                    .with_filters([Some(200.0 * k), None, Some(900.0)])
+                    .with_friction([
+                        t(Some(0.05 * k), Some(0.1 * k)),
+                        t(None, Some(0.2)),
+                        t(Some(0.02 * k), None),
+                    ]);
             }
+            Job {
+                gains,
+                scenario,
+                cutoff: f64::INFINITY,
+            }
+        })
+        .collect();
+    // One lane with a cut-off it will pass, to see the lanes stop independently.
+    jobs[1].cutoff = 1e-9;
+    let scalar: Vec<(Score, RunOutcome)> = jobs
+        .iter()
+        .map(|j| {
+            (
+                score(&j.gains, &j.scenario, rig, options, j.cutoff),
+                simulate(&j.gains, &j.scenario, rig, options, true),
+            )
+        })
+        .collect();
+    for path in BatchPath::available() {
+        let batch = run_batch_with(path, &jobs, rig, options, true);
+        for (l, job) in jobs.iter().enumerate() {
+            let (sc, one) = &scalar[l];
+            let (bscore, bout) = &batch[l];
+            assert_eq!(bscore, sc, "{id} lane {l} {path:?}");
+            if job.cutoff.is_finite() {
+                continue;
+            }
+            assert_eq!(bout.trajectory.len(), one.trajectory.len(), "{id} lane {l}");
+            assert!(
+                bits(bout) == bits(one),
+                "{id} lane {l} {path:?}: samples differ"
+            );
+            assert_eq!(bout.metrics, one.metrics, "{id} lane {l} {path:?}");
         }
     }
 }
