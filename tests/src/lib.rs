@@ -69,7 +69,7 @@ pub fn bin(name: &str) -> Command {
 
 /// One test at a time runs real-time systems or heavy loads, across test processes (cargo and
 /// nextest alike): on a 2-core machine, parallel systems starve each other and their
-/// deadlines fire. Held until dropped. (The chaos soak, with 100 ms deadlines, runs without
+/// deadlines fire. Held until dropped. (The chaos soak, with 200 ms deadlines, runs without
 /// it: `e2e/chaos.rs`.)
 pub struct Exclusive(File);
 

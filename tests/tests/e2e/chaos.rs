@@ -2,10 +2,11 @@
 //! Every run's verdict must name the fault that was done, no step may hang, and the services
 //! may not collect file descriptors, iceoryx2 nodes or shared-memory segments.
 //!
-//! Not under the test lock: its deadlines are 100 ms, so the other tests' systems and loads on
-//! the machine's other core cannot fire them, and it counts only its own system's nodes and
-//! segments (`ops::chaos`). So its two minutes pass beside the other end-to-end tests instead
-//! of after them; a verdict it gets wrong because of them is still a failure.
+//! Not under the test lock: its deadlines are 200 ms, twice the 100 ms a plant-sim was once
+//! seen late by while another test's offline runs filled both cores (README, Builds), so the
+//! other tests' systems and loads leave them room; and it counts only its own system's nodes
+//! and segments (`ops::chaos`). So its two minutes pass beside the other end-to-end tests
+//! instead of after them; a verdict it gets wrong because of them is still a failure.
 
 use e2e_tests::bin;
 use serde_json::Value;
@@ -23,7 +24,7 @@ fn two_minutes_of_chaos_every_verdict_right_no_hang_no_leak() {
             "--seed",
             "1",
             "--deadline-ms",
-            "100",
+            "200",
         ])
         .arg("--out")
         .arg(&out_path)
