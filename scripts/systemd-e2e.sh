@@ -8,6 +8,7 @@
 # OUT_DIR, prints a table, exits 1 if a check failed.
 #
 # usage: scripts/systemd-e2e.sh BIN_DIR [OUT_DIR]
+#        scripts/systemd-e2e.sh --root-only    (builds the cached root, boots nothing)
 #   BIN_DIR holds fofpidd, plant-sim, fofpidctl (e.g. target/release).
 # It skips (exit 0, saying why on a line that starts with SKIP) where it cannot run: not
 # root, neither mmdebstrap nor debootstrap, no systemd-nspawn, no Debian mirror. The Debian
@@ -15,12 +16,22 @@
 # downloads with apt and writes the tarball itself; 27 s against 60 s on Zen 1), else with
 # debootstrap, and cached as a tarball under target/systemd-e2e/ (keyed by tool, suite and
 # package list; FOFPID_E2E_CACHE moves it, FOFPID_E2E_BOOTSTRAP=debootstrap picks the older
-# tool); every run unpacks a fresh copy into a private temporary directory.
+# tool); every run unpacks a fresh copy into a private temporary directory. The root is built
+# at idle priority (SCHED_IDLE, idle I/O class): it takes only what nothing else on the machine
+# wants, so it can run beside real-time tests (the e2e test builds it with --root-only before
+# it takes the test lock for the boot).
 set -euo pipefail
 
 repo=$(cd "$(dirname "$0")/.." && pwd)
-bin=$(cd "${1:?usage: systemd-e2e.sh BIN_DIR [OUT_DIR]}" && pwd)
-out=${2:-}
+usage="usage: systemd-e2e.sh BIN_DIR [OUT_DIR] | systemd-e2e.sh --root-only"
+root_only=""
+if [ "${1:-}" = --root-only ]; then
+  root_only=1
+  [ $# = 1 ] || { echo "$usage" >&2; exit 2; }
+else
+  bin=$(cd "${1:?$usage}" && pwd)
+  out=${2:-}
+fi
 suite=bookworm
 mirror=${FOFPID_E2E_MIRROR:-http://deb.debian.org/debian}
 packages=systemd,systemd-sysv,dbus,sudo,procps
@@ -47,9 +58,15 @@ case "$tool" in
      exit 2 ;;
 esac
 command -v systemd-nspawn >/dev/null || skip "systemd-nspawn is not installed (apt-get install systemd-container)"
-for b in fofpidd plant-sim fofpidctl; do
-  [ -x "$bin/$b" ] || { echo "error: $bin/$b is missing (cargo build --release)" >&2; exit 2; }
-done
+if [ -z "$root_only" ]; then
+  for b in fofpidd plant-sim fofpidctl; do
+    [ -x "$bin/$b" ] || { echo "error: $bin/$b is missing (cargo build --release)" >&2; exit 2; }
+  done
+fi
+# The bootstrap's priority: the idle scheduling class for its CPU and its disk.
+idle=()
+command -v chrt >/dev/null && idle+=(chrt --idle 0)
+command -v ionice >/dev/null && idle+=(ionice -c 3)
 
 cache=${FOFPID_E2E_CACHE:-$repo/target/systemd-e2e}
 mkdir -p "$cache"
@@ -65,14 +82,14 @@ if [ ! -s "$tarball" ]; then
   echo "building the Debian root ($suite, minbase + $packages) with $tool into $tarball ..."
   # Nothing of the host is in it; the tarball is written whole, then renamed.
   if [ "$tool" = mmdebstrap ]; then
-    if ! mmdebstrap --variant=minbase --format=tar --include="$packages" "$suite" "$tarball.part.$$" "$mirror" \
+    if ! "${idle[@]}" mmdebstrap --variant=minbase --format=tar --include="$packages" "$suite" "$tarball.part.$$" "$mirror" \
       >"$work/bootstrap.log" 2>&1; then
       tail -5 "$work/bootstrap.log"
       rm -f "$tarball.part.$$"
       skip "mmdebstrap of $suite from $mirror failed (no mirror reachable?)"
     fi
   else
-    if ! debootstrap --variant=minbase --include="$packages" "$suite" "$work/build" "$mirror" \
+    if ! "${idle[@]}" debootstrap --variant=minbase --include="$packages" "$suite" "$work/build" "$mirror" \
       >"$work/bootstrap.log" 2>&1; then
       tail -5 "$work/bootstrap.log"
       skip "debootstrap of $suite from $mirror failed (no mirror reachable?)"
@@ -81,6 +98,10 @@ if [ ! -s "$tarball" ]; then
     rm -rf "$work/build"
   fi
   mv "$tarball.part.$$" "$tarball"
+fi
+if [ -n "$root_only" ]; then
+  echo "root ready: $tarball ($(awk "BEGIN{printf \"%.1f\", $(date +%s.%N) - $t0}") s)"
+  exit 0
 fi
 root="$work/root"
 mkdir -p "$root"

@@ -359,11 +359,12 @@ fn sixteen_watchers_at_once_leave_the_run_without_a_gap() {
     }
     let dir = tempfile::tempdir().unwrap();
     let mcap = dir.path().join("watch.mcap");
+    // Stopped with Ctrl-C once the run is over (the duration only bounds it).
     let record = bin("fofpidctl")
         .args([
             "record",
             "--duration",
-            "8",
+            "30",
             "--out",
             mcap.to_str().unwrap(),
             "--namespace",
@@ -404,6 +405,7 @@ fn sixteen_watchers_at_once_leave_the_run_without_a_gap() {
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["valid"], json!(true), "{v}");
     assert_eq!(v["timing"]["missing_samples"], 0, "{v}");
+    e2e_tests::signal(&record, libc::SIGINT);
     let rec = record.wait_with_output().unwrap();
     let summary = String::from_utf8_lossy(&rec.stdout);
     assert!(summary.contains("/fofpid/telemetry"), "{summary}");

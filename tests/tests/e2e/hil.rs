@@ -650,7 +650,8 @@ fn run_with_a_plant_file_for_one_run() {
 
 /// The faults fofpidd cannot see, injected into one real-time run: the daemon never leaves
 /// `running` for `fault`, the run completes with the verdict `under-fault` (exit 5) naming the
-/// span the plant flagged, and the tracking is worse than without them.
+/// span the plant flagged, and the tracking is worse than without them. The first 5 s of the
+/// scenario: the last fault begins at 4 s.
 #[test]
 fn injected_faults_the_daemon_cannot_see_give_an_under_fault_verdict() {
     let sys = start_with("inject2", SystemOptions::default());
@@ -664,6 +665,8 @@ fn injected_faults_the_daemon_cannot_see_give_an_under_fault_verdict() {
             "lockstep",
             "--pace",
             "realtime",
+            "--duration",
+            "5",
         ],
     );
     std::thread::sleep(std::time::Duration::from_millis(400));
@@ -718,10 +721,25 @@ fn injected_faults_the_daemon_cannot_see_give_an_under_fault_verdict() {
         "{}",
         v["plant_fault"]
     );
-    let ideal = simulate(&["--controller", "fofpd-i", "--json"]);
+    assert_eq!(v["samples"], 5001, "{v}");
+    // The same 5 s without the faults, on the same system (lockstep as fast as it goes).
+    let clean = json_of(&ctl(
+        &sys,
+        &[
+            "run",
+            "--controller",
+            "fofpd-i",
+            "--pace",
+            "asap",
+            "--duration",
+            "5",
+            "--json",
+        ],
+    ));
+    assert_eq!(clean["valid"], true, "{clean}");
     assert!(
-        v["itse"].as_f64().unwrap() > ideal["itse"].as_f64().unwrap(),
-        "{v} vs {ideal}"
+        v["itse"].as_f64().unwrap() > clean["itse"].as_f64().unwrap(),
+        "{v} vs {clean}"
     );
     let st = json_of(&ctl(&sys, &["status", "--json"]));
     assert_eq!(st["state"], "idle", "{st}");

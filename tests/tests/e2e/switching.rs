@@ -452,9 +452,13 @@ fn check_row(sys: &e2e_tests::TestSystem, row: &[String], seen: &mut Vec<String>
             .collect();
         let says = row[1].trim_matches('`');
         let (verdict, exit): (&str, i32) = (&row[3], row[4].parse().unwrap());
-        let runner = background_run(sys, "2", &[]);
+        // The table's scheduled faults begin at 0.5 s: a second of run covers them. The
+        // controller's NaN is injected by hand after half a second of running: its runs keep
+        // 1.5 s after that for the command to arrive.
+        let by_hand = args.contains(&"controller-nan");
+        let runner = background_run(sys, if by_hand { "2" } else { "1" }, &[]);
         wait_running(sys);
-        if args.contains(&"controller-nan") {
+        if by_hand {
             std::thread::sleep(Duration::from_millis(500));
         }
         let mut a = vec!["inject"];

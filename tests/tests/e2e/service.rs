@@ -32,9 +32,22 @@ const CHECKS: [&str; 17] = [
 
 #[test]
 fn the_units_under_a_real_systemd() {
-    // Heavy (a booted container with both services at real-time priority): alone.
-    let _alone = e2e_tests::exclusive();
     let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    // The Debian root first (once per build directory, about 20 s of dpkg where it is not
+    // cached), without the test lock: the script builds it at idle priority, so it takes
+    // only what the real-time tests running meanwhile leave.
+    let root = Command::new(repo.join("scripts/systemd-e2e.sh"))
+        .arg("--root-only")
+        .output()
+        .expect("scripts/systemd-e2e.sh --root-only");
+    println!("{}", String::from_utf8_lossy(&root.stdout));
+    assert!(
+        root.status.success(),
+        "{}",
+        String::from_utf8_lossy(&root.stderr)
+    );
+    // The boot is heavy (a container with both services at real-time priority): alone.
+    let _alone = e2e_tests::exclusive();
     let out_dir = tempfile::tempdir().unwrap();
     let out = Command::new(repo.join("scripts/systemd-e2e.sh"))
         .arg(e2e_tests::bin_dir())
