@@ -221,9 +221,8 @@ mod tests {
             (c.priority, c.state_periods, c.trigger),
             (10, 7, Trigger::State)
         );
-        let dir = std::env::temp_dir().join(format!("fofpidd-config-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let f = dir.join("t.toml");
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("t.toml");
         std::fs::write(&f, "priority = 10").unwrap();
         let c = load(
             Some(&f),
@@ -235,7 +234,7 @@ mod tests {
         .unwrap();
         assert_eq!((c.priority, c.lock_memory), (50, false), "flags win");
         assert_eq!(c.cpu_dma_latency_us, Some(0), "held at 0 µs by default");
-        let _ = std::fs::remove_dir_all(&dir);
+        drop(dir);
         let c = parse("hold_cpu_dma_latency = false").unwrap();
         assert_eq!(c.cpu_dma_latency_us, None);
         let e = parse("cpu_dma_latency_us = 20000").unwrap_err().to_string();

@@ -48,7 +48,7 @@ pub struct Ports {
 
 impl Ports {
     pub fn open(names: &Names) -> Result<Self, DaemonError> {
-        let node = node(&format!("fofpidd-{}-cycle", names.namespace))?;
+        let node = node(&names.daemon_cycle_node())?;
         Ok(Ports {
             state_sub: joint_state_subscriber(&node, names)?,
             torque_pub: torque_publisher(&node, names)?,

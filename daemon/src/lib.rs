@@ -73,7 +73,7 @@ pub fn start(cfg: &Config, process: ProcessRt<'_>) -> Result<Started, DaemonErro
         Some(p) => Some(hardware::PlantDesc::read_nominal(p)?),
         None => None,
     };
-    let node_name = format!("fofpidd-{}", names.namespace);
+    let node_name = names.daemon_node();
     let node = shm_schema::node(&node_name)?;
     let (cleaned, _) = svc::instance::cleanup_dead_nodes(&node);
     let server = shm_schema::daemon_server(&node, &names).map_err(|e| {
@@ -169,7 +169,7 @@ pub fn start(cfg: &Config, process: ProcessRt<'_>) -> Result<Started, DaemonErro
             client_timeout: Duration::from_millis(cfg.client_ms),
             allow_inject: cfg.allow_inject,
             nominal,
-            namespace: names.namespace.clone(),
+            plant_node: names.plant_node(),
             fallback: match &cfg.fallback {
                 None => None,
                 Some(f) => {

@@ -36,8 +36,8 @@ pub struct SupervisorConfig {
     /// The feedback linearisation's arm model for every controller loaded (`--nominal`);
     /// `None`: Table I's.
     pub nominal: Option<arm::ArmParams>,
-    /// The namespace served (to find the plant's process when its states stop).
-    pub namespace: String,
+    /// plant-sim's node in the namespace served (to find its process when its states stop).
+    pub plant_node: String,
     /// The controller that takes over when the loaded one fails (`[fallback]`).
     pub fallback: Option<FallbackConfig>,
 }
@@ -519,10 +519,7 @@ impl Supervisor {
                     record.cause(),
                     Cause::StateTimeout | Cause::FirstStateTimeout
                 )
-                .then(|| {
-                    let who = format!("plant-sim-{}", self.cfg.namespace);
-                    shm_schema::PeerLiveness::of(&who).describe("plant-sim")
-                });
+                .then(|| shm_schema::PeerLiveness::of(&self.cfg.plant_node).describe("plant-sim"));
                 let line = self.event_line();
                 // Fields for the journal (RUN_ID, CAUSE, STATE, CONTROLLER) and JSON lines.
                 let (cause, state) = (record.cause().as_str(), self.shared.state().as_str());

@@ -13,7 +13,9 @@ use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use shm_schema::{Cause, DaemonCommand, DaemonRequest, DaemonState, PlantCommand, PlantRequest};
+use shm_schema::{
+    Cause, DaemonCommand, DaemonRequest, DaemonState, Names, PlantCommand, PlantRequest,
+};
 
 use crate::launch::{exe_dir, System, SystemOptions, DAEMON, PLANT};
 use crate::soak::rss_kib;
@@ -31,6 +33,8 @@ pub struct ChaosRequest {
     pub deadline_ms: u64,
     /// Run time of each run, s.
     pub run_s: f64,
+    /// SCHED_FIFO priority of both services; `None` keeps theirs.
+    pub priority: Option<u8>,
 }
 
 /// One fault of the schedule.
@@ -157,6 +161,8 @@ pub struct ChaosReport {
     pub minutes: f64,
     pub seed: u64,
     pub deadline_ms: u64,
+    /// Both services' SCHED_FIFO priority, if the soak set it.
+    pub priority: Option<u8>,
     pub episodes: Vec<Episode>,
     /// Per action kind: (kind, runs, right verdicts, hangs).
     pub summary: Vec<(String, u64, u64, u64)>,
@@ -180,20 +186,12 @@ fn fds(pid: u32) -> u64 {
     std::fs::read_dir(format!("/proc/{pid}/fd")).map_or(0, |d| d.count() as u64)
 }
 
-/// Whether iceoryx2 node `name` belongs to the system of namespace `ns`: a service's node
-/// (`fofpidd-NS`, `fofpidd-NS-cycle`, `plant-sim-NS`, `plant-sim-NS-watch`) or a node of one of
-/// the soak's own processes (`fofpidctl-PID`, PID in `clients`).
-pub fn ours(name: &str, ns: &str, clients: &[u32]) -> bool {
-    let service = ["fofpidd-", "plant-sim-"].iter().any(|p| {
-        name.strip_prefix(p)
-            .and_then(|rest| rest.strip_prefix(ns))
-            .is_some_and(|tail| matches!(tail, "" | "-cycle" | "-watch"))
-    });
-    service
-        || name
-            .strip_prefix("fofpidctl-")
-            .and_then(|pid| pid.parse::<u32>().ok())
-            .is_some_and(|pid| clients.contains(&pid))
+/// The iceoryx2 nodes of the system of `names`: its services' ([`Names::service_nodes`]) and
+/// those of the soak's own processes (`clients`, [`shm_schema::client_node`]).
+pub fn own_nodes(names: &Names, clients: &[u32]) -> Vec<String> {
+    let mut own = names.service_nodes().to_vec();
+    own.extend(clients.iter().map(|&pid| shm_schema::client_node(pid)));
+    own
 }
 
 /// The distinct iceoryx2 segments (`/dev/shm/iox2_*`) that the processes `pids` have mapped.
@@ -212,8 +210,9 @@ fn mapped_segments(pids: &[u32]) -> u64 {
     seen.len() as u64
 }
 
-fn resources(sys: &System, clients: &[u32]) -> Resources {
+fn resources(sys: &System, clients: &[u32]) -> Result<Resources> {
     let (d, p) = (sys.pid(DAEMON).unwrap_or(0), sys.pid(PLANT).unwrap_or(0));
+    let own = own_nodes(&Names::new(&sys.namespace)?, clients);
     let mut nodes = 0;
     let _ = iceoryx2::node::Node::<iceoryx2::prelude::ipc::Service>::list(
         iceoryx2::config::Config::global_config(),
@@ -225,20 +224,20 @@ fn resources(sys: &System, clients: &[u32]) -> Resources {
                 // Without details there is no name to tell whose it is.
                 NodeState::Inaccessible(_) | NodeState::Undefined(_) => None,
             };
-            if name.is_some_and(|n| ours(&n, &sys.namespace, clients)) {
+            if name.is_some_and(|n| own.contains(&n)) {
                 nodes += 1;
             }
             iceoryx2::prelude::CallbackProgression::Continue
         },
     );
-    Resources {
+    Ok(Resources {
         daemon_rss_kib: rss_kib(d),
         plant_rss_kib: rss_kib(p),
         daemon_fds: fds(d),
         plant_fds: fds(p),
         nodes,
         shm_segments: mapped_segments(&[d, p]),
-    }
+    })
 }
 
 fn signal(pid: u32, sig: i32) {
@@ -347,6 +346,7 @@ pub fn soak(
 ) -> Result<ChaosReport> {
     let mut sys = System::start(SystemOptions {
         deadline_ms: Some(req.deadline_ms),
+        priority: req.priority,
         ..SystemOptions::default()
     })?;
     let started = Instant::now();
@@ -395,7 +395,7 @@ pub fn soak(
             hang: ep.2,
         });
         if start.is_none() {
-            start = Some(resources(&sys, &clients));
+            start = Some(resources(&sys, &clients)?);
         }
         for who in [DAEMON, PLANT] {
             let Some(pid) = sys.pid(who) else { continue };
@@ -420,7 +420,7 @@ pub fn soak(
         i += 1;
         progress(i, started.elapsed().as_secs());
     }
-    let end = resources(&sys, &clients);
+    let end = resources(&sys, &clients)?;
     let mut summary: Vec<(String, u64, u64, u64)> = Vec::new();
     for e in &episodes {
         match summary.iter_mut().find(|s| s.0 == e.action) {
@@ -437,6 +437,7 @@ pub fn soak(
         minutes: req.minutes,
         seed: req.seed,
         deadline_ms: req.deadline_ms,
+        priority: req.priority,
         episodes,
         summary,
         start: start.unwrap_or_default(),
@@ -667,13 +668,21 @@ fn episode(
     })
 }
 
+/// How a report states the services' priority.
+pub fn priority_text(p: Option<u8>) -> String {
+    p.map_or("the services' own priorities".to_string(), |p| {
+        format!("both services at SCHED_FIFO {p}")
+    })
+}
+
 /// The report as text.
 pub fn print(r: &ChaosReport) {
     println!(
-        "Chaos soak: {:.1} min, seed {}, deadlines {} ms, {} runs in {:.0} s, {} restarts",
+        "Chaos soak: {:.1} min, seed {}, deadlines {} ms, {}, {} runs in {:.0} s, {} restarts",
         r.minutes,
         r.seed,
         r.deadline_ms,
+        priority_text(r.priority),
         r.episodes.len(),
         r.wall_s,
         r.restarts

@@ -82,11 +82,11 @@ fn check_protocol(version: u32, who: &'static str) -> Result<()> {
 impl Connection {
     pub fn open(namespace: &str) -> Result<Self> {
         let names = Names::new(namespace)?;
-        let node = node(&format!("fofpidctl-{}", std::process::id()))?;
+        let node = node(&shm_schema::client_node(std::process::id()))?;
         // A peer of another user could not answer: say so now, not after a timeout.
         let ns = &names.namespace;
-        shm_schema::check_peer_user(&format!("fofpidd-{ns}"), "fofpidd", ns)?;
-        shm_schema::check_peer_user(&format!("plant-sim-{ns}"), "plant-sim", ns)?;
+        shm_schema::check_peer_user(&names.daemon_node(), "fofpidd", ns)?;
+        shm_schema::check_peer_user(&names.plant_node(), "plant-sim", ns)?;
         Ok(Connection {
             daemon: daemon_client(&node, &names)?,
             // Best effort: without it, fofpidd answers at its next poll (≤ 1 ms).

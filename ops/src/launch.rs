@@ -34,6 +34,10 @@ pub struct SystemOptions {
     /// Deadlines of both, ms (the daemon's fresh-state deadline in periods, the plant's torque
     /// deadline); `None` keeps the services' defaults (3 periods, 3 ms).
     pub deadline_ms: Option<u64>,
+    /// SCHED_FIFO priority (1-99) of both services' real-time threads (fofpidd's cycle,
+    /// plant-sim's loop); `None` keeps theirs (80 for the cycle, the default scheduler for the
+    /// plant).
+    pub priority: Option<u8>,
 }
 
 /// The deadline of the systems `fofpidctl` starts for itself (`demo`, `report --via ipc`,
@@ -52,6 +56,7 @@ impl Default for SystemOptions {
             logs: Logs::Private,
             ready_timeout: Duration::from_secs(10),
             deadline_ms: Some(PRIVATE_DEADLINE_MS),
+            priority: None,
         }
     }
 }
@@ -117,6 +122,11 @@ impl System {
             let flag = |p: svc::params::Param| p.flag_name().unwrap_or_default();
             plant_args.extend([flag(svc::params::TORQUE_MS), ms.to_string()]);
             daemon_args.extend([flag(svc::params::STATE_PERIODS), ms.to_string()]);
+        }
+        if let Some(p) = opts.priority {
+            for args in [&mut plant_args, &mut daemon_args] {
+                args.extend(["--priority".to_string(), p.to_string()]);
+            }
         }
         sys.spawn(PLANT, plant_args)?;
         sys.spawn(DAEMON, daemon_args)?;

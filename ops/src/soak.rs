@@ -27,6 +27,8 @@ pub struct SoakRequest {
     pub stress: bool,
     /// Deadlines of the services, ms; `None` keeps their defaults (3).
     pub deadline_ms: Option<u64>,
+    /// SCHED_FIFO priority of both services; `None` keeps theirs.
+    pub priority: Option<u8>,
 }
 
 /// One fault or early end, as the run reported it.
@@ -42,6 +44,8 @@ pub struct SoakReport {
     pub controller: String,
     pub gains: String,
     pub deadline_ms: Option<u64>,
+    /// Both services' SCHED_FIFO priority, if the soak set it.
+    pub priority: Option<u8>,
     /// `stress-ng` on the other core: "on", "off", or why it could not run.
     pub stress: String,
     pub runs: u64,
@@ -94,6 +98,7 @@ pub fn soak(
     let sys = System::start(SystemOptions {
         daemon_args: vec!["--cpu".into(), "1".into()],
         deadline_ms: req.deadline_ms,
+        priority: req.priority,
         ..SystemOptions::default()
     })?;
     let pids = [sys.pid(DAEMON).unwrap_or(0), sys.pid(PLANT).unwrap_or(0)];
@@ -179,6 +184,7 @@ pub fn soak(
         controller: req.gains.controller().to_string(),
         gains: req.gains.origin.clone(),
         deadline_ms: req.deadline_ms,
+        priority: req.priority,
         stress,
         runs,
         ticks,
@@ -229,7 +235,7 @@ fn account(
 /// The report as text.
 pub fn print(r: &SoakReport) {
     println!(
-        "Soak: {} min, {} with gains {}, free coupling at 1 kHz, deadlines {}, stress {}",
+        "Soak: {} min, {} with gains {}, free coupling at 1 kHz, deadlines {}, {}, stress {}",
         r.minutes,
         r.controller,
         r.gains,
@@ -237,6 +243,7 @@ pub fn print(r: &SoakReport) {
             .map_or("default (3 periods / 3 ms)".to_string(), |d| format!(
                 "{d} ms"
             )),
+        crate::chaos::priority_text(r.priority),
         r.stress
     );
     println!(

@@ -104,7 +104,7 @@ impl WatchRelay {
                 let param = libc::sched_param { sched_priority: 0 };
                 // SAFETY: sets this thread's own policy; `param` is valid for the call.
                 unsafe { libc::sched_setscheduler(0, libc::SCHED_OTHER, &param) };
-                let opened = node(&format!("plant-sim-{}-watch", names.namespace))
+                let opened = node(&names.plant_watch_node())
                     .and_then(|n| Ok((joint_state_watch_publisher(&n, &names)?, n)));
                 let (publisher, _node) = match opened {
                     Ok(x) => {
@@ -148,7 +148,7 @@ impl Drop for WatchRelay {
 
 impl PlantService {
     pub fn new(names: &Names, cfg: Config, desc: PlantDesc) -> Result<Self, PlantError> {
-        let node_name = format!("plant-sim-{}", names.namespace);
+        let node_name = names.plant_node();
         let node = node(&node_name)?;
         svc::instance::cleanup_dead_nodes(&node);
         // The server first: a second plant in the namespace is refused here.
@@ -189,7 +189,7 @@ impl PlantService {
             rt: RtState::default(),
             loops: 0,
             last_poll_ns: 0,
-            daemon_node: format!("fofpidd-{}", names.namespace),
+            daemon_node: names.daemon_node(),
         })
     }
 

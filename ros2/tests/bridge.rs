@@ -101,9 +101,9 @@ fn a_ros2_peer_sees_the_run_and_switches_the_controller() {
         Err(why) => return skip(&format!("cannot make a network namespace: {why}")),
     };
     let sys = e2e_tests::start("ros2");
-    let dir = std::env::temp_dir().join(format!("fofpid-ros2-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let (csv, peer_out) = (dir.join("run.csv"), dir.join("peer.json"));
+    // A fresh private directory, removed when the test ends.
+    let csv = e2e_tests::scratch_file("fofpid-ros2-", "run.csv");
+    let peer_out = csv.with_file_name("peer.json");
     let bridge_exe = PathBuf::from(env!("CARGO_BIN_EXE_fofpid-ros2"));
     let mut bridge = netns
         .exec(&bridge_exe)
@@ -243,5 +243,4 @@ fn a_ros2_peer_sees_the_run_and_switches_the_controller() {
         "fofpidd's reason should come back: {why}"
     );
     eprintln!("switch: {}\nrefused: {why}", replies[0]["output"]);
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -266,6 +266,39 @@ impl Names {
     pub fn plant_control(&self) -> String {
         self.name("plant/control")
     }
+
+    // The iceoryx2 nodes of the two services: a peer's liveness, its user and a soak's count
+    // of its own resources are looked up by these names.
+    /// fofpidd's main node (its supervisor's ports).
+    pub fn daemon_node(&self) -> String {
+        format!("fofpidd-{}", self.namespace)
+    }
+    /// The node of fofpidd's cycle thread (its ports stay on that thread).
+    pub fn daemon_cycle_node(&self) -> String {
+        format!("fofpidd-{}-cycle", self.namespace)
+    }
+    /// plant-sim's main node (its loop's ports).
+    pub fn plant_node(&self) -> String {
+        format!("plant-sim-{}", self.namespace)
+    }
+    /// The node of plant-sim's watch relay thread.
+    pub fn plant_watch_node(&self) -> String {
+        format!("plant-sim-{}-watch", self.namespace)
+    }
+    /// Every node the two services create.
+    pub fn service_nodes(&self) -> [String; 4] {
+        [
+            self.daemon_node(),
+            self.daemon_cycle_node(),
+            self.plant_node(),
+            self.plant_watch_node(),
+        ]
+    }
+}
+
+/// The node of a `fofpidctl` process (one per process, whatever the namespace).
+pub fn client_node(pid: u32) -> String {
+    format!("fofpidctl-{pid}")
 }
 
 /// Creates a node with iceoryx2's signal handling off (the programs install their own) and

@@ -254,21 +254,10 @@ mod tests {
         assert!(e.contains("cal.toml") && e.contains("extra"), "{e}");
     }
 
-    fn timing_free_nonce() -> u128 {
-        std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_nanos())
-    }
-
     #[test]
     fn a_deadline_below_the_calibration_is_warned_about_with_the_value_to_set() {
-        let dir = std::env::temp_dir().join(format!(
-            "fofpid-cal-test-{}-{}",
-            std::process::id(),
-            timing_free_nonce()
-        ));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("calibration.toml");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("calibration.toml");
         // No file: said, not warned.
         let none = check_at(&path, Deadline::State(3)).unwrap();
         assert!(none.contains("no calibration") && none.contains("fofpidctl calibrate"));
@@ -285,6 +274,5 @@ mod tests {
         std::fs::write(&path, "state_periods = \"x\"").unwrap();
         let e = check_at(&path, Deadline::Torque(5)).unwrap_err();
         assert!(e.contains("not a calibration"), "{e}");
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

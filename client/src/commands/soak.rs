@@ -33,6 +33,12 @@ pub struct Args {
     /// deadline the machine misses shows as a fault.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1000))]
     deadline_ms: Option<u64>,
+    /// SCHED_FIFO priority of both services of the soak's system (1-99): fofpidd's cycle
+    /// thread and plant-sim's loop; default: theirs (80 for the cycle, the default scheduler
+    /// for the plant). Above another real-time system's on the same cores, that system's
+    /// lockstep runs cannot starve the soak's.
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=99))]
+    priority: Option<u8>,
     /// A chaos soak: a seeded random fault in each run, every verdict checked.
     #[arg(long)]
     chaos: bool,
@@ -71,6 +77,7 @@ pub fn exec(args: Args) -> Result<()> {
         gains,
         stress: args.stress,
         deadline_ms: args.deadline_ms,
+        priority: args.priority,
     };
     let r = soak::soak(&req, &stop, |s| bar.set_position(s))?;
     bar.finish_and_clear();
@@ -104,8 +111,11 @@ fn chaos(args: &Args, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
             }),
     };
     eprintln!(
-        "chaos soak: {} min, seed {}, deadlines {deadline_ms} ms, runs of {} s",
-        args.minutes, args.seed, args.run_seconds
+        "chaos soak: {} min, seed {}, deadlines {deadline_ms} ms, runs of {} s, {}",
+        args.minutes,
+        args.seed,
+        args.run_seconds,
+        chaos::priority_text(args.priority)
     );
     let bar = indicatif::ProgressBar::new(args.minutes * 60);
     bar.set_style(
@@ -117,6 +127,7 @@ fn chaos(args: &Args, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
         seed: args.seed,
         deadline_ms,
         run_s: args.run_seconds as f64,
+        priority: args.priority,
     };
     let r = chaos::soak(&req, stop, |n, s| {
         bar.set_position(s);

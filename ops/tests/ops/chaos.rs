@@ -15,6 +15,7 @@ fn the_schedule_is_the_seeds_and_covers_every_kind() {
 #[test]
 fn only_this_systems_nodes_count_as_its_own() {
     let clients = [41, 4242];
+    let own = own_nodes(&shm_schema::Names::new("chaos-7").unwrap(), &clients);
     for name in [
         "fofpidd-chaos-7",
         "fofpidd-chaos-7-cycle",
@@ -23,7 +24,7 @@ fn only_this_systems_nodes_count_as_its_own() {
         "fofpidctl-41",
         "fofpidctl-4242",
     ] {
-        assert!(ours(name, "chaos-7", &clients), "{name}");
+        assert!(own.iter().any(|n| n == name), "{name}");
     }
     // Another namespace (a prefix of it, or one it is a prefix of), another process, other
     // programs' nodes.
@@ -37,6 +38,6 @@ fn only_this_systems_nodes_count_as_its_own() {
         "fofpidctl-bench-41",
         "chaos-7",
     ] {
-        assert!(!ours(name, "chaos-7", &clients), "{name}");
+        assert!(!own.iter().any(|n| n == name), "{name}");
     }
 }

@@ -89,13 +89,13 @@ fn bench_writes_every_output_and_they_read_back() {
     let _lock = exclusive();
     let dir = tempfile::tempdir().unwrap();
     let out = bin("fofpidctl")
-        .args(["bench", "--duration", "2", "--out"])
+        .args(["bench", "--duration", "1", "--out"])
         .arg(dir.path())
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
-    let json = check_outputs(dir.path(), 2);
+    let json = check_outputs(dir.path(), 1);
     let source = json["settings"]["os_floor"].as_str().unwrap();
     if source.starts_with("built-in") {
         // Visible in the test output: this machine has no cyclictest.

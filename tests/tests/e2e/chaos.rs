@@ -4,9 +4,13 @@
 //!
 //! Not under the test lock: its deadlines are 200 ms, twice the 100 ms a plant-sim was once
 //! seen late by while another test's offline runs filled both cores (README, Builds), so the
-//! other tests' systems and loads leave them room; and it counts only its own system's nodes
-//! and segments (`ops::chaos`). So its two minutes pass beside the other end-to-end tests
-//! instead of after them; a verdict it gets wrong because of them is still a failure.
+//! other tests' systems and loads leave them room; its services run at SCHED_FIFO 85, above
+//! the other tests' systems (fofpidd's cycle at 80, plant-sim at the default scheduler), whose
+//! lockstep runs as fast as they go keep both cores busy at 80 for seconds (`report --via
+//! ipc`'s forty: a free chaos run beside them once lost its torques long enough to diverge);
+//! and it counts only its own system's nodes and segments (`ops::chaos`). So its two minutes
+//! pass beside the other end-to-end tests instead of after them; a verdict it gets wrong
+//! because of them is still a failure.
 
 use e2e_tests::bin;
 use serde_json::Value;
@@ -25,6 +29,8 @@ fn two_minutes_of_chaos_every_verdict_right_no_hang_no_leak() {
             "1",
             "--deadline-ms",
             "200",
+            "--priority",
+            "85",
         ])
         .arg("--out")
         .arg(&out_path)
