@@ -210,9 +210,9 @@ fn mapped_segments(pids: &[u32]) -> u64 {
     seen.len() as u64
 }
 
-fn resources(sys: &System, clients: &[u32]) -> Result<Resources> {
+fn resources(sys: &System, names: &Names, clients: &[u32]) -> Resources {
     let (d, p) = (sys.pid(DAEMON).unwrap_or(0), sys.pid(PLANT).unwrap_or(0));
-    let own = own_nodes(&Names::new(&sys.namespace)?, clients);
+    let own = own_nodes(names, clients);
     let mut nodes = 0;
     let _ = iceoryx2::node::Node::<iceoryx2::prelude::ipc::Service>::list(
         iceoryx2::config::Config::global_config(),
@@ -230,14 +230,14 @@ fn resources(sys: &System, clients: &[u32]) -> Result<Resources> {
             iceoryx2::prelude::CallbackProgression::Continue
         },
     );
-    Ok(Resources {
+    Resources {
         daemon_rss_kib: rss_kib(d),
         plant_rss_kib: rss_kib(p),
         daemon_fds: fds(d),
         plant_fds: fds(p),
         nodes,
         shm_segments: mapped_segments(&[d, p]),
-    })
+    }
 }
 
 fn signal(pid: u32, sig: i32) {
@@ -349,6 +349,8 @@ pub fn soak(
         priority: req.priority,
         ..SystemOptions::default()
     })?;
+    // The system's node names, once (the namespace was checked as the system started).
+    let names = Names::new(&sys.namespace)?;
     let started = Instant::now();
     let total = Duration::from_secs_f64(req.minutes * 60.0);
     let mut episodes = Vec::new();
@@ -395,7 +397,7 @@ pub fn soak(
             hang: ep.2,
         });
         if start.is_none() {
-            start = Some(resources(&sys, &clients)?);
+            start = Some(resources(&sys, &names, &clients));
         }
         for who in [DAEMON, PLANT] {
             let Some(pid) = sys.pid(who) else { continue };
@@ -420,7 +422,7 @@ pub fn soak(
         i += 1;
         progress(i, started.elapsed().as_secs());
     }
-    let end = resources(&sys, &clients)?;
+    let end = resources(&sys, &names, &clients);
     let mut summary: Vec<(String, u64, u64, u64)> = Vec::new();
     for e in &episodes {
         match summary.iter_mut().find(|s| s.0 == e.action) {
