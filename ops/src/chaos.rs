@@ -670,13 +670,6 @@ fn episode(
     })
 }
 
-/// How a report states the services' priority.
-pub fn priority_text(p: Option<u8>) -> String {
-    p.map_or("the services' own priorities".to_string(), |p| {
-        format!("both services at SCHED_FIFO {p}")
-    })
-}
-
 /// The report as text.
 pub fn print(r: &ChaosReport) {
     println!(
@@ -684,7 +677,7 @@ pub fn print(r: &ChaosReport) {
         r.minutes,
         r.seed,
         r.deadline_ms,
-        priority_text(r.priority),
+        crate::launch::priority_text(r.priority),
         r.episodes.len(),
         r.wall_s,
         r.restarts

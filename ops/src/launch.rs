@@ -40,6 +40,13 @@ pub struct SystemOptions {
     pub priority: Option<u8>,
 }
 
+/// How a report states [`SystemOptions::priority`].
+pub fn priority_text(p: Option<u8>) -> String {
+    p.map_or("the services' own priorities".to_string(), |p| {
+        format!("both services at SCHED_FIFO {p}")
+    })
+}
+
 /// The deadline of the systems `fofpidctl` starts for itself (`demo`, `report --via ipc`,
 /// the benchmark): they show or measure the system on whatever machine they run, and a shared
 /// machine's scheduling stalls (several ms, for cyclictest too) would end their runs at the

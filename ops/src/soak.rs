@@ -243,7 +243,7 @@ pub fn print(r: &SoakReport) {
             .map_or("default (3 periods / 3 ms)".to_string(), |d| format!(
                 "{d} ms"
             )),
-        crate::chaos::priority_text(r.priority),
+        crate::launch::priority_text(r.priority),
         r.stress
     );
     println!(

@@ -115,7 +115,7 @@ fn chaos(args: &Args, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
         args.minutes,
         args.seed,
         args.run_seconds,
-        chaos::priority_text(args.priority)
+        ops::launch::priority_text(args.priority)
     );
     let bar = indicatif::ProgressBar::new(args.minutes * 60);
     bar.set_style(
