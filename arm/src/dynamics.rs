@@ -51,9 +51,7 @@ impl<R: Real> Trig<R> {
     /// hot spot. The results differ from direct evaluation by a few ulps.
     #[inline(always)]
     fn new(q: &Vector3<R>) -> Self {
-        let (s1, c1) = math::sin_cos(q[0]);
-        let (s2, c2) = math::sin_cos(q[1]);
-        let (s3, c3) = math::sin_cos(q[2]);
+        let [(s1, c1), (s2, c2), (s3, c3)] = math::sin_cos_n([q[0], q[1], q[2]]);
         let c12 = c1 * c2 - s1 * s2;
         let s12 = s1 * c2 + c1 * s2;
         Trig {

@@ -43,47 +43,81 @@ const C4: f64 = -2.75573143513906633035e-07;
 const C5: f64 = 2.08757232129817482790e-09;
 const C6: f64 = -1.13596475577881948265e-11;
 
-/// sin on [−π/4, π/4] of `y + yl` (`yl` the tail of the reduced argument).
-#[inline(always)]
-fn kernel_sin<R: Real>(y: R, yl: R) -> R {
-    let s = R::splat;
-    let z = y * y;
-    let w = z * z;
-    let r = s(S2) + z * (s(S3) + z * s(S4)) + z * w * (s(S5) + z * s(S6));
-    let v = z * y;
-    y - ((z * (s(0.5) * yl - v * r) - yl) - v * s(S1))
+/// `[e(0), …, e(N − 1)]` (`each!(|i| e)`): one step of a computation for each of `N`
+/// independent arguments, written out in place (a loop over a constant `N`, unrolled) so that
+/// it compiles inside each per-ISA kernel with that kernel's instructions.
+macro_rules! each {
+    (|$i:ident| $e:expr) => {{
+        let mut out = [R::zero(); N];
+        for ($i, o) in out.iter_mut().enumerate() {
+            *o = $e;
+        }
+        out
+    }};
 }
 
-/// cos on [−π/4, π/4] of `y + yl`.
+/// sin on [−π/4, π/4] of `y + yl` (`yl` the tail of the reduced argument), for each of `N`
+/// arguments.
 #[inline(always)]
-fn kernel_cos<R: Real>(y: R, yl: R) -> R {
+fn kernel_sin<R: Real, const N: usize>(y: [R; N], yl: [R; N]) -> [R; N] {
     let s = R::splat;
-    let z = y * y;
-    let w = z * z;
-    let r = z * (s(C1) + z * (s(C2) + z * s(C3))) + w * w * (s(C4) + z * (s(C5) + z * s(C6)));
-    let hz = s(0.5) * z;
-    let one_minus = s(1.0) - hz;
-    one_minus + (((s(1.0) - one_minus) - hz) + (z * r - y * yl))
+    let z = each!(|i| y[i] * y[i]);
+    let w = each!(|i| z[i] * z[i]);
+    let r = each!(|i| s(S2) + z[i] * (s(S3) + z[i] * s(S4)) + z[i] * w[i] * (s(S5) + z[i] * s(S6)));
+    let v = each!(|i| z[i] * y[i]);
+    each!(|i| y[i] - ((z[i] * (s(0.5) * yl[i] - v[i] * r[i]) - yl[i]) - v[i] * s(S1)))
+}
+
+/// cos on [−π/4, π/4] of `y + yl`, for each of `N` arguments.
+#[inline(always)]
+fn kernel_cos<R: Real, const N: usize>(y: [R; N], yl: [R; N]) -> [R; N] {
+    let s = R::splat;
+    let z = each!(|i| y[i] * y[i]);
+    let w = each!(|i| z[i] * z[i]);
+    let r = each!(|i| z[i] * (s(C1) + z[i] * (s(C2) + z[i] * s(C3)))
+        + w[i] * w[i] * (s(C4) + z[i] * (s(C5) + z[i] * s(C6))));
+    let hz = each!(|i| s(0.5) * z[i]);
+    let one_minus = each!(|i| s(1.0) - hz[i]);
+    each!(|i| one_minus[i] + (((s(1.0) - one_minus[i]) - hz[i]) + (z[i] * r[i] - y[i] * yl[i])))
 }
 
 /// `(sin x, cos x)`.
 #[inline(always)]
 pub fn sin_cos<R: Real>(x: R) -> (R, R) {
+    let [sc] = sin_cos_n([x]);
+    sc
+}
+
+/// `(sin x, cos x)` of each of `N` angles, every step done for all of them before the next:
+/// `N` independent dependency chains side by side in the instruction stream, so that a
+/// CPU's out-of-order window holds all of them at once (the arm model's three angles).
+/// Each result is [`sin_cos`]'s, bit for bit (the same operations on each angle).
+#[inline(always)]
+pub fn sin_cos_n<R: Real, const N: usize>(x: [R; N]) -> [(R, R); N] {
     let s = R::splat;
-    let big = x * s(INV_PIO2) + s(MAGIC);
-    let n = big - s(MAGIC);
+    let big = each!(|i| x[i] * s(INV_PIO2) + s(MAGIC));
+    let n = each!(|i| big[i] - s(MAGIC));
     // x − n·π/2 in two Cody–Waite steps; n·PIO2_1 and n·PIO2_2 are exact for |n| < 2^20.
-    let t = x - n * s(PIO2_1);
-    let w = n * s(PIO2_2);
-    let r = t - w;
-    let w = n * s(PIO2_2T) - ((t - r) - w);
-    let y = r - w;
-    let yl = (r - y) - w;
+    let t = each!(|i| x[i] - n[i] * s(PIO2_1));
+    let w = each!(|i| n[i] * s(PIO2_2));
+    let r = each!(|i| t[i] - w[i]);
+    let w = each!(|i| n[i] * s(PIO2_2T) - ((t[i] - r[i]) - w[i]));
+    let y = each!(|i| r[i] - w[i]);
+    let yl = each!(|i| (r[i] - y[i]) - w[i]);
     let (sy, cy) = (kernel_sin(y, yl), kernel_cos(y, yl));
-    let (q1, q2, q3) = (big.bits_eq(3, 1), big.bits_eq(3, 2), big.bits_eq(3, 3));
-    let sin = R::select(q1, cy, R::select(q2, -sy, R::select(q3, -cy, sy)));
-    let cos = R::select(q1, -sy, R::select(q2, -cy, R::select(q3, sy, cy)));
-    (sin, cos)
+    let mut out = [(R::zero(), R::zero()); N];
+    for (i, o) in out.iter_mut().enumerate() {
+        let (q1, q2, q3) = (
+            big[i].bits_eq(3, 1),
+            big[i].bits_eq(3, 2),
+            big[i].bits_eq(3, 3),
+        );
+        let (sy, cy) = (sy[i], cy[i]);
+        let sin = R::select(q1, cy, R::select(q2, -sy, R::select(q3, -cy, sy)));
+        let cos = R::select(q1, -sy, R::select(q2, -cy, R::select(q3, sy, cy)));
+        *o = (sin, cos);
+    }
+    out
 }
 
 #[inline(always)]
@@ -108,30 +142,41 @@ const P5: f64 = 4.13813679705723846039e-08;
 /// `e^x`: `inf` above 709.78, 0 below −745.13, NaN for NaN.
 #[inline(always)]
 pub fn exp<R: Real>(x: R) -> R {
+    exp_n([x])[0]
+}
+
+/// [`exp`] of each of `N` values, every step done for all of them before the next (as
+/// [`sin_cos_n`]): the same bits as `N` calls, in `N` chains side by side.
+#[inline(always)]
+pub fn exp_n<R: Real, const N: usize>(x: [R; N]) -> [R; N] {
     let s = R::splat;
     // Keep the reduction in range; the result is fixed up below for the ends.
-    let xc = x.clamp(-746.0, 710.0);
-    let big = xc * s(INV_LN2) + s(MAGIC);
-    let k = big - s(MAGIC);
-    let hi = xc - k * s(LN2_HI);
-    let lo = k * s(LN2_LO);
-    let r = hi - lo;
-    let t = r * r;
-    let c = r - t * (s(P1) + t * (s(P2) + t * (s(P3) + t * (s(P4) + t * s(P5)))));
-    let y = s(1.0) - ((lo - (r * c) / (s(2.0) - c)) - hi);
+    let xc = each!(|i| x[i].clamp(-746.0, 710.0));
+    let big = each!(|i| xc[i] * s(INV_LN2) + s(MAGIC));
+    let k = each!(|i| big[i] - s(MAGIC));
+    let hi = each!(|i| xc[i] - k[i] * s(LN2_HI));
+    let lo = each!(|i| k[i] * s(LN2_LO));
+    let r = each!(|i| hi[i] - lo[i]);
+    let t = each!(|i| r[i] * r[i]);
+    let c =
+        each!(|i| r[i]
+            - t[i] * (s(P1) + t[i] * (s(P2) + t[i] * (s(P3) + t[i] * (s(P4) + t[i] * s(P5))))));
+    let y = each!(|i| s(1.0) - ((lo[i] - (r[i] * c[i]) / (s(2.0) - c[i])) - hi[i]));
     // y · 2^k, 2^k in two factors built from k's bits (so that k down to −1076 stays
     // exact): kb = k + 2048 > 0 from `big`'s mantissa, h1 = kb/2, h2 = kb − h1, each factor
     // 2^(h − 1024), in plain 64-bit integer steps.
     const BIAS: u64 = (1u64 << 51) - 2048;
     let one = R::from_bits_splat(1);
-    let kb = big
+    let kb = each!(|i| big[i]
         .bits_and((1u64 << 52) - 1)
-        .bits_sub(R::from_bits_splat(BIAS));
-    let h1 = kb.bits_shr::<1>();
-    let f1 = h1.bits_sub(one).bits_shl::<52>();
-    let f2 = kb.bits_sub(h1).bits_sub(one).bits_shl::<52>();
-    let v = y * f1 * f2;
-    let v = R::select(x.gt(s(709.782712893383973096)), s(f64::INFINITY), v);
-    let v = R::select(x.lt(s(-745.13321910194110842)), s(0.0), v);
-    R::select(x.is_nan(), x, v)
+        .bits_sub(R::from_bits_splat(BIAS)));
+    let h1 = each!(|i| kb[i].bits_shr::<1>());
+    let f1 = each!(|i| h1[i].bits_sub(one).bits_shl::<52>());
+    let f2 = each!(|i| kb[i].bits_sub(h1[i]).bits_sub(one).bits_shl::<52>());
+    each!(|i| {
+        let v = y[i] * f1[i] * f2[i];
+        let v = R::select(x[i].gt(s(709.782712893383973096)), s(f64::INFINITY), v);
+        let v = R::select(x[i].lt(s(-745.13321910194110842)), s(0.0), v);
+        R::select(x[i].is_nan(), x[i], v)
+    })
 }

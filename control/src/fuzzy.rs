@@ -209,14 +209,34 @@ impl FuzzyPd {
     /// Membership of `x` (clamped to the universe) in each of the seven sets.
     #[inline(always)]
     pub fn fuzzify<R: Real>(&self, x: R) -> [R; SETS] {
+        math::exp_n(self.exponents(x))
+    }
+
+    /// `−(x − c_s)² / (2σ²)` for each set `s`, `x` clamped to the universe.
+    #[inline(always)]
+    fn exponents<R: Real>(&self, x: R) -> [R; SETS] {
         let x = x.clamp(-UNIVERSE, UNIVERSE);
         let k = R::splat(self.inv_two_sigma2);
-        let mut mu = [R::zero(); SETS];
-        for (m, &c) in mu.iter_mut().zip(&self.centres) {
+        let mut arg = [R::zero(); SETS];
+        for (m, &c) in arg.iter_mut().zip(&self.centres) {
             let d = x - R::splat(c);
-            *m = math::exp(-d * d * k);
+            *m = -d * d * k;
         }
-        mu
+        arg
+    }
+
+    /// [`FuzzyPd::fuzzify`] of both inputs, their 14 exponentials side by side
+    /// ([`math::exp_n`]): the same bits as two calls.
+    #[inline(always)]
+    fn fuzzify_pair<R: Real>(&self, a: R, b: R) -> ([R; SETS], [R; SETS]) {
+        let mut arg = [R::zero(); 2 * SETS];
+        arg[..SETS].copy_from_slice(&self.exponents(a));
+        arg[SETS..].copy_from_slice(&self.exponents(b));
+        let e = math::exp_n(arg);
+        let (mut ma, mut mb) = ([R::zero(); SETS], [R::zero(); SETS]);
+        ma.copy_from_slice(&e[..SETS]);
+        mb.copy_from_slice(&e[SETS..]);
+        (ma, mb)
     }
 
     /// Firing strength of each output set: max over the rules that conclude it of
@@ -225,8 +245,7 @@ impl FuzzyPd {
     /// (A max is the same whatever the order; NaN inputs are dealt with by [`Self::eval`].)
     #[inline(always)]
     pub fn rule_strengths<R: Real>(&self, a: R, b: R) -> [R; SETS] {
-        let ma = self.fuzzify(a);
-        let mb = self.fuzzify(b);
+        let (ma, mb) = self.fuzzify_pair(a, b);
         let mut diag = [R::zero(); 2 * SETS - 1];
         for (i, &mai) in ma.iter().enumerate() {
             for (j, &mbj) in mb.iter().enumerate() {
@@ -298,13 +317,15 @@ fn defuzzify<B: isa::Block>(f: &FuzzyPd, w: &[f64; SETS]) -> f64 {
     // anyway), which bounds every point's aggregate from below and rules out the sets whose
     // memberships lie under that bound there (`PRUNE`). One case per such set, each with its
     // sets fixed at compile time (straight-line code; the case is the one branch).
-    let mut s_star = 0;
-    for s in 1..SETS {
-        if w[s] > w[s_star] {
-            s_star = s;
-        }
+    // Found without branches: the strongest set changes from call to call (joint to joint,
+    // lane to lane), and the branches it took held a quarter of the centroid's samples.
+    let (mut s_star, mut best) = (0, w[0]);
+    for (s, &x) in w.iter().enumerate().skip(1) {
+        let stronger = x > best;
+        s_star = std::hint::select_unpredictable(stronger, s, s_star);
+        best = std::hint::select_unpredictable(stronger, x, best);
     }
-    let case = if w[s_star] >= FIRES { s_star } else { SETS };
+    let case = std::hint::select_unpredictable(best >= FIRES, s_star, SETS);
     let (num, den) = match case {
         0 => sums::<B, 0>(f, &ws),
         1 => sums::<B, 1>(f, &ws),
