@@ -253,7 +253,8 @@ fn drive<R: Real, P: PlantSide<R>, C: ControlSide<R>>(
         let q_true = truth.is_some().then(|| plant.truth());
         let (q, dq) = plant.measure();
         let t = k as f64 * TS;
-        let theta_r = reference::theta(t);
+        let r = reference::at(t);
+        let theta_r = r.theta;
         let e = q - theta_r.map(R::splat);
         let last = k == ticks;
         let tau = if last {
@@ -264,8 +265,8 @@ fn drive<R: Real, P: PlantSide<R>, C: ControlSide<R>>(
                 &e,
                 &q,
                 &dq,
-                &reference::dtheta(t).map(R::splat),
-                &reference::ddtheta(t).map(R::splat),
+                &r.dtheta.map(R::splat),
+                &r.ddtheta.map(R::splat),
                 kernels,
             )
         };
@@ -484,9 +485,9 @@ pub fn sensor_floor(desc: &PlantDesc, scenario: &Scenario) -> f64 {
     let mut itse = Itse::new(TS);
     for k in 0..=scenario.ticks {
         let t = k as f64 * TS;
-        let r = reference::theta(t);
-        let (q, _) = sensor.step(&r, &reference::dtheta(t));
-        itse.push(&(q - r));
+        let r = reference::at(t);
+        let (q, _) = sensor.step(&r.theta, &r.dtheta);
+        itse.push(&(q - r.theta));
     }
     itse.value()
 }
