@@ -227,19 +227,20 @@ impl<R: Real> Dynamics<R> {
         self.acceleration_at(&self.geometry(q), dq, tau)
     }
 
-    /// The part of [`Dynamics::acceleration`] that depends on the angles alone: `D(q)`
-    /// factorised, and the angle-only coefficients of `P + R + G` (the same operations as
-    /// one whole evaluation, split where the joint rates come in).
+    /// The part of [`Dynamics::acceleration`] that depends on the angles alone: `D(q)` and
+    /// the angle-only coefficients of `P + R + G` (the same operations as one whole
+    /// evaluation, split where the joint rates come in).
     #[inline(always)]
     pub fn geometry(&self, q: &Vector3<R>) -> Geometry<R> {
         let t = Trig::new(q);
         Geometry {
-            d: Ldl::of(&self.inertia_t(&t)),
+            d: self.inertia_t(&t),
             bias: self.bias_terms(&t),
         }
     }
 
-    /// [`Dynamics::acceleration`] at angles whose [`Dynamics::geometry`] is `g`.
+    /// [`Dynamics::acceleration`] at angles whose [`Dynamics::geometry`] is `g`: `D`
+    /// factorised and solved.
     #[inline(always)]
     pub fn acceleration_at(
         &self,
@@ -247,7 +248,7 @@ impl<R: Real> Dynamics<R> {
         dq: &Vector3<R>,
         tau: &Vector3<R>,
     ) -> Vector3<R> {
-        g.d.solve(&(tau - g.bias.at(dq)))
+        Ldl::of(&g.d).solve(&(tau - g.bias.at(dq)))
     }
 
     /// Inverse dynamics: `D(q) v + P + R + G` (the feedback-linearising torque, SPEC §8).
@@ -303,7 +304,7 @@ impl<R: Real> BiasTerms<R> {
 /// One evaluation's angle-only part ([`Dynamics::geometry`]).
 #[derive(Clone, Copy, Debug)]
 pub struct Geometry<R: Real> {
-    d: Ldl<R>,
+    d: Matrix3<R>,
     bias: BiasTerms<R>,
 }
 

@@ -160,26 +160,45 @@ impl<R: Real> Plant<R> {
             }
         }
         let dynamics = &self.dynamics;
+        // The four stages of classic RK4, with the model evaluated at one call site (one copy
+        // of it in the code): stage s starts from the previous stage's slopes,
+        // `x_s = q + kx_{s−1}·c_s`, `v_s = dq + kv_{s−1}·c_s` (c = h/2, h/2, h), and sees the
+        // applied torque, the command clamped to the actuator limit plus d at its time.
+        //
+        // The model's angle-only part (`Dynamics::geometry`: the sines, D(q), the coefficients
+        // of P + R + G) at the next stage's angles needs only this stage's rates, so it is
+        // computed right after this stage's solve, in the same block, rather than at the top
+        // of the next: the out-of-order core then runs the next stage's long `sin_cos` chains
+        // while this stage's factorisation waits on its divisions (the solve first: its
+        // instructions wait longest, and go to the schedulers before the ones that are ready
+        // at once). The same operations on the same values.
+        let mut g = dynamics.geometry(&q);
         for j in 0..SUBSTEPS {
-            // The four stages of classic RK4, with the model evaluated at one call site (one
-            // copy of it in the code): stage s starts from the previous stage's slopes,
-            // `x_s = q + kx_{s−1}·c_s`, `v_s = dq + kv_{s−1}·c_s` (c = h/2, h/2, h), and sees
-            // the applied torque, the command clamped to the actuator limit plus d at its time.
             let mut kx = [Vector3::<R>::zeros(); 4];
             let mut kv = [Vector3::<R>::zeros(); 4];
+            let mut q_next = q;
             for s in 0..4 {
-                let (x, v) = if s == 0 {
-                    (q, dq)
+                let v = if s == 0 {
+                    dq
                 } else {
                     let c = if s == 3 { full } else { half };
-                    (q + kx[s - 1] * c, dq + kv[s - 1] * c)
+                    dq + kv[s - 1] * c
                 };
                 kx[s] = v;
+                // The next stage's angles: this step's `x_{s+1}`, or the next step's `q`.
+                let x_next = if s < 3 {
+                    q + v * if s == 2 { full } else { half }
+                } else {
+                    q_next = q + (kx[0] + kx[1] * two + kx[2] * two + kx[3]) * sixth;
+                    q_next
+                };
                 // The stage's time: t_k + (2j + ⌈s/2⌉)·h/2.
                 let tau = clamped.add_scalar(d[2 * j + s.div_ceil(2)]);
-                kv[s] = dynamics.acceleration(&x, &v, &tau);
+                kv[s] = dynamics.acceleration_at(&g, &v, &tau);
+                // (After the period's last stage: the next period's first, unused.)
+                g = dynamics.geometry(&x_next);
             }
-            q += (kx[0] + kx[1] * two + kx[2] * two + kx[3]) * sixth;
+            q = q_next;
             dq += (kv[0] + kv[1] * two + kv[2] * two + kv[3]) * sixth;
         }
         self.state = PlantState { q, dq };
