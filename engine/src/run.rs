@@ -477,9 +477,10 @@ pub fn score(
 
 /// The sensor floor of a plant file: the ITSE of the reference itself as `desc`'s sensors
 /// measure it (quantisation, noise with the file's seed, delay, velocity by differencing),
-/// against the reference, over `scenario`'s length. What an exact tracker would be scored at
-/// through those sensors: no controller measured through them can be expected to do much
-/// better.
+/// against the reference, over `scenario`'s length (the only part of `scenario` it reads:
+/// callers may reuse it for scenarios of the same length). What an exact tracker would be
+/// scored at through those sensors: no controller measured through them can be expected to do
+/// much better.
 pub fn sensor_floor(desc: &PlantDesc, scenario: &Scenario) -> f64 {
     let mut sensor = hardware::sensor::Sensor::<f64>::new(desc.sensor, TS);
     let mut itse = Itse::new(TS);

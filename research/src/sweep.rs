@@ -488,10 +488,25 @@ fn run_with(
     };
     let options = spec.options()?;
     let points = shard.range(spec.points());
-    // On a plant file, each point's sensor floor, once for all controllers.
+    // On a plant file, each point's sensor floor, once for all controllers, and once for
+    // all points of the same length: the floor depends on the scenario only through its
+    // length (`engine::sensor_floor`), and a 10 s floor costs a scalar run of the sensors.
+    let mut by_length: Vec<(u64, f64)> = Vec::new();
     let floors: Vec<Option<f64>> = points
         .clone()
-        .map(|p| plant.map(|d| engine::sensor_floor(d, &spec.scenario_at(p))))
+        .map(|p| {
+            plant.map(|d| {
+                let scenario = spec.scenario_at(p);
+                match by_length.iter().find(|(ticks, _)| *ticks == scenario.ticks) {
+                    Some(&(_, floor)) => floor,
+                    None => {
+                        let floor = engine::sensor_floor(d, &scenario);
+                        by_length.push((scenario.ticks, floor));
+                        floor
+                    }
+                }
+            })
+        })
         .collect();
     // Controller-major, so a batch holds one structure.
     let jobs: Vec<(usize, usize)> = (0..gains.len())
