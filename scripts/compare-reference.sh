@@ -7,10 +7,15 @@
 #
 # Both sides run pinned to CPU 0 with the shipped tuned gains; the ITSEs are printed so that
 # you can see both compute the same thing (they agree to ~1e-13 relative: numba uses the
-# platform's libm, fofpidctl its own sin_cos).
+# platform's libm, fofpidctl its own sin_cos). ROUNDS=N (1-20, default 3) runs the three
+# measurements N times in turn (scalar, batch, numba, scalar, ...), so that a slow minute on a
+# shared machine weighs on both sides, and prints each round and the ratio of the medians.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 runs=${1:-64}
+rounds=${ROUNDS:-3}
+[[ $rounds =~ ^[0-9]+$ ]] && ((rounds >= 1 && rounds <= 20)) ||
+  { echo "ROUNDS must be an integer from 1 to 20 (got '$rounds')" >&2; exit 2; }
 cargo build --release -q -p fofpidctl
 ctl=target/release/fofpidctl
 gains=control/gains/tuned/fofpd-fopid.toml
@@ -26,12 +31,20 @@ sweep() { # $1 = --lanes value; prints runs/s
     --points "$runs" --threads 1 --lanes "$1" --no-plot --quiet --out "$tmp/s-$1" >"$tmp/$1.txt"
   sed -n 's/.* \([0-9.]*\) runs\/s.*/\1/p' "$tmp/$1.txt"
 }
-scalar=$(sweep scalar)
-batch=$(sweep auto)
+median() { tr ' ' '\n' | sed '/^$/d' | sort -g | awk '{v[NR] = $1} END {print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2}'; }
+scalars="" batches="" refs="" sratios="" bratios=""
+for ((r = 1; r <= rounds; r++)); do
+  scalar=$(sweep scalar)
+  batch=$(sweep auto)
+  ref=$(taskset -c 0 "$py" scripts/reference/arm_numba.py "$gains" "$runs")
+  refrate=$(sed -n 's/.*runs\/s \([0-9.]*\).*/\1/p' <<<"$ref")
+  ratios=$(awk -v s="$scalar" -v b="$batch" -v r="$refrate" 'BEGIN { printf "%.2f %.2f", s / r, b / r }')
+  echo "round $r: fofpidctl scalar $scalar runs/s, batch $batch runs/s; numba $refrate runs/s: scalar ${ratios% *}x, batch ${ratios#* }x"
+  scalars+=" $scalar" batches+=" $batch" refs+=" $refrate" sratios+=" ${ratios% *}" bratios+=" ${ratios#* }"
+done
 itse=$(sed -n '2p' "$tmp/s-auto.csv" | cut -d, -f5)
-ref=$(taskset -c 0 "$py" scripts/reference/arm_numba.py "$gains" "$runs")
-refrate=$(sed -n 's/.*runs\/s \([0-9.]*\).*/\1/p' <<<"$ref")
-echo "fofpidctl scalar: $scalar runs/s"
-echo "fofpidctl batch:  $batch runs/s  ($(sed -n 's/.*controllers, \(.*\)) in .*/\1/p' "$tmp/auto.txt")), ITSE $itse"
+echo "fofpidctl scalar: $(median <<<"$scalars") runs/s (median of $rounds)"
+echo "fofpidctl batch:  $(median <<<"$batches") runs/s (median; $(sed -n 's/.*controllers, \(.*\)) in .*/\1/p' "$tmp/auto.txt")), ITSE $itse"
 echo "$ref"
-awk -v s="$scalar" -v b="$batch" -v r="$refrate" 'BEGIN { printf "ratio (runs per core-second, against numba): scalar %.1fx, batch %.1fx\n", s / r, b / r }'
+echo "numba: $(median <<<"$refs") runs/s (median of $rounds)"
+echo "ratio (runs per core-second, against numba; the median of the rounds' ratios): scalar $(median <<<"$sratios")x, batch $(median <<<"$bratios")x"
