@@ -165,7 +165,10 @@ impl<R: Real> Faults<R> {
     }
 
     pub fn iter(&self) -> impl Iterator<Item = &Fault> {
-        self.list.iter().flatten()
+        // `add` fills the first free slot and nothing empties one: the faults are a prefix,
+        // and a plant without any (the usual run, checked several times a period) stops at
+        // the first slot.
+        self.list.iter().map_while(Option::as_ref)
     }
 
     pub fn any(&self, kind: FaultKind) -> bool {
