@@ -3,7 +3,7 @@
 //! cycles under a counting allocator and on a fake clock. No allocation, no lock, no I/O, no
 //! log formatting.
 
-use arm::reference;
+use arm::reference::{self, Reference};
 use control::metrics::MetricsAccumulator;
 use control::switching::{Handover, Transfer};
 use control::Controller;
@@ -235,6 +235,7 @@ impl Cycle {
     fn control(
         &mut self,
         s: &JointState,
+        r: &Reference,
         e: &Vector3<f64>,
         q: &Vector3<f64>,
         dq: &Vector3<f64>,
@@ -250,7 +251,7 @@ impl Cycle {
         // Holding (the fallback's reference): the position held, at rest.
         let (e, dr, ddr) = match self.hold {
             Some(h) => (q - h, Vector3::zeros(), Vector3::zeros()),
-            None => (*e, reference::dtheta(s.t), reference::ddtheta(s.t)),
+            None => (*e, r.dtheta, r.ddtheta),
         };
         let e = &e;
         let mut tau = match self.outgoing.as_mut() {
@@ -294,7 +295,7 @@ impl Cycle {
                     ),
                 };
                 self.fault_detail = (j as u32 + 1, tau[j]);
-                tau = self.take_over(f, s, q, dq);
+                tau = self.take_over(f, r, q, dq);
                 fell_back = Some(cause);
             }
         }
@@ -308,7 +309,7 @@ impl Cycle {
     fn take_over(
         &mut self,
         f: Fallback,
-        s: &JointState,
+        r: &Reference,
         q: &Vector3<f64>,
         dq: &Vector3<f64>,
     ) -> Vector3<f64> {
@@ -320,8 +321,7 @@ impl Cycle {
             self.hold = Some(*q);
             (Vector3::zeros(), Vector3::zeros(), Vector3::zeros())
         } else {
-            let r = reference::theta(s.t);
-            (q - r, reference::dtheta(s.t), reference::ddtheta(s.t))
+            (q - r.theta, r.dtheta, r.ddtheta)
         };
         self.controller.settle(&e);
         let tau = self.controller.step(&e, q, dq, &dr, &ddr);
@@ -355,7 +355,9 @@ impl Cycle {
         let t0 = clock.now_ns();
         let q = Vector3::from(s.q);
         let dq = Vector3::from(s.dq);
-        let theta_r = reference::theta(s.t);
+        // θr and its derivatives once per cycle, from one sin_cos per joint.
+        let r = reference::at(s.t);
+        let theta_r = r.theta;
         let e = q - theta_r;
         let fin = s.flags & STATE_FINAL != 0;
         let stale = self.last_state_seq == Some(s.seq);
@@ -384,7 +386,7 @@ impl Cycle {
             flags |= TELEMETRY_STALE;
             self.last_tau
         } else {
-            let (tau, sw, fb) = self.control(s, &e, &q, &dq, t0);
+            let (tau, sw, fb) = self.control(s, &r, &e, &q, &dq, t0);
             if sw {
                 switched = true;
                 flags |= TELEMETRY_SWITCH;

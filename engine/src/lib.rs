@@ -22,6 +22,6 @@ pub mod run;
 
 pub use batch::{run_batch, run_batch_with, BatchPath, Job};
 pub use run::{
-    score, sensor_floor, simulate, simulate_switched, ControlSide, PlantSide, Rig, RunOutcome,
-    Sample, Score, Switch,
+    score, sensor_floor, sensor_floor_ticks, simulate, simulate_switched, ControlSide, PlantSide,
+    Rig, RunOutcome, Sample, Score, Switch,
 };

@@ -477,14 +477,19 @@ pub fn score(
 
 /// The sensor floor of a plant file: the ITSE of the reference itself as `desc`'s sensors
 /// measure it (quantisation, noise with the file's seed, delay, velocity by differencing),
-/// against the reference, over `scenario`'s length (the only part of `scenario` it reads:
-/// callers may reuse it for scenarios of the same length). What an exact tracker would be
-/// scored at through those sensors: no controller measured through them can be expected to do
-/// much better.
+/// against the reference, over `scenario`'s length. What an exact tracker would be scored at
+/// through those sensors: no controller measured through them can be expected to do much
+/// better.
 pub fn sensor_floor(desc: &PlantDesc, scenario: &Scenario) -> f64 {
+    sensor_floor_ticks(desc, scenario.ticks)
+}
+
+/// [`sensor_floor`] over `ticks` periods: all it depends on besides the plant file, so one
+/// value serves every scenario of that length.
+pub fn sensor_floor_ticks(desc: &PlantDesc, ticks: u64) -> f64 {
     let mut sensor = hardware::sensor::Sensor::<f64>::new(desc.sensor, TS);
     let mut itse = Itse::new(TS);
-    for k in 0..=scenario.ticks {
+    for k in 0..=ticks {
         let t = k as f64 * TS;
         let r = reference::at(t);
         let (q, _) = sensor.step(&r.theta, &r.dtheta);

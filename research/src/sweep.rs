@@ -488,20 +488,19 @@ fn run_with(
     };
     let options = spec.options()?;
     let points = shard.range(spec.points());
-    // On a plant file, each point's sensor floor, once for all controllers, and once for
-    // all points of the same length: the floor depends on the scenario only through its
-    // length (`engine::sensor_floor`), and a 10 s floor costs a scalar run of the sensors.
+    // On a plant file, each point's sensor floor, once for all controllers and once for all
+    // points of the same length (a 10 s floor costs a scalar run of the sensors).
     let mut by_length: Vec<(u64, f64)> = Vec::new();
     let floors: Vec<Option<f64>> = points
         .clone()
         .map(|p| {
             plant.map(|d| {
-                let scenario = spec.scenario_at(p);
-                match by_length.iter().find(|(ticks, _)| *ticks == scenario.ticks) {
+                let ticks = spec.scenario_at(p).ticks;
+                match by_length.iter().find(|(t, _)| *t == ticks) {
                     Some(&(_, floor)) => floor,
                     None => {
-                        let floor = engine::sensor_floor(d, &scenario);
-                        by_length.push((scenario.ticks, floor));
+                        let floor = engine::sensor_floor_ticks(d, ticks);
+                        by_length.push((ticks, floor));
                         floor
                     }
                 }
