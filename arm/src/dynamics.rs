@@ -4,7 +4,7 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::lanes::{Mask, Real};
+use crate::lanes::{LaneState, Mask, Real};
 use crate::math;
 
 /// Table I: link masses (kg), link lengths (m) and gravity (m/s², along −y).
@@ -72,7 +72,8 @@ impl<R: Real> Trig<R> {
 /// precomputed.
 #[derive(Clone, Copy, Debug)]
 pub struct Dynamics<R: Real = f64> {
-    /// The parameters (of lane 0, in a batch).
+    /// The parameters (in a batch, lane 0's as built: nothing in a batch reads them, and
+    /// moving a run between lanes does not change them).
     pub params: ArmParams,
     c: Coefficients<R>,
 }
@@ -95,6 +96,39 @@ struct Coefficients<R> {
     g1: R,
     g2: R,
     g3: R,
+}
+
+impl<R: Real> LaneState for Coefficients<R> {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        for (a, b) in [
+            (&mut self.d11, &src.d11),
+            (&mut self.d12, &src.d12),
+            (&mut self.d22, &src.d22),
+            (&mut self.d33, &src.d33),
+            (&mut self.m3l1l3, &src.m3l1l3),
+            (&mut self.m23l1l2, &src.m23l1l2),
+            (&mut self.m3l2l3, &src.m3l2l3),
+            (&mut self.two_m3l1l3, &src.two_m3l1l3),
+            (&mut self.two_m23l1l2, &src.two_m23l1l2),
+            (&mut self.two_m3l2l3, &src.two_m3l2l3),
+            (&mut self.l1m3l3, &src.l1m3l3),
+            (&mut self.l1m23l2, &src.l1m23l2),
+            (&mut self.g1, &src.g1),
+            (&mut self.g2, &src.g2),
+            (&mut self.g3, &src.g3),
+        ] {
+            a.copy_lane(i, b, j);
+        }
+    }
+}
+
+impl<R: Real> LaneState for Dynamics<R> {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        if R::LANES == 1 {
+            self.params = src.params;
+        }
+        self.c.copy_lane(i, &src.c, j);
+    }
 }
 
 impl Coefficients<f64> {

@@ -5,7 +5,7 @@
 use nalgebra::Vector3;
 
 use crate::dynamics::{ArmParams, Dynamics};
-use crate::lanes::{Mask, Real};
+use crate::lanes::{copy_mask_lane, LaneState, Mask, Real};
 use crate::math;
 use crate::scenario::{Disturbance, Scenario};
 use crate::{SUBSTEPS, TORQUE_LIMIT, TS};
@@ -61,6 +61,31 @@ pub struct Plant<R: Real = f64> {
     state: PlantState<R>,
     /// Index of the control period the next `step` integrates.
     k: u64,
+}
+
+impl<R: Real> LaneState for PlantState<R> {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        self.q.copy_lane(i, &src.q, j);
+        self.dq.copy_lane(i, &src.dq, j);
+    }
+}
+
+impl<R: Real> LaneState for DisturbanceLanes<R> {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        copy_mask_lane::<R>(&mut self.on, i, src.on, j);
+        self.amplitude.copy_lane(i, &src.amplitude, j);
+        self.omega.copy_lane(i, &src.omega, j);
+    }
+}
+
+/// The tick and the torque limit are shared.
+impl<R: Real> LaneState for Plant<R> {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        debug_assert_eq!(self.k, src.k, "lanes at one tick");
+        self.dynamics.copy_lane(i, &src.dynamics, j);
+        self.disturbance.copy_lane(i, &src.disturbance, j);
+        self.state.copy_lane(i, &src.state, j);
+    }
 }
 
 impl Plant<f64> {

@@ -141,6 +141,90 @@ pub trait Real:
     }
 }
 
+/// State held in lanes that a batch can move between lane slots: lane `i` of `self` becomes
+/// lane `j` of `src`, every other lane of `self` unchanged. The engine compacts the runs of
+/// several batches that advance together into fewer batches as their runs stop (all at the
+/// same tick, so what the lanes share, such as a ring's head or the noise drawn, is the same in
+/// both); a moved run goes on bit for bit as it would have in its own slot. Fields the lanes
+/// share are not copied.
+pub trait LaneState {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize);
+}
+
+impl<R: Real> LaneState for R {
+    #[inline]
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        let (old, v) = (*self, src.lane(j));
+        *self = R::from_lanes(|l| if l == i { v } else { old.lane(l) });
+    }
+}
+
+impl<R: Real, const N: usize, const M: usize> LaneState for nalgebra::SMatrix<R, N, M> {
+    #[inline]
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        for (a, b) in self.iter_mut().zip(src.iter()) {
+            a.copy_lane(i, b, j);
+        }
+    }
+}
+
+impl<T: LaneState, const N: usize> LaneState for [T; N] {
+    #[inline]
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        for (a, b) in self.iter_mut().zip(src) {
+            a.copy_lane(i, b, j);
+        }
+    }
+}
+
+impl<T: LaneState> LaneState for Vec<T> {
+    /// Element by element: both the same length (the same configuration).
+    #[inline]
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        assert_eq!(self.len(), src.len(), "lane state of one shape");
+        for (a, b) in self.iter_mut().zip(src) {
+            a.copy_lane(i, b, j);
+        }
+    }
+}
+
+impl<A: LaneState, B: LaneState> LaneState for (A, B) {
+    #[inline]
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        self.0.copy_lane(i, &src.0, j);
+        self.1.copy_lane(i, &src.1, j);
+    }
+}
+
+impl<T: LaneState> LaneState for Option<T> {
+    /// `Some` in both or in neither: lanes that advance together are in the same phase (a
+    /// first sample taken, a fault holding a value), which is shared.
+    #[inline]
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        match (self, src) {
+            (Some(a), Some(b)) => a.copy_lane(i, b, j),
+            (None, None) => {}
+            _ => panic!("lane state in different phases"),
+        }
+    }
+}
+
+/// Lane `i` of mask `m` set to lane `j` of `src`.
+#[inline]
+pub fn copy_mask_lane<R: Real>(m: &mut R::Mask, i: usize, src: R::Mask, j: usize) {
+    let old = *m;
+    let v = src.lane(j);
+    let set = R::from_lanes(|l| {
+        let b = if l == i { v } else { old.lane(l) };
+        if b {
+            1.0
+        } else {
+            0.0
+        }
+    });
+    *m = set.gt(R::splat(0.0));
+}
+
 impl Real for f64 {
     type Mask = bool;
     const LANES: usize = 1;

@@ -1,7 +1,7 @@
 //! The full controller for the arm: three joint controllers, one per link, and feedback
 //! linearisation. `new` / `reset` / `step(e, q, dq, θ̇r, θ̈r) -> τ`; `step` does not allocate.
 
-use arm::lanes::Real;
+use arm::lanes::{LaneState, Real};
 use arm::ArmParams;
 use nalgebra::Vector3;
 
@@ -27,6 +27,16 @@ pub struct Controller<R: Real = f64> {
     joints: [JointController<R>; 3],
     fl: FeedbackLinearisation<R>,
     options: ControlOptions,
+}
+
+/// The joints' laws and the linearisation per lane; the structure, the fuzzy map and the
+/// options are shared (one structure per batch).
+impl<R: Real> LaneState for Controller<R> {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        debug_assert_eq!(self.id, src.id, "lanes of one structure");
+        self.joints.copy_lane(i, &src.joints, j);
+        self.fl.copy_lane(i, &src.fl, j);
+    }
 }
 
 impl Controller<f64> {

@@ -8,7 +8,7 @@
 //! stand-in's friction). On the reference, not the measured velocity: a differenced 4096-count
 //! encoder's velocity moves in steps of 1.5 rad/s at 1 kHz, and its sign flips with the noise.
 
-use arm::lanes::Real;
+use arm::lanes::{LaneState, Real};
 use arm::{ArmParams, Dynamics, TORQUE_LIMIT};
 use nalgebra::Vector3;
 
@@ -28,6 +28,23 @@ struct FrictionCompensation<R: Real> {
     joints: [bool; 3],
     viscous: [R; 3],
     coulomb: [R; 3],
+}
+
+/// The model's coefficients and the compensation per lane; the limit and which joints are
+/// compensated are shared.
+impl<R: Real> LaneState for FeedbackLinearisation<R> {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        self.model.copy_lane(i, &src.model, j);
+        self.friction.copy_lane(i, &src.friction, j);
+    }
+}
+
+impl<R: Real> LaneState for FrictionCompensation<R> {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        debug_assert_eq!(self.joints, src.joints, "lanes of one shape");
+        self.viscous.copy_lane(i, &src.viscous, j);
+        self.coulomb.copy_lane(i, &src.coulomb, j);
+    }
 }
 
 impl<R: Real> FrictionCompensation<R> {

@@ -3,7 +3,7 @@
 //! Grünwald–Letnikov operator of eq. (19) as a documented alternative to Oustaloup.
 //! All start at rest: every input and output before `k = 0` is 0.
 
-use arm::lanes::Real;
+use arm::lanes::{LaneState, Real};
 
 use crate::oustaloup::OustaloupFilter;
 
@@ -18,6 +18,57 @@ pub enum FractionalMethod {
     Oustaloup,
     /// Grünwald–Letnikov, eq. (19), truncated to the last `memory` samples (short memory).
     GrunwaldLetnikov { memory: usize },
+}
+
+/// Moving a run between lanes ([`LaneState`]): every operator's per-lane coefficients and
+/// state; a ring's head is shared (the lanes advance together).
+macro_rules! lane_fields {
+    ($t:ident { $($f:ident),* }) => {
+        impl<R: Real> LaneState for $t<R> {
+            fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+                $(self.$f.copy_lane(i, &src.$f, j);)*
+            }
+        }
+    };
+}
+
+lane_fields!(BackwardDifference { inv_ts, x1 });
+lane_fields!(Trapezoid { ts, x1, y });
+lane_fields!(LowPass { a, b, x1, y1 });
+lane_fields!(DerivativePath { d, filter });
+
+impl<R: Real> LaneState for GrunwaldLetnikov<R> {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        debug_assert_eq!(self.head, src.head, "lanes at one tick");
+        self.scale.copy_lane(i, &src.scale, j);
+        self.weights.copy_lane(i, &src.weights, j);
+        self.history.copy_lane(i, &src.history, j);
+    }
+}
+
+impl<R: Real> LaneState for Derivative<R> {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        match (self, src) {
+            (Derivative::Oustaloup(a), Derivative::Oustaloup(b)) => a.copy_lane(i, b, j),
+            (Derivative::Gl(a), Derivative::Gl(b)) => a.copy_lane(i, b, j),
+            (Derivative::Integer(a), Derivative::Integer(b)) => a.copy_lane(i, b, j),
+            _ => panic!("lanes of one structure"),
+        }
+    }
+}
+
+impl<R: Real> LaneState for Integral<R> {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        match (self, src) {
+            (Integral::Oustaloup(a, t), Integral::Oustaloup(b, u)) => {
+                a.copy_lane(i, b, j);
+                t.copy_lane(i, u, j);
+            }
+            (Integral::Gl(a), Integral::Gl(b)) => a.copy_lane(i, b, j),
+            (Integral::Integer(a), Integral::Integer(b)) => a.copy_lane(i, b, j),
+            _ => panic!("lanes of one structure"),
+        }
+    }
 }
 
 /// Backward difference `(x_k − x_{k−1})/Ts`.

@@ -6,7 +6,7 @@
 //! `K = ωh^α`. Multiplying the factors out into one polynomial in `z` loses all precision, so
 //! each factor keeps its own state.
 
-use arm::lanes::Real;
+use arm::lanes::{LaneState, Real};
 use nalgebra::Complex;
 
 /// `N` of the approximation: `2N + 1 = 11` zero/pole pairs.
@@ -90,6 +90,23 @@ pub struct OustaloupFilter<R: Real = f64> {
     sections: [Section<R>; SECTIONS],
     x1: [R; SECTIONS],
     y1: [R; SECTIONS],
+}
+
+impl<R: Real> LaneState for Section<R> {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        self.b0.copy_lane(i, &src.b0, j);
+        self.b1.copy_lane(i, &src.b1, j);
+        self.a1.copy_lane(i, &src.a1, j);
+    }
+}
+
+impl<R: Real> LaneState for OustaloupFilter<R> {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        self.gain.copy_lane(i, &src.gain, j);
+        self.sections.copy_lane(i, &src.sections, j);
+        self.x1.copy_lane(i, &src.x1, j);
+        self.y1.copy_lane(i, &src.y1, j);
+    }
 }
 
 impl OustaloupFilter<f64> {

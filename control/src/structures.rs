@@ -12,7 +12,7 @@
 use std::fmt;
 use std::str::FromStr;
 
-use arm::lanes::Real;
+use arm::lanes::{LaneState, Real};
 use serde::{Deserialize, Serialize};
 
 use crate::fuzzy::FuzzyPd;
@@ -240,6 +240,122 @@ enum Law<R: Real> {
         d2: DerivativePath<R>,
         i: Integral<R>,
     },
+}
+
+impl<R: Real> LaneState for JointController<R> {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        self.law.copy_lane(i, &src.law, j);
+    }
+}
+
+impl<R: Real> LaneState for Law<R> {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        match (self, src) {
+            (
+                Law::PdPlusI {
+                    kp,
+                    kd,
+                    ki,
+                    ko,
+                    d,
+                    i: int,
+                },
+                Law::PdPlusI {
+                    kp: kp_,
+                    kd: kd_,
+                    ki: ki_,
+                    ko: ko_,
+                    d: d_,
+                    i: int_,
+                },
+            )
+            | (
+                Law::OneBlock {
+                    kp,
+                    kd,
+                    ki,
+                    ko,
+                    d,
+                    i: int,
+                },
+                Law::OneBlock {
+                    kp: kp_,
+                    kd: kd_,
+                    ki: ki_,
+                    ko: ko_,
+                    d: d_,
+                    i: int_,
+                },
+            ) => {
+                [kp, kd, ki, ko]
+                    .into_iter()
+                    .zip([kp_, kd_, ki_, ko_])
+                    .for_each(|(a, b)| a.copy_lane(i, b, j));
+                d.copy_lane(i, d_, j);
+                int.copy_lane(i, int_, j);
+            }
+            (
+                Law::TwoBlock {
+                    kp1,
+                    kp2,
+                    kd1,
+                    kd2,
+                    ki,
+                    ko,
+                    d,
+                    i: int,
+                },
+                Law::TwoBlock {
+                    kp1: kp1_,
+                    kp2: kp2_,
+                    kd1: kd1_,
+                    kd2: kd2_,
+                    ki: ki_,
+                    ko: ko_,
+                    d: d_,
+                    i: int_,
+                },
+            ) => {
+                [kp1, kp2, kd1, kd2, ki, ko]
+                    .into_iter()
+                    .zip([kp1_, kp2_, kd1_, kd2_, ki_, ko_])
+                    .for_each(|(a, b)| a.copy_lane(i, b, j));
+                d.copy_lane(i, d_, j);
+                int.copy_lane(i, int_, j);
+            }
+            (
+                Law::PdPid {
+                    kp1,
+                    kp2,
+                    kd1,
+                    kd2,
+                    ki,
+                    d1,
+                    d2,
+                    i: int,
+                },
+                Law::PdPid {
+                    kp1: kp1_,
+                    kp2: kp2_,
+                    kd1: kd1_,
+                    kd2: kd2_,
+                    ki: ki_,
+                    d1: d1_,
+                    d2: d2_,
+                    i: int_,
+                },
+            ) => {
+                [kp1, kp2, kd1, kd2, ki]
+                    .into_iter()
+                    .zip([kp1_, kp2_, kd1_, kd2_, ki_])
+                    .for_each(|(a, b)| a.copy_lane(i, b, j));
+                d1.copy_lane(i, d1_, j);
+                d2.copy_lane(i, d2_, j);
+                int.copy_lane(i, int_, j);
+            }
+            _ => panic!("lanes of one structure"),
+        }
+    }
 }
 
 impl JointController<f64> {

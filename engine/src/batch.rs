@@ -98,7 +98,8 @@ impl BatchPath {
             .unwrap_or(BatchPath::Portable)
     }
 
-    /// One group of exactly `self.lanes()` jobs.
+    /// Jobs of one group (one structure, one length), in batches of `self.lanes()` that
+    /// advance together and are compacted as runs stop (see `engine::run`).
     fn run(
         self,
         jobs: &[Job],
@@ -119,26 +120,16 @@ impl BatchPath {
             _ => None,
         };
         // A path this CPU does not run (only a caller that did not check `runs_here` asks for
-        // one) runs as portable groups of four: the same results.
-        out.unwrap_or_else(|| {
-            jobs.chunks(4)
-                .flat_map(|g| {
-                    BatchPath::Portable
-                        .run(&pad(g, 4), rig, options, record)
-                        .into_iter()
-                        .take(g.len())
-                })
-                .collect()
-        })
+        // one) runs as portable batches of four: the same results.
+        out.unwrap_or_else(|| BatchPath::Portable.run(jobs, rig, options, record))
     }
 }
 
-/// `group` padded to `n` jobs with copies of its first.
-fn pad(group: &[Job], n: usize) -> Vec<Job> {
-    (0..n)
-        .map(|l| group[l.min(group.len() - 1)].clone())
-        .collect()
-}
+/// The most batches that advance together in one group: enough for a tuner's share of a
+/// league (half of the paper's 40 players on each of two cores), few enough that their state
+/// stays in L2 (a batch of four FOFPD-FOPID controllers is 32 kB, the stand-in's plant 4 kB;
+/// eight of them fit in these EPYCs' 512 kB).
+pub const MAX_BATCHES: usize = 8;
 
 /// Which SIMD path the batches take on this machine.
 pub fn batch_path() -> &'static str {
@@ -156,8 +147,9 @@ pub fn run_batch(
     run_batch_with(BatchPath::best(), jobs, rig, options, record)
 }
 
-/// Runs `jobs` on `path`, `path.lanes()` at a time (the last group padded with copies of its
-/// first job, whose results are dropped). Jobs of different structures or lengths, or whose
+/// Runs `jobs` on `path`, `path.lanes()` at a time, up to [`MAX_BATCHES`] batches advancing
+/// together and compacted as runs stop (a batch's lanes past its last job run copies of its
+/// first, whose results are dropped). Jobs of different structures or lengths, or whose
 /// gains filter or compensate the friction of different joints (the lanes of one group share
 /// their operators' shape), are grouped apart; the results come back in the order of `jobs`.
 pub fn run_batch_with(
@@ -180,13 +172,12 @@ pub fn run_batch_with(
             None => groups.push(vec![i]),
         }
     }
-    let n = path.lanes();
     for g in groups {
-        for chunk in g.chunks(n) {
+        for chunk in g.chunks(path.lanes() * MAX_BATCHES) {
             let group: Vec<Job> = chunk.iter().map(|&i| jobs[i].clone()).collect();
-            let results = path.run(&pad(&group, n), rig, options, record);
-            for (l, r) in results.into_iter().enumerate().take(chunk.len()) {
-                out[chunk[l]] = Some(r);
+            let results = path.run(&group, rig, options, record);
+            for (&i, r) in chunk.iter().zip(results) {
+                out[i] = Some(r);
             }
         }
     }

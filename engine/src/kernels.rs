@@ -183,8 +183,9 @@ macro_rules! stages {
                 crate::run::lanes::<R>(jobs, rig, options, record, &KERNELS)
             }
 
-            /// `R::LANES` jobs on these kernels, if this CPU has their instructions: the loop
-            /// and everything around the stages compiled with them too.
+            /// Jobs of one group on these kernels, in batches of `R::LANES`, if this CPU has
+            /// their instructions: the loop and everything around the stages compiled with
+            /// them too.
             pub(crate) fn run(
                 jobs: &[Job],
                 rig: &Rig,

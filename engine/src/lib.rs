@@ -20,7 +20,7 @@ pub mod batch;
 pub mod kernels;
 pub mod run;
 
-pub use batch::{run_batch, run_batch_with, BatchPath, Job};
+pub use batch::{run_batch, run_batch_with, BatchPath, Job, MAX_BATCHES};
 pub use run::{
     score, sensor_floor, sensor_floor_ticks, simulate, simulate_switched, ControlSide, PlantSide,
     Rig, RunOutcome, Sample, Score, Switch,

@@ -3,7 +3,7 @@
 //! one scalar run (`R = f64`, the functions fofpidd and plant-sim call) and a batch of runs in
 //! SIMD lanes (`R` = 4 or 8 × f64, with per-ISA stages).
 
-use arm::lanes::Real;
+use arm::lanes::{LaneState, Real};
 use arm::{reference, ArmParams, Plant, Scenario, TS};
 use control::metrics::{Itse, MetricsAccumulator, RunMetrics, Verdict};
 use control::switching::{Handover, Transfer};
@@ -186,6 +186,13 @@ struct Switching<'a> {
     e_prev: Vector3<f64>,
 }
 
+/// One run, never moved ([`drive`] moves runs only between batches of several lanes).
+impl LaneState for Switching<'_> {
+    fn copy_lane(&mut self, _i: usize, _src: &Self, _j: usize) {
+        unreachable!("a switched run is a batch of one")
+    }
+}
+
 impl ControlSide<f64> for Switching<'_> {
     fn control(
         &mut self,
@@ -229,80 +236,153 @@ impl ControlSide<f64> for Switching<'_> {
 /// tick, so the loop is compiled once per lane type whoever visits.
 pub type Visit<'a> = dyn FnMut(usize, &Sample, Verdict, &MetricsAccumulator) -> bool + 'a;
 
-/// The loop itself, for `R::LANES` runs of one length (one for `f64`). A lane that stopped
-/// (its visitor said so, it diverged, or it reached its last sample) is still computed, its
-/// part of the vectors, but no longer looked at; the loop ends when every lane has stopped.
-/// Returns each lane's metrics at its stop. Always inlined into [`lanes`]: the loop is small
-/// (its stages are the kernels' out-of-line functions), and in a batch it must be compiled
-/// with the lanes' instructions, like everything else that touches them.
+/// The loop itself, for runs of one length in batches of `R::LANES` lanes (one batch of one
+/// for `f64`) that advance together, tick by tick. Run `r` starts in lane `r % LANES` of batch
+/// `r / LANES`; lanes past the last run hold copies and are never looked at. A lane whose run
+/// stopped (its visitor said so, it diverged, or it reached its last sample) is still
+/// computed with its batch, but no longer looked at; a batch with no run left is no longer
+/// computed. Whenever the runs left fit into one batch fewer, the batch with the fewest is
+/// emptied into the others' free lanes ([`LaneState`]: at the same tick, so a moved run goes
+/// on to the bit): a scoring pass whose runs stop at different ticks keeps its lanes full.
+/// The loop ends when every run has stopped. Returns each run's metrics at its stop. Always
+/// inlined into [`lanes`]: the loop is small (its stages are the kernels' out-of-line
+/// functions), and in a batch it must be compiled with the lanes' instructions, like
+/// everything else that touches them.
 #[inline(always)]
-fn drive<R: Real, P: PlantSide<R>, C: ControlSide<R>>(
-    plant: &mut P,
-    ctrl: &mut C,
+#[allow(clippy::too_many_arguments)]
+fn drive<R: Real, P: PlantSide<R> + LaneState, C: ControlSide<R> + LaneState>(
+    plants: &mut [P],
+    ctrls: &mut [C],
+    runs: usize,
     kernels: &Kernels<R>,
     ticks: u64,
     visit: &mut Visit<'_>,
     truth: Option<&mut [Itse]>,
 ) -> Vec<MetricsAccumulator> {
+    let n = R::LANES;
+    assert_eq!(plants.len(), ctrls.len(), "one controller per plant");
+    assert!(runs <= plants.len() * n, "a lane for every run");
     let mut metrics: Vec<MetricsAccumulator> =
-        (0..R::LANES).map(|_| MetricsAccumulator::new(TS)).collect();
-    let mut active = vec![true; R::LANES];
+        (0..runs).map(|_| MetricsAccumulator::new(TS)).collect();
+    // The run in each lane of each batch (`batch · LANES + lane`), while it goes on.
+    let mut slots: Vec<Option<usize>> = (0..plants.len() * n)
+        .map(|s| (s < runs).then_some(s))
+        .collect();
+    let mut live: Vec<bool> = (0..plants.len()).map(|b| b * n < runs).collect();
     let lane = |v: &Vector3<R>, i: usize| Vector3::new(v[0].lane(i), v[1].lane(i), v[2].lane(i));
     let mut truth = truth;
     for k in 0..=ticks {
-        let q_true = truth.is_some().then(|| plant.truth());
-        let (q, dq) = plant.measure();
         let t = k as f64 * TS;
         let r = reference::at(t);
         let theta_r = r.theta;
-        let e = q - theta_r.map(R::splat);
+        let (dr, ddr) = (r.dtheta.map(R::splat), r.ddtheta.map(R::splat));
         let last = k == ticks;
-        let tau = if last {
-            Vector3::repeat(R::splat(f64::NAN))
-        } else {
-            ctrl.control(
-                k,
-                &e,
-                &q,
-                &dq,
-                &r.dtheta.map(R::splat),
-                &r.ddtheta.map(R::splat),
-                kernels,
-            )
-        };
-        for i in 0..R::LANES {
-            if !active[i] {
+        for (b, (plant, ctrl)) in plants.iter_mut().zip(ctrls.iter_mut()).enumerate() {
+            if !live[b] {
                 continue;
             }
-            let sample = Sample {
-                k,
-                t,
-                theta_r,
-                q: lane(&q, i),
-                dq: lane(&dq, i),
-                e: lane(&e, i),
-                tau: lane(&tau, i),
+            let q_true = truth.is_some().then(|| plant.truth());
+            let (q, dq) = plant.measure();
+            let e = q - theta_r.map(R::splat);
+            let tau = if last {
+                Vector3::repeat(R::splat(f64::NAN))
+            } else {
+                ctrl.control(k, &e, &q, &dq, &dr, &ddr, kernels)
             };
-            if let (Some(acc), Some(qt)) = (truth.as_deref_mut(), &q_true) {
-                acc[i].push(&(lane(qt, i) - theta_r));
+            let mut going = false;
+            for (i, slot) in slots[b * n..(b + 1) * n].iter_mut().enumerate() {
+                let Some(run) = *slot else { continue };
+                let sample = Sample {
+                    k,
+                    t,
+                    theta_r,
+                    q: lane(&q, i),
+                    dq: lane(&dq, i),
+                    e: lane(&e, i),
+                    tau: lane(&tau, i),
+                };
+                if let (Some(acc), Some(qt)) = (truth.as_deref_mut(), &q_true) {
+                    acc[run].push(&(lane(qt, i) - theta_r));
+                }
+                let m = &mut metrics[run];
+                let verdict = m.push(
+                    &sample.e,
+                    &sample.q,
+                    &sample.dq,
+                    (!last).then_some(&sample.tau),
+                );
+                if !visit(run, &sample, verdict, m) || verdict == Verdict::Diverged || last {
+                    *slot = None;
+                } else {
+                    going = true;
+                }
             }
-            let m = &mut metrics[i];
-            let verdict = m.push(
-                &sample.e,
-                &sample.q,
-                &sample.dq,
-                (!last).then_some(&sample.tau),
-            );
-            if !visit(i, &sample, verdict, m) || verdict == Verdict::Diverged || last {
-                active[i] = false;
+            if going {
+                plant.step(&tau, kernels);
+            } else {
+                live[b] = false;
             }
         }
-        if !active.iter().any(|a| *a) {
+        if !live.iter().any(|l| *l) {
             break;
         }
-        plant.step(&tau, kernels);
+        compact(plants, ctrls, &mut slots, &mut live, n);
     }
     metrics
+}
+
+/// Empties batches into the others' free lanes while the runs left fit into one batch fewer
+/// (the one with the fewest runs first; see [`drive`]).
+#[inline(always)]
+fn compact<P: LaneState, C: LaneState>(
+    plants: &mut [P],
+    ctrls: &mut [C],
+    slots: &mut [Option<usize>],
+    live: &mut [bool],
+    n: usize,
+) {
+    loop {
+        let count = |b: usize| slots[b * n..(b + 1) * n].iter().flatten().count();
+        let batches = live.iter().filter(|l| **l).count();
+        let runs: usize = (0..live.len()).filter(|&b| live[b]).map(count).sum();
+        if batches < 2 || runs > (batches - 1) * n {
+            return;
+        }
+        let Some(from) = (0..live.len())
+            .filter(|&b| live[b])
+            .min_by_key(|&b| count(b))
+        else {
+            return;
+        };
+        live[from] = false;
+        for j in 0..n {
+            let Some(run) = slots[from * n + j] else {
+                continue;
+            };
+            let to = (0..slots.len())
+                .find(|&s| live[s / n] && slots[s].is_none())
+                .expect("the runs left fit into the other batches");
+            let (b, i) = (to / n, to % n);
+            let (dst, src) = pair(plants, b, from);
+            dst.copy_lane(i, src, j);
+            let (dst, src) = pair(ctrls, b, from);
+            dst.copy_lane(i, src, j);
+            slots[to] = Some(run);
+            slots[from * n + j] = None;
+        }
+    }
+}
+
+/// `&mut v[a]` and `&v[b]`, `a ≠ b`.
+fn pair<T>(v: &mut [T], a: usize, b: usize) -> (&mut T, &T) {
+    assert_ne!(a, b, "two different batches");
+    if a < b {
+        let (x, y) = v.split_at_mut(b);
+        (&mut x[a], &y[0])
+    } else {
+        let (x, y) = v.split_at_mut(a);
+        (&mut y[0], &x[b])
+    }
 }
 
 /// The scoring visit of one lane: stop at divergence or once the ITSE passes `cutoff`.
@@ -323,10 +403,11 @@ fn score_visit(
     stop.is_none()
 }
 
-/// `R::LANES` jobs (one structure, one length) on `rig`: each lane's score against its
-/// cut-off and its outcome (with every sample when `record`). One instantiation per lane
-/// type: the scalar one behind [`simulate`] and [`score`], and one inside each batch path's
-/// `#[target_feature]` entry ([`crate::kernels`]).
+/// Jobs of one structure and one length on `rig`, in batches of `R::LANES` that advance
+/// together ([`drive`]): each job's score against its cut-off and its outcome (with every
+/// sample when `record`). One instantiation per lane type: the scalar one behind [`simulate`]
+/// and [`score`] (one job), and one inside each batch path's `#[target_feature]` entry
+/// ([`crate::kernels`]).
 #[inline(always)]
 pub(crate) fn lanes<R: Real>(
     jobs: &[Job],
@@ -335,33 +416,56 @@ pub(crate) fn lanes<R: Real>(
     record: bool,
     kernels: &Kernels<R>,
 ) -> Vec<(Score, RunOutcome)> {
-    assert_eq!(jobs.len(), R::LANES, "one job per lane");
+    assert!(!jobs.is_empty(), "at least one job");
+    // Each batch's lanes past the last job run copies of the batch's first.
+    let n = R::LANES;
+    let mut ctrls: Vec<Controller<R>> = (0..jobs.len().div_ceil(n))
+        .map(|b| {
+            let gains: Vec<Gains> = (b * n..(b + 1) * n)
+                .map(|j| jobs[if j < jobs.len() { j } else { b * n }].gains)
+                .collect();
+            let mut ctrl = Controller::<R>::lanes(&gains, TS, options);
+            if let Some(m) = rig.nominal {
+                ctrl.set_model(m);
+            }
+            ctrl
+        })
+        .collect();
+    lanes_with(jobs, rig, record, kernels, &mut ctrls)
+}
+
+/// [`lanes`] with the controller side given, one per batch of `R::LANES` jobs.
+#[inline(always)]
+fn lanes_with<R: Real, C: ControlSide<R> + LaneState>(
+    jobs: &[Job],
+    rig: &Rig,
+    record: bool,
+    kernels: &Kernels<R>,
+    ctrls: &mut [C],
+) -> Vec<(Score, RunOutcome)> {
     let ticks = jobs[0].scenario.ticks;
     assert!(
         jobs.iter().all(|j| j.scenario.ticks == ticks),
         "one run length per batch"
     );
-    let gains: Vec<Gains> = jobs.iter().map(|j| j.gains).collect();
-    let mut ctrl = Controller::<R>::lanes(&gains, TS, options);
-    if let Some(m) = rig.nominal {
-        ctrl.set_model(m);
-    }
-    lanes_with(jobs, rig, record, kernels, &mut ctrl)
-}
-
-/// [`lanes`] with the controller side given.
-#[inline(always)]
-fn lanes_with<R: Real, C: ControlSide<R>>(
-    jobs: &[Job],
-    rig: &Rig,
-    record: bool,
-    kernels: &Kernels<R>,
-    ctrl: &mut C,
-) -> Vec<(Score, RunOutcome)> {
-    let ticks = jobs[0].scenario.ticks;
-    let scenarios: Vec<Scenario> = jobs.iter().map(|j| rig.scenario(&j.scenario)).collect();
-    let mut stops: Vec<Option<Score>> = vec![None; R::LANES];
-    let mut trajectories: Vec<Vec<Sample>> = (0..R::LANES)
+    let n = R::LANES;
+    // Per batch, its jobs' scenarios on the rig (the lanes past the last job: the first's).
+    let scenarios: Vec<Vec<Scenario>> = (0..ctrls.len())
+        .map(|b| {
+            (0..n)
+                .map(|l| {
+                    let j = if b * n + l < jobs.len() {
+                        b * n + l
+                    } else {
+                        b * n
+                    };
+                    rig.scenario(&jobs[j].scenario)
+                })
+                .collect()
+        })
+        .collect();
+    let mut stops: Vec<Option<Score>> = vec![None; jobs.len()];
+    let mut trajectories: Vec<Vec<Sample>> = (0..jobs.len())
         .map(|_| Vec::with_capacity(if record { ticks as usize + 1 } else { 0 }))
         .collect();
     let mut visit = |i: usize, s: &Sample, verdict: Verdict, m: &MetricsAccumulator| {
@@ -370,26 +474,34 @@ fn lanes_with<R: Real, C: ControlSide<R>>(
         }
         score_visit(&mut stops[i], jobs[i].cutoff, s, verdict, m)
     };
-    let mut truth = vec![Itse::new(TS); R::LANES];
+    let mut truth = vec![Itse::new(TS); jobs.len()];
     let metrics = match &rig.hardware {
         None => drive(
-            &mut Plant::<R>::of_scenarios(&scenarios),
-            ctrl,
+            &mut scenarios
+                .iter()
+                .map(|s| Plant::<R>::of_scenarios(s))
+                .collect::<Vec<_>>(),
+            ctrls,
+            jobs.len(),
             kernels,
             ticks,
             &mut visit,
             None,
         ),
         Some(desc) => drive(
-            &mut HardwarePlant::<R>::lanes(desc, &scenarios),
-            ctrl,
+            &mut scenarios
+                .iter()
+                .map(|s| HardwarePlant::<R>::lanes(desc, s))
+                .collect::<Vec<_>>(),
+            ctrls,
+            jobs.len(),
             kernels,
             ticks,
             &mut visit,
             Some(&mut truth),
         ),
     };
-    (0..R::LANES)
+    (0..jobs.len())
         .map(|i| {
             let score = stops[i].unwrap_or(Score::Stable {
                 itse: metrics[i].partial_itse(),
@@ -454,7 +566,13 @@ pub fn simulate_switched(
         nominal: rig.nominal,
         e_prev: Vector3::zeros(),
     };
-    let mut out = lanes_with(&[job], rig, record, &Kernels::scalar(), &mut ctrl);
+    let mut out = lanes_with(
+        &[job],
+        rig,
+        record,
+        &Kernels::scalar(),
+        std::slice::from_mut(&mut ctrl),
+    );
     out.swap_remove(0).1
 }
 

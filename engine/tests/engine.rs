@@ -283,6 +283,79 @@ fn lanes_equal_scalar_case(
     }
 }
 
+/// Runs stopping at different ticks in the middle of a batch: the engine empties a batch into
+/// the others' free lanes once the runs left fit (twelve runs: three batches of four, or two
+/// of eight; eight of them stop part-way, at their cut-off or by diverging, so the four
+/// that run to the end end up in one batch). Every score is the scalar one, and the runs
+/// that go to the end are bit for bit the scalar runs, sample by sample.
+fn runs_moved_between_lanes_go_on_to_the_bit(rig: &Rig, ticks: u64) {
+    let id = ControllerId::FofpdFopid;
+    let options = ControlOptions::default();
+    let scen = [
+        ScenarioId::Disturbance,
+        ScenarioId::MassVariation,
+        ScenarioId::Tracking,
+        ScenarioId::Combined,
+    ];
+    let mut jobs: Vec<Job> = (0..12)
+        .map(|l| {
+            let mut scenario = scen[l % 4].scenario();
+            scenario.ticks = ticks;
+            let k = 1.0 + 0.1 * l as f64;
+            let t = |viscous, coulomb| FrictionTerms { viscous, coulomb };
+            let gains = lane_gains(id, l)
+                .with_filters([Some(300.0 * k), None, Some(800.0)])
+                .with_friction([t(Some(0.04 * k), None), t(None, None), t(None, Some(0.1))]);
+            Job {
+                gains,
+                scenario,
+                cutoff: f64::INFINITY,
+            }
+        })
+        .collect();
+    let full: Vec<RunOutcome> = jobs
+        .iter()
+        .map(|j| simulate(&j.gains, &j.scenario, rig, options, true))
+        .collect();
+    for (l, job) in jobs.iter_mut().enumerate() {
+        // ITSE grows with t²·e²: a fraction of the whole is passed part-way (a run that
+        // diverges stops there by itself).
+        if let (true, Some(itse)) = (l % 3 != 0, full[l].metrics.itse) {
+            job.cutoff = itse * (0.05 + 0.08 * l as f64);
+        }
+    }
+    for path in BatchPath::available() {
+        let batch = run_batch_with(path, &jobs, rig, options, true);
+        for (l, job) in jobs.iter().enumerate() {
+            let want = score(&job.gains, &job.scenario, rig, options, job.cutoff);
+            let (got, out) = &batch[l];
+            assert_eq!(*got, want, "lane {l} {path:?}");
+            if job.cutoff.is_finite() {
+                assert!(
+                    matches!(want, Score::Exceeded { .. }),
+                    "lane {l} stops part-way: {want:?}"
+                );
+                continue;
+            }
+            assert!(
+                bits(out) == bits(&full[l]),
+                "lane {l} {path:?}: samples differ"
+            );
+            assert_eq!(out.metrics, full[l].metrics, "lane {l} {path:?}");
+        }
+    }
+}
+
+#[test]
+fn runs_moved_between_lanes_go_on_to_the_bit_on_the_ideal_arm() {
+    runs_moved_between_lanes_go_on_to_the_bit(&Rig::IDEAL, 3000);
+}
+
+#[test]
+fn runs_moved_between_lanes_go_on_to_the_bit_on_the_stand_in() {
+    runs_moved_between_lanes_go_on_to_the_bit(&Rig::hardware(plant(EVERY_MODEL)), 4500);
+}
+
 #[test]
 fn lanes_equal_scalar_runs_on_the_ideal_arm() {
     lanes_equal_scalar_runs(&Rig::IDEAL, 1500);

@@ -8,7 +8,7 @@
 //! period, so it belongs inside the integrator's stages: [`Friction::torque`] is what they
 //! subtract.
 
-use arm::lanes::Real;
+use arm::lanes::{LaneState, Real};
 use nalgebra::Vector3;
 
 /// Everything off by default: the applied torque is the command.
@@ -38,6 +38,13 @@ pub struct Actuator<R: Real = f64> {
     /// Previous output of the rate limiter, and of the lag.
     last_cmd: Option<Vector3<R>>,
     lagged: Vector3<R>,
+}
+
+impl<R: Real> LaneState for Actuator<R> {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        self.last_cmd.copy_lane(i, &src.last_cmd, j);
+        self.lagged.copy_lane(i, &src.lagged, j);
+    }
 }
 
 impl<R: Real> Actuator<R> {

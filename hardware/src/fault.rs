@@ -13,7 +13,7 @@
 //! `dropout` needs the real processes (offline there is nobody to miss a state): offline runs
 //! refuse it.
 
-use arm::lanes::Real;
+use arm::lanes::{LaneState, Real};
 use nalgebra::Vector3;
 
 /// Which fault.
@@ -133,6 +133,13 @@ pub struct Faults<R: Real = f64> {
     list: [Option<Fault>; MAX_FAULTS],
     /// Per joint, the measurement held by an active freeze.
     frozen: [Option<(R, R)>; 3],
+}
+
+/// The held measurements per lane; the list is shared.
+impl<R: Real> LaneState for Faults<R> {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        self.frozen.copy_lane(i, &src.frozen, j);
+    }
 }
 
 impl<R: Real> Default for Faults<R> {

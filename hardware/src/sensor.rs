@@ -7,7 +7,7 @@
 //! 4. delay: the controller at `k` sees the measurement of `k − d` (the first one until
 //!    `d` samples exist).
 
-use arm::lanes::Real;
+use arm::lanes::{LaneState, Real};
 use nalgebra::Vector3;
 
 use crate::Gaussian;
@@ -62,6 +62,20 @@ pub struct Sensor<R: Real = f64> {
     ring: Vec<(Vector3<R>, Vector3<R>)>,
     len: usize,
     head: usize,
+}
+
+/// The last position and the delay line per lane; the noise, the configuration and the
+/// ring's place are shared.
+impl<R: Real> LaneState for Sensor<R> {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        debug_assert_eq!(
+            (self.len, self.head),
+            (src.len, src.head),
+            "lanes at one tick"
+        );
+        self.last_q.copy_lane(i, &src.last_q, j);
+        self.ring.copy_lane(i, &src.ring, j);
+    }
 }
 
 impl<R: Real> Sensor<R> {

@@ -5,7 +5,7 @@
 //! (or one per SIMD lane) between the controller's steps, so an offline run and a lockstep run
 //! over IPC are the same to the last bit. With every model off it is the ideal plant.
 
-use arm::lanes::Real;
+use arm::lanes::{LaneState, Real};
 use arm::{ArmParams, Plant, PlantState, Scenario, TS};
 use nalgebra::Vector3;
 
@@ -25,6 +25,19 @@ pub struct HardwarePlant<R: Real = f64> {
     /// Each lane's scenario arm, and the payload now on it (kg).
     base: Vec<ArmParams>,
     payload: f64,
+}
+
+/// Every lane's arm, sensors, drives and held faults, and its scenario's arm; the description
+/// and the payload now on (the faults' schedule) are shared.
+impl<R: Real> LaneState for HardwarePlant<R> {
+    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+        debug_assert_eq!(self.payload, src.payload, "lanes at one tick");
+        self.plant.copy_lane(i, &src.plant, j);
+        self.sensor.copy_lane(i, &src.sensor, j);
+        self.actuator.copy_lane(i, &src.actuator, j);
+        self.faults.copy_lane(i, &src.faults, j);
+        self.base[i] = src.base[j];
+    }
 }
 
 impl HardwarePlant<f64> {
