@@ -20,7 +20,9 @@ use rayon::prelude::*;
 pub trait Objective: Sync {
     fn eval(&self, x: &[f64], cutoff: f64) -> f64;
 
-    /// Candidates per call of [`Objective::eval_many`] (e.g. the SIMD lanes of a batch).
+    /// The most candidates one call of [`Objective::eval_many`] should get (e.g. the SIMD lanes
+    /// of the batches an engine runs together). The league gives each call up to this many,
+    /// and no more than an equal share of the candidates per thread, so every thread has work.
     fn chunk(&self) -> usize {
         1
     }
@@ -181,7 +183,8 @@ impl League<'_> {
     fn evaluate(&mut self, cands: &[Vec<f64>], cutoffs: &[f64]) -> Vec<f64> {
         self.evaluations += cands.len() as u64;
         let obj = self.obj;
-        let k = obj.chunk().max(1);
+        let share = cands.len().div_ceil(rayon::current_num_threads()).max(1);
+        let k = obj.chunk().clamp(1, share);
         cands
             .par_chunks(k)
             .zip(cutoffs.par_chunks(k))

@@ -394,10 +394,12 @@ impl Objective for ArmObjective {
         })[0]
     }
 
+    /// With lanes, as many as the engine advances together ([`engine::MAX_BATCHES`] batches):
+    /// it moves runs that go on into the lanes of runs that stopped at their cut-off, so the
+    /// more candidates a call has, the fuller its lanes stay.
     fn chunk(&self) -> usize {
-        self.path.map_or(1, BatchPath::lanes)
+        self.path.map_or(1, |p| p.lanes() * engine::MAX_BATCHES)
     }
-
     /// Candidates in SIMD lanes (bit for bit `eval`'s results), or one by one without a path.
     fn eval_many(&self, xs: &[Vec<f64>], cutoffs: &[f64]) -> Vec<f64> {
         let Some(path) = self.path else {
