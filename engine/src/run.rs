@@ -231,9 +231,10 @@ impl ControlSide<f64> for Switching<'_> {
     }
 }
 
-/// What the loop tells its caller after every sample of every active lane: `(lane, sample,
-/// verdict, metrics so far)`; returning false stops that lane. One indirect call per lane and
-/// tick, so the loop is compiled once per lane type whoever visits.
+/// What the loop tells its caller after every sample of every run still going: `(run, sample,
+/// verdict, metrics so far)`, `run` the job's index (whichever lane it is in now); returning
+/// false stops that run. One indirect call per run and tick, so the loop is compiled once per
+/// lane type whoever visits.
 pub type Visit<'a> = dyn FnMut(usize, &Sample, Verdict, &MetricsAccumulator) -> bool + 'a;
 
 /// The loop itself, for runs of one length in batches of `R::LANES` lanes (one batch of one
