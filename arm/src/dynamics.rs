@@ -98,29 +98,23 @@ struct Coefficients<R> {
     g3: R,
 }
 
-impl<R: Real> LaneState for Coefficients<R> {
-    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
-        for (a, b) in [
-            (&mut self.d11, &src.d11),
-            (&mut self.d12, &src.d12),
-            (&mut self.d22, &src.d22),
-            (&mut self.d33, &src.d33),
-            (&mut self.m3l1l3, &src.m3l1l3),
-            (&mut self.m23l1l2, &src.m23l1l2),
-            (&mut self.m3l2l3, &src.m3l2l3),
-            (&mut self.two_m3l1l3, &src.two_m3l1l3),
-            (&mut self.two_m23l1l2, &src.two_m23l1l2),
-            (&mut self.two_m3l2l3, &src.two_m3l2l3),
-            (&mut self.l1m3l3, &src.l1m3l3),
-            (&mut self.l1m23l2, &src.l1m23l2),
-            (&mut self.g1, &src.g1),
-            (&mut self.g2, &src.g2),
-            (&mut self.g3, &src.g3),
-        ] {
-            a.copy_lane(i, b, j);
-        }
-    }
-}
+crate::lane_fields!(Coefficients {
+    d11,
+    d12,
+    d22,
+    d33,
+    m3l1l3,
+    m23l1l2,
+    m3l2l3,
+    two_m3l1l3,
+    two_m23l1l2,
+    two_m3l2l3,
+    l1m3l3,
+    l1m23l2,
+    g1,
+    g2,
+    g3,
+});
 
 impl<R: Real> LaneState for Dynamics<R> {
     fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {

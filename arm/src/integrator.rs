@@ -63,12 +63,7 @@ pub struct Plant<R: Real = f64> {
     k: u64,
 }
 
-impl<R: Real> LaneState for PlantState<R> {
-    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
-        self.q.copy_lane(i, &src.q, j);
-        self.dq.copy_lane(i, &src.dq, j);
-    }
-}
+crate::lane_fields!(PlantState { q, dq });
 
 impl<R: Real> LaneState for DisturbanceLanes<R> {
     fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {

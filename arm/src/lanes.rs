@@ -209,6 +209,20 @@ impl<T: LaneState> LaneState for Option<T> {
     }
 }
 
+/// `LaneState` for a struct `T<R>` whose lane state is the fields listed (each a
+/// `LaneState`), copied one by one; the fields not listed are shared by the lanes.
+#[macro_export]
+macro_rules! lane_fields {
+    ($(#[$m:meta])* $t:ident { $($f:ident),* $(,)? }) => {
+        $(#[$m])*
+        impl<R: $crate::lanes::Real> $crate::lanes::LaneState for $t<R> {
+            fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
+                $($crate::lanes::LaneState::copy_lane(&mut self.$f, i, &src.$f, j);)*
+            }
+        }
+    };
+}
+
 /// Lane `i` of mask `m` set to lane `j` of `src`.
 #[inline]
 pub fn copy_mask_lane<R: Real>(m: &mut R::Mask, i: usize, src: R::Mask, j: usize) {

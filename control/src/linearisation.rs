@@ -30,14 +30,11 @@ struct FrictionCompensation<R: Real> {
     coulomb: [R; 3],
 }
 
-/// The model's coefficients and the compensation per lane; the limit and which joints are
-/// compensated are shared.
-impl<R: Real> LaneState for FeedbackLinearisation<R> {
-    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
-        self.model.copy_lane(i, &src.model, j);
-        self.friction.copy_lane(i, &src.friction, j);
-    }
-}
+arm::lane_fields!(
+    /// The model's coefficients and the compensation per lane; the limit and which joints
+    /// are compensated are shared.
+    FeedbackLinearisation { model, friction }
+);
 
 impl<R: Real> LaneState for FrictionCompensation<R> {
     fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {

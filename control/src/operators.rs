@@ -20,18 +20,9 @@ pub enum FractionalMethod {
     GrunwaldLetnikov { memory: usize },
 }
 
-/// Moving a run between lanes ([`LaneState`]): every operator's per-lane coefficients and
-/// state; a ring's head is shared (the lanes advance together).
-macro_rules! lane_fields {
-    ($t:ident { $($f:ident),* }) => {
-        impl<R: Real> LaneState for $t<R> {
-            fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
-                $(self.$f.copy_lane(i, &src.$f, j);)*
-            }
-        }
-    };
-}
-
+// Moving a run between lanes ([`LaneState`]): every operator's per-lane coefficients and
+// state; a ring's head is shared (the lanes advance together).
+use arm::lane_fields;
 lane_fields!(BackwardDifference { inv_ts, x1 });
 lane_fields!(Trapezoid { ts, x1, y });
 lane_fields!(LowPass { a, b, x1, y1 });

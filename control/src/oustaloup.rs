@@ -6,7 +6,7 @@
 //! `K = ωh^α`. Multiplying the factors out into one polynomial in `z` loses all precision, so
 //! each factor keeps its own state.
 
-use arm::lanes::{LaneState, Real};
+use arm::lanes::Real;
 use nalgebra::Complex;
 
 /// `N` of the approximation: `2N + 1 = 11` zero/pole pairs.
@@ -92,22 +92,13 @@ pub struct OustaloupFilter<R: Real = f64> {
     y1: [R; SECTIONS],
 }
 
-impl<R: Real> LaneState for Section<R> {
-    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
-        self.b0.copy_lane(i, &src.b0, j);
-        self.b1.copy_lane(i, &src.b1, j);
-        self.a1.copy_lane(i, &src.a1, j);
-    }
-}
-
-impl<R: Real> LaneState for OustaloupFilter<R> {
-    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
-        self.gain.copy_lane(i, &src.gain, j);
-        self.sections.copy_lane(i, &src.sections, j);
-        self.x1.copy_lane(i, &src.x1, j);
-        self.y1.copy_lane(i, &src.y1, j);
-    }
-}
+arm::lane_fields!(Section { b0, b1, a1 });
+arm::lane_fields!(OustaloupFilter {
+    gain,
+    sections,
+    x1,
+    y1
+});
 
 impl OustaloupFilter<f64> {
     pub fn new(alpha: f64, ts: f64) -> Self {

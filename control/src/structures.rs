@@ -242,118 +242,59 @@ enum Law<R: Real> {
     },
 }
 
-impl<R: Real> LaneState for JointController<R> {
-    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
-        self.law.copy_lane(i, &src.law, j);
-    }
-}
+arm::lane_fields!(JointController { law });
 
 impl<R: Real> LaneState for Law<R> {
+    /// Field by field of the one structure both are (a batch's lanes share it).
     fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
-        match (self, src) {
-            (
-                Law::PdPlusI {
-                    kp,
-                    kd,
-                    ki,
-                    ko,
-                    d,
-                    i: int,
-                },
-                Law::PdPlusI {
-                    kp: kp_,
-                    kd: kd_,
-                    ki: ki_,
-                    ko: ko_,
-                    d: d_,
-                    i: int_,
-                },
-            )
-            | (
-                Law::OneBlock {
-                    kp,
-                    kd,
-                    ki,
-                    ko,
-                    d,
-                    i: int,
-                },
-                Law::OneBlock {
-                    kp: kp_,
-                    kd: kd_,
-                    ki: ki_,
-                    ko: ko_,
-                    d: d_,
-                    i: int_,
-                },
-            ) => {
-                [kp, kd, ki, ko]
-                    .into_iter()
-                    .zip([kp_, kd_, ki_, ko_])
-                    .for_each(|(a, b)| a.copy_lane(i, b, j));
-                d.copy_lane(i, d_, j);
-                int.copy_lane(i, int_, j);
-            }
-            (
-                Law::TwoBlock {
-                    kp1,
-                    kp2,
-                    kd1,
-                    kd2,
-                    ki,
-                    ko,
-                    d,
-                    i: int,
-                },
-                Law::TwoBlock {
-                    kp1: kp1_,
-                    kp2: kp2_,
-                    kd1: kd1_,
-                    kd2: kd2_,
-                    ki: ki_,
-                    ko: ko_,
-                    d: d_,
-                    i: int_,
-                },
-            ) => {
-                [kp1, kp2, kd1, kd2, ki, ko]
-                    .into_iter()
-                    .zip([kp1_, kp2_, kd1_, kd2_, ki_, ko_])
-                    .for_each(|(a, b)| a.copy_lane(i, b, j));
-                d.copy_lane(i, d_, j);
-                int.copy_lane(i, int_, j);
-            }
-            (
-                Law::PdPid {
-                    kp1,
-                    kp2,
-                    kd1,
-                    kd2,
-                    ki,
-                    d1,
-                    d2,
-                    i: int,
-                },
-                Law::PdPid {
-                    kp1: kp1_,
-                    kp2: kp2_,
-                    kd1: kd1_,
-                    kd2: kd2_,
-                    ki: ki_,
-                    d1: d1_,
-                    d2: d2_,
-                    i: int_,
-                },
-            ) => {
-                [kp1, kp2, kd1, kd2, ki]
-                    .into_iter()
-                    .zip([kp1_, kp2_, kd1_, kd2_, ki_])
-                    .for_each(|(a, b)| a.copy_lane(i, b, j));
-                d1.copy_lane(i, d1_, j);
-                d2.copy_lane(i, d2_, j);
-                int.copy_lane(i, int_, j);
-            }
-            _ => panic!("lanes of one structure"),
+        macro_rules! fields {
+            ($v:ident { $($f:ident),* }) => {{
+                $(
+                    let Law::$v { $f: dst, .. } = &mut *self else { unreachable!() };
+                    let Law::$v { $f: from, .. } = src else {
+                        panic!("lanes of one structure")
+                    };
+                    dst.copy_lane(i, from, j);
+                )*
+            }};
+        }
+        match self {
+            Law::PdPlusI { .. } => fields!(PdPlusI {
+                kp,
+                kd,
+                ki,
+                ko,
+                d,
+                i
+            }),
+            Law::OneBlock { .. } => fields!(OneBlock {
+                kp,
+                kd,
+                ki,
+                ko,
+                d,
+                i
+            }),
+            Law::TwoBlock { .. } => fields!(TwoBlock {
+                kp1,
+                kp2,
+                kd1,
+                kd2,
+                ki,
+                ko,
+                d,
+                i
+            }),
+            Law::PdPid { .. } => fields!(PdPid {
+                kp1,
+                kp2,
+                kd1,
+                kd2,
+                ki,
+                d1,
+                d2,
+                i
+            }),
         }
     }
 }

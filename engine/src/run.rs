@@ -418,13 +418,9 @@ pub(crate) fn lanes<R: Real>(
     kernels: &Kernels<R>,
 ) -> Vec<(Score, RunOutcome)> {
     assert!(!jobs.is_empty(), "at least one job");
-    // Each batch's lanes past the last job run copies of the batch's first.
-    let n = R::LANES;
-    let mut ctrls: Vec<Controller<R>> = (0..jobs.len().div_ceil(n))
+    let mut ctrls: Vec<Controller<R>> = (0..jobs.len().div_ceil(R::LANES))
         .map(|b| {
-            let gains: Vec<Gains> = (b * n..(b + 1) * n)
-                .map(|j| jobs[if j < jobs.len() { j } else { b * n }].gains)
-                .collect();
+            let gains: Vec<Gains> = batch_jobs(jobs, R::LANES, b).map(|j| j.gains).collect();
             let mut ctrl = Controller::<R>::lanes(&gains, TS, options);
             if let Some(m) = rig.nominal {
                 ctrl.set_model(m);
@@ -433,6 +429,12 @@ pub(crate) fn lanes<R: Real>(
         })
         .collect();
     lanes_with(jobs, rig, record, kernels, &mut ctrls)
+}
+
+/// The job in each of the `n` lanes of batch `b`: `jobs[b·n + l]`, and past the last job
+/// copies of the batch's first (computed, never looked at).
+fn batch_jobs(jobs: &[Job], n: usize, b: usize) -> impl Iterator<Item = &Job> {
+    (b * n..(b + 1) * n).map(move |j| &jobs[if j < jobs.len() { j } else { b * n }])
 }
 
 /// [`lanes`] with the controller side given, one per batch of `R::LANES` jobs.
@@ -449,19 +451,10 @@ fn lanes_with<R: Real, C: ControlSide<R> + LaneState>(
         jobs.iter().all(|j| j.scenario.ticks == ticks),
         "one run length per batch"
     );
-    let n = R::LANES;
-    // Per batch, its jobs' scenarios on the rig (the lanes past the last job: the first's).
     let scenarios: Vec<Vec<Scenario>> = (0..ctrls.len())
         .map(|b| {
-            (0..n)
-                .map(|l| {
-                    let j = if b * n + l < jobs.len() {
-                        b * n + l
-                    } else {
-                        b * n
-                    };
-                    rig.scenario(&jobs[j].scenario)
-                })
+            batch_jobs(jobs, R::LANES, b)
+                .map(|j| rig.scenario(&j.scenario))
                 .collect()
         })
         .collect();

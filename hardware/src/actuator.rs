@@ -8,7 +8,7 @@
 //! period, so it belongs inside the integrator's stages: [`Friction::torque`] is what they
 //! subtract.
 
-use arm::lanes::{LaneState, Real};
+use arm::lanes::Real;
 use nalgebra::Vector3;
 
 /// Everything off by default: the applied torque is the command.
@@ -40,12 +40,7 @@ pub struct Actuator<R: Real = f64> {
     lagged: Vector3<R>,
 }
 
-impl<R: Real> LaneState for Actuator<R> {
-    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
-        self.last_cmd.copy_lane(i, &src.last_cmd, j);
-        self.lagged.copy_lane(i, &src.lagged, j);
-    }
-}
+arm::lane_fields!(Actuator { last_cmd, lagged });
 
 impl<R: Real> Actuator<R> {
     pub fn new(cfg: ActuatorConfig, period: f64) -> Self {

@@ -13,7 +13,7 @@
 //! `dropout` needs the real processes (offline there is nobody to miss a state): offline runs
 //! refuse it.
 
-use arm::lanes::{LaneState, Real};
+use arm::lanes::Real;
 use nalgebra::Vector3;
 
 /// Which fault.
@@ -135,12 +135,10 @@ pub struct Faults<R: Real = f64> {
     frozen: [Option<(R, R)>; 3],
 }
 
-/// The held measurements per lane; the list is shared.
-impl<R: Real> LaneState for Faults<R> {
-    fn copy_lane(&mut self, i: usize, src: &Self, j: usize) {
-        self.frozen.copy_lane(i, &src.frozen, j);
-    }
-}
+arm::lane_fields!(
+    /// The held measurements per lane; the list is shared.
+    Faults { frozen }
+);
 
 impl<R: Real> Default for Faults<R> {
     fn default() -> Self {
