@@ -137,14 +137,60 @@ const PRUNE: [[(u8, u8); BLOCKS]; SETS + 1] = [
     [(127, 127); BLOCKS],
 ];
 
+/// The blocks where the strongest set `s*` (case `s*` of [`PRUNE`]) cannot be clipped:
+/// `WHOLE[s*]` = (near, far) bitmasks over the blocks, bit `c` set where `μ_s*(y_n) ≤ FIRES`
+/// at every point of block `c`, so that its term `min(w_s*, μ_s*(y_n))` is `μ_s*(y_n)`
+/// itself (`w_s* ≥ FIRES`), with no minimum to take. Computed by [`whole_table`] (a test
+/// checks this copy).
+const WHOLE: [(u8, u8); SETS + 1] = [
+    (124, 127),
+    (113, 127),
+    (71, 127),
+    (31, 31),
+    (127, 71),
+    (127, 113),
+    (127, 124),
+    (0, 0),
+];
+
+/// The middle point's sets, as [`PRUNE`] and [`WHOLE`] give them for the blocks: `MID[s*]` =
+/// (the sets that can decide the aggregate at `y_50 = 0`, whether `s*`'s term there is its
+/// membership itself). Computed by [`mid_table`] (a test checks this copy).
+const MID: [(u8, bool); SETS + 1] = [
+    (63, true),
+    (30, true),
+    (12, true),
+    (8, false),
+    (24, true),
+    (60, true),
+    (126, true),
+    (127, false),
+];
+
+/// The sets that can decide the aggregate at point `n` when `s_star` fires at least
+/// [`FIRES`] (see [`PRUNE`]).
+fn needed(out_mf: &[[f64; POINTS]; SETS], s_star: usize, n: usize) -> u8 {
+    let bound = FIRES.min(out_mf[s_star][n]);
+    (0..SETS)
+        .filter(|&s| s == s_star || out_mf[s][n] > bound)
+        .fold(0u8, |m, s| m | 1 << s)
+}
+
+/// [`MID`] from the output membership table.
+fn mid_table(out_mf: &[[f64; POINTS]; SETS]) -> [(u8, bool); SETS + 1] {
+    let mid = POINTS / 2;
+    std::array::from_fn(|s_star| {
+        if s_star < SETS {
+            (needed(out_mf, s_star, mid), out_mf[s_star][mid] <= FIRES)
+        } else {
+            (0x7f, false)
+        }
+    })
+}
+
 /// [`PRUNE`] from the output membership table.
 fn prune_table(out_mf: &[[f64; POINTS]; SETS]) -> [[(u8, u8); BLOCKS]; SETS + 1] {
-    let needed = |s_star: usize, n: usize| -> u8 {
-        let bound = FIRES.min(out_mf[s_star][n]);
-        (0..SETS)
-            .filter(|&s| s == s_star || out_mf[s][n] > bound)
-            .fold(0u8, |m, s| m | 1 << s)
-    };
+    let needed = |s_star: usize, n: usize| needed(out_mf, s_star, n);
     let mut prune = [[(0x7f_u8, 0x7f_u8); BLOCKS]; SETS + 1];
     for (s_star, row) in prune.iter_mut().enumerate().take(SETS) {
         for (c, cell) in row.iter_mut().enumerate() {
@@ -159,6 +205,25 @@ fn prune_table(out_mf: &[[f64; POINTS]; SETS]) -> [[(u8, u8); BLOCKS]; SETS + 1]
         }
     }
     prune
+}
+
+/// [`WHOLE`] from the output membership table.
+fn whole_table(out_mf: &[[f64; POINTS]; SETS]) -> [(u8, u8); SETS + 1] {
+    let mut whole = [(0, 0); SETS + 1];
+    for (s_star, cell) in whole.iter_mut().enumerate().take(SETS) {
+        for c in 0..BLOCKS {
+            let pairs = (BLOCK * c..BLOCK * (c + 1)).filter(|&n| n < POINTS / 2);
+            let (near, far) = pairs.fold((true, true), |(near, far), n| {
+                (
+                    near && out_mf[s_star][n] <= FIRES,
+                    far && out_mf[s_star][POINTS - 1 - n] <= FIRES,
+                )
+            });
+            cell.0 |= u8::from(near) << c;
+            cell.1 |= u8::from(far) << c;
+        }
+    }
+    whole
 }
 
 impl Default for FuzzyPd {
@@ -246,15 +311,21 @@ impl FuzzyPd {
     #[inline(always)]
     pub fn rule_strengths<R: Real>(&self, a: R, b: R) -> [R; SETS] {
         let (ma, mb) = self.fuzzify_pair(a, b);
-        let mut diag = [R::zero(); 2 * SETS - 1];
+        // Each maximum starts from its first term (the rule of the smallest i), not from 0:
+        // every term is positive.
+        let first = |k: usize| k.saturating_sub(SETS - 1);
+        let mut diag: [R; 2 * SETS - 1] =
+            std::array::from_fn(|k| ma[first(k)].pick_lt(mb[k - first(k)]));
         for (i, &mai) in ma.iter().enumerate() {
             for (j, &mbj) in mb.iter().enumerate() {
-                let fire = mai.pick_lt(mbj);
-                let d = &mut diag[i + j];
-                *d = fire.pick_gt(*d);
+                if i != first(i + j) {
+                    let fire = mai.pick_lt(mbj);
+                    let d = &mut diag[i + j];
+                    *d = fire.pick_gt(*d);
+                }
             }
         }
-        let fold = |r: &[R]| r.iter().fold(R::zero(), |m, &v| v.pick_gt(m));
+        let fold = |r: &[R]| r[1..].iter().fold(r[0], |m, &v| v.pick_gt(m));
         [
             fold(&diag[0..=3]),
             diag[4],
@@ -326,21 +397,16 @@ fn defuzzify<B: isa::Block>(f: &FuzzyPd, w: &[f64; SETS]) -> f64 {
         best = std::hint::select_unpredictable(stronger, x, best);
     }
     let case = std::hint::select_unpredictable(best >= FIRES, s_star, SETS);
-    let (num, den) = match case {
-        0 => sums::<B, 0>(f, &ws),
-        1 => sums::<B, 1>(f, &ws),
-        2 => sums::<B, 2>(f, &ws),
-        3 => sums::<B, 3>(f, &ws),
-        4 => sums::<B, 4>(f, &ws),
-        5 => sums::<B, 5>(f, &ws),
-        6 => sums::<B, 6>(f, &ws),
-        _ => sums::<B, 7>(f, &ws),
+    let (num, den, agg_mid) = match case {
+        0 => sums::<B, 0>(f, &ws, w),
+        1 => sums::<B, 1>(f, &ws, w),
+        2 => sums::<B, 2>(f, &ws, w),
+        3 => sums::<B, 3>(f, &ws, w),
+        4 => sums::<B, 4>(f, &ws, w),
+        5 => sums::<B, 5>(f, &ws, w),
+        6 => sums::<B, 6>(f, &ws, w),
+        _ => sums::<B, 7>(f, &ws, w),
     };
-    let mid = POINTS / 2;
-    let mut agg_mid = 0.0f64;
-    for (s, &x) in w.iter().enumerate() {
-        agg_mid = x.pick_lt(f.out_mf[s][mid]).pick_gt(agg_mid);
-    }
     let tree = |v: [f64; BLOCK]| ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]));
     let (num, den) = (tree(num.lanes()), tree(den.lanes()) + agg_mid);
     if den == 0.0 {
@@ -351,29 +417,44 @@ fn defuzzify<B: isa::Block>(f: &FuzzyPd, w: &[f64; SETS]) -> f64 {
 }
 
 /// `max_s min(w_s, μ_s)` over one block, for the sets of `mask` (the others cannot change it;
-/// a maximum is exact in any order, so this is the maximum over all seven).
+/// a maximum is exact in any order, so this is the maximum over all seven); the sets of
+/// `whole` contribute `μ_s` itself ([`WHOLE`]). It starts from the first set's term, not
+/// from 0: every term is positive (the firing strengths and the memberships are), so a
+/// maximum with 0 would change nothing.
 #[inline(always)]
-fn aggregate<B: isa::Block>(ws: &[B; SETS], mu: &[F64x8; SETS], mask: u8) -> B {
-    let mut a = B::zero();
+fn aggregate<B: isa::Block>(ws: &[B; SETS], mu: &[F64x8; SETS], mask: u8, whole: u8) -> B {
+    let mut a: Option<B> = None;
     for s in 0..SETS {
         if mask & (1 << s) != 0 {
-            a = ws[s].min(B::load(&mu[s])).max(a);
+            let t = if whole & (1 << s) != 0 {
+                B::load(&mu[s])
+            } else {
+                ws[s].min(B::load(&mu[s]))
+            };
+            a = Some(a.map_or(t, |a| t.max(a)));
         }
     }
-    a
+    a.unwrap_or_else(B::zero)
 }
 
 /// The centroid's two sums over the blocks, with `PRUNE[CASE]`'s sets, each block's masks a
-/// constant (the block loop is written out so they are).
+/// constant (the block loop is written out so they are), and the aggregate at the middle
+/// point, with `MID[CASE]`'s.
 #[inline(always)]
-fn sums<B: isa::Block, const CASE: usize>(f: &FuzzyPd, ws: &[B; SETS]) -> (B, B) {
+fn sums<B: isa::Block, const CASE: usize>(
+    f: &FuzzyPd,
+    ws: &[B; SETS],
+    w: &[f64; SETS],
+) -> (B, B, f64) {
     let mut num = B::zero();
     let mut den = B::zero();
     macro_rules! block {
         ($c:literal) => {
             let (near_sets, far_sets) = PRUNE[CASE][$c];
-            let near = aggregate(ws, &f.near[$c], near_sets);
-            let far = aggregate(ws, &f.far[$c], far_sets);
+            // The strongest set's bit where its term is its membership.
+            let whole = |blocks: u8| ((blocks >> $c) & 1) << CASE;
+            let near = aggregate(ws, &f.near[$c], near_sets, whole(WHOLE[CASE].0));
+            let far = aggregate(ws, &f.far[$c], far_sets, whole(WHOLE[CASE].1));
             num = num.add(
                 B::load(&f.near_y[$c])
                     .mul(near)
@@ -389,7 +470,22 @@ fn sums<B: isa::Block, const CASE: usize>(f: &FuzzyPd, ws: &[B; SETS]) -> (B, B)
     block!(4);
     block!(5);
     block!(6);
-    (num, den)
+    // The middle point, unpaired: its maximum starts from its first term too.
+    let mid = POINTS / 2;
+    let (mid_sets, mid_whole) = MID[CASE];
+    let mut agg_mid: Option<f64> = None;
+    for (s, &ws) in w.iter().enumerate() {
+        if mid_sets & (1 << s) != 0 {
+            let mu = f.out_mf[s][mid];
+            let t = if mid_whole && s == CASE {
+                mu
+            } else {
+                ws.pick_lt(mu)
+            };
+            agg_mid = Some(agg_mid.map_or(t, |a| t.pick_gt(a)));
+        }
+    }
+    (num, den, agg_mid.unwrap_or(0.0))
 }
 
 /// [`defuzzify`] compiled once per vector unit, picked at run time, each over the eight pairs
@@ -619,6 +715,18 @@ pub mod check {
     pub const PRUNE: Prune = super::PRUNE;
     pub fn prune_table(f: &FuzzyPd) -> Prune {
         super::prune_table(&f.out_mf)
+    }
+    /// The middle point's sets, as written out and as computed.
+    pub type Mid = [(u8, bool); SETS + 1];
+    pub const MID: Mid = super::MID;
+    pub fn mid_table(f: &FuzzyPd) -> Mid {
+        super::mid_table(&f.out_mf)
+    }
+    /// The blocks where the strongest set is never clipped, as written out and as computed.
+    pub type Whole = [(u8, u8); SETS + 1];
+    pub const WHOLE: Whole = super::WHOLE;
+    pub fn whole_table(f: &FuzzyPd) -> Whole {
+        super::whole_table(&f.out_mf)
     }
     /// The output sets' memberships at the universe's points.
     pub fn out_mf(f: &FuzzyPd) -> &[[f64; POINTS]; SETS] {

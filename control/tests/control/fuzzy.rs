@@ -58,6 +58,32 @@ fn the_written_out_prune_table_is_the_computed_one() {
     assert_eq!(PRUNE, check::prune_table(&FuzzyPd::new()));
 }
 
+#[test]
+fn the_written_out_whole_table_is_the_computed_one() {
+    assert_eq!(check::WHOLE, check::whole_table(&FuzzyPd::new()));
+}
+
+#[test]
+fn the_written_out_middle_point_table_is_the_computed_one() {
+    assert_eq!(check::MID, check::mid_table(&FuzzyPd::new()));
+}
+
+/// Every firing strength and output membership is positive, inputs clamped or not (what the
+/// rule maxima and the centroid's, which start from their first term instead of 0, rest on).
+#[test]
+fn every_firing_strength_and_membership_is_positive() {
+    let f = FuzzyPd::new();
+    let mut inputs: Vec<f64> = (0..=600).map(|i| -12.0 + 0.04 * i as f64).collect();
+    inputs.extend([-1e300, -1e6, 1e6, 1e300, 0.0, -0.0]);
+    for &a in &inputs {
+        for &b in &inputs {
+            let w = f.rule_strengths(a, b);
+            assert!(w.iter().all(|&x| x > 0.0), "{a} {b}: {w:?}");
+        }
+    }
+    assert!(check::out_mf(&f).iter().flatten().all(|&m| m > 0.0));
+}
+
 /// Some output set always fires at least [`FIRES`] (what the centroid's pruning rests
 /// on), over the whole universe and past it.
 #[test]
