@@ -474,13 +474,13 @@ fn sums<B: isa::Block, const CASE: usize>(
     let mid = POINTS / 2;
     let (mid_sets, mid_whole) = MID[CASE];
     let mut agg_mid: Option<f64> = None;
-    for (s, &ws) in w.iter().enumerate() {
+    for (s, &strength) in w.iter().enumerate() {
         if mid_sets & (1 << s) != 0 {
             let mu = f.out_mf[s][mid];
             let t = if mid_whole && s == CASE {
                 mu
             } else {
-                ws.pick_lt(mu)
+                strength.pick_lt(mu)
             };
             agg_mid = Some(agg_mid.map_or(t, |a| t.pick_gt(a)));
         }
