@@ -782,6 +782,9 @@ pub fn record(
     drop(conn);
     let taps = Taps::open(namespace, Tap::Watch)?;
     let mut rec = Recorder::create(path)?;
+    // From here on every message published reaches the taps (a publisher takes in new
+    // subscribers before each send): the line a caller can wait for before starting a run.
+    tracing::info!("recording {namespace} into {}: subscribed", path.display());
     let started = Instant::now();
     let mut said = Instant::now();
     loop {

@@ -149,3 +149,28 @@ pub fn signal(child: &Child, sig: i32) {
     // SAFETY: plain kill(2) on our own child's pid.
     unsafe { libc::kill(child.id() as i32, sig) };
 }
+
+/// Waits until a line of `child`'s stderr (piped) contains `text`, at most `timeout`, and
+/// passes every line on to this process's stderr, in the background until the child ends (so
+/// that it never blocks on a full pipe). Panics, naming `text`, if no such line comes.
+pub fn wait_for_stderr_line(child: &mut Child, text: &str, timeout: Duration) {
+    use std::io::BufRead;
+    let stderr = child.stderr.take().expect("the child's stderr piped");
+    let (tx, rx) = std::sync::mpsc::channel();
+    let wanted = text.to_string();
+    std::thread::spawn(move || {
+        let mut told = false;
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            eprintln!("{line}");
+            if !told && line.contains(&wanted) {
+                told = tx.send(()).is_ok();
+            }
+        }
+    });
+    rx.recv_timeout(timeout).unwrap_or_else(|e| {
+        panic!("no line with `{text}` on the child's stderr ({e:?} after at most {timeout:?})")
+    });
+}

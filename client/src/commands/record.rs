@@ -12,7 +12,9 @@ use super::args::{stop_flag, NamespaceArgs};
 /// Record a running system's telemetry, joint states and torque commands to an MCAP file
 /// (JSON messages with a JSON Schema per channel: Foxglove and PlotJuggler show named
 /// fields). Log time is each message's publish time; sequence numbers are kept and every gap
-/// is reported. Runs until --duration or Ctrl-C; the file appears complete or not at all.
+/// is reported. Once subscribed it logs `recording NS into FILE: subscribed` (at info): every
+/// message published from then on is recorded, so a script can wait for that line before it
+/// starts a run. Runs until --duration or Ctrl-C; the file appears complete or not at all.
 #[derive(ClapArgs, Debug)]
 pub struct RecordArgs {
     #[command(flatten)]

@@ -231,10 +231,11 @@ fn record_sees_every_message_of_another_clients_run() {
         ])
         .arg(&file)
         .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    // The recorder subscribes within a fraction of a second; then a run by another client.
-    std::thread::sleep(std::time::Duration::from_millis(700));
+    // Then a run by another client: the recorder says when it is subscribed.
+    e2e_tests::wait_for_stderr_line(&mut rec, "subscribed", std::time::Duration::from_secs(20));
     let out = ctl(
         &sys,
         &[

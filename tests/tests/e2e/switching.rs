@@ -572,9 +572,11 @@ fn record_alone_replays_a_run_with_a_switch_and_a_gain_change() {
         ])
         .arg(&file)
         .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(700));
+    // Then a run by another client: the recorder says when it is subscribed.
+    e2e_tests::wait_for_stderr_line(&mut rec, "subscribed", std::time::Duration::from_secs(20));
     let runner = bin("fofpidctl")
         .args([
             "run",
