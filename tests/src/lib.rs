@@ -174,3 +174,50 @@ pub fn wait_for_stderr_line(child: &mut Child, text: &str, timeout: Duration) {
         panic!("no line with `{text}` on the child's stderr ({e:?} after at most {timeout:?})")
     });
 }
+
+/// Waits until `f` holds, polling every 5 ms, for at most `limit`.
+pub fn wait_for(limit: Duration, mut f: impl FnMut() -> bool) -> bool {
+    let deadline = std::time::Instant::now() + limit;
+    while std::time::Instant::now() < deadline {
+        if f() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    false
+}
+
+/// Waits for the run that `client` started to be under way: the daemon running and 200
+/// cycles done, within 10 s. If it never is, says why: the client's exit and stderr if it
+/// ended, else the daemon's last status.
+pub fn wait_running(sys: &System, client: &mut Child) {
+    use shm_schema::DaemonState;
+    let start = sys.connection().daemon_status().map_or(0, |r| r.cycles);
+    let started = wait_for(Duration::from_secs(10), || {
+        sys.connection()
+            .daemon_status()
+            .is_ok_and(|r| r.state() == Ok(DaemonState::Running) && r.cycles > start + 200)
+    });
+    if started {
+        return;
+    }
+    let why = match client.try_wait() {
+        Ok(Some(status)) => {
+            let mut err = String::new();
+            if let Some(mut e) = client.stderr.take() {
+                let _ = std::io::Read::read_to_string(&mut e, &mut err);
+            }
+            format!("the client ended ({status}): {err}")
+        }
+        _ => match sys.connection().daemon_status() {
+            Ok(r) => format!(
+                "the client is still running; the daemon is {:?} after {} cycles (from {start}): {}",
+                r.state(),
+                r.cycles,
+                r.message()
+            ),
+            Err(e) => format!("the client is still running; no daemon status: {e}"),
+        },
+    };
+    panic!("the run did not start within 10 s: {why}");
+}

@@ -12,7 +12,9 @@
 use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
-use e2e_tests::{bin, start_with, SystemOptions, TestSystem, DAEMON, PLANT};
+use e2e_tests::{
+    bin, start_with, wait_for, wait_running, SystemOptions, TestSystem, DAEMON, PLANT,
+};
 use serde_json::Value;
 use shm_schema::{Cause, DaemonState, PlantState, SafeAction, WireEnum};
 
@@ -49,53 +51,8 @@ fn run_in_background(sys: &TestSystem, sync: &str, csv: &std::path::Path) -> Chi
         .expect("fofpidctl run")
 }
 
-/// Waits until `f` holds, polling every 5 ms, for at most `limit`.
-fn wait_for(limit: Duration, mut f: impl FnMut() -> bool) -> bool {
-    let deadline = Instant::now() + limit;
-    while Instant::now() < deadline {
-        if f() {
-            return true;
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    false
-}
-
 fn daemon_state(sys: &TestSystem) -> Option<DaemonState> {
     sys.connection().daemon_status().ok()?.state().ok()
-}
-
-/// Waits for the run to be under way: the daemon running and some cycles done. If it never
-/// is, says why: the client's exit and stderr if it ended, else the daemon's last status.
-fn wait_running(sys: &TestSystem, client: &mut Child) {
-    let start = sys.connection().daemon_status().map_or(0, |r| r.cycles);
-    let started = wait_for(Duration::from_secs(10), || {
-        sys.connection()
-            .daemon_status()
-            .is_ok_and(|r| r.state() == Ok(DaemonState::Running) && r.cycles > start + 200)
-    });
-    if started {
-        return;
-    }
-    let why = match client.try_wait() {
-        Ok(Some(status)) => {
-            let mut err = String::new();
-            if let Some(mut e) = client.stderr.take() {
-                let _ = std::io::Read::read_to_string(&mut e, &mut err);
-            }
-            format!("the client ended ({status}): {err}")
-        }
-        _ => match sys.connection().daemon_status() {
-            Ok(r) => format!(
-                "the client is still running; the daemon is {:?} after {} cycles (from {start}): {}",
-                r.state(),
-                r.cycles,
-                r.message()
-            ),
-            Err(e) => format!("the client is still running; no daemon status: {e}"),
-        },
-    };
-    panic!("the run did not start within 10 s: {why}");
 }
 
 /// The client's result: exit status, its JSON, its stderr.

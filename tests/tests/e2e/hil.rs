@@ -265,8 +265,8 @@ fn injected_faults_get_their_daemon_reaction_and_then_a_valid_run() {
     for (fault, sync, reaction, from, to) in cases {
         let mut args = vec!["run", "--controller", "fofpd-i"];
         args.extend_from_slice(sync);
-        let run = run_in_background(&sys, &args);
-        std::thread::sleep(std::time::Duration::from_millis(400));
+        let mut run = run_in_background(&sys, &args);
+        e2e_tests::wait_running(&sys, &mut run);
         let mut inject = vec!["inject"];
         inject.extend_from_slice(fault);
         let out = ctl(&sys, &inject);
@@ -655,7 +655,7 @@ fn run_with_a_plant_file_for_one_run() {
 #[test]
 fn injected_faults_the_daemon_cannot_see_give_an_under_fault_verdict() {
     let sys = start_with("inject2", SystemOptions::default());
-    let run = run_in_background(
+    let mut run = run_in_background(
         &sys,
         &[
             "run",
@@ -669,7 +669,7 @@ fn injected_faults_the_daemon_cannot_see_give_an_under_fault_verdict() {
             "5",
         ],
     );
-    std::thread::sleep(std::time::Duration::from_millis(400));
+    e2e_tests::wait_running(&sys, &mut run);
     for f in [
         &[
             "--fault",
