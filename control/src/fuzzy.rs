@@ -190,7 +190,6 @@ fn mid_table(out_mf: &[[f64; POINTS]; SETS]) -> [(u8, bool); SETS + 1] {
 
 /// [`PRUNE`] from the output membership table.
 fn prune_table(out_mf: &[[f64; POINTS]; SETS]) -> [[(u8, u8); BLOCKS]; SETS + 1] {
-    let needed = |s_star: usize, n: usize| needed(out_mf, s_star, n);
     let mut prune = [[(0x7f_u8, 0x7f_u8); BLOCKS]; SETS + 1];
     for (s_star, row) in prune.iter_mut().enumerate().take(SETS) {
         for (c, cell) in row.iter_mut().enumerate() {
@@ -198,8 +197,8 @@ fn prune_table(out_mf: &[[f64; POINTS]; SETS]) -> [[(u8, u8); BLOCKS]; SETS + 1]
                 .filter(|&n| n < POINTS / 2)
                 .fold((0, 0), |(near, far), n| {
                     (
-                        near | needed(s_star, n),
-                        far | needed(s_star, POINTS - 1 - n),
+                        near | needed(out_mf, s_star, n),
+                        far | needed(out_mf, s_star, POINTS - 1 - n),
                     )
                 });
         }
@@ -418,23 +417,35 @@ fn defuzzify<B: isa::Block>(f: &FuzzyPd, w: &[f64; SETS]) -> f64 {
 
 /// `max_s min(w_s, μ_s)` over one block, for the sets of `mask` (the others cannot change it;
 /// a maximum is exact in any order, so this is the maximum over all seven); the sets of
-/// `whole` contribute `μ_s` itself ([`WHOLE`]). It starts from the first set's term, not
-/// from 0: every term is positive (the firing strengths and the memberships are), so a
-/// maximum with 0 would change nothing.
+/// `whole` contribute `μ_s` itself ([`WHOLE`]).
 #[inline(always)]
 fn aggregate<B: isa::Block>(ws: &[B; SETS], mu: &[F64x8; SETS], mask: u8, whole: u8) -> B {
-    let mut a: Option<B> = None;
+    let term = |s: usize| {
+        if whole & (1 << s) != 0 {
+            B::load(&mu[s])
+        } else {
+            ws[s].min(B::load(&mu[s]))
+        }
+    };
+    max_of_terms(mask, term, B::max).unwrap_or_else(B::zero)
+}
+
+/// `max(term(s), …)` over the sets of `mask` in ascending order (`max(t, a)` adds term `t`),
+/// from the first term rather than from 0: every term is positive (the firing strengths and
+/// the memberships are), so a maximum with 0 would change nothing. `None` for no set.
+#[inline(always)]
+fn max_of_terms<T>(mask: u8, term: impl Fn(usize) -> T, max: impl Fn(T, T) -> T) -> Option<T> {
+    let mut a: Option<T> = None;
     for s in 0..SETS {
         if mask & (1 << s) != 0 {
-            let t = if whole & (1 << s) != 0 {
-                B::load(&mu[s])
-            } else {
-                ws[s].min(B::load(&mu[s]))
-            };
-            a = Some(a.map_or(t, |a| t.max(a)));
+            let t = term(s);
+            a = Some(match a {
+                None => t,
+                Some(a) => max(t, a),
+            });
         }
     }
-    a.unwrap_or_else(B::zero)
+    a
 }
 
 /// The centroid's two sums over the blocks, with `PRUNE[CASE]`'s sets, each block's masks a
@@ -470,22 +481,19 @@ fn sums<B: isa::Block, const CASE: usize>(
     block!(4);
     block!(5);
     block!(6);
-    // The middle point, unpaired: its maximum starts from its first term too.
+    // The middle point, unpaired, with `MID[CASE]`'s sets.
     let mid = POINTS / 2;
     let (mid_sets, mid_whole) = MID[CASE];
-    let mut agg_mid: Option<f64> = None;
-    for (s, &strength) in w.iter().enumerate() {
-        if mid_sets & (1 << s) != 0 {
-            let mu = f.out_mf[s][mid];
-            let t = if mid_whole && s == CASE {
-                mu
-            } else {
-                strength.pick_lt(mu)
-            };
-            agg_mid = Some(agg_mid.map_or(t, |a| t.pick_gt(a)));
+    let term = |s: usize| {
+        let mu = f.out_mf[s][mid];
+        if mid_whole && s == CASE {
+            mu
+        } else {
+            w[s].pick_lt(mu)
         }
-    }
-    (num, den, agg_mid.unwrap_or(0.0))
+    };
+    let agg_mid = max_of_terms(mid_sets, term, f64::pick_gt).unwrap_or(0.0);
+    (num, den, agg_mid)
 }
 
 /// [`defuzzify`] compiled once per vector unit, picked at run time, each over the eight pairs
