@@ -35,6 +35,17 @@ pub trait Objective: Sync {
             .map(|(x, &c)| self.eval(x, c))
             .collect()
     }
+
+    /// Whether scoring a point again, with its score as the cut-off, is certain to give that
+    /// score again or a value above it, to the bit (so the exact value whenever it is at most
+    /// the cut-off, and nothing that depends on when the evaluation stopped). Then a candidate
+    /// equal to its player is not evaluated: greedy acceptance would leave the player as it
+    /// is. The MVP's own individual move is always such a candidate (eq. 25 with `x = FP =
+    /// MVP`), and so is every copy of the MVP that elitism puts in a team of its own. False
+    /// unless the objective knows it.
+    fn rescores_exactly(&self) -> bool {
+        false
+    }
 }
 
 impl<F: Fn(&[f64]) -> f64 + Sync> Objective for F {
@@ -155,6 +166,9 @@ pub struct FixtureReport {
     pub best: f64,
     pub mean: f64,
     pub evaluations: u64,
+    /// Candidates equal to their player, kept with its score without an evaluation (see
+    /// [`Objective::rescores_exactly`]).
+    pub repeats: u64,
 }
 
 /// Result of a run.
@@ -165,6 +179,8 @@ pub struct Outcome {
     /// Best and mean fitness of the league after each fixture.
     pub history: Vec<(f64, f64)>,
     pub evaluations: u64,
+    /// Candidates not evaluated because they equalled their player ([`FixtureReport::repeats`]).
+    pub repeats: u64,
     /// Fixtures completed (fewer than asked when stopped early).
     pub fixtures: usize,
 }
@@ -176,6 +192,7 @@ struct League<'a> {
     f: Vec<f64>,
     teams: Vec<Vec<usize>>,
     evaluations: u64,
+    repeats: u64,
 }
 
 impl League<'_> {
@@ -198,9 +215,21 @@ impl League<'_> {
         for c in &mut cands {
             self.bounds.clip(c);
         }
-        let cutoffs = self.f.clone();
-        let vals = self.evaluate(&cands, &cutoffs);
-        for (i, (c, v)) in cands.into_iter().zip(vals).enumerate() {
+        // A candidate equal to its player, bit for bit, scores the player's own score (or,
+        // stopped, more), so it would be kept with that score or refused: either way the
+        // player stays as it is. Its evaluation is skipped where the objective guarantees
+        // that; every other candidate is evaluated exactly as before.
+        let rescores = self.obj.rescores_exactly();
+        let moved: Vec<usize> = (0..cands.len())
+            .filter(|&i| !(rescores && same_bits(&cands[i], &self.x[i])))
+            .collect();
+        self.repeats += (cands.len() - moved.len()) as u64;
+        let (moves, cutoffs): (Vec<Vec<f64>>, Vec<f64>) = moved
+            .iter()
+            .map(|&i| (std::mem::take(&mut cands[i]), self.f[i]))
+            .unzip();
+        let vals = self.evaluate(&moves, &cutoffs);
+        for ((i, c), v) in moved.into_iter().zip(moves).zip(vals) {
             if v <= self.f[i] {
                 self.x[i] = c;
                 self.f[i] = v;
@@ -222,6 +251,12 @@ impl League<'_> {
         let all: Vec<usize> = (0..self.x.len()).collect();
         self.best_of(&all)
     }
+}
+
+/// Whether two points are the same bit for bit (`-0.0` and `0.0` differ, as a NaN equals
+/// itself): only then is one's score certainly the other's.
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 /// Minimises `obj` over `bounds`. `progress` is called after every fixture; returning false
@@ -296,6 +331,7 @@ fn run(
         f: vec![f64::INFINITY; n],
         teams,
         evaluations: 0,
+        repeats: 0,
     };
     let init = league.x.clone();
     league.f = league.evaluate(&init, &vec![f64::INFINITY; n]);
@@ -406,6 +442,7 @@ fn run(
             best,
             mean,
             evaluations: league.evaluations,
+            repeats: league.repeats,
         }) {
             break;
         }
@@ -416,6 +453,7 @@ fn run(
         best_f: league.f[b],
         history,
         evaluations: league.evaluations,
+        repeats: league.repeats,
         fixtures: done,
     })
 }

@@ -400,6 +400,20 @@ impl Objective for ArmObjective {
     fn chunk(&self) -> usize {
         self.path.map_or(1, |p| p.lanes() * engine::MAX_BATCHES)
     }
+    /// With one rig and one scenario, summed (the default `tune`, with or without `--plant`):
+    /// a run's cut-off is then the candidate's own (`c · 1 − 0`), and its ITSE a trapezoidal
+    /// sum of terms ≥ 0 that only grows to its final value, so a run against its own score is
+    /// never stopped and gives that score again (`itse / 1`); a divergent one diverges where it
+    /// did or is stopped above its penalty, and an invalid point is infinite again. Several
+    /// scenarios or rigs subtract what is already spent from the cut-off, which can round
+    /// below what is left, and the ratios divide: those are not claimed.
+    fn rescores_exactly(&self) -> bool {
+        self.rigs.len() == 1
+            && self.scenarios.len() == 1
+            && matches!(self.kind, ObjectiveKind::Tracking | ObjectiveKind::Sum(_))
+            && matches!(self.over_seeds, OverSeeds::Mean | OverSeeds::Worst)
+    }
+
     /// Candidates in SIMD lanes (bit for bit `eval`'s results), or one by one without a path.
     fn eval_many(&self, xs: &[Vec<f64>], cutoffs: &[f64]) -> Vec<f64> {
         let Some(path) = self.path else {
@@ -578,6 +592,8 @@ pub struct TuneResult {
     pub outcome: crate::mvpa::Outcome,
     pub stable: u64,
     pub evaluations: u64,
+    /// Candidates equal to their player, kept with its score without a run (every restart).
+    pub repeats: u64,
     pub wall_s: f64,
     pub interrupted: bool,
 }
@@ -708,6 +724,8 @@ fn tune_with(
     let restarts = req.restarts.max(1);
     let mut runs: Vec<(u64, f64)> = Vec::new();
     let mut best: Option<crate::mvpa::Outcome> = None;
+    // Over every restart, as `evaluations` is.
+    let mut repeats = 0;
     for r in 0..restarts {
         let mut settings = req.settings;
         settings.seed = req.settings.seed.wrapping_add(r as u64);
@@ -722,6 +740,7 @@ fn tune_with(
             go
         })?;
         runs.push((settings.seed, out.best_f));
+        repeats += out.repeats;
         if best.as_ref().is_none_or(|o| out.best_f < o.best_f) {
             best = Some(out);
         }
@@ -802,6 +821,7 @@ fn tune_with(
     );
     t.insert("evaluations".into(), (evaluations as i64).into());
     t.insert("stable_evaluations".into(), (stable as i64).into());
+    t.insert("repeats_kept".into(), (repeats as i64).into());
     t.insert("wall_s".into(), wall_s.into());
     t.insert(
         "command".into(),
@@ -858,6 +878,7 @@ fn tune_with(
         outcome,
         stable,
         evaluations,
+        repeats,
         wall_s,
         interrupted,
     })

@@ -241,7 +241,7 @@ pub fn exec(args: Args) -> Result<()> {
     files::write_or_rescue(&out, result.gains.to_toml().as_bytes())?;
     files::write_or_rescue(&history, tune::history_csv(&result.outcome).as_bytes())?;
     println!(
-        "{} {}: best score {:.6e} after {} fixtures, {} evaluations ({} stable), {:.1} s",
+        "{} {}: best score {:.6e} after {} fixtures, {} evaluations ({} stable; {} repeats kept unevaluated), {:.1} s",
         id,
         if result.interrupted {
             "interrupted"
@@ -252,6 +252,7 @@ pub fn exec(args: Args) -> Result<()> {
         result.outcome.fixtures,
         result.evaluations,
         result.stable,
+        result.repeats,
         result.wall_s
     );
     if result.outcome.best_f >= tune::divergence_penalty(10.0) {

@@ -104,6 +104,61 @@ fn same_seed_same_result_any_thread_count() {
     assert_eq!(a.evaluations, b.evaluations);
 }
 
+/// Rastrigin as a sum of terms ≥ 0 that stops once past its cut-off (as a run's ITSE does),
+/// claiming [`Objective::rescores_exactly`] or not.
+struct StagedRastrigin {
+    rescores: bool,
+}
+
+impl Objective for StagedRastrigin {
+    fn eval(&self, x: &[f64], cutoff: f64) -> f64 {
+        let mut sum = 0.0;
+        for v in x {
+            sum += v * v + 10.0 * (1.0 - (2.0 * std::f64::consts::PI * v).cos());
+            if sum > cutoff {
+                return sum;
+            }
+        }
+        sum
+    }
+
+    fn rescores_exactly(&self) -> bool {
+        self.rescores
+    }
+}
+
+/// Candidates equal to their player kept unevaluated change nothing: the same players,
+/// scores and history to the bit as with every candidate evaluated, in fewer evaluations
+/// (the MVP's own individual move at least, once a fixture).
+#[test]
+fn repeats_kept_unevaluated_change_nothing() {
+    let bounds = Bounds::uniform(6, -5.12, 5.12);
+    let settings = Settings {
+        fixtures: 60,
+        seed: 11,
+        ..Settings::default()
+    };
+    let run =
+        |rescores| minimize(&StagedRastrigin { rescores }, &bounds, settings, |_| true).unwrap();
+    let (all, kept) = (run(false), run(true));
+    let bits = |h: &[(f64, f64)]| {
+        h.iter()
+            .map(|(b, m)| (b.to_bits(), m.to_bits()))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(kept.best_x, all.best_x);
+    assert_eq!(kept.best_f.to_bits(), all.best_f.to_bits());
+    assert_eq!(bits(&kept.history), bits(&all.history));
+    assert_eq!(all.repeats, 0);
+    assert!(
+        kept.repeats >= settings.fixtures as u64,
+        "{} repeats in {} fixtures",
+        kept.repeats,
+        settings.fixtures
+    );
+    assert_eq!(kept.evaluations + kept.repeats, all.evaluations);
+}
+
 #[test]
 fn respects_bounds_and_stops_on_request() {
     let bounds = Bounds::new(vec![1.0, -2.0], vec![3.0, -1.0]).unwrap();

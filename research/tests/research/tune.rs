@@ -285,6 +285,54 @@ fn batched_objective_equals_scalar() {
     }
 }
 
+/// Where the objective claims `rescores_exactly` (one rig, one scenario, summed), a point
+/// scored again against its own score gives that score to the bit, on the ideal plant and
+/// through the realistic one, for stable, divergent and invalid points alike; and it is
+/// not claimed where a cut-off is split over scenarios or rigs, or divided.
+#[test]
+fn a_point_against_its_own_score_scores_it_again() {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+    let id = ControllerId::FofpdFopid;
+    // The shipped set, draws from the search box (as MVPA's players start), an invalid point.
+    let (b, _) = bounds(id, "signs").unwrap();
+    let mut xs: Vec<Vec<f64>> = vec![GainSet::resolve("tuned", id).unwrap().flat()];
+    xs.extend((0..10).map(|_| b.draw(&mut rng)));
+    // and the shipped set's gains moved by up to ±30 % (stable runs of other scores).
+    for _ in 0..4 {
+        let x: Vec<f64> = (0..xs[0].len())
+            .map(|i| (xs[0][i] * rng.random_range(0.7..1.3)).clamp(b.lo[i], b.hi[i]))
+            .collect();
+        xs.push(x);
+    }
+    xs.push(vec![f64::NAN; xs[0].len()]);
+    let ideal =
+        ArmObjective::new(id, ObjectiveKind::Tracking, ControlOptions::default()).with_ticks(1500);
+    let mut plant =
+        ArmObjective::new(id, ObjectiveKind::Tracking, ControlOptions::default()).with_ticks(1500);
+    plant.rigs = vec![Rig::hardware(realistic_plant())];
+    for (name, obj) in [("ideal", &ideal), ("realistic", &plant)] {
+        assert!(obj.rescores_exactly(), "{name}");
+        let first = obj.eval_many(&xs, &vec![f64::INFINITY; xs.len()]);
+        assert!(
+            first.iter().any(|v| *v < 1e6)
+                && first.iter().any(|v| (1e6..f64::INFINITY).contains(v))
+                && first.contains(&f64::INFINITY),
+            "{name}: stable, divergent and invalid points: {first:?}"
+        );
+        let again = obj.eval_many(&xs, &first);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&again), bits(&first), "{name}");
+    }
+    let two = ObjectiveKind::Sum(vec![ScenarioId::Tracking, ScenarioId::Disturbance]);
+    assert!(!ArmObjective::new(id, two, ControlOptions::default()).rescores_exactly());
+    let ratio = ObjectiveKind::WorstRatio(vec![ScenarioId::Tracking]);
+    assert!(!ArmObjective::new(id, ratio, ControlOptions::default()).rescores_exactly());
+    let mut seeds = ArmObjective::new(id, ObjectiveKind::Tracking, ControlOptions::default());
+    seeds.rigs = vec![Rig::IDEAL, Rig::IDEAL];
+    assert!(!seeds.rescores_exactly());
+}
+
 /// A small tuning run gives the same gains and score one by one and in lanes; tied
 /// joints search one joint's parameters and give three equal joints.
 #[test]
