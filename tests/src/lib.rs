@@ -4,7 +4,7 @@
 
 use std::fs::File;
 use std::os::fd::AsRawFd;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command};
 use std::time::Duration;
 
@@ -12,14 +12,63 @@ pub mod fuzzing;
 
 pub use ops::launch::{Logs, System, SystemOptions, DAEMON, PLANT};
 
+/// The programs the end-to-end tests run.
+const PROGRAMS: [&str; 3] = ["fofpidctl", "fofpidd", "plant-sim"];
+
 /// The directory of the workspace binaries built in the same profile as the running test.
-/// Each binary's own package has an integration test, which makes cargo build it first.
+/// Each binary's own package has an integration test, which makes cargo build it first; a
+/// command that selects only this package (`cargo test --release --test e2e`) does not, so
+/// the first call checks each program against its sources and fails, naming the file, if
+/// one is newer than the program (the test would run the program as it was before).
 pub fn bin_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("current_exe");
-    exe.parent()
+    let dir = exe
+        .parent()
         .and_then(|d| d.parent())
         .expect("target/<profile>")
-        .to_path_buf()
+        .to_path_buf();
+    static CHECKED: std::sync::OnceLock<()> = std::sync::OnceLock::new();
+    CHECKED.get_or_init(|| {
+        for name in PROGRAMS {
+            if let Some(src) = newer_source(&dir, name) {
+                panic!(
+                    "{} is older than {}, one of its sources: build it first \
+                     (`cargo build --release`, or run `cargo test --workspace --release`)",
+                    dir.join(name).display(),
+                    src.display()
+                );
+            }
+        }
+    });
+    dir
+}
+
+/// A source of program `name` in `dir` modified after the program was, from the list cargo
+/// writes beside it (`name.d`: the target, a colon, its sources separated by spaces, a space
+/// in a path written `\ `); `None` if there is none or no such list.
+pub fn newer_source(dir: &Path, name: &str) -> Option<PathBuf> {
+    let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+    let built = modified(&dir.join(name))?;
+    let list = std::fs::read_to_string(dir.join(format!("{name}.d"))).ok()?;
+    let (_, sources) = list.lines().next()?.split_once(": ")?;
+    let mut paths = Vec::new();
+    let mut path = String::new();
+    let mut chars = sources.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '\\' if chars.peek() == Some(&' ') => {
+                path.push(' ');
+                chars.next();
+            }
+            ' ' => paths.extend((!path.is_empty()).then(|| std::mem::take(&mut path))),
+            c => path.push(c),
+        }
+    }
+    paths.extend((!path.is_empty()).then_some(path));
+    paths
+        .into_iter()
+        .map(PathBuf::from)
+        .find(|p| modified(p).is_some_and(|t| t > built))
 }
 
 /// Path of a workspace binary.
@@ -220,4 +269,38 @@ pub fn wait_running(sys: &System, client: &mut Child) {
         },
     };
     panic!("the run did not start within 10 s: {why}");
+}
+
+#[cfg(test)]
+mod tests {
+    use super::newer_source;
+    use std::fs::File;
+    use std::time::{Duration, SystemTime};
+
+    /// A program is stale once one of the sources its `.d` list names (a space in a path
+    /// escaped) is newer than it, and fresh while none is.
+    #[test]
+    fn a_source_newer_than_its_program_is_found() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let at = |name: &str, secs: u64| {
+            let f = File::create(d.join(name)).unwrap();
+            f.set_modified(SystemTime::UNIX_EPOCH + Duration::from_secs(secs))
+                .unwrap();
+        };
+        at("a.rs", 1_000);
+        at("b c.rs", 1_000);
+        at("prog", 2_000);
+        let list = format!(
+            "{}: {} {}\n",
+            d.join("prog").display(),
+            d.join("a.rs").display(),
+            d.join("b c.rs").display().to_string().replace(' ', "\\ ")
+        );
+        std::fs::write(d.join("prog.d"), list).unwrap();
+        assert_eq!(newer_source(d, "prog"), None);
+        at("b c.rs", 3_000);
+        assert_eq!(newer_source(d, "prog"), Some(d.join("b c.rs")));
+        assert_eq!(newer_source(d, "missing"), None);
+    }
 }
