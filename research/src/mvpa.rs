@@ -41,8 +41,9 @@ pub trait Objective: Sync {
     /// the cut-off, and nothing that depends on when the evaluation stopped). Then a candidate
     /// equal to its player is not evaluated: greedy acceptance would leave the player as it
     /// is. The MVP's own individual move is always such a candidate (eq. 25 with `x = FP =
-    /// MVP`), and so is every copy of the MVP that elitism puts in a team of its own. False
-    /// unless the objective knows it.
+    /// MVP`), and so is that of every copy of the MVP (elitism makes them) that is its team's
+    /// best, or that meets one as the other team's best in the team competition (eq. 26 with
+    /// `x = FP_j`). False unless the objective knows it.
     fn rescores_exactly(&self) -> bool {
         false
     }
