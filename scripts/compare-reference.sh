@@ -10,12 +10,22 @@
 # platform's libm, fofpidctl its own sin_cos). ROUNDS=N (1-20, default 3) runs the three
 # measurements N times in turn (scalar, batch, numba, scalar, ...), so that a slow minute on a
 # shared machine weighs on both sides, and prints each round and the ratio of the medians.
+# The batch side runs 6 × RUNS (BATCH_TIMES=K, 1-20, changes the 6) so that each measurement
+# lasts about as long as the others (3-5 s): 64 batched runs take 0.6 s, short enough that one
+# burst of a shared host's noise moved a round by up to 1.7x (60-103 runs/s within two minutes
+# on 2026-12-24, numba steady at 14-15), where a sample as long as numba's averages the noise
+# as numba's does. Runs per core-second are compared either way.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 runs=${1:-64}
 rounds=${ROUNDS:-3}
+times=${BATCH_TIMES:-6}
+[[ $runs =~ ^[0-9]+$ ]] && ((runs >= 1 && runs <= 10000)) ||
+  { echo "RUNS must be an integer from 1 to 10000 (got '$runs')" >&2; exit 2; }
 [[ $rounds =~ ^[0-9]+$ ]] && ((rounds >= 1 && rounds <= 20)) ||
   { echo "ROUNDS must be an integer from 1 to 20 (got '$rounds')" >&2; exit 2; }
+[[ $times =~ ^[0-9]+$ ]] && ((times >= 1 && times <= 20)) ||
+  { echo "BATCH_TIMES must be an integer from 1 to 20 (got '$times')" >&2; exit 2; }
 cargo build --release -q -p fofpidctl
 ctl=target/release/fofpidctl
 gains=control/gains/tuned/fofpd-fopid.toml
@@ -26,16 +36,16 @@ if ! "$py" -c 'import numba' 2>/dev/null; then
 fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-sweep() { # $1 = --lanes value; prints runs/s
+sweep() { # $1 = --lanes value, $2 = runs; prints runs/s
   taskset -c 0 "$ctl" sweep --controllers fofpd-fopid --gains "$gains" --param payload --from 0 --to 0 \
-    --points "$runs" --threads 1 --lanes "$1" --no-plot --quiet --out "$tmp/s-$1" >"$tmp/$1.txt"
+    --points "$2" --threads 1 --lanes "$1" --no-plot --quiet --out "$tmp/s-$1" >"$tmp/$1.txt"
   sed -n 's/.* \([0-9.]*\) runs\/s.*/\1/p' "$tmp/$1.txt"
 }
 median() { tr ' ' '\n' | sed '/^$/d' | sort -g | awk '{v[NR] = $1} END {print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2}'; }
 scalars="" batches="" refs="" sratios="" bratios=""
 for ((r = 1; r <= rounds; r++)); do
-  scalar=$(sweep scalar)
-  batch=$(sweep auto)
+  scalar=$(sweep scalar "$runs")
+  batch=$(sweep auto $((runs * times)))
   ref=$(taskset -c 0 "$py" scripts/reference/arm_numba.py "$gains" "$runs")
   refrate=$(sed -n 's/.*runs\/s \([0-9.]*\).*/\1/p' <<<"$ref")
   ratios=$(awk -v s="$scalar" -v b="$batch" -v r="$refrate" 'BEGIN { printf "%.2f %.2f", s / r, b / r }')
@@ -44,7 +54,7 @@ for ((r = 1; r <= rounds; r++)); do
 done
 itse=$(sed -n '2p' "$tmp/s-auto.csv" | cut -d, -f5)
 echo "fofpidctl scalar: $(median <<<"$scalars") runs/s (median of $rounds)"
-echo "fofpidctl batch:  $(median <<<"$batches") runs/s (median; $(sed -n 's/.*controllers, \(.*\)) in .*/\1/p' "$tmp/auto.txt")), ITSE $itse"
+echo "fofpidctl batch:  $(median <<<"$batches") runs/s (median; $((runs * times)) runs a round; $(sed -n 's/.*controllers, \(.*\)) in .*/\1/p' "$tmp/auto.txt")), ITSE $itse"
 echo "$ref"
 echo "numba: $(median <<<"$refs") runs/s (median of $rounds)"
 echo "ratio (runs per core-second, against numba; the median of the rounds' ratios): scalar $(median <<<"$sratios")x, batch $(median <<<"$bratios")x"
