@@ -12,8 +12,8 @@ pub mod fuzzing;
 
 pub use ops::launch::{Logs, System, SystemOptions, DAEMON, PLANT};
 
-/// The programs the end-to-end tests run.
-const PROGRAMS: [&str; 3] = ["fofpidctl", "fofpidd", "plant-sim"];
+/// The programs the end-to-end tests run (the launcher's names for the two services).
+const PROGRAMS: [&str; 3] = ["fofpidctl", DAEMON, PLANT];
 
 /// The directory of the workspace binaries built in the same profile as the running test.
 /// Each binary's own package has an integration test, which makes cargo build it first; a
@@ -46,7 +46,7 @@ pub fn bin_dir() -> PathBuf {
 /// A source of program `name` in `dir` modified after the program was, from the list cargo
 /// writes beside it (`name.d`: the target, a colon, its sources separated by spaces, a space
 /// in a path written `\ `); `None` if there is none or no such list.
-pub fn newer_source(dir: &Path, name: &str) -> Option<PathBuf> {
+fn newer_source(dir: &Path, name: &str) -> Option<PathBuf> {
     let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
     let built = modified(&dir.join(name))?;
     let list = std::fs::read_to_string(dir.join(format!("{name}.d"))).ok()?;
