@@ -436,3 +436,57 @@ fn plant_mca_finds_the_model_evaluation() {
         .unwrap_or_else(|| panic!("{zen1}"));
     assert!(bound > 0.0 && cycles >= bound, "{zen1}");
 }
+
+/// `scripts/speedup-since.sh` on two small sweeps: the built fofpidctl against itself passes,
+/// with a round, the medians and their ratio; a base whose CSV differs in one ITSE (a wrapper
+/// that changes the real binary's output) fails, saying the CSVs differ.
+#[test]
+fn speedup_since_times_both_and_refuses_different_results() {
+    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let ctl = e2e_tests::bin_path("fofpidctl");
+    let script = |base: &std::path::Path| {
+        Command::new(repo.join("scripts/speedup-since.sh"))
+            .env("BASE_BIN", base)
+            .env("NEW_BIN", &ctl)
+            .env("ROUNDS", "1")
+            .env("POINTS", "4")
+            .output()
+            .expect("scripts/speedup-since.sh")
+    };
+    let out = script(&ctl);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{text}{err}");
+    assert!(text.contains("sweep round 1: base "), "{text}");
+    let summary = text
+        .lines()
+        .find(|l| l.starts_with("sweep of 4 points"))
+        .unwrap_or_else(|| panic!("no summary: {text}"));
+    assert!(
+        summary.contains("x; the base's columns equal, byte for byte"),
+        "{summary}"
+    );
+
+    // A base that is the same binary but for one ITSE in its CSV.
+    let dir = tempfile::tempdir().unwrap();
+    let fake = dir.path().join("fofpidctl");
+    std::fs::write(
+        &fake,
+        format!(
+            "#!/usr/bin/env bash\nset -e\n{} \"$@\"\nwhile [[ $# -gt 0 ]]; do [[ $1 == --out ]] && out=$2; shift; done\n\
+             sed -i '2s/,[0-9.e+-]*,false,/,1.5,false,/' \"$out.csv\"\n",
+            ctl.display()
+        ),
+    )
+    .unwrap();
+    let mut perms = std::fs::metadata(&fake).unwrap().permissions();
+    std::os::unix::fs::PermissionsExt::set_mode(&mut perms, 0o755);
+    std::fs::set_permissions(&fake, perms).unwrap();
+    let out = script(&fake);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("the CSVs differ in the base's columns"),
+        "{err}"
+    );
+}

@@ -1,0 +1,121 @@
+#!/usr/bin/env bash
+# The hardware stand-in's offline runs (`--plant FILE`) against an older tree's: the same
+# commands on the same machine, the two binaries alternated, the wall times' medians and their
+# ratio, and a check that both give the same results.
+#
+#   scripts/speedup-since.sh [BASE]    (BASE: a commit; default f5b5e30, the tree issue 17 was
+#                                       filed against, where --plant ran one run at a time, scalar)
+#
+# BASE's fofpidctl is built in a temporary git worktree into target/since-COMMIT (kept, as it
+# takes about 10 minutes on 2 cores; remove it to build again); BASE_BIN=FILE uses that binary
+# instead. This tree's is built with `cargo build --release` (NEW_BIN=FILE: that binary).
+# - The sweep (always): `sweep --param payload --from 0 --to 0 --points POINTS` of fofpd-fopid
+#   with the tuned gains on PLANT, one thread, pinned to CPU (default 0), ROUNDS times each
+#   (1-20, default 5). Its CSV's columns that BASE writes must be the same, byte for byte.
+# - The tuner (TUNE=1): the default `tune --controller fofpd-fopid --plant PLANT` (both cores),
+#   TUNE_ROUNDS times each (1-5, default 2; BASE's took about 150 s a round here). The gain
+#   files' score and gains must be the same.
+# POINTS: 1-10000 (default 64); PLANT default deploy/plants/realistic.toml.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$PWD
+base=${1:-f5b5e30}
+rounds=${ROUNDS:-5}
+tune_rounds=${TUNE_ROUNDS:-2}
+points=${POINTS:-64}
+cpu=${CPU:-0}
+plant=${PLANT:-deploy/plants/realistic.toml}
+range() { # name value lo hi
+  [[ $2 =~ ^[0-9]+$ ]] && (($2 >= $3 && $2 <= $4)) ||
+    { echo "$1 must be an integer from $3 to $4 (got '$2')" >&2; exit 2; }
+}
+range ROUNDS "$rounds" 1 20
+range TUNE_ROUNDS "$tune_rounds" 1 5
+range POINTS "$points" 1 10000
+range CPU "$cpu" 0 "$(($(nproc) - 1))"
+[[ -f $plant ]] || { echo "PLANT: no file $plant" >&2; exit 2; }
+if [[ -n ${BASE_BIN:-} ]]; then
+  old=$BASE_BIN
+  [[ -x $old ]] || { echo "BASE_BIN: $old is not an executable" >&2; exit 2; }
+  label=$old
+else
+  sha=$(git rev-parse --verify --quiet "$base^{commit}") ||
+    { echo "BASE: $base is not a commit of this repository" >&2; exit 2; }
+  label="$base (${sha:0:12})"
+  dir=target/since-${sha:0:12}
+  old=$dir/release/fofpidctl
+  if [[ ! -x $old ]]; then
+    echo "building $label's fofpidctl into $dir (about 10 minutes on 2 cores)..." >&2
+    src=$(mktemp -d)
+    trap 'git worktree remove --force "$src/tree" 2>/dev/null; rm -rf "$src"' EXIT
+    git worktree add --detach --quiet "$src/tree" "$sha"
+    (cd "$src/tree" && CARGO_TARGET_DIR="$root/$dir" cargo build --release -q -p fofpidctl)
+    git worktree remove --force "$src/tree"
+    rm -rf "$src"
+    trap - EXIT
+  fi
+fi
+if [[ -n ${NEW_BIN:-} ]]; then
+  new=$NEW_BIN
+  [[ -x $new ]] || { echo "NEW_BIN: $new is not an executable" >&2; exit 2; }
+else
+  cargo build --release -q
+  new=target/release/fofpidctl
+fi
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+median() { tr ' ' '\n' | sed '/^$/d' | sort -g | awk '{v[NR] = $1} END {print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2}'; }
+seconds() { # command...: runs it, prints its wall time in seconds
+  local t0 t1
+  t0=$(date +%s%N)
+  "$@" >/dev/null
+  t1=$(date +%s%N)
+  awk -v d=$((t1 - t0)) 'BEGIN { printf "%.3f", d / 1e9 }'
+}
+sweep() { # binary out
+  taskset -c "$cpu" "$1" sweep --controllers fofpd-fopid --gains control/gains/tuned/fofpd-fopid.toml \
+    --param payload --from 0 --to 0 --points "$points" --threads 1 --plant "$plant" \
+    --no-plot --quiet --out "$2"
+}
+# The columns of `old`'s CSV, taken by name from `new`'s.
+columns() { # old.csv new.csv
+  awk -F, 'NR == FNR { if (FNR == 1) for (i = 1; i <= NF; i++) want[$i] = 1; next }
+    FNR == 1 { for (i = 1; i <= NF; i++) if ($i in want) keep[++n] = i }
+    { line = $keep[1]; for (j = 2; j <= n; j++) line = line "," $keep[j]; print line }' "$1" "$2"
+}
+olds="" news=""
+for ((r = 1; r <= rounds; r++)); do
+  o=$(seconds sweep "$old" "$tmp/old")
+  n=$(seconds sweep "$new" "$tmp/new")
+  echo "sweep round $r: base $o s, this tree $n s"
+  olds+=" $o" news+=" $n"
+  if ! cmp -s "$tmp/old.csv" <(columns "$tmp/old.csv" "$tmp/new.csv"); then
+    echo "sweep: the CSVs differ in the base's columns (< base, > this tree):" >&2
+    diff "$tmp/old.csv" <(columns "$tmp/old.csv" "$tmp/new.csv") | head -5 >&2 || true
+    exit 1
+  fi
+done
+mo=$(median <<<"$olds") mn=$(median <<<"$news")
+echo "sweep of $points points on $plant, pinned to CPU $cpu: base $mo s, this tree $mn s (medians of $rounds):" \
+  "$(awk -v o="$mo" -v n="$mn" 'BEGIN { printf "%.2f", o / n }')x; the base's columns equal, byte for byte"
+[[ ${TUNE:-0} == 1 ]] || exit 0
+tune() { # binary out
+  "$1" tune --controller fofpd-fopid --plant "$plant" --quiet --out "$2"
+}
+# The score and every joint's gains (from the first joint's table on).
+result() { grep '^score = ' "$1"; sed -n '/^\[L1\]/,$p' "$1"; }
+olds="" news=""
+for ((r = 1; r <= tune_rounds; r++)); do
+  o=$(seconds tune "$old" "$tmp/old.toml")
+  n=$(seconds tune "$new" "$tmp/new.toml")
+  echo "tune round $r: base $o s, this tree $n s"
+  olds+=" $o" news+=" $n"
+  if ! cmp -s <(result "$tmp/old.toml") <(result "$tmp/new.toml"); then
+    echo "tune: the gain files' score or gains differ (< base, > this tree):" >&2
+    diff <(result "$tmp/old.toml") <(result "$tmp/new.toml") | head -5 >&2 || true
+    exit 1
+  fi
+done
+mo=$(median <<<"$olds") mn=$(median <<<"$news")
+echo "tune --plant $plant: base $mo s, this tree $mn s (medians of $tune_rounds):" \
+  "$(awk -v o="$mo" -v n="$mn" 'BEGIN { printf "%.2f", o / n }')x; $(grep '^score = ' "$tmp/new.toml") and the gains equal"
