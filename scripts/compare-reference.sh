@@ -26,7 +26,7 @@ times=${BATCH_TIMES:-6}
   { echo "ROUNDS must be an integer from 1 to 20 (got '$rounds')" >&2; exit 2; }
 [[ $times =~ ^[0-9]+$ ]] && ((times >= 1 && times <= 20)) ||
   { echo "BATCH_TIMES must be an integer from 1 to 20 (got '$times')" >&2; exit 2; }
-cargo build --release -q -p fofpidctl
+cargo build --release -q
 ctl=target/release/fofpidctl
 gains=control/gains/tuned/fofpd-fopid.toml
 py=${PYTHON:-python3}
