@@ -72,50 +72,45 @@ seconds() { # command...: runs it, prints its wall time in seconds
   t1=$(date +%s%N)
   awk -v d=$((t1 - t0)) 'BEGIN { printf "%.3f", d / 1e9 }'
 }
-sweep() { # binary out
+# The commands, each writing to PREFIX: the sweep's CSV, the tuner's gain file.
+sweep() { # binary prefix
   taskset -c "$cpu" "$1" sweep --controllers fofpd-fopid --gains control/gains/tuned/fofpd-fopid.toml \
     --param payload --from 0 --to 0 --points "$points" --threads 1 --plant "$plant" \
     --no-plot --quiet --out "$2"
 }
-# The columns of `old`'s CSV, taken by name from `new`'s.
-columns() { # old.csv new.csv
+tune() { # binary prefix
+  "$1" tune --controller fofpd-fopid --plant "$plant" --quiet --out "$2.toml"
+}
+# What must be the same, side `old` or `new`: the base's CSV columns (taken by name from this
+# tree's CSV, which has more); the gain file's score and every joint's gains (from [L1] on).
+sweep_view() {
   awk -F, 'NR == FNR { if (FNR == 1) for (i = 1; i <= NF; i++) want[$i] = 1; next }
     FNR == 1 { for (i = 1; i <= NF; i++) if ($i in want) keep[++n] = i }
-    { line = $keep[1]; for (j = 2; j <= n; j++) line = line "," $keep[j]; print line }' "$1" "$2"
+    { line = $keep[1]; for (j = 2; j <= n; j++) line = line "," $keep[j]; print line }' \
+    "$tmp/old.csv" "$tmp/$1.csv"
 }
-olds="" news=""
-for ((r = 1; r <= rounds; r++)); do
-  o=$(seconds sweep "$old" "$tmp/old")
-  n=$(seconds sweep "$new" "$tmp/new")
-  echo "sweep round $r: base $o s, this tree $n s"
-  olds+=" $o" news+=" $n"
-  if ! cmp -s "$tmp/old.csv" <(columns "$tmp/old.csv" "$tmp/new.csv"); then
-    echo "sweep: the CSVs differ in the base's columns (< base, > this tree):" >&2
-    diff "$tmp/old.csv" <(columns "$tmp/old.csv" "$tmp/new.csv") | head -5 >&2 || true
-    exit 1
-  fi
-done
-mo=$(median <<<"$olds") mn=$(median <<<"$news")
-echo "sweep of $points points on $plant, pinned to CPU $cpu: base $mo s, this tree $mn s (medians of $rounds):" \
-  "$(awk -v o="$mo" -v n="$mn" 'BEGIN { printf "%.2f", o / n }')x; the base's columns equal, byte for byte"
+tune_view() { grep '^score = ' "$tmp/$1.toml"; sed -n '/^\[L1\]/,$p' "$tmp/$1.toml"; }
+# alternate NAME ROUNDS: NAME on the base and on this tree in turn, ROUNDS times; stops, with
+# the first differences, if NAME_view differs; prints the medians and their ratio.
+alternate() {
+  local name=$1 n=$2 r o t olds="" news=""
+  for ((r = 1; r <= n; r++)); do
+    o=$(seconds "$name" "$old" "$tmp/old")
+    t=$(seconds "$name" "$new" "$tmp/new")
+    echo "$name round $r: base $o s, this tree $t s"
+    olds+=" $o" news+=" $t"
+    if ! cmp -s <("${name}_view" old) <("${name}_view" new); then
+      echo "$name: the results differ (< base, > this tree):" >&2
+      diff <("${name}_view" old) <("${name}_view" new) | head -5 >&2 || true
+      exit 1
+    fi
+  done
+  o=$(median <<<"$olds") t=$(median <<<"$news")
+  echo "$name: base $o s, this tree $t s (medians of $n): $(awk -v o="$o" -v t="$t" 'BEGIN { printf "%.2f", o / t }')x; the results the same"
+}
+echo "the $points-point sweep on $plant, one thread pinned to CPU $cpu (the base's CSV columns byte for byte in this tree's):"
+alternate sweep "$rounds"
 [[ ${TUNE:-0} == 1 ]] || exit 0
-tune() { # binary out
-  "$1" tune --controller fofpd-fopid --plant "$plant" --quiet --out "$2"
-}
-# The score and every joint's gains (from the first joint's table on).
-result() { grep '^score = ' "$1"; sed -n '/^\[L1\]/,$p' "$1"; }
-olds="" news=""
-for ((r = 1; r <= tune_rounds; r++)); do
-  o=$(seconds tune "$old" "$tmp/old.toml")
-  n=$(seconds tune "$new" "$tmp/new.toml")
-  echo "tune round $r: base $o s, this tree $n s"
-  olds+=" $o" news+=" $n"
-  if ! cmp -s <(result "$tmp/old.toml") <(result "$tmp/new.toml"); then
-    echo "tune: the gain files' score or gains differ (< base, > this tree):" >&2
-    diff <(result "$tmp/old.toml") <(result "$tmp/new.toml") | head -5 >&2 || true
-    exit 1
-  fi
-done
-mo=$(median <<<"$olds") mn=$(median <<<"$news")
-echo "tune --plant $plant: base $mo s, this tree $mn s (medians of $tune_rounds):" \
-  "$(awk -v o="$mo" -v n="$mn" 'BEGIN { printf "%.2f", o / n }')x; $(grep '^score = ' "$tmp/new.toml") and the gains equal"
+echo "the default tune --controller fofpd-fopid --plant $plant (both cores; the score and gains the same):"
+alternate tune "$tune_rounds"
+grep '^score = ' "$tmp/new.toml"

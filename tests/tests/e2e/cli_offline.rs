@@ -439,7 +439,7 @@ fn plant_mca_finds_the_model_evaluation() {
 
 /// `scripts/speedup-since.sh` on two small sweeps: the built fofpidctl against itself passes,
 /// with a round, the medians and their ratio; a base whose CSV differs in one ITSE (a wrapper
-/// that changes the real binary's output) fails, saying the CSVs differ.
+/// that changes the real binary's output) fails, saying so and showing the line.
 #[test]
 fn speedup_since_times_both_and_refuses_different_results() {
     let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
@@ -458,12 +458,13 @@ fn speedup_since_times_both_and_refuses_different_results() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{text}{err}");
     assert!(text.contains("sweep round 1: base "), "{text}");
+    assert!(text.contains("the 4-point sweep on "), "{text}");
     let summary = text
         .lines()
-        .find(|l| l.starts_with("sweep of 4 points"))
+        .find(|l| l.starts_with("sweep: base "))
         .unwrap_or_else(|| panic!("no summary: {text}"));
     assert!(
-        summary.contains("x; the base's columns equal, byte for byte"),
+        summary.contains("(medians of 1): ") && summary.ends_with("x; the results the same"),
         "{summary}"
     );
 
@@ -486,7 +487,7 @@ fn speedup_since_times_both_and_refuses_different_results() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(
-        err.contains("the CSVs differ in the base's columns"),
+        err.contains("sweep: the results differ") && err.contains("1.5,false"),
         "{err}"
     );
 }
