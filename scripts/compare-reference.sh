@@ -20,12 +20,10 @@ cd "$(dirname "$0")/.."
 runs=${1:-64}
 rounds=${ROUNDS:-3}
 times=${BATCH_TIMES:-6}
-[[ $runs =~ ^[0-9]+$ ]] && ((runs >= 1 && runs <= 10000)) ||
-  { echo "RUNS must be an integer from 1 to 10000 (got '$runs')" >&2; exit 2; }
-[[ $rounds =~ ^[0-9]+$ ]] && ((rounds >= 1 && rounds <= 20)) ||
-  { echo "ROUNDS must be an integer from 1 to 20 (got '$rounds')" >&2; exit 2; }
-[[ $times =~ ^[0-9]+$ ]] && ((times >= 1 && times <= 20)) ||
-  { echo "BATCH_TIMES must be an integer from 1 to 20 (got '$times')" >&2; exit 2; }
+source scripts/measure.sh
+in_range RUNS "$runs" 1 10000
+in_range ROUNDS "$rounds" 1 20
+in_range BATCH_TIMES "$times" 1 20
 cargo build --release -q
 ctl=target/release/fofpidctl
 gains=control/gains/tuned/fofpd-fopid.toml
@@ -41,7 +39,6 @@ sweep() { # $1 = --lanes value, $2 = runs; prints runs/s
     --points "$2" --threads 1 --lanes "$1" --no-plot --quiet --out "$tmp/s-$1" >"$tmp/$1.txt"
   sed -n 's/.* \([0-9.]*\) runs\/s.*/\1/p' "$tmp/$1.txt"
 }
-median() { tr ' ' '\n' | sed '/^$/d' | sort -g | awk '{v[NR] = $1} END {print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2}'; }
 scalars="" batches="" refs="" sratios="" bratios=""
 for ((r = 1; r <= rounds; r++)); do
   scalar=$(sweep scalar "$runs")

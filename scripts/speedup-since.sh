@@ -25,27 +25,22 @@ tune_rounds=${TUNE_ROUNDS:-2}
 points=${POINTS:-64}
 cpu=${CPU:-0}
 plant=${PLANT:-deploy/plants/realistic.toml}
-range() { # name value lo hi
-  [[ $2 =~ ^[0-9]+$ ]] && (($2 >= $3 && $2 <= $4)) ||
-    { echo "$1 must be an integer from $3 to $4 (got '$2')" >&2; exit 2; }
-}
-range ROUNDS "$rounds" 1 20
-range TUNE_ROUNDS "$tune_rounds" 1 5
-range POINTS "$points" 1 10000
-range CPU "$cpu" 0 "$(($(nproc) - 1))"
+source scripts/measure.sh
+in_range ROUNDS "$rounds" 1 20
+in_range TUNE_ROUNDS "$tune_rounds" 1 5
+in_range POINTS "$points" 1 10000
+in_range CPU "$cpu" 0 "$(($(nproc) - 1))"
 [[ -f $plant ]] || { echo "PLANT: no file $plant" >&2; exit 2; }
 if [[ -n ${BASE_BIN:-} ]]; then
   old=$BASE_BIN
   [[ -x $old ]] || { echo "BASE_BIN: $old is not an executable" >&2; exit 2; }
-  label=$old
 else
   sha=$(git rev-parse --verify --quiet "$base^{commit}") ||
     { echo "BASE: $base is not a commit of this repository" >&2; exit 2; }
-  label="$base (${sha:0:12})"
   dir=target/since-${sha:0:12}
   old=$dir/release/fofpidctl
   if [[ ! -x $old ]]; then
-    echo "building $label's fofpidctl into $dir (about 10 minutes on 2 cores)..." >&2
+    echo "building $base (${sha:0:12})'s fofpidctl into $dir (about 10 minutes on 2 cores)..." >&2
     src=$(mktemp -d)
     trap 'git worktree remove --force "$src/tree" 2>/dev/null; rm -rf "$src"' EXIT
     git worktree add --detach --quiet "$src/tree" "$sha"
@@ -64,7 +59,6 @@ else
 fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-median() { tr ' ' '\n' | sed '/^$/d' | sort -g | awk '{v[NR] = $1} END {print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2}'; }
 seconds() { # command...: runs it, prints its wall time in seconds
   local t0 t1
   t0=$(date +%s%N)
