@@ -8,6 +8,7 @@ use arm::{reference, ArmParams, Plant, Scenario, TS};
 use control::metrics::{Itse, MetricsAccumulator, RunMetrics, Verdict};
 use control::switching::{Handover, Transfer};
 use control::{ControlOptions, Controller, Gains};
+use hardware::noise::Tape;
 use hardware::{HardwarePlant, PlantDesc};
 use nalgebra::Vector3;
 
@@ -483,10 +484,7 @@ fn lanes_with<R: Real, C: ControlSide<R> + LaneState>(
             None,
         ),
         Some(desc) => drive(
-            &mut scenarios
-                .iter()
-                .map(|s| HardwarePlant::<R>::lanes(desc, s))
-                .collect::<Vec<_>>(),
+            &mut hardware_batches(desc, &scenarios, ticks),
             ctrls,
             jobs.len(),
             kernels,
@@ -507,6 +505,31 @@ fn lanes_with<R: Real, C: ControlSide<R> + LaneState>(
                 trajectory: std::mem::take(&mut trajectories[i]),
             };
             (score, outcome)
+        })
+        .collect()
+}
+
+/// The stand-in's plant of `desc` for each batch of `scenarios`. Every batch measures through
+/// the same noise (one realisation per rig): with more than one, the draws of a whole run are
+/// recorded once and each batch's sensors replay them (the same samples, drawn once instead
+/// of once per batch).
+fn hardware_batches<R: Real>(
+    desc: &PlantDesc,
+    scenarios: &[Vec<Scenario>],
+    ticks: u64,
+) -> Vec<HardwarePlant<R>> {
+    let sensor = &desc.sensor;
+    let measurements = ticks as usize + 1;
+    let tape = (scenarios.len() > 1 && sensor.draws_per_step() > 0)
+        .then(|| Tape::record(sensor.seed, sensor.draws_per_step() * measurements));
+    scenarios
+        .iter()
+        .map(|s| {
+            let mut plant = HardwarePlant::<R>::lanes(desc, s);
+            if let Some(tape) = &tape {
+                plant.sensor.replay(tape);
+            }
+            plant
         })
         .collect()
 }

@@ -10,7 +10,7 @@
 use arm::lanes::{LaneState, Real};
 use nalgebra::Vector3;
 
-use crate::Gaussian;
+use crate::noise::{Gaussian, Tape};
 
 /// Where the measured velocity comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -38,6 +38,20 @@ pub struct SensorConfig {
 }
 
 impl SensorConfig {
+    /// The noise samples one measurement draws: three for the positions' noise, three for a
+    /// tachometer's, none for an ideal sensor.
+    pub fn draws_per_step(&self) -> usize {
+        if self.is_ideal() {
+            return 0;
+        }
+        let position = if self.position_sigma > 0.0 { 3 } else { 0 };
+        let tachometer = match self.velocity {
+            Velocity::Tachometer { .. } => 3,
+            _ => 0,
+        };
+        position + tachometer
+    }
+
     pub fn is_ideal(&self) -> bool {
         self.counts_per_rev.is_none()
             && self.position_sigma == 0.0
@@ -98,6 +112,13 @@ impl<R: Real> Sensor<R> {
 
     pub fn reset(&mut self) {
         *self = Sensor::new(self.cfg, self.period);
+    }
+
+    /// Draws the noise from `tape` (recorded from this sensor's seed: the same samples)
+    /// until it runs out, instead of drawing each sample again.
+    pub fn replay(&mut self, tape: &Tape) {
+        assert_eq!(tape.seed(), self.cfg.seed, "a tape of this sensor's seed");
+        self.noise = Gaussian::replaying(tape);
     }
 
     pub fn config(&self) -> &SensorConfig {

@@ -94,6 +94,64 @@ fn noise_is_seeded_and_of_the_given_sigma() {
     );
 }
 
+/// A sensor replaying a tape of its seed measures what the live one does, with a tape of
+/// exactly its draws (`draws_per_step` a measurement) and with one that runs out early.
+#[test]
+fn a_sensor_replaying_its_noise_measures_the_same() {
+    let tacho = Velocity::Tachometer { sigma: 0.01 };
+    let configs = [
+        (SensorConfig::default(), 0),
+        (
+            SensorConfig {
+                counts_per_rev: Some(4096),
+                velocity: Velocity::Differencing,
+                ..Default::default()
+            },
+            0,
+        ),
+        (
+            SensorConfig {
+                position_sigma: 1e-3,
+                seed: 5,
+                ..Default::default()
+            },
+            3,
+        ),
+        (
+            SensorConfig {
+                velocity: tacho,
+                seed: 6,
+                ..Default::default()
+            },
+            3,
+        ),
+        (
+            SensorConfig {
+                position_sigma: 1e-3,
+                velocity: tacho,
+                delay: 2,
+                seed: 7,
+                ..Default::default()
+            },
+            6,
+        ),
+    ];
+    let steps = 200;
+    for (cfg, draws) in configs {
+        assert_eq!(cfg.draws_per_step(), draws, "{cfg:?}");
+        for len in [draws * steps, draws * steps / 2] {
+            let mut live = Sensor::<f64>::new(cfg, T);
+            let mut taped = Sensor::<f64>::new(cfg, T);
+            taped.replay(&fofpid_hardware::noise::Tape::record(cfg.seed, len));
+            for k in 0..steps {
+                let x = 1e-3 * k as f64;
+                let (q, dq) = (v(x, -x, 0.5 * x), v(1.0, -1.0, 0.5));
+                assert_eq!(live.step(&q, &dq), taped.step(&q, &dq), "{cfg:?} k {k}");
+            }
+        }
+    }
+}
+
 proptest! {
     /// Off means the true state, to the bit.
     #[test]
