@@ -23,7 +23,9 @@ pub struct ControlOptions {
 #[derive(Clone, Debug)]
 pub struct Controller<R: Real = f64> {
     id: ControllerId,
-    fuzzy: FuzzyPd,
+    /// The one fuzzy map of the process ([`FuzzyPd::shared`]): its tables are the same for
+    /// every controller, so the batches of a group read one copy, which stays in cache.
+    fuzzy: &'static FuzzyPd,
     joints: [JointController<R>; 3],
     fl: FeedbackLinearisation<R>,
     options: ControlOptions,
@@ -58,7 +60,7 @@ impl<R: Real> Controller<R> {
         let joint = |j: usize| JointController::lanes(gains, j, ts, options.method);
         Controller {
             id: gains[0].controller(),
-            fuzzy: FuzzyPd::new(),
+            fuzzy: FuzzyPd::shared(),
             joints: [joint(0), joint(1), joint(2)],
             fl: FeedbackLinearisation::default().with_friction(gains),
             options,
@@ -110,7 +112,7 @@ impl<R: Real> Controller<R> {
     /// [`Controller::step`] is `torque(q, dq, dr, output(e, ddr))`, to the bit. A switch
     /// ([`crate::switching`]) needs the two apart.
     pub fn output(&mut self, e: &Vector3<R>, ddr: &Vector3<R>) -> Vector3<R> {
-        let f = &self.fuzzy;
+        let f = self.fuzzy;
         let [a, b, c] = &mut self.joints;
         let mut v = Vector3::new(a.step(f, e[0]), b.step(f, e[1]), c.step(f, e[2]));
         if self.options.feedforward {
@@ -134,7 +136,7 @@ impl<R: Real> Controller<R> {
     /// Every joint's operators settled as if the error had been `e` forever
     /// ([`JointController::settle`]).
     pub fn settle(&mut self, e: &Vector3<R>) {
-        let f = &self.fuzzy;
+        let f = self.fuzzy;
         for (j, x) in self.joints.iter_mut().zip(e.iter()) {
             j.settle(f, *x);
         }
@@ -161,7 +163,7 @@ impl<R: Real> Controller<R> {
             &Vector3<R>,
         ) -> Vector3<R>,
     ) -> Vector3<R> {
-        let f = &self.fuzzy;
+        let f = self.fuzzy;
         let [a, b, c] = &mut self.joints;
         let mut v = Vector3::new(joint(a, f, e[0]), joint(b, f, e[1]), joint(c, f, e[2]));
         if self.options.feedforward {

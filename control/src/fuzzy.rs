@@ -270,6 +270,13 @@ impl FuzzyPd {
         }
     }
 
+    /// The map every controller uses: it has no parameters, so one instance (built on first
+    /// use) serves them all.
+    pub fn shared() -> &'static FuzzyPd {
+        static SHARED: std::sync::OnceLock<FuzzyPd> = std::sync::OnceLock::new();
+        SHARED.get_or_init(FuzzyPd::new)
+    }
+
     /// Membership of `x` (clamped to the universe) in each of the seven sets.
     #[inline(always)]
     pub fn fuzzify<R: Real>(&self, x: R) -> [R; SETS] {
