@@ -472,6 +472,20 @@ pub fn run_on(
     run_with(spec, gains, shard, path, plant, &progress)
 }
 
+/// Jobs per call of the engine: one at a time on the scalar path; in lanes, up to
+/// [`engine::MAX_BATCHES`] batches a call, whose batches share the work that is the same for
+/// all (the reference, the plant file's noise draws), but no more than leaves each thread two
+/// calls to balance the load with.
+fn chunk_len(total: usize, path: Option<BatchPath>) -> usize {
+    let Some(path) = path else { return 1 };
+    let lanes = path.lanes();
+    let share = total
+        .div_ceil(2 * rayon::current_num_threads())
+        .div_ceil(lanes)
+        * lanes;
+    share.clamp(lanes, lanes * engine::MAX_BATCHES)
+}
+
 /// The body of [`run_on`], compiled once in this crate whatever closure a caller passes.
 fn run_with(
     spec: &SweepSpec,
@@ -513,10 +527,9 @@ fn run_with(
         .collect();
     let total = jobs.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let lanes = path.map_or(1, BatchPath::lanes);
     let stopped = std::sync::atomic::AtomicBool::new(false);
     let results: Vec<Row> = jobs
-        .par_chunks(lanes)
+        .par_chunks(chunk_len(total, path))
         .flat_map_iter(|chunk| {
             if stopped.load(std::sync::atomic::Ordering::Relaxed) {
                 return Vec::new();

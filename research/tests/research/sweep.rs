@@ -148,7 +148,8 @@ fn merge_refuses_mismatched_or_missing_shards() {
     assert!(e.contains("truncated"), "{e}");
 }
 
-/// A stop after the first batch keeps the finished rows and says the result is partial.
+/// A stop after the first call of the engine (a few batches of four lanes) keeps the
+/// finished rows and says the result is partial.
 #[test]
 fn a_stopped_sweep_keeps_what_it_finished() {
     let sp = spec(Design::Grid {
@@ -178,7 +179,12 @@ fn a_stopped_sweep_keeps_what_it_finished() {
         })
         .unwrap();
     assert!(!r.is_complete());
-    assert_eq!(r.rows.len(), 4, "one batch of four lanes");
+    let total = 20 * sp.controllers.len();
+    let kept = r.rows.len();
+    assert!(
+        kept > 0 && kept < total && kept.is_multiple_of(4),
+        "{kept} of {total} rows: whole batches of four lanes, not all"
+    );
     assert!(r.rows.iter().all(|row| row.itse.is_some()));
 }
 
