@@ -49,6 +49,8 @@ pub struct RunMetrics {
 #[derive(Clone, Copy, Debug)]
 struct JointAcc {
     e0: f64,
+    /// `−sign(e0)`, the overshoot's direction (taken once, not at every sample).
+    against: f64,
     k90: Option<u64>,
     k10: Option<u64>,
     /// First sample of the current run inside the 2 % band.
@@ -114,6 +116,7 @@ impl MetricsAccumulator {
     pub fn new(ts: f64) -> Self {
         let j = JointAcc {
             e0: 0.0,
+            against: -1.0,
             k90: None,
             k10: None,
             band_start: None,
@@ -159,6 +162,7 @@ impl MetricsAccumulator {
             let ei = e[i];
             if k == 0 {
                 acc.e0 = ei;
+                acc.against = -ei.signum();
             }
             let a = ei.abs();
             let a0 = acc.e0.abs();
@@ -173,7 +177,7 @@ impl MetricsAccumulator {
             } else {
                 acc.band_start = None;
             }
-            let over = -acc.e0.signum() * ei;
+            let over = acc.against * ei;
             if over > acc.worst {
                 acc.worst = over;
             }
