@@ -4,7 +4,7 @@
 
 use nalgebra::Vector3;
 
-use crate::dynamics::{ArmParams, Dynamics};
+use crate::dynamics::{ArmParams, Dynamics, Geometry};
 use crate::lanes::{copy_mask_lane, LaneState, Mask, Real};
 use crate::math;
 use crate::scenario::{Disturbance, Scenario};
@@ -59,6 +59,11 @@ pub struct Plant<R: Real = f64> {
     disturbance: DisturbanceLanes<R>,
     torque_limit: f64,
     state: PlantState<R>,
+    /// The model's angle-only part at `state.q` ([`Dynamics::geometry`]), where a step left
+    /// it: the last stage of a period computes it for the next period's first (the same
+    /// operations on the same values), which then need not compute it again. `None` after
+    /// anything that changes the angles or the model.
+    geometry: Option<Geometry<R>>,
     /// Index of the control period the next `step` integrates.
     k: u64,
 }
@@ -80,6 +85,7 @@ impl<R: Real> LaneState for Plant<R> {
         self.dynamics.copy_lane(i, &src.dynamics, j);
         self.disturbance.copy_lane(i, &src.disturbance, j);
         self.state.copy_lane(i, &src.state, j);
+        self.geometry = None;
     }
 }
 
@@ -92,6 +98,7 @@ impl Plant<f64> {
     /// time kept.
     pub fn set_params(&mut self, params: ArmParams) {
         self.dynamics = Dynamics::lanes(|_| params);
+        self.geometry = None;
     }
 }
 
@@ -106,6 +113,7 @@ impl<R: Real> Plant<R> {
                 q: Vector3::zeros(),
                 dq: Vector3::zeros(),
             },
+            geometry: None,
             k: 0,
         }
     }
@@ -124,6 +132,7 @@ impl<R: Real> Plant<R> {
     /// Puts the arm at `q0` with rates `dq0`, at tick 0.
     pub fn reset(&mut self, q0: Vector3<R>, dq0: Vector3<R>) {
         self.state = PlantState { q: q0, dq: dq0 };
+        self.geometry = None;
         self.k = 0;
     }
 
@@ -142,6 +151,7 @@ impl<R: Real> Plant<R> {
     /// or dropped), the state and time kept.
     pub fn set_lane_params(&mut self, params: impl Fn(usize) -> ArmParams) {
         self.dynamics = Dynamics::lanes(params);
+        self.geometry = None;
     }
 
     /// The parameters (of lane 0).
@@ -192,7 +202,10 @@ impl<R: Real> Plant<R> {
         // while this stage's factorisation waits on its divisions (the solve first: its
         // instructions wait longest, and go to the schedulers before the ones that are ready
         // at once). The same operations on the same values.
-        let mut g = dynamics.geometry(&q);
+        let mut g = match self.geometry.take() {
+            Some(g) => g,
+            None => dynamics.geometry(&q),
+        };
         for j in 0..SUBSTEPS {
             let mut kx = [Vector3::<R>::zeros(); 4];
             let mut kv = [Vector3::<R>::zeros(); 4];
@@ -215,13 +228,14 @@ impl<R: Real> Plant<R> {
                 // The stage's time: t_k + (2j + ⌈s/2⌉)·h/2.
                 let tau = clamped.add_scalar(d[2 * j + s.div_ceil(2)]);
                 kv[s] = dynamics.acceleration_at(&g, &v, &tau);
-                // (After the period's last stage: the next period's first, unused.)
+                // (After the period's last stage: the next period's first.)
                 g = dynamics.geometry(&x_next);
             }
             q = q_next;
             dq += (kv[0] + kv[1] * two + kv[2] * two + kv[3]) * sixth;
         }
         self.state = PlantState { q, dq };
+        self.geometry = Some(g);
         self.k += 1;
         self.state
     }
