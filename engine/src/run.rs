@@ -518,10 +518,15 @@ fn hardware_batches<R: Real>(
     scenarios: &[Vec<Scenario>],
     ticks: u64,
 ) -> Vec<HardwarePlant<R>> {
+    // At most 8 MB of draws: a longer run's batches draw the rest each (past a tape's end its
+    // generators go on by themselves, with the same samples).
+    const MAX_DRAWS: usize = 1 << 20;
     let sensor = &desc.sensor;
-    let measurements = ticks as usize + 1;
-    let tape = (scenarios.len() > 1 && sensor.draws_per_step() > 0)
-        .then(|| Tape::record(sensor.seed, sensor.draws_per_step() * measurements));
+    let draws = sensor
+        .draws_per_step()
+        .saturating_mul(ticks as usize + 1)
+        .min(MAX_DRAWS);
+    let tape = (scenarios.len() > 1 && draws > 0).then(|| Tape::record(sensor.seed, draws));
     scenarios
         .iter()
         .map(|s| {

@@ -115,7 +115,8 @@ impl<R: Real> Sensor<R> {
     }
 
     /// Draws the noise from `tape` (recorded from this sensor's seed: the same samples)
-    /// until it runs out, instead of drawing each sample again.
+    /// until it runs out, instead of drawing each sample again. For a sensor that has not
+    /// measured yet: the replay starts at the seed's first draw.
     pub fn replay(&mut self, tape: &Tape) {
         assert_eq!(tape.seed(), self.cfg.seed, "a tape of this sensor's seed");
         self.noise = Gaussian::replaying(tape);
