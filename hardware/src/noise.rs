@@ -71,10 +71,6 @@ impl Gaussian {
         }
     }
 
-    pub fn seed(&self) -> u64 {
-        self.seed
-    }
-
     /// Back to the first draw of the seed (live: no tape).
     pub fn reset(&mut self) {
         *self = Gaussian::new(self.seed);
