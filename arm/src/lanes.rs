@@ -626,6 +626,9 @@ lanes_type!(
     F64x4, M4, 4, 32
 );
 lanes_type!(
-    /// Eight runs at once (AVX-512: one 512-bit register).
+    /// Eight values at once in plain arrays: the fuzzy map's tables (blocks of eight points).
+    /// As the lanes of a run it is slow under AVX-512 (LLVM builds its vectors from pieces:
+    /// 58–61 runs/s on Zen 5 against 279–297 for [`x86::Avx512x8`]), so the engine's
+    /// AVX-512 path uses the intrinsic type.
     F64x8, M8, 8, 64
 );

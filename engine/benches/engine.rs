@@ -137,11 +137,14 @@ fn every_stage(c: &mut Criterion) {
                 label,
                 Kernels::<arm::lanes::x86::Avx2x8>::of(path).expect("runs here"),
             ),
-            _ => stages(
+            #[cfg(target_arch = "x86_64")]
+            BatchPath::Avx512 => stages(
                 c,
                 label,
-                Kernels::<arm::F64x8>::of(path).expect("runs here"),
+                Kernels::<arm::lanes::x86::Avx512x8>::of(path).expect("runs here"),
             ),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => {}
         }
     }
 }

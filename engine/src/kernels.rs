@@ -220,4 +220,9 @@ stages!(
     "avx2"
 );
 #[cfg(target_arch = "x86_64")]
-stages!(avx512_x8, arm::F64x8, "avx512 (8 × f64)", "avx512f");
+stages!(
+    avx512_x8,
+    arm::lanes::x86::Avx512x8,
+    "avx512 (8 × f64)",
+    "avx512f"
+);

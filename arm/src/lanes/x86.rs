@@ -373,3 +373,209 @@ avx2_type!(
     /// Eight lanes in two 256-bit AVX2 registers: two independent groups of four.
     Avx2x8, Avx2Mask8, 2
 );
+
+/// Eight lanes in one 512-bit AVX-512 register, their mask in a mask register (one bit a
+/// lane, what AVX-512's compares produce and its blends take). Only AVX-512F instructions:
+/// the bitwise work on doubles is done on the integer view (`vpxorq`, `vpandq`), since
+/// `vxorpd` and `vandpd` on 512 bits are AVX-512DQ.
+#[derive(Clone, Copy)]
+#[repr(C, align(64))]
+pub struct Avx512x8(__m512d);
+
+/// A mask: bit `i` is lane `i`.
+#[derive(Clone, Copy, Debug)]
+pub struct Avx512Mask8(__mmask8);
+
+impl Avx512x8 {
+    #[inline(always)]
+    fn zip(self, o: Self, f: impl Fn(__m512d, __m512d) -> __m512d) -> Self {
+        Avx512x8(f(self.0, o.0))
+    }
+    #[inline(always)]
+    unsafe fn v_add(a: __m512d, b: __m512d) -> __m512d {
+        _mm512_add_pd(a, b)
+    }
+    #[inline(always)]
+    unsafe fn v_sub(a: __m512d, b: __m512d) -> __m512d {
+        _mm512_sub_pd(a, b)
+    }
+    #[inline(always)]
+    unsafe fn v_mul(a: __m512d, b: __m512d) -> __m512d {
+        _mm512_mul_pd(a, b)
+    }
+    #[inline(always)]
+    unsafe fn v_div(a: __m512d, b: __m512d) -> __m512d {
+        _mm512_div_pd(a, b)
+    }
+    #[inline(always)]
+    fn to_array(self) -> [f64; 8] {
+        let mut a = [0.0; 8];
+        unsafe { _mm512_storeu_pd(a.as_mut_ptr(), self.0) };
+        a
+    }
+    #[inline(always)]
+    fn from_array(a: [f64; 8]) -> Self {
+        Avx512x8(unsafe { _mm512_loadu_pd(a.as_ptr()) })
+    }
+    /// Integer work on the representations.
+    #[inline(always)]
+    fn int(self, f: impl Fn(__m512i) -> __m512i) -> Self {
+        Avx512x8(unsafe { _mm512_castsi512_pd(f(_mm512_castpd_si512(self.0))) })
+    }
+    #[inline(always)]
+    fn int2(self, o: Self, f: impl Fn(__m512i, __m512i) -> __m512i) -> Self {
+        Avx512x8(unsafe {
+            _mm512_castsi512_pd(f(_mm512_castpd_si512(self.0), _mm512_castpd_si512(o.0)))
+        })
+    }
+    #[inline(always)]
+    fn cmp_with(self, o: Self, f: impl Fn(__m512d, __m512d) -> __mmask8) -> Avx512Mask8 {
+        Avx512Mask8(f(self.0, o.0))
+    }
+}
+common_ops!(Avx512x8);
+
+impl Mask for Avx512Mask8 {
+    #[inline(always)]
+    fn and(self, o: Self) -> Self {
+        Avx512Mask8(self.0 & o.0)
+    }
+    #[inline(always)]
+    fn or(self, o: Self) -> Self {
+        Avx512Mask8(self.0 | o.0)
+    }
+    #[inline(always)]
+    fn not(self) -> Self {
+        Avx512Mask8(!self.0)
+    }
+    #[inline(always)]
+    fn any(self) -> bool {
+        self.0 != 0
+    }
+    #[inline(always)]
+    fn lane(self, i: usize) -> bool {
+        (self.0 >> i) & 1 != 0
+    }
+}
+
+impl Real for Avx512x8 {
+    type Mask = Avx512Mask8;
+    const LANES: usize = 8;
+
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        Avx512x8(unsafe { _mm512_set1_pd(v) })
+    }
+    #[inline(always)]
+    fn from_lanes(mut f: impl FnMut(usize) -> f64) -> Self {
+        let mut a = [0.0; 8];
+        for (i, x) in a.iter_mut().enumerate() {
+            *x = f(i);
+        }
+        Self::from_array(a)
+    }
+    #[inline(always)]
+    fn lane(self, i: usize) -> f64 {
+        self.to_array()[i]
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> Avx512Mask8 {
+        self.cmp_with(o, |a, b| unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(a, b) })
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> Avx512Mask8 {
+        self.cmp_with(o, |a, b| unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(a, b) })
+    }
+    #[inline(always)]
+    fn eq_mask(self, o: Self) -> Avx512Mask8 {
+        self.cmp_with(o, |a, b| unsafe { _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(a, b) })
+    }
+    #[inline(always)]
+    fn is_nan(self) -> Avx512Mask8 {
+        self.cmp_with(self, |a, b| unsafe {
+            _mm512_cmp_pd_mask::<_CMP_UNORD_Q>(a, b)
+        })
+    }
+    #[inline(always)]
+    fn is_finite(self) -> Avx512Mask8 {
+        self.abs().lt(Self::splat(f64::INFINITY))
+    }
+    #[inline(always)]
+    fn select(m: Avx512Mask8, a: Self, b: Self) -> Self {
+        // `mask_blend(k, x, y)` takes `y` where `k`.
+        Avx512x8(unsafe { _mm512_mask_blend_pd(m.0, b.0, a.0) })
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        self.int(|a| unsafe { _mm512_and_si512(a, _mm512_set1_epi64(i64::MAX)) })
+    }
+    #[inline(always)]
+    fn round(self) -> Self {
+        // Scale 0, round to nearest (ties to even), no exceptions.
+        Avx512x8(unsafe {
+            _mm512_roundscale_pd::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(self.0)
+        })
+    }
+    #[inline(always)]
+    fn round_half_away(self) -> Self {
+        via_array!(self, f64::round)
+    }
+    #[inline(always)]
+    fn floor(self) -> Self {
+        Avx512x8(unsafe {
+            _mm512_roundscale_pd::<{ _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC }>(self.0)
+        })
+    }
+    #[inline(always)]
+    fn zip_lanes(self, o: Self, mut f: impl FnMut(f64, f64) -> f64) -> Self {
+        // In memory, one call site for `f` (inlined into the caller's target features).
+        let (a, b) = (self.to_array(), o.to_array());
+        let mut r = [0.0; 8];
+        for i in 0..8 {
+            r[i] = f(a[i], b[i]);
+        }
+        Self::from_array(r)
+    }
+    #[inline(always)]
+    fn bits_eq(self, mask: u64, value: u64) -> Avx512Mask8 {
+        Avx512Mask8(unsafe {
+            let x = _mm512_and_si512(_mm512_castpd_si512(self.0), _mm512_set1_epi64(mask as i64));
+            _mm512_cmpeq_epi64_mask(x, _mm512_set1_epi64(value as i64))
+        })
+    }
+    #[inline(always)]
+    fn xor_bits(self, o: Self) -> Self {
+        self.int2(o, |a, b| unsafe { _mm512_xor_si512(a, b) })
+    }
+    #[inline(always)]
+    fn pick_lt(self, o: Self) -> Self {
+        // vminpd: `if a < b { a } else { b }`, as on 256 bits.
+        self.zip(o, |a, b| unsafe { _mm512_min_pd(a, b) })
+    }
+    #[inline(always)]
+    fn pick_gt(self, o: Self) -> Self {
+        self.zip(o, |a, b| unsafe { _mm512_max_pd(a, b) })
+    }
+    #[inline(always)]
+    fn bits_and(self, m: u64) -> Self {
+        self.int(|a| unsafe { _mm512_and_si512(a, _mm512_set1_epi64(m as i64)) })
+    }
+    #[inline(always)]
+    fn bits_sub(self, o: Self) -> Self {
+        self.int2(o, |a, b| unsafe { _mm512_sub_epi64(a, b) })
+    }
+    #[inline(always)]
+    fn bits_shr<const N: i32>(self) -> Self {
+        // The immediate form takes a `u32` count, which a generic `i32` cannot become in a
+        // const argument on stable Rust; the count in a register folds to the same `vpsrlq`.
+        self.int(|a| unsafe { _mm512_srl_epi64(a, _mm_cvtsi32_si128(N)) })
+    }
+    #[inline(always)]
+    fn bits_shl<const N: i32>(self) -> Self {
+        self.int(|a| unsafe { _mm512_sll_epi64(a, _mm_cvtsi32_si128(N)) })
+    }
+    #[inline(always)]
+    fn from_bits_splat(b: u64) -> Self {
+        Avx512x8(unsafe { _mm512_castsi512_pd(_mm512_set1_epi64(b as i64)) })
+    }
+}
