@@ -48,10 +48,15 @@ echo "  $(wc -l < "$work/block.s") instructions: $(count 'vmulpd|mulpd') multipl
     "$(count 'v?(add|sub)pd') adds/subtracts, $(count 'v?divpd') divisions," \
     "$(count 'blendv|vblend') blends, $(count '\(%r[sb]p\)|\(%r[sb]p,') stack accesses"
 for cpu in $cpus; do
-    llvm-mca -mcpu="$cpu" -iterations=200 "$work/block.s" 2> /dev/null |
-        awk -v cpu="$cpu" -v lanes="$lanes" '
-            /^Total Cycles:/ { cycles = $3 }
-            /^Iterations:/ { it = $2 }
-            /^Block RThroughput:/ { bound = $3 }
-            END { printf "  %-8s %6.1f cycles per evaluation of %d lanes (%.1f a lane; llvm-mca), resource bound %6.1f\n", cpu, cycles / it, lanes, cycles / it / lanes, bound }'
+    # llvm-mca refuses a block with instructions its model of `cpu` lacks (Debian's LLVM 14
+    # knows no AMD CPU with AVX-512): say so rather than print a count of nothing.
+    if ! llvm-mca -mcpu="$cpu" -iterations=200 "$work/block.s" > "$work/mca.txt" 2> "$work/mca.err"; then
+        echo "  $cpu: llvm-mca cannot model this block ($(grep -m1 -o 'error: .*' "$work/mca.err" || echo 'it failed'))"
+        continue
+    fi
+    awk -v cpu="$cpu" -v lanes="$lanes" '
+        /^Total Cycles:/ { cycles = $3 }
+        /^Iterations:/ { it = $2 }
+        /^Block RThroughput:/ { bound = $3 }
+        END { printf "  %-8s %6.1f cycles per evaluation of %d lanes (%.1f a lane; llvm-mca), resource bound %6.1f\n", cpu, cycles / it, lanes, cycles / it / lanes, bound }' "$work/mca.txt"
 done
