@@ -89,8 +89,9 @@ impl BatchPath {
     }
 
     /// The fastest path on this CPU: the widest registers, one group in flight (on the CPUs
-    /// measured, two AVX2 groups of four were slower than one: the register file is too small
-    /// for both; see the README's engine section).
+    /// measured, two AVX2 groups of four were slower than one, and on Zen 5 two AVX-512 groups
+    /// of eight than one: the register file is too small for both groups' chains; see the
+    /// README's engine section).
     pub fn best() -> BatchPath {
         [BatchPath::Avx512, BatchPath::Avx2, BatchPath::Portable]
             .into_iter()
