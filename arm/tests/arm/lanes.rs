@@ -68,7 +68,9 @@ fn same(x: f64, y: f64) -> bool {
 
 /// Every operation of lane type `R`, lane by lane, against the `f64` operation, over every
 /// pair of edge values (lane `i` of the `k`-th pair of values shifted by `i`, so the lanes of
-/// one value differ).
+/// one value differ): the arithmetic to the bit or NaN for NaN, what picks, flips or works on
+/// the representation (select, min/max, clamps, sign, abs, neg, the bit operations) to the
+/// very bits.
 fn every_op_is_f64s_in_each_lane<R: Real>(name: &str) {
     let n = EDGES.len();
     for k in 0..n * n {
@@ -89,6 +91,19 @@ fn every_op_is_f64s_in_each_lane<R: Real>(name: &str) {
                 );
             }
         };
+        // Work on the representations: the very bits, NaN patterns included.
+        let check_bits = |op: &str, got: R, want: &dyn Fn(f64, f64) -> f64| {
+            for i in 0..R::LANES {
+                let w = want(av[i], bv[i]);
+                assert_eq!(
+                    got.lane(i).to_bits(),
+                    w.to_bits(),
+                    "{name} {op}({}, {}) lane {i}",
+                    av[i],
+                    bv[i]
+                );
+            }
+        };
         let check_mask = |op: &str, got: R::Mask, want: &dyn Fn(f64, f64) -> bool| {
             for i in 0..R::LANES {
                 assert_eq!(
@@ -104,7 +119,7 @@ fn every_op_is_f64s_in_each_lane<R: Real>(name: &str) {
         check("sub", a - b, &|x, y| x - y);
         check("mul", a * b, &|x, y| x * y);
         check("div", a / b, &|x, y| x / y);
-        check("neg", -a, &|x, _| -x);
+        check_bits("neg", -a, &|x, _| -x);
         let (mut c, mut d, mut e) = (a, a, a);
         c += b;
         d -= b;
@@ -112,35 +127,35 @@ fn every_op_is_f64s_in_each_lane<R: Real>(name: &str) {
         check("add_assign", c, &|x, y| x + y);
         check("sub_assign", d, &|x, y| x - y);
         check("mul_assign", e, &|x, y| x * y);
-        check("abs", a.abs(), &|x, _| x.abs());
+        check_bits("abs", a.abs(), &|x, _| x.abs());
         check("round", a.round(), &|x, _| x.round_ties_even());
         check("round_half_away", a.round_half_away(), &|x, _| x.round());
         check("floor", a.floor(), &|x, _| x.floor());
-        check("sign", a.sign(), &|x, _| Real::sign(x));
-        check("pick_lt", a.pick_lt(b), &|x, y| if x < y { x } else { y });
-        check("pick_gt", a.pick_gt(b), &|x, y| if x > y { x } else { y });
-        check("min", Real::min(a, b), &|x, y| Real::min(x, y));
-        check("max", Real::max(a, b), &|x, y| Real::max(x, y));
-        check("clamp", Real::clamp(a, -1.0, 2.0), &|x, _| {
+        check_bits("sign", a.sign(), &|x, _| Real::sign(x));
+        check_bits("pick_lt", a.pick_lt(b), &|x, y| if x < y { x } else { y });
+        check_bits("pick_gt", a.pick_gt(b), &|x, y| if x > y { x } else { y });
+        check_bits("min", Real::min(a, b), &|x, y| Real::min(x, y));
+        check_bits("max", Real::max(a, b), &|x, y| Real::max(x, y));
+        check_bits("clamp", Real::clamp(a, -1.0, 2.0), &|x, _| {
             Real::clamp(x, -1.0, 2.0)
         });
-        check("clamp_to", a.clamp_to(-b.abs(), b.abs()), &|x, y| {
+        check_bits("clamp_to", a.clamp_to(-b.abs(), b.abs()), &|x, y| {
             x.clamp_to(-y.abs(), y.abs())
         });
         check("zip_lanes", a.zip_lanes(b, f64::atan2), &f64::atan2);
-        check("xor_bits", a.xor_bits(b), &|x, y| {
+        check_bits("xor_bits", a.xor_bits(b), &|x, y| {
             f64::from_bits(x.to_bits() ^ y.to_bits())
         });
-        check("bits_and", a.bits_and(0x800f_ffff_ffff_ffff), &|x, _| {
+        check_bits("bits_and", a.bits_and(0x800f_ffff_ffff_ffff), &|x, _| {
             f64::from_bits(x.to_bits() & 0x800f_ffff_ffff_ffff)
         });
-        check("bits_sub", a.bits_sub(b), &|x, y| {
+        check_bits("bits_sub", a.bits_sub(b), &|x, y| {
             f64::from_bits(x.to_bits().wrapping_sub(y.to_bits()))
         });
-        check("bits_shr", a.bits_shr::<52>(), &|x, _| {
+        check_bits("bits_shr", a.bits_shr::<52>(), &|x, _| {
             f64::from_bits(x.to_bits() >> 52)
         });
-        check("bits_shl", a.bits_shl::<11>(), &|x, _| {
+        check_bits("bits_shl", a.bits_shl::<11>(), &|x, _| {
             f64::from_bits(x.to_bits() << 11)
         });
         let lt = a.lt(b);
@@ -160,7 +175,7 @@ fn every_op_is_f64s_in_each_lane<R: Real>(name: &str) {
         });
         check_mask("or", gt.or(a.is_nan()), &|x, y| x > y || x.is_nan());
         assert_eq!(lt.any(), (0..R::LANES).any(|i| av[i] < bv[i]), "{name} any");
-        check("select", R::select(lt, a, b), &|x, y| {
+        check_bits("select", R::select(lt, a, b), &|x, y| {
             if x < y {
                 x
             } else {
