@@ -79,31 +79,30 @@ fn every_op_is_f64s_in_each_lane<R: Real>(name: &str) {
         let bv: Vec<f64> = (0..R::LANES).map(|i| EDGES[(kb + 3 * i) % n]).collect();
         let a = std::hint::black_box(R::from_lanes(|i| av[i]));
         let b = std::hint::black_box(R::from_lanes(|i| bv[i]));
-        let check = |op: &str, got: R, want: &dyn Fn(f64, f64) -> f64| {
+        // `exact`: the very bits, NaN patterns included (what picks, flips or works on the
+        // representations); otherwise the same double, or NaN for NaN.
+        let compare = |op: &str, got: R, want: &dyn Fn(f64, f64) -> f64, exact: bool| {
             for i in 0..R::LANES {
-                let w = want(av[i], bv[i]);
+                let (g, w) = (got.lane(i), want(av[i], bv[i]));
+                let ok = if exact {
+                    g.to_bits() == w.to_bits()
+                } else {
+                    same(g, w)
+                };
                 assert!(
-                    same(got.lane(i), w),
-                    "{name} {op}({}, {}) lane {i}: {} against f64's {w}",
+                    ok,
+                    "{name} {op}({}, {}) lane {i}: {g} ({:#x}) against f64's {w} ({:#x})",
                     av[i],
                     bv[i],
-                    got.lane(i)
+                    g.to_bits(),
+                    w.to_bits()
                 );
             }
         };
-        // Work on the representations: the very bits, NaN patterns included.
-        let check_bits = |op: &str, got: R, want: &dyn Fn(f64, f64) -> f64| {
-            for i in 0..R::LANES {
-                let w = want(av[i], bv[i]);
-                assert_eq!(
-                    got.lane(i).to_bits(),
-                    w.to_bits(),
-                    "{name} {op}({}, {}) lane {i}",
-                    av[i],
-                    bv[i]
-                );
-            }
-        };
+        let check =
+            |op: &str, got: R, want: &dyn Fn(f64, f64) -> f64| compare(op, got, want, false);
+        let check_bits =
+            |op: &str, got: R, want: &dyn Fn(f64, f64) -> f64| compare(op, got, want, true);
         let check_mask = |op: &str, got: R::Mask, want: &dyn Fn(f64, f64) -> bool| {
             for i in 0..R::LANES {
                 assert_eq!(
