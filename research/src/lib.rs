@@ -7,7 +7,7 @@
 //!   [`figures`] (the figures, with the plotting helpers the benchmark shares);
 //! - [`inspect`] (the fuzzy map's surface, Oustaloup's frequency response);
 //! - [`results`] (metrics tables, JSON, trajectory CSV), [`files`] (atomic writes) and
-//!   [`progress`] (progress bars).
+//!   [`progress`] (a bar on a terminal, log lines elsewhere).
 
 pub mod figures;
 pub mod files;

@@ -63,12 +63,10 @@ pub fn exec(args: Args) -> Result<()> {
         research::files::check_writable(p)?;
     }
     let stop = stop_flag()?;
-    let bar = indicatif::ProgressBar::new(args.seconds);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} s  measuring a lockstep exchange",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    let bar = research::progress::bar(
+        args.seconds,
+        false,
+        "{pos}/{len} s  measuring a lockstep exchange",
     );
     let r = calibrate::calibrate(
         CalibrateRequest {

@@ -26,7 +26,7 @@ pub struct Args {
     /// Output directory (created; checked before the runs start).
     #[arg(long, default_value = "report")]
     out: PathBuf,
-    /// No progress bar.
+    /// No progress: no bar on a terminal, no progress lines in a log.
     #[arg(long)]
     quiet: bool,
     /// Also run every controller and scenario on this plant description file (sensors,

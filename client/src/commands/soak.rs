@@ -65,12 +65,10 @@ pub fn exec(args: Args) -> Result<()> {
     if args.chaos {
         return chaos(&args, &stop);
     }
-    let bar = indicatif::ProgressBar::new(args.minutes * 60);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} s  [{elapsed_precise}, ETA {eta}]",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    let bar = research::progress::bar(
+        args.minutes * 60,
+        false,
+        "{pos}/{len} s  [{elapsed_precise}, ETA {eta}]",
     );
     let req = SoakRequest {
         minutes: args.minutes,
@@ -117,11 +115,7 @@ fn chaos(args: &Args, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
         args.run_seconds,
         ops::launch::priority_text(args.priority)
     );
-    let bar = indicatif::ProgressBar::new(args.minutes * 60);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} s  {msg}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    let bar = research::progress::bar(args.minutes * 60, false, "{pos}/{len} s  {msg}");
     let req = ChaosRequest {
         minutes: args.minutes as f64,
         seed: args.seed,
@@ -130,8 +124,7 @@ fn chaos(args: &Args, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
         priority: args.priority,
     };
     let r = chaos::soak(&req, stop, |n, s| {
-        bar.set_position(s);
-        bar.set_message(format!("{n} runs"));
+        bar.set(s, format!("{n} runs"));
     })?;
     bar.finish_and_clear();
     emit(args, &r, chaos::print)?;

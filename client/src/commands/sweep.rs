@@ -106,7 +106,7 @@ struct RunArgs {
     /// or --plant's. Every choice gives the same bits.
     #[arg(long, value_enum, default_value_t = Lanes::Auto)]
     lanes: Lanes,
-    /// No progress bar.
+    /// No progress: no bar on a terminal, no progress lines in a log.
     #[arg(long)]
     quiet: bool,
     /// Run every point on this plant description file's hardware (sensors, drives, friction,
@@ -200,16 +200,10 @@ fn run(a: RunArgs) -> Result<()> {
     let path = a.lanes.path()?;
     let gains: Vec<_> = resolved.into_iter().map(|r| r.1).collect();
     let runs = shard.range(spec.points()).len() * gains.len();
-    let bar = if a.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        indicatif::ProgressBar::new(runs as u64)
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:30} {pos}/{len} runs  [{elapsed_precise}, ETA {eta}]",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    let bar = research::progress::bar(
+        runs as u64,
+        a.quiet,
+        "{pos}/{len} runs  [{elapsed_precise}, ETA {eta}]",
     );
     let stop = super::args::stop_flag()?;
     let pool = rayon::ThreadPoolBuilder::new()

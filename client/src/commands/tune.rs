@@ -106,7 +106,7 @@ pub struct Args {
     /// Convergence history CSV (default: the gain file with .history.csv).
     #[arg(long, value_name = "FILE")]
     history: Option<PathBuf>,
-    /// No progress bar (for logs).
+    /// No progress: no bar on a terminal, no progress lines in a log.
     #[arg(long)]
     quiet: bool,
     #[command(flatten)]
@@ -219,21 +219,17 @@ pub fn exec(args: Args) -> Result<()> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.unwrap_or(0) as usize)
         .build()?;
-    let bar = if args.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        indicatif::ProgressBar::new(args.fixtures * args.restarts)
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:30} fixture {pos}/{len}  best {msg}  [{elapsed_precise}, ETA {eta}]",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    let bar = research::progress::bar(
+        args.fixtures * args.restarts,
+        args.quiet,
+        "fixture {pos}/{len}  best {msg}  [{elapsed_precise}, ETA {eta}]",
     );
     let result = pool.install(|| {
         tune::tune(&req, |r| {
-            bar.set_position(r.fixture as u64);
-            bar.set_message(format!("{:.4e} ({} evaluations)", r.best, r.evaluations));
+            bar.set(
+                r.fixture as u64,
+                format!("{:.4e} ({} evaluations)", r.best, r.evaluations),
+            );
             !stop.load(Ordering::Relaxed)
         })
     })?;

@@ -101,20 +101,59 @@ fn interrupted_tuning_keeps_the_best_so_far() {
     let dir_guard = tmpdir("int");
     let dir = dir_guard.path();
     let out = dir.join("int.toml");
+    // No --quiet: with stderr not a terminal, progress comes as log lines (here JSON, as
+    // every line on stderr must then be), the first after the first fixture, so the interrupt
+    // lands once there is a best to keep, however slow the machine.
     let mut child = bin("fofpidctl")
         .args([
+            "--log-format",
+            "json",
             "tune",
             "--controller",
             "fofpd-fopid",
-            "--fixtures",
-            "1000",
-            "--quiet",
-            "--out",
         ])
+        .args(["--fixtures", "1000", "--out"])
         .arg(&out)
+        .env_remove("RUST_LOG")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_secs(3));
+    let stderr = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        use std::io::BufRead;
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let seen: u64 = loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        let line = match rx.recv_timeout(left) {
+            Ok(l) => l,
+            Err(e) => {
+                let _ = child.kill();
+                panic!("no progress line within 60 s ({e})");
+            }
+        };
+        let v: Value = serde_json::from_str(&line).unwrap_or_else(|e| panic!("{e}: {line}"));
+        // `fixture 1/1000  best 5.6653e2 (119 evaluations)  [00:00:00, ETA 89s]`
+        let message = v["fields"]["message"].as_str().unwrap_or_default();
+        let Some(rest) = message.strip_prefix("fixture ") else {
+            continue;
+        };
+        let (n, len) = rest.split_once('/').expect("fixture N/LEN");
+        assert!(len.starts_with("1000 "), "{line}");
+        assert!(rest.contains(" best "), "{line}");
+        break n.parse().expect("a fixture count");
+    };
+    assert!(seen >= 1, "the first progress line comes after a fixture");
     e2e_tests::signal(&child, 2);
     let deadline = Instant::now() + Duration::from_secs(60);
     let status = loop {
@@ -132,7 +171,10 @@ fn interrupted_tuning_keeps_the_best_so_far() {
         .unwrap()
         .parse()
         .unwrap();
-    assert!((1..1000).contains(&done), "{done}");
+    assert!(
+        (seen..1000).contains(&done),
+        "{done} fixtures kept, {seen} reported"
+    );
     assert!(text.contains("interrupted early"));
 }
 
