@@ -69,11 +69,13 @@ pub enum OpsError {
         shm_schema::PROTOCOL_VERSION
     )]
     Protocol { who: &'static str, version: u32 },
-    #[error("{action} {}: {source}", path.display())]
+    // The cause is part of the message and not also a `source()`: the binaries print an
+    // error's whole chain, which then said it twice.
+    #[error("{action} {}: {cause}", path.display())]
     Io {
         action: &'static str,
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     #[error("cannot start {what}: {message}")]
     Launch { what: String, message: String },
@@ -88,11 +90,11 @@ pub enum OpsError {
 }
 
 impl OpsError {
-    pub fn io(action: &'static str, path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+    pub fn io(action: &'static str, path: impl Into<PathBuf>, cause: std::io::Error) -> Self {
         OpsError::Io {
             action,
             path: path.into(),
-            source,
+            cause,
         }
     }
 

@@ -27,7 +27,18 @@ pub fn temp_beside(path: &Path) -> Result<tempfile::NamedTempFile> {
         .prefix(".fofpid-")
         .suffix(&suffix)
         .tempfile_in(&dir)
-        .map_err(|e| ResearchError::io("cannot create a file in", dir, e))
+        .map_err(|e| ResearchError::io("cannot create a file in", dir, os_error(e)))
+}
+
+/// The OS's error without what tempfile adds to it, the temporary file's random name
+/// ("… at path \"/dir/.fofpid-m3WGNK.toml\""; its wrapper hides the OS error itself): the
+/// directory is what the message names.
+fn os_error(e: std::io::Error) -> std::io::Error {
+    let text = e.to_string();
+    match text.split_once(" at path \"") {
+        Some((os, _)) => std::io::Error::new(e.kind(), os.to_string()),
+        None => e,
+    }
 }
 
 pub fn persist(tmp: tempfile::NamedTempFile, path: &Path) -> Result<()> {

@@ -30,11 +30,13 @@ pub enum ResearchError {
     Control(#[from] control::ControlError),
     #[error(transparent)]
     Plant(#[from] hardware::PlantFileError),
-    #[error("{action} {}: {source}", path.display())]
+    // The cause is part of the message and not also a `source()`: the binaries print an
+    // error's whole chain, which then said it twice.
+    #[error("{action} {}: {cause}", path.display())]
     Io {
         action: &'static str,
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     #[error("drawing {}: {message}", path.display())]
     Figure { path: PathBuf, message: String },
@@ -48,11 +50,11 @@ pub enum ResearchError {
 }
 
 impl ResearchError {
-    pub fn io(action: &'static str, path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+    pub fn io(action: &'static str, path: impl Into<PathBuf>, cause: std::io::Error) -> Self {
         ResearchError::Io {
             action,
             path: path.into(),
-            source,
+            cause,
         }
     }
 

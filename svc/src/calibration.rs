@@ -68,10 +68,11 @@ pub struct Calibration {
 /// A calibration file that cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum CalibrationError {
-    #[error("{}: cannot read: {source}", path.display())]
+    // The cause in the message only, not also as `source()` (see `ResearchError::Io`).
+    #[error("{}: cannot read: {cause}", path.display())]
     Read {
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     #[error("{}: not a calibration (`fofpidctl calibrate` writes one): {message}", path.display())]
     Syntax { path: PathBuf, message: String },
@@ -108,9 +109,9 @@ impl Calibration {
         match std::fs::read_to_string(path) {
             Ok(text) => Self::from_toml(&text, path).map(Some),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-            Err(source) => Err(CalibrationError::Read {
+            Err(cause) => Err(CalibrationError::Read {
                 path: path.to_path_buf(),
-                source,
+                cause,
             }),
         }
     }

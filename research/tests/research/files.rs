@@ -33,7 +33,17 @@ fn a_failed_write_keeps_the_result_elsewhere() {
 fn unwritable_destinations_are_refused_up_front() {
     let dir = tempfile::tempdir().unwrap();
     assert!(check_writable(dir.path()).is_err(), "a directory");
-    assert!(check_writable(&dir.path().join("no/such/dir/x.csv")).is_err());
+    let missing = dir.path().join("no/such/dir");
+    let e = check_writable(&missing.join("x.csv"))
+        .unwrap_err()
+        .to_string();
+    // The directory and the OS's reason, once each; not the probe's random temporary name.
+    // ENOENT is 2 on Linux: "No such file or directory (os error 2)".
+    let reason = std::io::Error::from_raw_os_error(2).to_string();
+    assert_eq!(
+        e,
+        format!("cannot create a file in {}: {reason}", missing.display())
+    );
     assert!(check_writable(&dir.path().join("x.csv")).is_ok());
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 }

@@ -144,6 +144,45 @@ fn unknown_ids_list_the_valid_ones() {
     assert!(!out.status.success() && err.contains("combined"), "{err}");
 }
 
+/// A file that cannot be read or written: the path and the OS's reason, said once (the binary
+/// prints an error's whole chain, which once held the reason twice), and no temporary name.
+#[test]
+fn file_errors_name_the_path_and_the_reason_once() {
+    let dir_guard = tempfile::Builder::new()
+        .prefix("fofpid-files-")
+        .tempdir()
+        .unwrap();
+    let missing = dir_guard.path().join("missing");
+    let shard = missing.join("s.json");
+    let cases: [(Vec<&std::ffi::OsStr>, &std::path::Path); 2] = [
+        (
+            vec!["sweep".as_ref(), "merge".as_ref(), shard.as_os_str()],
+            &shard,
+        ),
+        (
+            vec![
+                "sweep".as_ref(),
+                "--points".as_ref(),
+                "2".as_ref(),
+                "--out".as_ref(),
+                shard.as_os_str(),
+            ],
+            &missing,
+        ),
+    ];
+    for (args, named) in cases {
+        let out = bin("fofpidctl").args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?}: {err}");
+        assert!(
+            err.contains(&named.display().to_string()),
+            "{args:?}: {err}"
+        );
+        assert_eq!(err.matches("(os error 2)").count(), 1, "{args:?}: {err}");
+        assert!(!err.contains(".fofpid-"), "{args:?}: {err}");
+    }
+}
+
 #[test]
 fn bad_gain_file_names_file_joint_and_field() {
     let dir_guard = tempfile::Builder::new()
