@@ -137,15 +137,19 @@ pub fn batch_path() -> &'static str {
     BatchPath::best().name()
 }
 
-/// Runs `jobs` on `rig` in SIMD lanes on the fastest path of this CPU ([`BatchPath::best`]).
-/// Each result is bit for bit the scalar one.
+/// Runs `jobs` on `rig` in SIMD lanes on the fastest path of this CPU ([`BatchPath::best`]),
+/// and a group of one job (one structure, one length) alone on the scalar path: a batch
+/// costs about as much for one run as for all its lanes (the others run copies), more than
+/// one scalar run (on Zen 5, an AVX-512 batch of eight 10 s runs 27 ms, one scalar run 19
+/// ms). Each result is bit for bit the scalar one.
 pub fn run_batch(
     jobs: &[Job],
     rig: &Rig,
     options: ControlOptions,
     record: bool,
 ) -> Vec<(Score, RunOutcome)> {
-    run_batch_with(BatchPath::best(), jobs, rig, options, record)
+    let best = BatchPath::best();
+    run_groups(jobs, rig, options, record, &|n| (n > 1).then_some(best))
 }
 
 /// Runs `jobs` on `path`, `path.lanes()` at a time, up to [`MAX_BATCHES`] batches advancing
@@ -159,6 +163,18 @@ pub fn run_batch_with(
     rig: &Rig,
     options: ControlOptions,
     record: bool,
+) -> Vec<(Score, RunOutcome)> {
+    run_groups(jobs, rig, options, record, &|_| Some(path))
+}
+
+/// `jobs` in groups (one structure, one length, one operator shape), each group on the path
+/// `path_for(its size)` gives, or alone on the scalar path for `None`.
+fn run_groups(
+    jobs: &[Job],
+    rig: &Rig,
+    options: ControlOptions,
+    record: bool,
+    path_for: &dyn Fn(usize) -> Option<BatchPath>,
 ) -> Vec<(Score, RunOutcome)> {
     let mut out: Vec<Option<(Score, RunOutcome)>> = (0..jobs.len()).map(|_| None).collect();
     let mut groups: Vec<Vec<usize>> = Vec::new();
@@ -174,6 +190,12 @@ pub fn run_batch_with(
         }
     }
     for g in groups {
+        let Some(path) = path_for(g.len()) else {
+            for &i in &g {
+                out[i] = Some(crate::run::scalar(&jobs[i], rig, options, record));
+            }
+            continue;
+        };
         for chunk in g.chunks(path.lanes() * MAX_BATCHES) {
             let group: Vec<Job> = chunk.iter().map(|&i| jobs[i].clone()).collect();
             let results = path.run(&group, rig, options, record);

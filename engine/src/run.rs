@@ -539,6 +539,23 @@ fn hardware_batches<R: Real>(
         .collect()
 }
 
+/// One job on the scalar path: its score and outcome, as a batch lane gives them.
+pub(crate) fn scalar(
+    job: &Job,
+    rig: &Rig,
+    options: ControlOptions,
+    record: bool,
+) -> (Score, RunOutcome) {
+    lanes::<f64>(
+        std::slice::from_ref(job),
+        rig,
+        options,
+        record,
+        &Kernels::scalar(),
+    )
+    .swap_remove(0)
+}
+
 /// One run of `scenario` with `gains` on `rig`, to its end (or its divergence); `record`
 /// keeps every sample.
 pub fn simulate(

@@ -5,7 +5,7 @@
 use arm::{ArmParams, ScenarioId};
 use control::gains::FrictionTerms;
 use control::{ControlOptions, ControllerId, FractionalMethod, GainSet, Gains};
-use engine::{run_batch_with, score, simulate, BatchPath, Job, Rig, RunOutcome, Score};
+use engine::{run_batch, run_batch_with, score, simulate, BatchPath, Job, Rig, RunOutcome, Score};
 use hardware::PlantDesc;
 
 const REALISTIC: &str = include_str!("../../deploy/plants/realistic.toml");
@@ -103,6 +103,46 @@ fn score_agrees_with_simulate_and_cuts_off() {
         score(&d, &s, &Rig::IDEAL, o, f64::INFINITY),
         Score::Divergent { stop_s: stop }
     );
+}
+
+/// `run_batch` runs a group of one job alone on the scalar path and larger groups in lanes:
+/// either way each result is the scalar run's (score, metrics, samples), in the jobs' order.
+#[test]
+fn run_batch_gives_each_job_its_scalar_run_whatever_its_group() {
+    let o = ControlOptions::default();
+    let s = ScenarioId::Tracking.scenario();
+    let short = arm::Scenario { ticks: 1500, ..s };
+    let fofpd_i = tuned(ControllerId::FofpdI);
+    let full = simulate(&fofpd_i, &s, &Rig::IDEAL, o, false)
+        .metrics
+        .itse
+        .unwrap();
+    // Interleaved: one fofpd-fopid (a group of one), three fofpd-i of which one is cut off,
+    // one fofpd-i of another length (a group of one).
+    let jobs = [
+        (tuned(ControllerId::FofpdFopid), s, f64::INFINITY),
+        (fofpd_i, s, f64::INFINITY),
+        (lane_gains(ControllerId::FofpdI, 1), s, f64::INFINITY),
+        (fofpd_i, short, f64::INFINITY),
+        (fofpd_i, s, full / 2.0),
+    ]
+    .map(|(gains, scenario, cutoff)| Job {
+        gains,
+        scenario,
+        cutoff,
+    });
+    for rig in [Rig::IDEAL, Rig::hardware(plant(REALISTIC))] {
+        let got = run_batch(&jobs, &rig, o, true);
+        assert_eq!(got.len(), jobs.len());
+        for (j, (sc, out)) in jobs.iter().zip(&got) {
+            assert_eq!(*sc, score(&j.gains, &j.scenario, &rig, o, j.cutoff));
+            if j.cutoff.is_infinite() {
+                let want = simulate(&j.gains, &j.scenario, &rig, o, true);
+                assert_eq!(out.metrics, want.metrics);
+                assert_eq!(bits(out), bits(&want));
+            }
+        }
+    }
 }
 
 /// Scores recorded before the loop was written once (the two loops of that time), to the last
