@@ -337,7 +337,12 @@ fn sigstop_of_the_plant_in_a_free_run_faults_and_is_never_valid() {
     let mut client = run_in_background(&sys, "free", &csv);
     wait_running(&sys, &mut client);
     assert!(sys.signal(PLANT, libc::SIGSTOP));
-    std::thread::sleep(Duration::from_secs(2));
+    // Faulted within 2 s (its deadline is 100 ms), however soon: then it stays so.
+    wait_for(Duration::from_secs(2), || {
+        sys.connection()
+            .daemon_status()
+            .is_ok_and(|r| r.state() == Ok(DaemonState::Fault))
+    });
     let r = sys.connection().daemon_status().unwrap();
     assert!(sys.signal(PLANT, libc::SIGCONT));
     assert_eq!(r.state(), Ok(DaemonState::Fault), "{}", r.message());
