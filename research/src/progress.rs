@@ -142,6 +142,11 @@ impl TermLike for LogLines {
             !self.hold.load(Ordering::Relaxed) && st.last.is_none_or(|t| t.elapsed() >= LOG_EVERY);
         if !line.is_empty() && due {
             st.last = Some(Instant::now());
+            // An empty field leaves a wide gap in the template's spacing.
+            let mut line = line.to_string();
+            while line.contains("    ") {
+                line = line.replace("    ", "  ");
+            }
             tracing::info!("{line}");
         }
         Ok(())

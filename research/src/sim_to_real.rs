@@ -11,6 +11,7 @@ use engine::{Job, Rig};
 use serde::Serialize;
 
 use crate::report::GainSets;
+use crate::{ResearchError, Result};
 
 /// One plant file's figures for one gain set, averaged over the seeds.
 #[derive(Clone, Debug, Serialize)]
@@ -46,23 +47,43 @@ pub struct Row {
     pub plants: Vec<PlantCell>,
 }
 
+/// How many runs [`evaluate`] makes: per controller of each set, one on the ideal plant and
+/// one per plant and seed.
+pub fn runs(sets: &[(String, GainSets)], plants: usize, seeds: usize) -> u64 {
+    let controllers: usize = sets.iter().map(|(_, gs)| gs.len()).sum();
+    (controllers * (1 + plants * seeds)) as u64
+}
+
 /// Every controller of every set in `sets` (label, sets), `tracking` on the ideal plant and on
-/// each of `plants` (label, description) with each noise seed of `seeds`.
+/// each of `plants` (label, description) with each noise seed of `seeds`. `on_run` is called
+/// after each run (from any thread); once it returns false the runs stop and this returns
+/// [`ResearchError::Interrupted`].
 pub fn evaluate(
     sets: &[(String, GainSets)],
     plants: &[(String, hardware::PlantDesc)],
     seeds: &[u64],
-) -> Vec<Row> {
+    on_run: &(dyn Fn() -> bool + Sync),
+) -> Result<Vec<Row>> {
     use rayon::prelude::*;
+    let go_on = std::sync::atomic::AtomicBool::new(true);
+    let ran = || {
+        if !on_run() {
+            go_on.store(false, std::sync::atomic::Ordering::Relaxed);
+        }
+        go_on.load(std::sync::atomic::Ordering::Relaxed)
+    };
     let o = ControlOptions::default();
     let tracking = ScenarioId::Tracking.scenario();
     let items: Vec<(&String, ControllerId, &GainSet)> = sets
         .iter()
         .flat_map(|(label, gs)| gs.iter().map(move |(id, g)| (label, *id, g)))
         .collect();
-    items
+    let rows: Vec<Option<Row>> = items
         .par_iter()
         .map(|&(label, id, g)| {
+            if !go_on.load(std::sync::atomic::Ordering::Relaxed) {
+                return None;
+            }
             let job = Job {
                 gains: g.gains,
                 scenario: tracking,
@@ -72,11 +93,15 @@ pub fn evaluate(
                 .1
                 .metrics
                 .itse;
+            ran();
             let plants = plants
                 .iter()
                 .map(|(name, desc)| {
                     let (mut stable, mut m, mut t, mut f) = (0, 0.0, 0.0, 0.0);
                     for &seed in seeds {
+                        if !go_on.load(std::sync::atomic::Ordering::Relaxed) {
+                            break;
+                        }
                         let d = desc.with_seed(seed);
                         let rig = Rig::hardware(d);
                         let out =
@@ -87,6 +112,7 @@ pub fn evaluate(
                             m += mi;
                             t += ti;
                         }
+                        ran();
                     }
                     let mean = |x: f64| (stable > 0).then(|| x / stable as f64);
                     PlantCell {
@@ -99,16 +125,22 @@ pub fn evaluate(
                     }
                 })
                 .collect();
-            Row {
+            Some(Row {
                 controller: id.as_str(),
                 fractional: id.is_fractional(),
                 set: label.clone(),
                 compensates_friction: g.gains.compensates_friction(),
                 ideal,
                 plants,
-            }
+            })
         })
-        .collect()
+        .collect();
+    if !go_on.load(std::sync::atomic::Ordering::Relaxed) {
+        return Err(ResearchError::Interrupted(
+            "before all runs finished; nothing written".into(),
+        ));
+    }
+    Ok(rows.into_iter().flatten().collect())
 }
 
 fn sci(v: Option<f64>) -> String {

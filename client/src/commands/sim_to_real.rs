@@ -27,6 +27,9 @@ pub struct Args {
     /// Output directory (created; checked before the runs start).
     #[arg(long, default_value = "sim-to-real")]
     out: PathBuf,
+    /// No progress: no bar on a terminal, no progress lines in a log.
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Clone, Debug)]
@@ -103,7 +106,17 @@ pub fn exec(args: Args) -> Result<()> {
         .collect::<Result<Vec<_>>>()?;
     files::check_dir_writable(&args.out)?;
     let seeds = &args.seeds.0;
-    let rows = sim_to_real::evaluate(&sets, &plants, seeds);
+    let stop = super::args::stop_flag()?;
+    let bar = research::progress::runs_bar(
+        sim_to_real::runs(&sets, plants.len(), seeds.len()),
+        args.quiet,
+    );
+    let rows = sim_to_real::evaluate(&sets, &plants, seeds, &|| {
+        bar.inc(1);
+        !stop.load(std::sync::atomic::Ordering::Relaxed)
+    });
+    bar.finish_and_clear();
+    let rows = rows?;
     let last = sets.last().map(|(l, s)| (l.as_str(), s));
     let written = sim_to_real::write(&args.out, &rows, &plants, seeds, last)?;
     print!("{}", sim_to_real::markdown(&rows, &plants, seeds));

@@ -351,6 +351,41 @@ fn compensation_without_friction_is_pointed_out() {
 /// `sim-to-real`: the table, its JSON and figure for a gain set on a plant file, each figure
 /// beside the file's sensor floor; the shipped `hardware` fofpd-fopid within 3× of the floor on
 /// seeds it was not tuned on; a bad seed range is refused naming the flag.
+/// `sim-to-real` logs its progress where stderr is no terminal, and Ctrl-C stops it with an
+/// error that says nothing was written, and nothing is.
+#[test]
+fn sim_to_real_reports_progress_and_stops_on_ctrl_c() {
+    let _heavy = e2e_tests::exclusive();
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s2r");
+    let mut child = bin("fofpidctl")
+        .current_dir(root)
+        .args(["sim-to-real", "--plant", "deploy/plants/realistic.toml"])
+        .args(["--seeds", "1-1000", "--out"])
+        .arg(&out)
+        .env_remove("RUST_LOG")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stderr = child.stderr.take().unwrap();
+    let mut lines = std::io::BufRead::lines(std::io::BufReader::new(stderr));
+    // 16 controllers × (1 + 1000 seeds) runs; the first line comes after the first run.
+    let first = lines.next().expect("a progress line").unwrap();
+    assert!(first.contains("/16016 runs"), "{first}");
+    e2e_tests::signal(&child, libc::SIGINT);
+    let rest: Vec<String> = lines.map_while(Result::ok).collect();
+    let status = child.wait().unwrap();
+    assert!(!status.success());
+    let err = rest.join("\n");
+    assert!(
+        err.contains("interrupted") && err.contains("nothing written"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_dir(&out).map_or(0, |d| d.count()), 0, "{err}");
+}
+
 #[test]
 fn sim_to_real_puts_each_set_beside_the_sensor_floor() {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
