@@ -134,10 +134,14 @@ cat "$dir/log/sbatch.txt"
 [ $rc = 0 ] || fail "the job array ended with $rc; task logs: $(tail -n 5 "$dir"/out/fofpid-sweep-*.log 2>/dev/null)"
 n=$(ls "$dir"/out/payload.shard-*.json 2>/dev/null | wc -l)
 [ "$n" = 3 ] || fail "$n shard files, expected 3"
+# Each task's log shows its progress (24 of the 72 runs each), as log lines, not a bar.
+for log in "$dir"/out/fofpid-sweep-*.log; do
+  grep -qE 'INFO .*[0-9]+/24 runs' "$log" || fail "no progress line in $log: $(tail -n 3 "$log")"
+done
 "$ctl" sweep merge "$dir"/out/payload.shard-*.json --no-plot --out "$dir/out/merged" >/dev/null \
   || fail "sweep merge refused the shards"
 "$ctl" sweep "${sweep[@]}" --quiet --out "$dir/out/whole" >/dev/null || fail "the unsharded sweep failed"
 for ext in csv json; do
   cmp "$dir/out/merged.$ext" "$dir/out/whole.$ext" || fail "merged.$ext differs from the unsharded sweep's"
 done
-echo "slurm: 3 array tasks in $(($(date +%s) - start)) s; merged CSV and JSON equal the unsharded sweep's, byte for byte ($(wc -l <"$dir/out/whole.csv") CSV lines)"
+echo "slurm: 3 array tasks in $(($(date +%s) - start)) s, each with its progress in its log; merged CSV and JSON equal the unsharded sweep's, byte for byte ($(wc -l <"$dir/out/whole.csv") CSV lines)"

@@ -7,7 +7,8 @@
 #
 # The image needs fofpidctl on its PATH (e.g. built from this repository with
 # `cargo install --path client`). Keep SHARDS equal to `completions`, and the sweep's
-# arguments identical across pods: the merge refuses shards of different sweeps.
+# arguments identical across pods: the merge refuses shards of different sweeps. Each pod's
+# log (`kubectl logs`) shows its progress: a line at once, then one every 10 s.
 apiVersion: batch/v1
 kind: Job
 metadata:
@@ -27,7 +28,7 @@ spec:
           args:
             - >-
               exec fofpidctl sweep --param payload --from -50 --to 100 --points 1024
-              --shard "${JOB_COMPLETION_INDEX}/${SHARDS}" --threads 2 --quiet
+              --shard "${JOB_COMPLETION_INDEX}/${SHARDS}" --threads 2
               --out "/sweeps/payload.shard-${JOB_COMPLETION_INDEX}"
           env:
             - name: SHARDS

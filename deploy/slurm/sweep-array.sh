@@ -7,7 +7,8 @@
 #     "fofpidctl sweep merge /shared/sweeps/payload.shard-*.json --out /shared/sweeps/payload"
 #
 # OUT must be on a file system every node sees. SWEEP_ARGS holds the sweep's definition and
-# must be the same for every task (the merge refuses shards of different sweeps).
+# must be the same for every task (the merge refuses shards of different sweeps). Each task's
+# log (fofpid-sweep-JOB_TASK.log) shows its progress: a line at once, then one every 10 s.
 #SBATCH --job-name=fofpid-sweep
 #SBATCH --cpus-per-task=2
 #SBATCH --mem=1G
@@ -21,4 +22,4 @@ SWEEP_ARGS=${SWEEP_ARGS:---param payload --from -50 --to 100 --points 1024}
 FOFPIDCTL=${FOFPIDCTL:-fofpidctl}
 # shellcheck disable=SC2086 # SWEEP_ARGS is a list of arguments
 exec "$FOFPIDCTL" sweep $SWEEP_ARGS --shard "${SLURM_ARRAY_TASK_ID}/${SHARDS}" \
-  --threads "${SLURM_CPUS_PER_TASK:-1}" --quiet --out "${OUT}.shard-${SLURM_ARRAY_TASK_ID}"
+  --threads "${SLURM_CPUS_PER_TASK:-1}" --out "${OUT}.shard-${SLURM_ARRAY_TASK_ID}"
