@@ -23,6 +23,7 @@
 # Usage: scripts/tune-shipped.sh [tuned|robust|refine|hardware|all]
 #   (a full `all` takes about 120 min on 2 cores; `hardware` about 75)
 # The seeds and settings are recorded in each file; the result does not depend on the thread count.
+# Each tune shows its progress: a bar on a terminal, a line every 10 s where stderr goes to a log.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -p fofpidctl
@@ -33,18 +34,18 @@ if [[ $what == tuned || $what == all ]]; then
     # fofpd-fopid gets a larger budget (200 fixtures): at 100 it stops at 2.907e-6, above the paper.
     fixtures=100; [[ $c == fofpd-fopid ]] && fixtures=200
     $ctl tune --controller "$c" --players 40 --teams 5 --fixtures "$fixtures" --seed 1 --bounds signs \
-      --objective tracking --out "control/gains/tuned/$c.toml" --history "control/gains/tuned/$c.history.csv" --quiet
+      --objective tracking --out "control/gains/tuned/$c.toml" --history "control/gains/tuned/$c.history.csv"
   done
 fi
 if [[ $what == robust || $what == all ]]; then
   for c in fofpd-fopid tb-fofpid ob-fofpid fofpd-i; do
     $ctl tune --controller "$c" --players 40 --teams 5 --fixtures 30 --seed 1 --bounds signs \
-      --init tuned --objective worst-ratio:all --out "control/gains/robust/$c.toml" --history "control/gains/robust/$c.history.csv" --quiet
+      --init tuned --objective worst-ratio:all --out "control/gains/robust/$c.toml" --history "control/gains/robust/$c.history.csv"
   done
 fi
 if [[ $what == hardware || $what == all ]]; then
   hw="--players 40 --teams 5 --fixtures 100 --seed 1 --bounds signs --objective tracking
-      --plant deploy/plants/realistic.toml --seeds 1 --delay-margin 2 --over-seeds worst-floor-ratio --tune-filter --quiet"
+      --plant deploy/plants/realistic.toml --seeds 1 --delay-margin 2 --over-seeds worst-floor-ratio --tune-filter"
   tol=3
   for c in fofpd-fopid ob-fofpid tb-fofpid fofpd-i iofpd-iopid ob-iofpid tb-iofpid iofpd-i; do
     s1=docs/gains/hardware-stage1/$c s2=docs/gains/hardware-stage2/$c s3=docs/gains/hardware-stage3/$c
@@ -73,7 +74,7 @@ if [[ $what == refine || $what == all ]]; then
   w=$(mktemp -d)
   cp control/gains/tuned/fofpd-fopid.toml "$w/base.toml"
   $ctl tune --controller ob-fofpid --init control/gains/tuned/ob-fofpid.toml --bounds signs --fixtures 300 \
-    --seed 2 --restarts 2 --quiet --out "$w/ob-fofpid.toml"
+    --seed 2 --restarts 2 --out "$w/ob-fofpid.toml"
   python3 - "$w/ob-fofpid.toml" "$w/seed.toml" <<'PY'
 import re, sys
 s = open(sys.argv[1]).read()
@@ -84,7 +85,7 @@ for j in (1, 2, 3):
     out += f"\n[L{j}]\nKp1 = {v['Kp']}\nKp2 = {v['Ko']}\nKd1 = {v['Kd']}\nKd2 = 0.0\nKi = {v['Ki']}\nmu1 = {v['mu']}\nmu2 = 0.5\nlambda = {v['lambda']}\n"
 open(sys.argv[2], "w").write(out)
 PY
-  t="--controller fofpd-fopid --bounds signs --quiet"
+  t="--controller fofpd-fopid --bounds signs"
   $ctl tune $t --init "$w/seed.toml" --init "$w/base.toml" --fixtures 150 --seed 5 --out "$w/f1.toml"
   $ctl tune $t --init "$w/f1.toml" --fixtures 300 --seed 6 --out "$w/f2.toml"
   $ctl tune $t --init "$w/f2.toml" --fixtures 300 --seed 7 --out docs/gains/fofpd-fopid-tracking.toml \
