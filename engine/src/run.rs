@@ -570,8 +570,7 @@ pub fn simulate(
         scenario: *scenario,
         cutoff: f64::INFINITY,
     };
-    let mut out = lanes::<f64>(&[job], rig, options, record, &Kernels::scalar());
-    out.swap_remove(0).1
+    scalar(&job, rig, options, record).1
 }
 
 /// [`simulate`] with `switches` during the run (in tick order; each one's tick within the
@@ -629,7 +628,7 @@ pub fn score(
         scenario: *scenario,
         cutoff,
     };
-    lanes::<f64>(&[job], rig, options, false, &Kernels::scalar())[0].0
+    scalar(&job, rig, options, false).0
 }
 
 /// The sensor floor of a plant file: the ITSE of the reference itself as `desc`'s sensors

@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 
 use arm::ScenarioId;
 use control::{ControlOptions, ControllerId, GainSet};
-use engine::{Job, Rig};
+use engine::Rig;
 use serde::Serialize;
 
 use crate::report::GainSets;
@@ -65,12 +65,12 @@ pub fn evaluate(
     on_run: &(dyn Fn() -> bool + Sync),
 ) -> Result<Vec<Row>> {
     use rayon::prelude::*;
-    let go_on = std::sync::atomic::AtomicBool::new(true);
+    use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
+    let stopped = AtomicBool::new(false);
     let ran = || {
         if !on_run() {
-            go_on.store(false, std::sync::atomic::Ordering::Relaxed);
+            stopped.store(true, Relaxed);
         }
-        go_on.load(std::sync::atomic::Ordering::Relaxed)
     };
     let o = ControlOptions::default();
     let tracking = ScenarioId::Tracking.scenario();
@@ -81,16 +81,10 @@ pub fn evaluate(
     let rows: Vec<Option<Row>> = items
         .par_iter()
         .map(|&(label, id, g)| {
-            if !go_on.load(std::sync::atomic::Ordering::Relaxed) {
+            if stopped.load(Relaxed) {
                 return None;
             }
-            let job = Job {
-                gains: g.gains,
-                scenario: tracking,
-                cutoff: f64::INFINITY,
-            };
-            let ideal = engine::run_batch(std::slice::from_ref(&job), &Rig::IDEAL, o, false)[0]
-                .1
+            let ideal = engine::simulate(&g.gains, &tracking, &Rig::IDEAL, o, false)
                 .metrics
                 .itse;
             ran();
@@ -99,13 +93,12 @@ pub fn evaluate(
                 .map(|(name, desc)| {
                     let (mut stable, mut m, mut t, mut f) = (0, 0.0, 0.0, 0.0);
                     for &seed in seeds {
-                        if !go_on.load(std::sync::atomic::Ordering::Relaxed) {
+                        if stopped.load(Relaxed) {
                             break;
                         }
                         let d = desc.with_seed(seed);
                         let rig = Rig::hardware(d);
-                        let out =
-                            &engine::run_batch(std::slice::from_ref(&job), &rig, o, false)[0].1;
+                        let out = engine::simulate(&g.gains, &tracking, &rig, o, false);
                         f += engine::sensor_floor(&d, &tracking);
                         if let (Some(mi), Some(ti)) = (out.metrics.itse, out.true_itse) {
                             stable += 1;
@@ -135,7 +128,7 @@ pub fn evaluate(
             })
         })
         .collect();
-    if !go_on.load(std::sync::atomic::Ordering::Relaxed) {
+    if stopped.load(Relaxed) {
         return Err(ResearchError::Interrupted(
             "before all runs finished; nothing written".into(),
         ));

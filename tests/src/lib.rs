@@ -224,6 +224,24 @@ pub fn wait_for_stderr_line(child: &mut Child, text: &str, timeout: Duration) {
     });
 }
 
+/// Every line of `child`'s stderr (piped), in order, read by a background thread until the
+/// child ends (so that it never blocks on a full pipe, whether or not the lines are taken):
+/// take them with `recv_timeout`, which gives each wait its deadline.
+pub fn stderr_lines(child: &mut Child) -> std::sync::mpsc::Receiver<String> {
+    use std::io::BufRead;
+    let stderr = child.stderr.take().expect("the child's stderr piped");
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            let _ = tx.send(line);
+        }
+    });
+    rx
+}
+
 /// Waits until `f` holds, polling every 5 ms, for at most `limit`.
 pub fn wait_for(limit: Duration, mut f: impl FnMut() -> bool) -> bool {
     let deadline = std::time::Instant::now() + limit;

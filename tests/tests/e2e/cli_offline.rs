@@ -369,13 +369,27 @@ fn sim_to_real_reports_progress_and_stops_on_ctrl_c() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let stderr = child.stderr.take().unwrap();
-    let mut lines = std::io::BufRead::lines(std::io::BufReader::new(stderr));
+    let lines = e2e_tests::stderr_lines(&mut child);
+    let limit = std::time::Duration::from_secs(60);
     // 16 controllers × (1 + 1000 seeds) runs; the first line comes after the first run.
-    let first = lines.next().expect("a progress line").unwrap();
+    let first = lines.recv_timeout(limit).unwrap_or_else(|e| {
+        let _ = child.kill();
+        panic!("no progress line within {limit:?} ({e})")
+    });
     assert!(first.contains("/16016 runs"), "{first}");
     e2e_tests::signal(&child, libc::SIGINT);
-    let rest: Vec<String> = lines.map_while(Result::ok).collect();
+    // The rest, until the child closes its stderr (it has ended).
+    let mut rest = Vec::new();
+    loop {
+        match lines.recv_timeout(limit) {
+            Ok(l) => rest.push(l),
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+            Err(e) => {
+                let _ = child.kill();
+                panic!("sim-to-real did not end within {limit:?} of Ctrl-C ({e})")
+            }
+        }
+    }
     let status = child.wait().unwrap();
     assert!(!status.success());
     let err = rest.join("\n");

@@ -119,19 +119,7 @@ fn interrupted_tuning_keeps_the_best_so_far() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let stderr = child.stderr.take().unwrap();
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        use std::io::BufRead;
-        for line in std::io::BufReader::new(stderr)
-            .lines()
-            .map_while(Result::ok)
-        {
-            if tx.send(line).is_err() {
-                break;
-            }
-        }
-    });
+    let rx = e2e_tests::stderr_lines(&mut child);
     let deadline = Instant::now() + Duration::from_secs(60);
     let seen: u64 = loop {
         let left = deadline.saturating_duration_since(Instant::now());
