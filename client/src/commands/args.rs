@@ -24,11 +24,44 @@ pub struct TargetArgs {
     pub scenario: ScenarioId,
     #[arg(long, default_value = "tuned", help = GAINS_HELP)]
     pub gains: String,
+    /// End the scenario after this many seconds of run time (0.01-3600; default: the
+    /// scenario's whole length, 10 s); the metrics are over the part that ran. Offline and
+    /// over IPC, the same duration gives the same run.
+    #[arg(long, value_name = "S", value_parser = duration_s)]
+    pub duration: Option<f64>,
+}
+
+fn duration_s(s: &str) -> Result<f64, String> {
+    number_in(s, 0.01, 3600.0)
 }
 
 impl TargetArgs {
     pub fn gain_set(&self) -> Result<GainSet> {
         Ok(GainSet::resolve(&self.gains, self.controller)?)
+    }
+
+    /// The scenario to run: `--scenario`, ended after `--duration` if given (at least one
+    /// period).
+    pub fn run_scenario(&self) -> arm::Scenario {
+        let mut scen = self.scenario.scenario();
+        if let Some(d) = self.duration {
+            scen.ticks = ((d / arm::TS).round() as u64).max(1);
+        }
+        scen
+    }
+
+    /// The run time of [`Self::run_scenario`], s (ticks × period in ns / 1e9: one rounding,
+    /// so that 7.77 s reads 7.77).
+    pub fn run_seconds(&self) -> f64 {
+        (self.run_scenario().ticks * arm::PERIOD_NS) as f64 / 1e9
+    }
+
+    /// How the scenario is named in a title: `tracking`, or `tracking (first 4 s)`.
+    pub fn scenario_title(&self) -> String {
+        match self.duration {
+            Some(_) => format!("{} (first {} s)", self.scenario, self.run_seconds()),
+            None => self.scenario.to_string(),
+        }
     }
 }
 

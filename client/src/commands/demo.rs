@@ -34,6 +34,7 @@ pub fn exec(args: Args) -> Result<()> {
         controller: args.controller,
         scenario: args.scenario,
         gains: args.gains,
+        duration: None,
     };
     super::run::print_run(&out, &target, &gains);
     if !out.outcome.counts() {

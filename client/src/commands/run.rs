@@ -38,18 +38,10 @@ pub struct Args {
     /// instead of its own --plant; checked here first.
     #[arg(long, value_name = "FILE")]
     plant: Option<PathBuf>,
-    /// End the scenario after this many seconds of run time (0.01-3600; default: the
-    /// scenario's whole length, 10 s); the metrics are over the part that ran.
-    #[arg(long, value_name = "S", value_parser = duration_s)]
-    duration: Option<f64>,
     #[command(flatten)]
     control: ControlArgs,
     #[command(flatten)]
     switch: SwitchArgs,
-}
-
-fn duration_s(s: &str) -> Result<f64, String> {
-    super::args::number_in(s, 0.01, 3600.0)
 }
 
 pub fn exec(args: Args) -> Result<()> {
@@ -75,10 +67,7 @@ pub fn exec(args: Args) -> Result<()> {
     }
     let stop = stop_flag()?;
     let conn = Connection::open(&args.ipc.target.namespace)?;
-    let mut scen = args.target.scenario.scenario();
-    if let Some(d) = args.duration {
-        scen.ticks = ((d / arm::TS).round() as u64).max(1);
-    }
+    let scen = args.target.run_scenario();
     // The switch asked for, as the recording keeps it for `replay`.
     let switches = args.switch.offline(settings.control)?;
     let go = || {
@@ -156,6 +145,8 @@ pub fn run_json(run: &IpcRun, target: &TargetArgs, gains: &GainSet) -> serde_jso
     let mut v = results::metrics_json(&run.metrics);
     v["controller"] = json!(target.controller.as_str());
     v["scenario"] = json!(target.scenario.as_str());
+    // The run time asked for (the scenario's, or --duration's), s.
+    v["duration_s"] = json!(target.run_seconds());
     v["gains"] = json!(gains.origin);
     // VALID: it counts as the controller's result (a true divergence included, SPEC §9).
     v["valid"] = json!(run.outcome.counts());
@@ -202,7 +193,9 @@ pub fn switch_json(r: &shm_schema::SwitchRecord) -> serde_json::Value {
 pub fn print_run(run: &IpcRun, target: &TargetArgs, gains: &GainSet) {
     let title = format!(
         "{} on {} (gains {}), over IPC",
-        target.controller, target.scenario, gains.origin
+        target.controller,
+        target.scenario_title(),
+        gains.origin
     );
     print!("{}", results::metrics_table(&title, &run.metrics));
     print!("{}", ops::collect::run_timing_table(&run.timing));

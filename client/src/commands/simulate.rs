@@ -41,6 +41,7 @@ pub fn exec(args: Args) -> Result<()> {
         files::check_writable(p)?;
     }
     let (id, sid) = (args.target.controller, args.target.scenario);
+    let named = args.target.scenario_title();
     let nominal = match &args.nominal {
         Some(p) => Some(hardware::PlantDesc::read_nominal(p)?),
         None => None,
@@ -62,19 +63,20 @@ pub fn exec(args: Args) -> Result<()> {
         );
     }
     // The scenario on the rig's arm (for the trajectory's end-effector positions).
-    let scen = rig.scenario(&sid.scenario());
+    let base = args.target.run_scenario();
+    let scen = rig.scenario(&base);
     let switches = args.switch.offline(args.control.options())?;
-    if let Some(s) = switches.iter().find(|s| s.tick >= sid.scenario().ticks) {
+    if let Some(s) = switches.iter().find(|s| s.tick >= base.ticks) {
         anyhow::bail!(
             "--switch-at {} s: the run ends at {} s",
             s.tick as f64 * arm::TS,
-            sid.scenario().ticks as f64 * arm::TS
+            base.ticks as f64 * arm::TS
         );
     }
     let out = if switches.is_empty() {
         engine::simulate(
             &gains.gains,
-            &sid.scenario(),
+            &base,
             &rig,
             args.control.options(),
             args.csv.is_some(),
@@ -82,7 +84,7 @@ pub fn exec(args: Args) -> Result<()> {
     } else {
         engine::simulate_switched(
             &gains.gains,
-            &sid.scenario(),
+            &base,
             &rig,
             args.control.options(),
             &switches,
@@ -92,7 +94,7 @@ pub fn exec(args: Args) -> Result<()> {
     let figures = desc.map(|d| results::PlantFigures {
         measured_itse: out.metrics.itse,
         true_itse: out.true_itse,
-        sensor_floor: engine::sensor_floor(&d, &sid.scenario()),
+        sensor_floor: engine::sensor_floor(&d, &base),
     });
     // A nominal model alone runs on the ideal plant, and says so.
     let desc = desc.or_else(|| nominal.map(|_| hardware::PlantDesc::ideal()));
@@ -103,6 +105,8 @@ pub fn exec(args: Args) -> Result<()> {
         let mut v = results::metrics_json(&out.metrics);
         v["controller"] = json!(id.as_str());
         v["scenario"] = json!(sid.as_str());
+        // The run time asked for (the scenario's, or --duration's), s.
+        v["duration_s"] = json!(args.target.run_seconds());
         v["gains"] = json!(gains.origin);
         if let Some(d) = &desc {
             v["plant"] = json!(d.describe());
@@ -117,11 +121,11 @@ pub fn exec(args: Args) -> Result<()> {
     } else {
         let title = match &desc {
             Some(d) => format!(
-                "{id} on {sid} (gains {}), offline, plant: {}",
+                "{id} on {named} (gains {}), offline, plant: {}",
                 gains.origin,
                 d.describe()
             ),
-            None => format!("{id} on {sid} (gains {}), offline", gains.origin),
+            None => format!("{id} on {named} (gains {}), offline", gains.origin),
         };
         print!("{}", results::metrics_table(&title, &out.metrics));
         if let Some(f) = &figures {

@@ -15,7 +15,7 @@ fn json_of(out: &std::process::Output) -> Value {
     })
 }
 
-fn simulate(controller: &str, scenario: &str) -> Value {
+fn simulate_for(controller: &str, scenario: &str, more: &[&str]) -> Value {
     let out = bin("fofpidctl")
         .args([
             "simulate",
@@ -27,6 +27,7 @@ fn simulate(controller: &str, scenario: &str) -> Value {
             "paper",
             "--json",
         ])
+        .args(more)
         .output()
         .unwrap();
     assert!(out.status.success());
@@ -34,44 +35,46 @@ fn simulate(controller: &str, scenario: &str) -> Value {
 }
 
 /// A lockstep run over IPC gives exactly the same ITSE, to the last bit, as `simulate`, and
-/// the same per-joint figures; one daemon and one plant serve run after run, and a divergent
-/// set stops at the same sample.
+/// the same per-joint figures; one daemon and one plant serve run after run, a run ended early
+/// (`--duration`) ends at the same sample offline, and a divergent set stops at the same
+/// sample.
 #[test]
 fn lockstep_equals_offline_bit_for_bit() {
     let sys = start("lockstep");
-    let cases = [
-        ("fofpd-fopid", "tracking"),
-        ("ob-fofpid", "combined"),
-        ("iofpd-i", "disturbance"),
-        ("fofpd-i", "mass-variation"),
-        ("tb-iofpid", "initial-condition"),
-        ("tb-fofpid", "tracking"),
+    let cases: [(&str, &str, &[&str]); 7] = [
+        ("fofpd-fopid", "tracking", &[]),
+        ("ob-fofpid", "combined", &[]),
+        ("iofpd-i", "disturbance", &[]),
+        ("fofpd-i", "mass-variation", &[]),
+        ("tb-iofpid", "initial-condition", &[]),
+        ("ob-iofpid", "combined", &["--duration", "2.345"]),
+        ("tb-fofpid", "tracking", &[]),
     ];
-    for (c, s) in cases {
-        let out = ctl(
-            &sys,
-            &[
-                "run",
-                "--controller",
-                c,
-                "--scenario",
-                s,
-                "--gains",
-                "paper",
-                "--sync",
-                "lockstep",
-                "--pace",
-                "asap",
-                "--json",
-            ],
-        );
+    for (c, s, more) in cases {
+        let mut args = vec![
+            "run",
+            "--controller",
+            c,
+            "--scenario",
+            s,
+            "--gains",
+            "paper",
+            "--sync",
+            "lockstep",
+            "--pace",
+            "asap",
+            "--json",
+        ];
+        args.extend_from_slice(more);
+        let out = ctl(&sys, &args);
         assert!(
             out.status.success(),
             "{c}/{s}: {}",
             String::from_utf8_lossy(&out.stderr)
         );
         let ipc = json_of(&out);
-        let off = simulate(c, s);
+        let off = simulate_for(c, s, more);
+        assert_eq!(ipc["duration_s"], off["duration_s"], "{c}/{s}");
         assert_eq!(ipc["valid"], Value::Bool(true), "{c}/{s}: {ipc}");
         assert_eq!(ipc["timing"]["missing_samples"], 0);
         assert_eq!(ipc["divergent"], off["divergent"], "{c}/{s}");
@@ -86,6 +89,9 @@ fn lockstep_equals_offline_bit_for_bit() {
             other => panic!("{c}/{s}: {other:?}"),
         }
         assert_eq!(ipc["joints"], off["joints"], "{c}/{s}");
+        if !more.is_empty() {
+            assert_eq!(ipc["samples"], 2346, "{c}/{s} {more:?}: {ipc}");
+        }
     }
     // The daemon took every cycle of every run. The last run diverged: the state beyond
     // ±10 rad faulted the daemon (safe torque), and it stays in fault for the operator to see
@@ -102,8 +108,11 @@ fn lockstep_equals_offline_bit_for_bit() {
 /// A free-coupled real-time run: the plant on its own 1 kHz clock, the daemon on its timer.
 /// `fofpd-i` is used because it tolerates late commands; the paper's high-gain `fofpd-fopid`
 /// set saturates the torque and diverges after a few held periods when this VM stalls.
+/// The first 4 s of `tracking` (its 4 000 periods tell the timing; the whole 10 s, run under
+/// the test lock, only made the other tests wait).
 #[test]
 fn free_realtime_run_is_valid_with_plausible_timing() {
+    const SECONDS: u64 = 4;
     let sys = start("free");
     let csv = e2e_tests::scratch_file("free-", "free.csv");
     let started = Instant::now();
@@ -117,6 +126,8 @@ fn free_realtime_run_is_valid_with_plausible_timing() {
             "paper",
             "--sync",
             "free",
+            "--duration",
+            &SECONDS.to_string(),
             "--json",
             "--csv",
             csv.to_str().unwrap(),
@@ -132,11 +143,14 @@ fn free_realtime_run_is_valid_with_plausible_timing() {
     assert_eq!(v["valid"], Value::Bool(true), "{v}");
     assert_eq!(v["timing"]["missing_samples"], 0);
     assert!(
-        wall >= Duration::from_secs(9),
-        "a real-time 10 s run took {wall:?}"
+        wall >= Duration::from_millis(900 * SECONDS),
+        "a real-time {SECONDS} s run took {wall:?}"
     );
     let itse = v["itse"].as_f64().expect("stable run has an ITSE");
-    let offline = simulate("fofpd-i", "tracking")["itse"].as_f64().unwrap();
+    let offline = simulate_for("fofpd-i", "tracking", &["--duration", &SECONDS.to_string()])
+        ["itse"]
+        .as_f64()
+        .unwrap();
     // Late commands cost something but the same controller still tracks (on this VM, stalls
     // of 100 ms have been seen, hence the loose bound).
     assert!(
@@ -149,9 +163,10 @@ fn free_realtime_run_is_valid_with_plausible_timing() {
     // overrun (a late cycle skips the missed ticks instead of bursting).
     let cycles = t["wake_latency"]["count"].as_u64().unwrap();
     let overruns = t["overruns"].as_u64().unwrap();
+    let ticks = 1000 * SECONDS;
     assert!(
-        (9_900..=10_100).contains(&(cycles + overruns)),
-        "{cycles} cycles + {overruns} overruns"
+        (ticks - 100..=ticks + 100).contains(&(cycles + overruns)),
+        "{cycles} cycles + {overruns} overruns in {ticks} ticks"
     );
     for fig in ["wake_latency", "compute", "state_age"] {
         let p = &t[fig];
@@ -168,7 +183,7 @@ fn free_realtime_run_is_valid_with_plausible_timing() {
     assert!(t["round_trip"].is_null());
     // Every plant tick is in the trajectory.
     let rows = std::fs::read_to_string(&csv).unwrap().lines().count();
-    assert_eq!(rows, 10_002, "header + 10 001 samples");
+    assert_eq!(rows as u64, ticks + 2, "header + {} samples", ticks + 1);
     std::fs::remove_file(&csv).ok();
 }
 
