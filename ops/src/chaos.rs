@@ -1,4 +1,4 @@
-//! `fofpidctl soak --chaos`: for N minutes against a system of its own, run after run, each
+//! `fofpidctl soak --chaos`: for N minutes (or N runs) against a system of its own, run after run, each
 //! with one fault from a seeded random schedule — every `inject` kind, SIGSTOP of either
 //! service for a span below or above its deadline, SIGKILL of either service (restarted a
 //! second later, as systemd's `Restart=on-failure` with `RestartSec=1s` would) or of the
@@ -28,6 +28,9 @@ const LEASE_S: f64 = 1.0;
 #[derive(Clone, Debug)]
 pub struct ChaosRequest {
     pub minutes: f64,
+    /// Stop after this many runs (the schedule's first N faults, whatever the machine's
+    /// speed), or at `minutes`, whichever comes first; `None`: at `minutes` only.
+    pub runs: Option<u64>,
     pub seed: u64,
     /// Deadlines of both services, ms.
     pub deadline_ms: u64,
@@ -159,6 +162,8 @@ pub struct Life {
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct ChaosReport {
     pub minutes: f64,
+    /// The run limit asked for (`--runs`), if any.
+    pub runs: Option<u64>,
     pub seed: u64,
     pub deadline_ms: u64,
     /// Both services' SCHED_FIFO priority, if the soak set it.
@@ -361,7 +366,10 @@ pub fn soak(
     let mut start = None;
     let mut lives: Vec<Life> = Vec::new();
     let mut i = 0;
-    while started.elapsed() < total && !stop.load(Ordering::Relaxed) {
+    while started.elapsed() < total
+        && req.runs.is_none_or(|n| i < n)
+        && !stop.load(Ordering::Relaxed)
+    {
         let (action, at_s, free) = schedule(req.seed, i, req.deadline_ms, req.run_s);
         let ep = episode(
             &mut sys,
@@ -437,6 +445,7 @@ pub fn soak(
     summary.sort();
     Ok(ChaosReport {
         minutes: req.minutes,
+        runs: req.runs,
         seed: req.seed,
         deadline_ms: req.deadline_ms,
         priority: req.priority,

@@ -45,6 +45,11 @@ pub struct Args {
     /// Seed of the chaos schedule (0-2^64-1): the same seed, the same faults in the same order.
     #[arg(long, default_value_t = 1, requires = "chaos")]
     seed: u64,
+    /// Stop the chaos soak after this many runs (1-100000), or at --minutes if that comes
+    /// first: the schedule's first N faults whatever the machine's speed, so that a seed and a
+    /// count name exactly the faults done (seed 71011's first 16 runs hold every kind).
+    #[arg(long, requires = "chaos", value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    runs: Option<u64>,
     /// Run time of each chaos run, s (1-60).
     #[arg(long, default_value_t = 3, requires = "chaos", value_parser = clap::value_parser!(u64).range(1..=60))]
     run_seconds: u64,
@@ -108,30 +113,40 @@ fn chaos(args: &Args, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
                 c.state_periods.max(c.torque_ms)
             }),
     };
+    let limit = match args.runs {
+        Some(n) => format!("{n} runs (at most {} min)", args.minutes),
+        None => format!("{} min", args.minutes),
+    };
     eprintln!(
-        "chaos soak: {} min, seed {}, deadlines {deadline_ms} ms, runs of {} s, {}",
-        args.minutes,
+        "chaos soak: {limit}, seed {}, deadlines {deadline_ms} ms, runs of {} s, {}",
         args.seed,
         args.run_seconds,
         ops::launch::priority_text(args.priority)
     );
-    let bar = research::progress::bar(args.minutes * 60, false, "{pos}/{len} s  {msg}");
+    // The bar counts what ends the soak: runs when they are limited, else seconds.
+    let bar = match args.runs {
+        Some(n) => research::progress::bar(n, false, "{pos}/{len} runs  {msg}"),
+        None => research::progress::bar(args.minutes * 60, false, "{pos}/{len} s  {msg}"),
+    };
     let req = ChaosRequest {
         minutes: args.minutes as f64,
+        runs: args.runs,
         seed: args.seed,
         deadline_ms,
         run_s: args.run_seconds as f64,
         priority: args.priority,
     };
-    let r = chaos::soak(&req, stop, |n, s| {
-        bar.set(s, format!("{n} runs"));
+    let r = chaos::soak(&req, stop, |n, s| match args.runs {
+        Some(_) => bar.set(n, format!("{s} s")),
+        None => bar.set(s, format!("{n} runs")),
     })?;
     bar.finish_and_clear();
     emit(args, &r, chaos::print)?;
     let wrong = r.episodes.len() - r.right();
     if wrong > 0 || r.hangs() > 0 {
+        let runs = args.runs.map_or(String::new(), |n| format!(" --runs {n}"));
         anyhow::bail!(
-            "{wrong} of {} verdicts wrong, {} hangs (seed {}: `fofpidctl soak --chaos --minutes {} --seed {}` replays the schedule)",
+            "{wrong} of {} verdicts wrong, {} hangs (seed {}: `fofpidctl soak --chaos --minutes {}{runs} --seed {}` replays the schedule)",
             r.episodes.len(),
             r.hangs(),
             r.seed,

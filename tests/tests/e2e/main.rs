@@ -2,11 +2,11 @@
 //! separate processes over iceoryx2 (no mock transport). One binary instead of one per file
 //! links the helpers once, and lets the tests that need the machine to themselves
 //! (`e2e_tests::exclusive`: real-time systems, heavy loads) take turns while the rest — the
-//! chaos soak's two minutes among them — run beside them on the harness's other thread.
+//! chaos soak's 40 s among them — run beside them on the harness's other thread.
 //! `fuzz_inputs` stays a binary of its own: it replaces the global allocator.
 //!
 //! libtest starts the tests in the order of their names, so the modules' names are a
-//! schedule. `chaos` starts early and takes a harness thread for two minutes while the locked
+//! schedule. `chaos` starts early and takes a harness thread for its 40 s while the locked
 //! tests run one after another on the other. `service` (the services under a real systemd)
 //! first builds its Debian root — once per build directory, about 20 s of dpkg — at idle
 //! priority and without the lock; sorted among the last modules, it starts when the chaos soak
