@@ -430,18 +430,26 @@ pub fn write_scenario(
     init_font()?;
     let png = dir.join(format!("{stem}.png"));
     let svg = dir.join(format!("{stem}.svg"));
-    write_png(&png, (2100, 2000), |area| {
-        scenario_figure(area, title, series, desired).map_err(|e| figure_error(&png, e))
-    })?;
-    write_via(&svg, |tmp| {
-        scenario_figure(
-            SVGBackend::new(tmp, (2100, 2000)).into_drawing_area(),
-            title,
-            series,
-            desired,
-        )
-        .map_err(|e| figure_error(&svg, e))
-    })
+    // The two drawings are independent: one per core when there is one.
+    let (a, b) = rayon::join(
+        || {
+            write_png(&png, (2100, 2000), |area| {
+                scenario_figure(area, title, series, desired).map_err(|e| figure_error(&png, e))
+            })
+        },
+        || {
+            write_via(&svg, |tmp| {
+                scenario_figure(
+                    SVGBackend::new(tmp, (2100, 2000)).into_drawing_area(),
+                    title,
+                    series,
+                    desired,
+                )
+                .map_err(|e| figure_error(&svg, e))
+            })
+        },
+    );
+    a.and(b)
 }
 
 /// A drawing error of the figure at `path`.

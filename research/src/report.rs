@@ -384,15 +384,30 @@ pub fn write(
     via: Via,
     ipc_matches: Option<bool>,
 ) -> Result<Vec<PathBuf>> {
+    use rayon::prelude::*;
     let runs_dir = dir.join("runs");
     std::fs::create_dir_all(&runs_dir)
         .map_err(|e| ResearchError::io("cannot create", runs_dir, e))?;
-    let mut written = Vec::new();
-    for r in runs {
-        let p = dir.join(csv_name(r));
-        results::write_trajectory_csv(&p, &r.trajectory, &r.scenario.scenario().plant)?;
-        written.push(p);
-    }
+    // The 40 trajectories and the five figures (each a PNG and an SVG) are independent files:
+    // built on every core, listed in the same order as ever.
+    let (csvs, figs) = rayon::join(
+        || {
+            runs.par_iter()
+                .map(|r| {
+                    let p = dir.join(csv_name(r));
+                    results::write_trajectory_csv(&p, &r.trajectory, &r.scenario.scenario().plant)?;
+                    Ok(p)
+                })
+                .collect::<Result<Vec<_>>>()
+        },
+        || {
+            ScenarioId::ALL
+                .par_iter()
+                .map(|&sid| scenario_figure(dir, runs, sid))
+                .collect::<Result<Vec<_>>>()
+        },
+    );
+    let mut written = csvs?;
     let md = dir.join("report.md");
     crate::files::write_atomically(
         &md,
@@ -404,45 +419,7 @@ pub fn write(
         .map_err(|e| ResearchError::invalid("results.json", e.to_string()))?;
     crate::files::write_atomically(&js, text.as_bytes())?;
     written.push(js);
-    for sid in ScenarioId::ALL {
-        // Integer-order twins first, so the fractional-order lines are drawn on top.
-        let order = ControllerId::ALL
-            .iter()
-            .filter(|c| !c.is_fractional())
-            .chain(ControllerId::ALL.iter().filter(|c| c.is_fractional()));
-        let series: Vec<Series> = order
-            .map(|c| {
-                let r = find(runs, *c, sid);
-                let params = sid.scenario().plant;
-                Series {
-                    label: c.paper_name().to_string(),
-                    fractional: c.is_fractional(),
-                    samples: &r.trajectory,
-                    path: r
-                        .trajectory
-                        .iter()
-                        .map(|s| kinematics::end_effector(&params, &s.q))
-                        .collect(),
-                }
-            })
-            .collect();
-        let desired: Vec<(f64, f64)> = (0..=1000)
-            .map(|k| {
-                kinematics::end_effector(
-                    &arm::ArmParams::NOMINAL,
-                    &reference::theta(k as f64 * 0.01),
-                )
-            })
-            .collect();
-        let title = format!(
-            "{} (paper Table {}): all eight controllers",
-            sid,
-            sid.paper_table()
-        );
-        figures::write_scenario(dir, &format!("fig-{sid}"), &title, &series, &desired)?;
-        written.push(dir.join(format!("fig-{sid}.png")));
-        written.push(dir.join(format!("fig-{sid}.svg")));
-    }
+    written.extend(figs?.into_iter().flatten());
     // Convergence of the tuner, where the gain sets came with a history.
     let histories: Vec<(String, Vec<f64>)> = gains
         .values()
@@ -467,6 +444,47 @@ pub fn write(
         written.push(dir.join("convergence.svg"));
     }
     Ok(written)
+}
+
+/// The figure of scenario `sid` like the paper's Figs. 8–13 (every controller's joint angles,
+/// errors, torques and path), as `fig-SID.png` and `fig-SID.svg` in `dir`.
+fn scenario_figure(dir: &Path, runs: &[Run], sid: ScenarioId) -> Result<[PathBuf; 2]> {
+    // Integer-order twins first, so the fractional-order lines are drawn on top.
+    let order = ControllerId::ALL
+        .iter()
+        .filter(|c| !c.is_fractional())
+        .chain(ControllerId::ALL.iter().filter(|c| c.is_fractional()));
+    let series: Vec<Series> = order
+        .map(|c| {
+            let r = find(runs, *c, sid);
+            let params = sid.scenario().plant;
+            Series {
+                label: c.paper_name().to_string(),
+                fractional: c.is_fractional(),
+                samples: &r.trajectory,
+                path: r
+                    .trajectory
+                    .iter()
+                    .map(|s| kinematics::end_effector(&params, &s.q))
+                    .collect(),
+            }
+        })
+        .collect();
+    let desired: Vec<(f64, f64)> = (0..=1000)
+        .map(|k| {
+            kinematics::end_effector(&arm::ArmParams::NOMINAL, &reference::theta(k as f64 * 0.01))
+        })
+        .collect();
+    let title = format!(
+        "{} (paper Table {}): all eight controllers",
+        sid,
+        sid.paper_table()
+    );
+    figures::write_scenario(dir, &format!("fig-{sid}"), &title, &series, &desired)?;
+    Ok([
+        dir.join(format!("fig-{sid}.png")),
+        dir.join(format!("fig-{sid}.svg")),
+    ])
 }
 
 /// Whether two sets of runs have bit-identical ITSE and stop times.
