@@ -58,6 +58,21 @@ pub struct Series<'a> {
     pub path: Vec<(f64, f64)>,
 }
 
+impl<'a> Series<'a> {
+    /// Controller `c`'s run `samples` on an arm of `plant`'s links (for the path).
+    pub fn of_run(c: control::ControllerId, samples: &'a [Sample], plant: &arm::ArmParams) -> Self {
+        Series {
+            label: c.paper_name().to_string(),
+            fractional: c.is_fractional(),
+            samples,
+            path: samples
+                .iter()
+                .map(|s| arm::kinematics::end_effector(plant, &s.q))
+                .collect(),
+        }
+    }
+}
+
 /// The colours of the series, in order.
 pub const PALETTE: [RGBColor; 8] = [
     RGBColor(31, 119, 180),

@@ -455,20 +455,7 @@ fn scenario_figure(dir: &Path, runs: &[Run], sid: ScenarioId) -> Result<[PathBuf
         .filter(|c| !c.is_fractional())
         .chain(ControllerId::ALL.iter().filter(|c| c.is_fractional()));
     let series: Vec<Series> = order
-        .map(|c| {
-            let r = find(runs, *c, sid);
-            let params = sid.scenario().plant;
-            Series {
-                label: c.paper_name().to_string(),
-                fractional: c.is_fractional(),
-                samples: &r.trajectory,
-                path: r
-                    .trajectory
-                    .iter()
-                    .map(|s| kinematics::end_effector(&params, &s.q))
-                    .collect(),
-            }
-        })
+        .map(|&c| Series::of_run(c, &find(runs, c, sid).trajectory, &sid.scenario().plant))
         .collect();
     let desired: Vec<(f64, f64)> = (0..=1000)
         .map(|k| {

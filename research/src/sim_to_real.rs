@@ -314,16 +314,7 @@ pub fn write(
         let series: Vec<crate::figures::Series> = order
             .iter()
             .zip(&runs)
-            .map(|(c, r)| crate::figures::Series {
-                label: c.paper_name().to_string(),
-                fractional: c.is_fractional(),
-                samples: &r.trajectory,
-                path: r
-                    .trajectory
-                    .iter()
-                    .map(|s| kinematics::end_effector(&scenario.plant, &s.q))
-                    .collect(),
-            })
+            .map(|(c, r)| crate::figures::Series::of_run(*c, &r.trajectory, &scenario.plant))
             .collect();
         let desired: Vec<(f64, f64)> = (0..=1000)
             .map(|k| {
