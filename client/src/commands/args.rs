@@ -244,8 +244,14 @@ impl SwitchArgs {
     }
 
     /// The same switch for the offline loop: at the tick of --switch-at.
-    pub fn offline(&self, options: ControlOptions) -> Result<Vec<engine::Switch>> {
-        Ok(self
+    /// The switch asked for as the offline loop takes it, refused (with where the run ends)
+    /// if it falls at or after the end of `scen`, offline and over IPC alike.
+    pub fn offline(
+        &self,
+        options: ControlOptions,
+        scen: &arm::Scenario,
+    ) -> Result<Vec<engine::Switch>> {
+        let switches: Vec<engine::Switch> = self
             .order(options)?
             .map(|o| engine::Switch {
                 tick: (o.at_s.unwrap_or(0.0) / arm::TS).round() as u64,
@@ -253,6 +259,14 @@ impl SwitchArgs {
                 transfer: o.transfer,
             })
             .into_iter()
-            .collect())
+            .collect();
+        if let Some(s) = switches.iter().find(|s| s.tick >= scen.ticks) {
+            anyhow::bail!(
+                "--switch-at {} s: the run ends at {} s",
+                s.tick as f64 * arm::TS,
+                scen.ticks as f64 * arm::TS
+            );
+        }
+        Ok(switches)
     }
 }

@@ -65,11 +65,12 @@ pub fn exec(args: Args) -> Result<()> {
     for p in [&args.csv, &args.mcap].into_iter().flatten() {
         files::check_writable(p)?;
     }
+    let scen = args.target.run_scenario();
+    // The switch asked for, as the recording keeps it for `replay` (refused here, before any
+    // connection, if the run ends first).
+    let switches = args.switch.offline(settings.control, &scen)?;
     let stop = stop_flag()?;
     let conn = Connection::open(&args.ipc.target.namespace)?;
-    let scen = args.target.run_scenario();
-    // The switch asked for, as the recording keeps it for `replay`.
-    let switches = args.switch.offline(settings.control)?;
     let go = || {
         ipc::run(
             &conn,

@@ -65,14 +65,7 @@ pub fn exec(args: Args) -> Result<()> {
     // The scenario on the rig's arm (for the trajectory's end-effector positions).
     let base = args.target.run_scenario();
     let scen = rig.scenario(&base);
-    let switches = args.switch.offline(args.control.options())?;
-    if let Some(s) = switches.iter().find(|s| s.tick >= base.ticks) {
-        anyhow::bail!(
-            "--switch-at {} s: the run ends at {} s",
-            s.tick as f64 * arm::TS,
-            base.ticks as f64 * arm::TS
-        );
-    }
+    let switches = args.switch.offline(args.control.options(), &base)?;
     let out = if switches.is_empty() {
         engine::simulate(
             &gains.gains,

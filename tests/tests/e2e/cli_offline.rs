@@ -124,6 +124,42 @@ fn csv_has_every_sample_and_column() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// `--duration` ends the scenario early: the CSV holds that many periods, the JSON says how
+/// long, and a switch asked for at or after the end is refused by `simulate` and by `run` alike,
+/// `run` before it looks for a system.
+#[test]
+fn duration_ends_the_run_and_a_switch_after_it_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.csv");
+    let v = run_json(
+        bin("fofpidctl")
+            .args(["simulate", "--controller", "ob-fofpid", "--duration", "1.5"])
+            .args(["--json", "--csv"])
+            .arg(&path),
+    );
+    assert_eq!(v["duration_s"], 1.5, "{v}");
+    let rows = std::fs::read_to_string(&path).unwrap().lines().count();
+    assert_eq!(rows, 1 + 1501, "header + 1 501 samples");
+    for cmd in ["simulate", "run"] {
+        let out = bin("fofpidctl")
+            .args([cmd, "--controller", "fofpd-i", "--duration", "1"])
+            .args(["--switch-at", "1", "--switch-to", "ob-fofpid"])
+            .args(if cmd == "run" {
+                &["--namespace", "no-system-here"][..]
+            } else {
+                &[]
+            })
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{cmd}: {e}");
+        assert!(
+            e.contains("--switch-at 1 s: the run ends at 1 s") && !e.contains("not running"),
+            "{cmd}: {e}"
+        );
+    }
+}
+
 #[test]
 fn unknown_ids_list_the_valid_ones() {
     let out = bin("fofpidctl")
