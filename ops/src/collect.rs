@@ -13,8 +13,7 @@ use engine::Sample;
 use nalgebra::Vector3;
 use shm_schema::{
     figure, Cause, JointState, Pace, SyncMode, Telemetry, TimingSummary, WireEnum, STATE_ABORTED,
-    STATE_FAULT_ACTIVE, STATE_FINAL, STATE_SAFE, TELEMETRY_ABORTED, TELEMETRY_FAULT,
-    TELEMETRY_FINAL,
+    STATE_FAULT_ACTIVE, STATE_FINAL, STATE_SAFE, TELEMETRY_FAULT, TELEMETRY_FINAL,
 };
 use timing::TimingHistogram;
 
@@ -328,10 +327,7 @@ impl Collector {
             self.daemon_fault = Some((cause, t.seq));
         }
         // A closing sample (no cycle of its own): the run ended at the daemon.
-        let closing = t.flags & TELEMETRY_ABORTED != 0
-            || (t.flags & TELEMETRY_FAULT != 0
-                && !matches!(cause, Cause::BadState | Cause::BadOutput));
-        if closing {
+        if shm_schema::closes_run(t.flags, t.cause) {
             if t.seq != self.next_seq {
                 self.gaps += t.seq.saturating_sub(self.next_seq);
             }

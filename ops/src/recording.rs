@@ -1038,6 +1038,12 @@ pub struct ReplayReport {
     pub identical: bool,
     /// The first difference, if any.
     pub difference: Option<String>,
+    /// How the recorded run ended early, if the daemon ended it with a sample no cycle
+    /// computed (a peer's deadline, the client gone, a stop: no offline run ends so); then
+    /// only the samples before it are compared, and `identical` is false.
+    pub ended_early: Option<String>,
+    /// The recorded samples compared with the offline run's, sample by sample.
+    pub compared_samples: usize,
     pub itse_recorded: Option<f64>,
     pub itse_offline: Option<f64>,
 }
@@ -1094,15 +1100,44 @@ pub fn replay(rec: &Recording) -> Result<ReplayReport> {
         .map(|m| &m.2)
         .filter(|v| v["run_id"].as_u64() == run_id)
         .collect();
+    // A run the daemon ended early (with a closing sample, which no cycle computed) is the
+    // offline run up to that sample if the control law is: compare that part.
+    let u32_at = |v: &Value, key: &str| v[key].as_u64().unwrap_or(0) as u32;
+    let closing = tel
+        .iter()
+        .position(|v| shm_schema::closes_run(u32_at(v, "flags"), u32_at(v, "cause")));
+    let ended_early = closing.map(|i| {
+        let v = tel[i];
+        let cause =
+            shm_schema::Cause::from_wire(u32_at(v, "cause")).unwrap_or(shm_schema::Cause::None);
+        let what = if u32_at(v, "flags") & shm_schema::TELEMETRY_FAULT != 0 {
+            "fofpidd's fault"
+        } else {
+            "aborted"
+        };
+        format!(
+            "at sample {i} ({what}: {}, after state {})",
+            cause.describe(),
+            v["state_seq"]
+        )
+    });
+    let compared = &tel[..closing.unwrap_or(tel.len())];
     let mut difference = None;
-    if tel.len() != off.trajectory.len() {
+    if closing.is_none() && tel.len() != off.trajectory.len() {
         difference = Some(format!(
             "{} samples recorded, {} offline",
             tel.len(),
             off.trajectory.len()
         ));
     }
-    'samples: for (v, s) in tel.iter().zip(&off.trajectory) {
+    if compared.len() > off.trajectory.len() {
+        difference = Some(format!(
+            "{} samples recorded before the run ended, {} offline",
+            compared.len(),
+            off.trajectory.len()
+        ));
+    }
+    'samples: for (v, s) in compared.iter().zip(&off.trajectory) {
         let k = v["state_seq"].as_u64().unwrap_or(u64::MAX);
         if k != s.k {
             difference = Some(format!("sample {}: recorded state {k}", s.k));
@@ -1140,8 +1175,10 @@ pub fn replay(rec: &Recording) -> Result<ReplayReport> {
         scenario: run.scenario.as_str().into(),
         samples: off.trajectory.len(),
         recorded_samples: tel.len(),
-        identical: difference.is_none(),
+        identical: difference.is_none() && ended_early.is_none(),
         difference,
+        ended_early,
+        compared_samples: compared.len(),
         itse_recorded: run.itse,
         itse_offline: off.metrics.itse,
     })

@@ -436,6 +436,18 @@ pub const TELEMETRY_FALLBACK: u32 = 64;
 /// abort); the run is over.
 pub const TELEMETRY_ABORTED: u32 = 16;
 
+/// Whether a telemetry sample of these `flags` and `cause` closes the run without a cycle of
+/// its own: an abort, or a fault from outside the control law (a peer's deadline, the client
+/// gone, a stop). A rejected state or output (`BadState`, `BadOutput`) is a cycle that ran.
+pub fn closes_run(flags: u32, cause: u32) -> bool {
+    flags & TELEMETRY_ABORTED != 0
+        || (flags & TELEMETRY_FAULT != 0
+            && !matches!(
+                Cause::from_wire(cause),
+                Some(Cause::BadState | Cause::BadOutput)
+            ))
+}
+
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
 #[type_name("fofpid.DaemonRequest.v5")]

@@ -78,16 +78,33 @@ pub fn replay(args: ReplayArgs) -> Result<()> {
             "{} on {}: {} samples recorded, {} offline",
             r.controller, r.scenario, r.recorded_samples, r.samples
         );
-        match &r.difference {
-            None => println!("replay matches the recording bit for bit"),
-            Some(d) => println!("replay differs: {d}"),
+        if let Some(end) = &r.ended_early {
+            println!("the recorded run ended early, {end}: no offline run ends so");
         }
-        if let (Some(a), Some(b)) = (r.itse_recorded, r.itse_offline) {
-            println!("ITSE recorded {a:e}, offline {b:e}");
+        match (&r.difference, &r.ended_early) {
+            (None, None) => println!("replay matches the recording bit for bit"),
+            (None, Some(_)) => println!(
+                "its {} samples before that match offline bit for bit",
+                r.compared_samples
+            ),
+            (Some(d), _) => println!("replay differs: {d}"),
+        }
+        match (r.itse_recorded, r.itse_offline, &r.ended_early) {
+            (Some(a), Some(b), None) => println!("ITSE recorded {a:e}, offline {b:e}"),
+            (Some(a), Some(b), Some(_)) => {
+                println!("ITSE recorded {a:e} (the part that ran), offline {b:e} (the whole run)")
+            }
+            _ => {}
         }
     }
-    if !r.identical {
-        bail!("the replay does not match the recording");
+    match (&r.difference, &r.ended_early) {
+        (None, None) => {}
+        (None, Some(_)) => bail!(
+            "the recording is of a run that ended early: its {} samples before the end match \
+             offline bit for bit; the rest never ran",
+            r.compared_samples
+        ),
+        (Some(_), _) => bail!("the replay does not match the recording"),
     }
     Ok(())
 }

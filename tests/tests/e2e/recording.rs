@@ -215,6 +215,57 @@ fn a_recorded_lockstep_run_reads_back_and_replays_bit_for_bit() {
     assert!(text.contains("sample 5000: q[1]"), "{text}");
 }
 
+/// A recorded run that fofpidd ended early (here by `stop`; a peer's deadline is the same):
+/// `replay` compares the samples before the closing one, says they match and how the run
+/// ended, and still exits non-zero, since the recording is not of a whole run.
+#[test]
+fn a_run_ended_early_replays_the_part_that_ran() {
+    let sys = start("mcap-stop");
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("stopped.mcap");
+    let mut run = bin("fofpidctl")
+        .args(["run", "--controller", "fofpd-fopid", "--sync", "lockstep"])
+        .args(["--pace", "realtime", "--duration", "5", "--json", "--mcap"])
+        .arg(&file)
+        .args(["--namespace", &sys.namespace])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    e2e_tests::wait_running(&sys, &mut run);
+    let stop = ctl(&sys, &["stop"]);
+    assert!(stop.status.success(), "{stop:?}");
+    let out = run.wait_with_output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["outcome"], "invalid", "{v}");
+
+    let rep = bin("fofpidctl")
+        .args(["replay", "--json"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(!rep.status.success());
+    let r: serde_json::Value = serde_json::from_slice(&rep.stdout).unwrap();
+    assert_eq!(r["identical"], false, "{r}");
+    assert_eq!(r["difference"], serde_json::Value::Null, "{r}");
+    assert_eq!(r["samples"], 5001, "{r}");
+    let ended = r["ended_early"].as_str().unwrap_or_default();
+    assert!(ended.contains("stopped by command"), "{r}");
+    // Every sample but the closing one compared, and more than the 200 cycles waited for.
+    let compared = r["compared_samples"].as_u64().unwrap();
+    assert_eq!(compared + 1, r["recorded_samples"].as_u64().unwrap(), "{r}");
+    assert!((200..5001).contains(&compared), "{r}");
+    let text = bin("fofpidctl").arg("replay").arg(&file).output().unwrap();
+    let stdout = String::from_utf8_lossy(&text.stdout);
+    assert!(
+        stdout.contains(&format!(
+            "its {compared} samples before that match offline bit for bit"
+        )),
+        "{stdout}"
+    );
+    assert!(String::from_utf8_lossy(&text.stderr).contains("ended early"));
+}
+
 #[test]
 fn record_sees_every_message_of_another_clients_run() {
     let sys = start("record");
