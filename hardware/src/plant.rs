@@ -366,20 +366,30 @@ impl PlantDesc {
     /// refusing a scheduled dropout, which needs the real processes (offline there is no one
     /// to miss a state).
     pub fn read_offline(path: &Path) -> Result<PlantDesc, PlantFileError> {
-        let d = PlantDesc::read(path)?;
-        if d.faults
+        PlantDesc::read(path)?.offline(&path.display().to_string())
+    }
+
+    /// As [`PlantDesc::read_offline`], from the file's text (`file` names it in errors).
+    pub fn parse_offline(text: &str, file: &str) -> Result<PlantDesc, PlantFileError> {
+        PlantDesc::parse(text, file)?.offline(file)
+    }
+
+    /// This description if the offline loop can run it: no `dropout` fault.
+    fn offline(self, file: &str) -> Result<PlantDesc, PlantFileError> {
+        if self
+            .faults
             .iter()
             .flatten()
             .any(|f| f.kind == FaultKind::Dropout)
         {
             return Err(PlantFileError::Bad {
-                file: path.display().to_string(),
+                file: file.to_string(),
                 key: "fault.kind",
                 value: "\"dropout\"".into(),
                 allowed: "only with the real processes (plant-sim --plant FILE and fofpidd): offline there is no one to miss a state".into(),
             });
         }
-        Ok(d)
+        Ok(self)
     }
 
     /// The controller's model from a nominal file (`--nominal FILE`): its `[arm]`, which it

@@ -318,6 +318,32 @@ pub struct RunInfo {
     pub itse: Option<f64>,
     /// The switches of controller the run made (`run --switch-at`), replayed with it.
     pub switches: Vec<engine::Switch>,
+    /// The plant file the run's plant-sim read for it (`run --plant`): its path and its text,
+    /// which `replay` runs again.
+    pub plant: Option<(String, String)>,
+    /// The derivative filters' cut-offs, rad/s per joint, 0 for none (`gains` holds the
+    /// parameters only).
+    pub filters: [f64; 3],
+    /// The friction compensation, per joint `[viscous, Coulomb]`, 0 for none.
+    pub friction: [[f64; 2]; 3],
+}
+
+impl RunInfo {
+    /// The run's gain set: its parameters with their filters and friction compensation.
+    pub fn gain_set(&self) -> Result<GainSet> {
+        let g = GainSet::from_flat(self.controller, &self.gains)?;
+        Ok(GainSet::new(
+            g.gains
+                .with_filters(self.filters.map(|f| (f != 0.0).then_some(f)))
+                .with_friction_wire(self.friction),
+            "recording",
+        )?)
+    }
+
+    /// The `filters` and `friction` fields of `g`.
+    pub fn extras_of(g: &control::Gains) -> ([f64; 3], [[f64; 2]; 3]) {
+        (g.filters().map(|f| f.unwrap_or(0.0)), g.friction_wire())
+    }
 }
 
 /// A switch as the recording's metadata keeps it (JSON: shortest round-trip decimals).
@@ -346,8 +372,8 @@ impl SwitchMeta {
             gains: (0..3)
                 .flat_map(|j| s.gains.joint(j).into_iter().map(|(_, v)| v))
                 .collect(),
-            filters: s.gains.filters().map(|f| f.unwrap_or(0.0)),
-            friction: s.gains.friction_wire(),
+            filters: RunInfo::extras_of(&s.gains).0,
+            friction: RunInfo::extras_of(&s.gains).1,
             transfer: transfer.into(),
             ramp_periods,
         }
@@ -402,6 +428,16 @@ impl RunInfo {
         if !self.switches.is_empty() {
             let s: Vec<SwitchMeta> = self.switches.iter().map(SwitchMeta::of).collect();
             m.insert("switches".into(), json!(s).to_string());
+        }
+        if self.filters != [0.0; 3] {
+            m.insert("filters".into(), json!(self.filters).to_string());
+        }
+        if self.friction != [[0.0; 2]; 3] {
+            m.insert("friction".into(), json!(self.friction).to_string());
+        }
+        if let Some((path, text)) = &self.plant {
+            m.insert("plant_file".into(), path.clone());
+            m.insert("plant_toml".into(), text.clone());
         }
         m
     }
@@ -472,6 +508,18 @@ impl RunInfo {
                     .iter()
                     .map(SwitchMeta::switch)
                     .collect::<Result<_>>()?,
+            },
+            plant: m
+                .get("plant_toml")
+                .map(|t| (m.get("plant_file").cloned().unwrap_or_default(), t.clone())),
+            // Absent in recordings made before them, and when none: 0, none.
+            filters: match m.get("filters") {
+                None => [0.0; 3],
+                Some(v) => serde_json::from_str(v).map_err(|_| bad("filters", v))?,
+            },
+            friction: match m.get("friction") {
+                None => [[0.0; 2]; 3],
+                Some(v) => serde_json::from_str(v).map_err(|_| bad("friction", v))?,
             },
         })
     }
@@ -1024,6 +1072,9 @@ impl Recording {
             valid: true,
             itse: None,
             switches,
+            plant: None,
+            filters: RunInfo::extras_of(&set.gains).0,
+            friction: RunInfo::extras_of(&set.gains).1,
         })
     }
 }
@@ -1057,9 +1108,41 @@ fn same(a: f64, b: f64) -> bool {
 }
 
 /// Re-runs the recorded lockstep run offline (the same controller, gains, scenario and
-/// options) and compares every telemetry sample with the offline one, bit for bit.
-pub fn replay(rec: &Recording) -> Result<ReplayReport> {
+/// options) and compares every telemetry sample with the offline one, bit for bit. The plant
+/// is `plant`, else the plant file the recording holds (`run --plant`), else the ideal arm —
+/// refused when the recorded states were measured through a plant file's sensors, which only
+/// that file reproduces; `nominal` is the controller's model (`fofpidd --nominal`).
+pub fn replay(
+    rec: &Recording,
+    plant: Option<hardware::PlantDesc>,
+    nominal: Option<arm::ArmParams>,
+) -> Result<ReplayReport> {
     let run = rec.run()?;
+    let plant = match (plant, &run.plant) {
+        (Some(d), _) => Some(d),
+        (None, Some((path, text))) => Some(
+            hardware::PlantDesc::parse_offline(
+                text,
+                &format!("the recording's plant file ({path})"),
+            )
+            .map_err(|e| OpsError::invalid("replay", e.to_string()))?,
+        ),
+        (None, None) => None,
+    };
+    let measured = rec
+        .topic(STATE_TOPIC)
+        .iter()
+        .any(|m| m.2["flags"].as_u64().unwrap_or(0) as u32 & shm_schema::STATE_MEASURED != 0);
+    if plant.is_none() && measured {
+        return Err(OpsError::invalid(
+            "replay",
+            "the run's joint states were measured through a plant file's sensors (plant-sim --plant FILE, or run --plant FILE with a recorder of its own), and the recording does not hold the file: replay it with --plant FILE, the same file",
+        ));
+    }
+    let rig = engine::Rig {
+        hardware: plant,
+        nominal,
+    };
     if run.sync != SyncMode::Lockstep {
         return Err(OpsError::invalid(
             "replay",
@@ -1069,22 +1152,16 @@ pub fn replay(rec: &Recording) -> Result<ReplayReport> {
             ),
         ));
     }
-    let set = GainSet::from_flat(run.controller, &run.gains)?;
+    let set = run.gain_set()?;
     let mut scenario = run.scenario.scenario();
     scenario.ticks = run.ticks;
     let off = if run.switches.is_empty() {
-        engine::simulate(
-            &set.gains,
-            &scenario,
-            &engine::Rig::IDEAL,
-            run.options,
-            true,
-        )
+        engine::simulate(&set.gains, &scenario, &rig, run.options, true)
     } else {
         engine::simulate_switched(
             &set.gains,
             &scenario,
-            &engine::Rig::IDEAL,
+            &rig,
             run.options,
             &run.switches,
             true,

@@ -66,11 +66,29 @@ pub struct ReplayArgs {
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+    /// The plant file the run's plant-sim used (its own --plant): the replay runs on it, as
+    /// `simulate --plant` does. A recording made with `run --plant FILE --mcap` holds its file
+    /// and needs none.
+    #[arg(long, value_name = "FILE")]
+    plant: Option<PathBuf>,
+    /// The controller's model fofpidd ran with (its --nominal FILE), as `simulate --nominal`.
+    #[arg(long, value_name = "FILE")]
+    nominal: Option<PathBuf>,
 }
 
 pub fn replay(args: ReplayArgs) -> Result<()> {
+    let plant = args
+        .plant
+        .as_deref()
+        .map(hardware::PlantDesc::read_offline)
+        .transpose()?;
+    let nominal = args
+        .nominal
+        .as_deref()
+        .map(hardware::PlantDesc::read_nominal)
+        .transpose()?;
     let rec = Recording::read(&args.file)?;
-    let r = recording::replay(&rec)?;
+    let r = recording::replay(&rec, plant, nominal)?;
     if args.json {
         println!("{}", serde_json::to_string(&r)?);
     } else {

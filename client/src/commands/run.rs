@@ -48,8 +48,12 @@ pub fn exec(args: Args) -> Result<()> {
     let gains = args.target.gain_set()?;
     let mut settings = args.ipc.settings(&args.control)?;
     settings.switch = args.switch.order(settings.control)?;
+    // The plant file's text, checked here first and kept for the recording (`replay`).
+    let mut plant_text = None;
     if let Some(p) = &args.plant {
-        hardware::PlantDesc::read(p)?;
+        let text = std::fs::read_to_string(p)
+            .map_err(|e| anyhow::anyhow!("--plant {}: {e}", p.display()))?;
+        hardware::PlantDesc::parse(&text, &p.display().to_string())?;
         let abs = std::fs::canonicalize(p)
             .map_err(|e| anyhow::anyhow!("--plant {}: {e}", p.display()))?;
         let bytes = abs.to_string_lossy().into_owned().into_bytes();
@@ -61,6 +65,7 @@ pub fn exec(args: Args) -> Result<()> {
             );
         }
         settings.plant_path[..bytes.len()].copy_from_slice(&bytes);
+        plant_text = Some((abs.display().to_string(), text));
     }
     for p in [&args.csv, &args.mcap].into_iter().flatten() {
         files::check_writable(p)?;
@@ -99,6 +104,9 @@ pub fn exec(args: Args) -> Result<()> {
                         valid: out.outcome.counts(),
                         itse: out.metrics.itse,
                         switches: switches.clone(),
+                        plant: plant_text.clone(),
+                        filters: RunInfo::extras_of(&gains.gains).0,
+                        friction: RunInfo::extras_of(&gains.gains).1,
                     };
                     Ok((out, Some(info)))
                 })?;

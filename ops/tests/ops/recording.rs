@@ -44,6 +44,12 @@ fn run_info_round_trips_through_metadata_to_the_bit() {
                 .gains,
             transfer: control::switching::Transfer::Ramp(40),
         }],
+        plant: Some((
+            "/somewhere/realistic.toml".into(),
+            "[sensor]\nnoise_rad = 1e-4\n".into(),
+        )),
+        filters: [150.0, 0.0, 1.0 / 3.0],
+        friction: [[0.5, 0.25], [0.0, 0.0], [1.0 / 7.0, 0.0]],
     };
     let back = RunInfo::from_metadata(&info.to_metadata()).unwrap();
     assert_eq!(back, info);

@@ -213,6 +213,9 @@ fn main() {
         options: control::ControlOptions::default(),
         valid: true,
         itse: Some(1e-6),
+        plant: None,
+        filters: [0.0; 3],
+        friction: [[0.0; 2]; 3],
     }))
     .expect("finish the recording");
     eprintln!("seeds written under {}", dir.display());

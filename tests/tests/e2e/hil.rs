@@ -134,6 +134,51 @@ fn realistic_plant_offline_equals_lockstep_bit_for_bit() {
     }
 }
 
+/// Recordings of lockstep runs on a plant file replay bit for bit: one made by `run --plant
+/// FILE --mcap` holds the file and needs nothing more; one of a plant-sim started with its own
+/// `--plant` needs `replay --plant FILE`, and without it is refused with that said (it
+/// compared the run with the ideal arm and differed at sample 0). Gains with derivative
+/// filters and friction compensation keep them in the recording (they were dropped).
+#[test]
+fn recordings_of_runs_on_a_plant_file_replay_bit_for_bit() {
+    let plant = plant_file("realistic");
+    let sys = start_with(
+        "hil-replay",
+        SystemOptions {
+            plant_args: vec!["--plant".into(), plant.clone()],
+            ..SystemOptions::default()
+        },
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let (own, held) = (dir.path().join("own.mcap"), dir.path().join("held.mcap"));
+    for (file, more) in [(&own, &[][..]), (&held, &["--plant", &plant][..])] {
+        let mut args = vec!["run", "--controller", "fofpd-fopid", "--gains", "hardware"];
+        args.extend_from_slice(&["--duration", "2", "--pace", "asap", "--json", "--mcap"]);
+        args.push(file.to_str().unwrap());
+        args.extend_from_slice(more);
+        assert_eq!(json_of(&ctl(&sys, &args))["valid"], true);
+    }
+    let replay = |file: &std::path::Path, more: &[&str]| {
+        bin("fofpidctl")
+            .args(["replay", "--json"])
+            .arg(file)
+            .args(more)
+            .output()
+            .unwrap()
+    };
+    let refused = replay(&own, &[]);
+    let e = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success() && e.contains("--plant FILE"),
+        "{e}"
+    );
+    for (file, more) in [(&own, &["--plant", &plant][..]), (&held, &[][..])] {
+        let r = json_of(&replay(file, more));
+        assert_eq!(r["identical"], true, "{}: {r}", file.display());
+        assert_eq!(r["compared_samples"], 2001, "{r}");
+    }
+}
+
 #[test]
 fn a_bad_plant_file_stops_plant_sim_with_the_key_named() {
     let dir = tempfile::tempdir().unwrap();
