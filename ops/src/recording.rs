@@ -1095,6 +1095,9 @@ pub struct ReplayReport {
     pub ended_early: Option<String>,
     /// The recorded samples compared with the offline run's, sample by sample.
     pub compared_samples: usize,
+    /// The plant the offline run ran on: a plant file's description, or `None` for the
+    /// specification's ideal arm.
+    pub plant: Option<String>,
     pub itse_recorded: Option<f64>,
     pub itse_offline: Option<f64>,
 }
@@ -1256,6 +1259,7 @@ pub fn replay(
         difference,
         ended_early,
         compared_samples: compared.len(),
+        plant: rig.hardware.as_ref().map(|d| d.describe()),
         itse_recorded: run.itse,
         itse_offline: off.metrics.itse,
     })

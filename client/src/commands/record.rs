@@ -93,8 +93,12 @@ pub fn replay(args: ReplayArgs) -> Result<()> {
         println!("{}", serde_json::to_string(&r)?);
     } else {
         println!(
-            "{} on {}: {} samples recorded, {} offline",
-            r.controller, r.scenario, r.recorded_samples, r.samples
+            "{} on {}: {} samples recorded, {} offline, on {}",
+            r.controller,
+            r.scenario,
+            r.recorded_samples,
+            r.samples,
+            r.plant.as_deref().unwrap_or("the ideal arm")
         );
         if let Some(end) = &r.ended_early {
             println!("the recorded run ended early, {end}: no offline run ends so");
@@ -121,6 +125,10 @@ pub fn replay(args: ReplayArgs) -> Result<()> {
             "the recording is of a run that ended early: its {} samples before the end match \
              offline bit for bit; the rest never ran",
             r.compared_samples
+        ),
+        (Some(_), _) if r.plant.is_none() => bail!(
+            "the replay does not match the recording (replayed on the ideal arm: if the run's \
+             plant-sim read a plant file, give it with --plant FILE)"
         ),
         (Some(_), _) => bail!("the replay does not match the recording"),
     }

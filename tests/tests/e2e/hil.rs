@@ -176,6 +176,13 @@ fn recordings_of_runs_on_a_plant_file_replay_bit_for_bit() {
         let r = json_of(&replay(file, more));
         assert_eq!(r["identical"], true, "{}: {r}", file.display());
         assert_eq!(r["compared_samples"], 2001, "{r}");
+        assert!(
+            r["plant"]
+                .as_str()
+                .unwrap_or_default()
+                .contains("encoder 4096"),
+            "{r}"
+        );
     }
 }
 

@@ -154,6 +154,7 @@ fn a_recorded_lockstep_run_reads_back_and_replays_bit_for_bit() {
     let r: serde_json::Value = serde_json::from_slice(&rep.stdout).unwrap();
     assert_eq!(r["identical"], true, "{r}");
     assert_eq!(r["samples"], 10_001);
+    assert_eq!(r["plant"], serde_json::Value::Null, "the ideal arm: {r}");
     assert_eq!(
         r["itse_recorded"].as_f64().map(f64::to_bits),
         r["itse_offline"].as_f64().map(f64::to_bits)
