@@ -331,19 +331,30 @@ pub struct RunInfo {
 impl RunInfo {
     /// The run's gain set: its parameters with their filters and friction compensation.
     pub fn gain_set(&self) -> Result<GainSet> {
-        let g = GainSet::from_flat(self.controller, &self.gains)?;
-        Ok(GainSet::new(
-            g.gains
-                .with_filters(self.filters.map(|f| (f != 0.0).then_some(f)))
-                .with_friction_wire(self.friction),
-            "recording",
-        )?)
+        gain_set_of(self.controller, &self.gains, self.filters, self.friction)
     }
+}
 
-    /// The `filters` and `friction` fields of `g`.
-    pub fn extras_of(g: &control::Gains) -> ([f64; 3], [[f64; 2]; 3]) {
-        (g.filters().map(|f| f.unwrap_or(0.0)), g.friction_wire())
-    }
+/// `g`'s derivative filters as the metadata keeps them: rad/s per joint, 0 for none.
+pub fn filters_wire(g: &control::Gains) -> [f64; 3] {
+    g.filters().map(|f| f.unwrap_or(0.0))
+}
+
+/// A gain set from the metadata's parameters, filters ([`filters_wire`]) and friction
+/// compensation (`Gains::friction_wire`): a run's and each switch's.
+fn gain_set_of(
+    c: ControllerId,
+    flat: &[f64],
+    filters: [f64; 3],
+    friction: [[f64; 2]; 3],
+) -> Result<GainSet> {
+    let g = GainSet::from_flat(c, flat)?;
+    Ok(GainSet::new(
+        g.gains
+            .with_filters(filters.map(|f| (f != 0.0).then_some(f)))
+            .with_friction_wire(friction),
+        "recording",
+    )?)
 }
 
 /// A switch as the recording's metadata keeps it (JSON: shortest round-trip decimals).
@@ -372,8 +383,8 @@ impl SwitchMeta {
             gains: (0..3)
                 .flat_map(|j| s.gains.joint(j).into_iter().map(|(_, v)| v))
                 .collect(),
-            filters: RunInfo::extras_of(&s.gains).0,
-            friction: RunInfo::extras_of(&s.gains).1,
+            filters: filters_wire(&s.gains),
+            friction: s.gains.friction_wire(),
             transfer: transfer.into(),
             ramp_periods,
         }
@@ -383,13 +394,7 @@ impl SwitchMeta {
         let bad =
             |what: &str| OpsError::invalid("fofpid.run metadata", format!("switches: {what}"));
         let c: ControllerId = self.controller.parse().map_err(|_| bad("controller"))?;
-        let g = GainSet::from_flat(c, &self.gains)?;
-        let g = GainSet::new(
-            g.gains
-                .with_filters(self.filters.map(|f| (f != 0.0).then_some(f)))
-                .with_friction_wire(self.friction),
-            "recording",
-        )?;
+        let g = gain_set_of(c, &self.gains, self.filters, self.friction)?;
         let transfer = self
             .transfer
             .parse::<TransferKind>()
@@ -1073,8 +1078,8 @@ impl Recording {
             itse: None,
             switches,
             plant: None,
-            filters: RunInfo::extras_of(&set.gains).0,
-            friction: RunInfo::extras_of(&set.gains).1,
+            filters: filters_wire(&set.gains),
+            friction: set.gains.friction_wire(),
         })
     }
 }

@@ -35,6 +35,12 @@ fn duration_s(s: &str) -> Result<f64, String> {
     number_in(s, 0.01, 3600.0)
 }
 
+/// `ticks` periods in seconds (ticks × period in ns / 1e9: one rounding, so that 7.77 s reads
+/// 7.77).
+fn seconds(ticks: u64) -> f64 {
+    (ticks * arm::PERIOD_NS) as f64 / 1e9
+}
+
 impl TargetArgs {
     pub fn gain_set(&self) -> Result<GainSet> {
         Ok(GainSet::resolve(&self.gains, self.controller)?)
@@ -50,10 +56,9 @@ impl TargetArgs {
         scen
     }
 
-    /// The run time of [`Self::run_scenario`], s (ticks × period in ns / 1e9: one rounding,
-    /// so that 7.77 s reads 7.77).
+    /// The run time of [`Self::run_scenario`], s.
     pub fn run_seconds(&self) -> f64 {
-        (self.run_scenario().ticks * arm::PERIOD_NS) as f64 / 1e9
+        seconds(self.run_scenario().ticks)
     }
 
     /// How the scenario is named in a title: `tracking`, or `tracking (first 4 s)`.
@@ -243,7 +248,6 @@ impl SwitchArgs {
         }))
     }
 
-    /// The same switch for the offline loop: at the tick of --switch-at.
     /// The switch asked for as the offline loop takes it, refused (with where the run ends)
     /// if it falls at or after the end of `scen`, offline and over IPC alike.
     pub fn offline(
@@ -263,8 +267,8 @@ impl SwitchArgs {
         if let Some(s) = switches.iter().find(|s| s.tick >= scen.ticks) {
             anyhow::bail!(
                 "--switch-at {} s: the run ends at {} s",
-                s.tick as f64 * arm::TS,
-                scen.ticks as f64 * arm::TS
+                seconds(s.tick),
+                seconds(scen.ticks)
             );
         }
         Ok(switches)

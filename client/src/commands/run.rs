@@ -105,8 +105,8 @@ pub fn exec(args: Args) -> Result<()> {
                         itse: out.metrics.itse,
                         switches: switches.clone(),
                         plant: plant_text.clone(),
-                        filters: RunInfo::extras_of(&gains.gains).0,
-                        friction: RunInfo::extras_of(&gains.gains).1,
+                        filters: recording::filters_wire(&gains.gains),
+                        friction: gains.gains.friction_wire(),
                     };
                     Ok((out, Some(info)))
                 })?;
