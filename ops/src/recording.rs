@@ -1126,6 +1126,15 @@ pub fn replay(
     nominal: Option<arm::ArmParams>,
 ) -> Result<ReplayReport> {
     let run = rec.run()?;
+    if run.sync != SyncMode::Lockstep {
+        return Err(OpsError::invalid(
+            "replay",
+            format!(
+                "the recorded run is {}-coupled: only lockstep runs are deterministic (in free coupling the plant integrates on its own clock)",
+                run.sync
+            ),
+        ));
+    }
     let plant = match (plant, &run.plant) {
         (Some(d), _) => Some(d),
         (None, Some((path, text))) => Some(
@@ -1151,15 +1160,6 @@ pub fn replay(
         hardware: plant,
         nominal,
     };
-    if run.sync != SyncMode::Lockstep {
-        return Err(OpsError::invalid(
-            "replay",
-            format!(
-                "the recorded run is {}-coupled: only lockstep runs are deterministic (in free coupling the plant integrates on its own clock)",
-                run.sync
-            ),
-        ));
-    }
     let set = run.gain_set()?;
     let mut scenario = run.scenario.scenario();
     scenario.ticks = run.ticks;
@@ -1214,8 +1214,7 @@ pub fn replay(
             tel.len(),
             off.trajectory.len()
         ));
-    }
-    if compared.len() > off.trajectory.len() {
+    } else if compared.len() > off.trajectory.len() {
         difference = Some(format!(
             "{} samples recorded before the run ended, {} offline",
             compared.len(),
