@@ -20,12 +20,18 @@ use shm_schema::{Cause, DaemonState, PlantState, SafeAction, WireEnum};
 
 const DEADLINE: u64 = 10;
 const PERIOD_NS: u64 = 1_000_000;
+/// Both services' loops at SCHED_FIFO (plant-sim's too; its default is the normal scheduler):
+/// 10 ms deadlines are what these tests time, and the normal scheduler let CPU-bound
+/// neighbours (the offline tests beside them, outside the test lock) keep a plant that long
+/// from running: 2-3 of these 7 tests failed in each of three runs beside three busy loops.
+const PRIORITY: u8 = 80;
 
 fn system(tag: &str) -> TestSystem {
     start_with(
         tag,
         SystemOptions {
             deadline_ms: Some(DEADLINE),
+            priority: Some(PRIORITY),
             ..Default::default()
         },
     )
