@@ -116,21 +116,36 @@ pub fn bin(name: &str) -> Command {
     Command::new(bin_path(name))
 }
 
-/// One test at a time runs real-time systems or heavy loads, across test processes (cargo and
-/// nextest alike): on a 2-core machine, parallel systems starve each other and their
-/// deadlines fire. Held until dropped. (The chaos soak, with 200 ms deadlines, runs without
-/// it: `e2e/chaos.rs`.)
-pub struct Exclusive(File);
+/// The machine-wide test lock (a file in the build directory, across test processes: cargo
+/// and nextest alike), held until dropped. Most tests that run a system, load the machine or
+/// time something take it exclusive and run alone: on a 2-core machine, parallel systems
+/// starve each other and their deadlines fire (with three harness threads and every system
+/// shared, six tests' plants were late past 100 ms in one run). A test whose system runs at real-time
+/// pace on little CPU and whose assertions are about what it says and records, not when
+/// ([`start_sharing`]: the verdicts under injected faults, what a watcher or a recording
+/// sees), takes it shared: one such test per harness thread at once (two on a 2-core
+/// machine), where the end-to-end binary spent its time waiting on real time. (The chaos
+/// soak, with 200 ms deadlines, runs without it: `e2e/chaos.rs`.)
+pub struct TestLock(File);
 
-impl Drop for Exclusive {
+impl Drop for TestLock {
     fn drop(&mut self) {
         // SAFETY: unlocking our own open file descriptor.
         unsafe { libc::flock(self.0.as_raw_fd(), libc::LOCK_UN) };
     }
 }
 
-/// Waits for the machine-wide test lock (a file in the build directory).
-pub fn exclusive() -> Exclusive {
+/// Waits for the test lock alone: no other test holds it, shared or not.
+pub fn exclusive() -> TestLock {
+    test_lock(libc::LOCK_EX)
+}
+
+/// Waits for the test lock beside other tests that share it (none holds it alone).
+pub fn shared() -> TestLock {
+    test_lock(libc::LOCK_SH)
+}
+
+fn test_lock(how: libc::c_int) -> TestLock {
     let path = bin_dir().join("e2e-systems.lock");
     let f = File::options()
         .create(true)
@@ -138,16 +153,16 @@ pub fn exclusive() -> Exclusive {
         .write(true)
         .open(&path)
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    // SAFETY: flock on a descriptor we own; blocks until the other test is done.
-    let rc = unsafe { libc::flock(f.as_raw_fd(), libc::LOCK_EX) };
+    // SAFETY: flock on a descriptor we own; blocks until the lock can be had that way.
+    let rc = unsafe { libc::flock(f.as_raw_fd(), how) };
     assert_eq!(rc, 0, "flock {}", path.display());
-    Exclusive(f)
+    TestLock(f)
 }
 
 /// A started system that holds the test lock while it runs.
 pub struct TestSystem {
     pub sys: System,
-    _lock: Exclusive,
+    _lock: TestLock,
 }
 
 impl std::ops::Deref for TestSystem {
@@ -165,14 +180,28 @@ impl std::ops::DerefMut for TestSystem {
 
 /// Starts `plant-sim` and `fofpidd` in the namespace `t-TAG-PID`, logging to this stderr, with
 /// the deadlines of the systems fofpidctl starts for itself (runs that must be VALID on a
-/// shared machine).
+/// shared machine), holding the test lock alone ([`TestLock`]).
 pub fn start(tag: &str) -> TestSystem {
     start_with(tag, SystemOptions::default())
 }
 
 /// As [`start`], with more options (daemon or plant arguments, deadlines).
 pub fn start_with(tag: &str, opts: SystemOptions) -> TestSystem {
-    let lock = exclusive();
+    start_holding(exclusive(), tag, opts)
+}
+
+/// As [`start`], holding the test lock shared: for a test whose runs are at real-time pace
+/// (free, or lockstep `--pace realtime`) and whose assertions are not about time.
+pub fn start_sharing(tag: &str) -> TestSystem {
+    start_sharing_with(tag, SystemOptions::default())
+}
+
+/// As [`start_sharing`], with more options.
+pub fn start_sharing_with(tag: &str, opts: SystemOptions) -> TestSystem {
+    start_holding(shared(), tag, opts)
+}
+
+fn start_holding(lock: TestLock, tag: &str, opts: SystemOptions) -> TestSystem {
     let sys = System::start(SystemOptions {
         namespace: Some(format!("t-{tag}-{}", std::process::id())),
         bin_dir: Some(bin_dir()),

@@ -8,7 +8,7 @@ use std::io::{BufRead, BufReader};
 use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
-use e2e_tests::{bin, ctl, start};
+use e2e_tests::{bin, ctl, start, start_sharing};
 use futures_util::{SinkExt, StreamExt};
 use serde_json::{json, Value};
 use tokio_tungstenite::tungstenite::client::IntoClientRequest;
@@ -179,7 +179,7 @@ async fn gather(ws: &mut Ws, secs: f64, mut seen: Seen, subs: &mut BTreeMap<u32,
 
 #[test]
 fn an_independent_client_subscribes_to_every_channel_and_each_message_fits_its_schema() {
-    let sys = start("foxglove");
+    let sys = start_sharing("foxglove");
     let (_fox, port) = foxglove(&sys.namespace);
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
@@ -442,7 +442,7 @@ fn watcher_count(ns: &str) -> usize {
 
 #[test]
 fn a_recording_replays_with_playback_control() {
-    let sys = start("fgreplay");
+    let sys = start_sharing("fgreplay");
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("run.mcap");
     let out = ctl(

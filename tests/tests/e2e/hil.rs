@@ -2,7 +2,7 @@
 //! delay, motor lag, friction all on) and fofpidd in lockstep give the same bits as
 //! `fofpidctl simulate --plant` offline.
 
-use e2e_tests::{bin, ctl, start_with, SystemOptions};
+use e2e_tests::{bin, ctl, start_sharing, start_with, SystemOptions};
 use serde_json::Value;
 
 fn plant_file(name: &str) -> String {
@@ -286,7 +286,7 @@ fn run_in_background(sys: &e2e_tests::TestSystem, args: &[&str]) -> std::process
 /// a dropout is a state timeout within the state deadline (100 periods for test systems).
 #[test]
 fn injected_faults_get_their_daemon_reaction_and_then_a_valid_run() {
-    let sys = start_with("inject", SystemOptions::default());
+    let sys = start_sharing("inject");
     // (inject flags, run flags, the daemon's reaction, first and last state it may react at)
     type Case<'a> = (&'a [&'a str], &'a [&'a str], &'a str, u64, u64);
     let cases: [Case; 3] = [
@@ -706,7 +706,7 @@ fn run_with_a_plant_file_for_one_run() {
 /// scenario: the last fault begins at 4 s.
 #[test]
 fn injected_faults_the_daemon_cannot_see_give_an_under_fault_verdict() {
-    let sys = start_with("inject2", SystemOptions::default());
+    let sys = start_sharing("inject2");
     let mut run = run_in_background(
         &sys,
         &[

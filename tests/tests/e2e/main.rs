@@ -2,7 +2,9 @@
 //! separate processes over iceoryx2 (no mock transport). One binary instead of one per file
 //! links the helpers once, and lets the tests that need the machine to themselves
 //! (`e2e_tests::exclusive`: real-time systems, heavy loads) take turns while the rest — the
-//! chaos soak's 40 s among them — run beside them on the harness's other thread.
+//! chaos soak's 40 s among them — run beside them on the harness's other thread; the light
+//! real-time ones (`e2e_tests::start_sharing`: runs at real-time pace whose assertions are not
+//! about time) share the lock, two at once.
 //! `fuzz_inputs` stays a binary of its own: it replaces the global allocator.
 //!
 //! libtest starts the tests in the order of their names, so the modules' names are a

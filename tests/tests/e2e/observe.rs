@@ -7,7 +7,7 @@ use std::net::TcpStream;
 use std::process::{Child, Stdio};
 use std::time::Duration;
 
-use e2e_tests::{bin, ctl, signal, start};
+use e2e_tests::{bin, ctl, signal, start, start_sharing};
 
 fn scrape(addr: &str) -> (String, prometheus_parse::Scrape) {
     let mut s = TcpStream::connect(addr).unwrap();
@@ -70,7 +70,7 @@ impl Drop for Killed {
 
 #[test]
 fn exporter_serves_prometheus_text_whose_counters_grow_during_a_run() {
-    let sys = start("exporter");
+    let sys = start_sharing("exporter");
     let mut child = bin("fofpidctl")
         .args([
             "exporter",

@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 use std::process::Stdio;
 
-use e2e_tests::{bin, ctl, start};
+use e2e_tests::{bin, ctl, start, start_sharing};
 
 fn read(
     path: &std::path::Path,
@@ -221,7 +221,7 @@ fn a_recorded_lockstep_run_reads_back_and_replays_bit_for_bit() {
 /// ended, and still exits non-zero, since the recording is not of a whole run.
 #[test]
 fn a_run_ended_early_replays_the_part_that_ran() {
-    let sys = start("mcap-stop");
+    let sys = start_sharing("mcap-stop");
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("stopped.mcap");
     let mut run = bin("fofpidctl")
@@ -269,7 +269,7 @@ fn a_run_ended_early_replays_the_part_that_ran() {
 
 #[test]
 fn record_sees_every_message_of_another_clients_run() {
-    let sys = start("record");
+    let sys = start_sharing("record");
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("live.mcap");
     let mut rec = bin("fofpidctl")

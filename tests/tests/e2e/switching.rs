@@ -6,7 +6,7 @@ use std::path::Path;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use e2e_tests::{bin, ctl, start};
+use e2e_tests::{bin, ctl, start, start_sharing};
 use serde_json::Value;
 
 fn json_of(out: &std::process::Output) -> Value {
@@ -172,7 +172,7 @@ fn bumpless_switch_during_a_lockstep_run_equals_offline() {
 /// refused with the field and the range, and the run goes on untouched to a VALID end.
 #[test]
 fn gain_change_during_a_free_run_and_a_refused_one() {
-    let sys = start("set");
+    let sys = start_sharing("set");
     let runner = background_run(&sys, "3", &[]);
     wait_running(&sys);
     std::thread::sleep(Duration::from_millis(500));
@@ -244,7 +244,8 @@ fn switch_without_a_run_is_refused() {
 }
 
 /// A system whose fofpidd accepts `inject` and, with `fallback`, has `ob-iofpid` (tuned) as
-/// its `[fallback]`, holding the arm.
+/// its `[fallback]`, holding the arm; beside one other test (free real-time runs whose verdicts
+/// are checked, not their timing).
 fn system_with(
     tag: &str,
     fallback: bool,
@@ -260,7 +261,7 @@ fn system_with(
         daemon_args.extend(["--config".to_string(), p.display().to_string()]);
         p
     });
-    let sys = e2e_tests::start_with(
+    let sys = e2e_tests::start_sharing_with(
         tag,
         e2e_tests::SystemOptions {
             daemon_args,
@@ -423,7 +424,7 @@ fn every_inject_kind_gets_the_verdict_the_readme_lists() {
         .collect();
     assert_eq!(rows.len(), 9, "{table}");
     let mut seen = Vec::new();
-    // One system at a time (the test lock): the rows without a fallback, then those with.
+    // One system at a time: the rows without a fallback, then those with.
     for fallback in [false, true] {
         let (sys, config) =
             system_with(if fallback { "verdicts-fb" } else { "verdicts" }, fallback);
@@ -558,7 +559,7 @@ fn a_recorded_run_with_a_switch_replays_bit_for_bit() {
 /// and `replay` re-runs the run with both, every sample bit for bit.
 #[test]
 fn record_alone_replays_a_run_with_a_switch_and_a_gain_change() {
-    let sys = start("switch-record");
+    let sys = start_sharing("switch-record");
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("live.mcap");
     let mut rec = bin("fofpidctl")
