@@ -116,6 +116,9 @@ pub struct IpcRun {
     pub daemon_fault: Option<(Cause, u64)>,
     /// The fallback's take-over, as fofpidd's status told it (`ipc::run` fills it in).
     pub fallback: Option<String>,
+    /// The plant file plant-sim ran the run on, as its setup reply named it (`ipc::run` fills
+    /// it in); `None`: the ideal arm.
+    pub plant: Option<String>,
     /// The verdict ([`Outcome::of`], set by `ipc::run` once everything is known).
     pub outcome: Outcome,
 }
@@ -592,6 +595,7 @@ impl Collector {
             switched_at: self.switched_at,
             daemon_fault: self.daemon_fault,
             fallback: None,
+            plant: None,
             outcome: Outcome::Invalid,
         };
         run.outcome = Outcome::of(&run);

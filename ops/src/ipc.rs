@@ -66,13 +66,15 @@ pub fn run(
         crate::connection::load_request(gains, settings.control),
         "the gain set",
     )?;
-    conn.plant_ok(
-        PlantRequest {
-            plant_path: settings.plant_path,
-            ..PlantRequest::setup(scenario, run_id, settings.sync, settings.pace)
-        },
-        "the scenario",
-    )?;
+    let plant_file = conn
+        .plant_ok(
+            PlantRequest {
+                plant_path: settings.plant_path,
+                ..PlantRequest::setup(scenario, run_id, settings.sync, settings.pace)
+            },
+            "the scenario",
+        )?
+        .plant_file();
     // Samples of earlier runs still buffered are not ours.
     let telemetry = conn.telemetry()?;
     while let Ok(Some(_)) = telemetry.receive() {}
@@ -259,6 +261,7 @@ pub fn run(
     if let Some(span) = &run.plant_fault {
         run.problems.push(span.describe());
     }
+    run.plant = plant_file;
     run.outcome = crate::collect::Outcome::of(&run);
     Ok(run)
 }

@@ -44,6 +44,10 @@ pub struct PlantService {
     injected: Vec<Fault>,
     /// A plant file the current run's setup asked for (instead of `desc`).
     run_desc: Option<PlantDesc>,
+    /// The files behind `desc` (plant-sim's `--plant`, absolute) and `run_desc` (the setup's),
+    /// as replies name them ([`PlantReply::plant_path`]); empty: the ideal arm, none.
+    own_plant: [u8; PLANT_PATH_LEN],
+    run_plant: [u8; PLANT_PATH_LEN],
     state_pub: Publisher<ipc::Service, JointState, ()>,
     torque_sub: Subscriber<ipc::Service, TorqueCommand, ()>,
     server: Server<ipc::Service, PlantRequest, (), PlantReply, ()>,
@@ -164,6 +168,11 @@ impl PlantService {
         })?;
         let (watch, states) = rtrb::RingBuffer::new(8192);
         let relay = WatchRelay::start(names, states)?;
+        let mut own_plant = [0; PLANT_PATH_LEN];
+        if let Some(p) = &cfg.plant {
+            let p = std::path::absolute(p).unwrap_or_else(|_| p.clone());
+            set_message(&mut own_plant, &p.display().to_string());
+        }
         Ok(PlantService {
             watch: std::cell::RefCell::new(watch),
             _relay: relay,
@@ -175,6 +184,8 @@ impl PlantService {
             desc,
             injected: Vec::with_capacity(16),
             run_desc: None,
+            own_plant,
+            run_plant: [0; PLANT_PATH_LEN],
             state: PlantState::Idle,
             setup: None,
             tick: 0,
@@ -276,6 +287,11 @@ impl PlantService {
             pid: std::process::id(),
             fault: self.fault,
             rt: self.rt,
+            plant_path: if self.run_desc.is_some() {
+                self.run_plant
+            } else {
+                self.own_plant
+            },
             ..Default::default()
         };
         set_message(
@@ -319,12 +335,14 @@ impl PlantService {
                         .position(|b| *b == 0)
                         .unwrap_or(PLANT_PATH_LEN);
                     self.run_desc = None;
+                    self.run_plant = [0; PLANT_PATH_LEN];
                     if end > 0 {
                         let path = String::from_utf8_lossy(&req.plant_path[..end]).into_owned();
                         match PlantDesc::read(std::path::Path::new(&path)) {
                             Ok(d) => {
                                 tracing::info!("run {}: plant {}", setup.run_id, d.describe());
                                 self.run_desc = Some(d);
+                                self.run_plant = req.plant_path;
                             }
                             Err(e) => {
                                 tracing::warn!("refused setup: {e}");

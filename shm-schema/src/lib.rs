@@ -28,8 +28,9 @@ pub use services::*;
 
 /// Version of every payload below. Bump it with any change of layout or meaning.
 /// v2: fault causes, safe actions, leases and fault records. v5: torque commands numbered,
-/// the daemon's overruns counted for its life.
-pub const PROTOCOL_VERSION: u32 = 7;
+/// the daemon's overruns counted for its life. v8: the plant's reply names the plant file its
+/// runs are on.
+pub const PROTOCOL_VERSION: u32 = 8;
 /// Default namespace prefix of the service names.
 pub const DEFAULT_NAMESPACE: &str = "fofpid";
 /// Parameter slots per joint in a gain vector (the largest structures have 8).
@@ -857,7 +858,7 @@ impl Default for PlantRequest {
 
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fofpid.PlantReply.v3")]
+#[type_name("fofpid.PlantReply.v4")]
 pub struct PlantReply {
     pub protocol: u32,
     pub ok: u32,
@@ -880,6 +881,10 @@ pub struct PlantReply {
     pub message: [u8; MESSAGE_LEN],
     /// The real-time set-up in force (the plant loop's thread), read back after set-up.
     pub rt: RtState,
+    /// The plant file the run set up now is on (the setup's, else plant-sim's own
+    /// `--plant`), or with no run set up plant-sim's own: an absolute path, NUL-padded UTF-8;
+    /// empty: the ideal arm of the SPEC.
+    pub plant_path: [u8; PLANT_PATH_LEN],
 }
 
 impl PlantReply {
@@ -888,6 +893,11 @@ impl PlantReply {
     }
     pub fn message(&self) -> String {
         message(&self.message)
+    }
+    /// [`PlantReply::plant_path`]: `None` for the ideal arm.
+    pub fn plant_file(&self) -> Option<String> {
+        let text = message(&self.plant_path);
+        (!text.is_empty()).then_some(text)
     }
 }
 
@@ -907,6 +917,7 @@ impl Default for PlantReply {
             fault: FaultRecord::default(),
             message: [0; MESSAGE_LEN],
             rt: RtState::default(),
+            plant_path: [0; PLANT_PATH_LEN],
         }
     }
 }

@@ -157,6 +157,8 @@ pub fn run_json(run: &IpcRun, target: &TargetArgs, gains: &GainSet) -> serde_jso
     // The run time asked for (the scenario's, or --duration's), s.
     v["duration_s"] = json!(target.run_seconds());
     v["gains"] = json!(gains.origin);
+    // The plant file plant-sim ran it on (this run's --plant, or its own), null: the ideal arm.
+    v["plant"] = json!(run.plant);
     // VALID: it counts as the controller's result (a true divergence included, SPEC §9).
     v["valid"] = json!(run.outcome.counts());
     v["outcome"] = json!(run.outcome.as_str());
@@ -199,6 +201,13 @@ pub fn switch_json(r: &shm_schema::SwitchRecord) -> serde_json::Value {
     })
 }
 
+/// How `run` and `status` name a plant file, or its absence.
+pub fn plant_text(file: Option<&str>) -> String {
+    file.map_or("the ideal arm (no plant file)".to_string(), |f| {
+        format!("plant file {f}")
+    })
+}
+
 pub fn print_run(run: &IpcRun, target: &TargetArgs, gains: &GainSet) {
     let title = format!(
         "{} on {} (gains {}), over IPC",
@@ -208,6 +217,7 @@ pub fn print_run(run: &IpcRun, target: &TargetArgs, gains: &GainSet) {
     );
     print!("{}", results::metrics_table(&title, &run.metrics));
     print!("{}", ops::collect::run_timing_table(&run.timing));
+    println!("  plant: {}", plant_text(run.plant.as_deref()));
     println!(
         "  verdict: {} (exit {})",
         run.outcome.as_str().to_uppercase(),

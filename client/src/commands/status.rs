@@ -78,6 +78,8 @@ fn print_status(d: &DaemonReply, p: Option<&PlantReply>, json: bool) {
                 "late": p.late,
                 "missing": p.missing,
                 "message": p.message(),
+                // The plant file of the run set up (or plant-sim's own); null: the ideal arm.
+                "plant_file": p.plant_file(),
                 "rt": rt_json(&p.rt),
             })),
         });
@@ -129,6 +131,10 @@ fn print_status(d: &DaemonReply, p: Option<&PlantReply>, json: bool) {
         None => println!("plant-sim: not answering"),
     }
     if let Some(p) = p {
+        println!(
+            "  plant: {}",
+            super::run::plant_text(p.plant_file().as_deref())
+        );
         print_rt(&p.rt);
     }
 }

@@ -12,6 +12,19 @@ fn plant_file(name: &str) -> String {
     )
 }
 
+/// Whether `named` (a run's `plant`, a status's `plant_file`) is the file `path`.
+fn names_file(named: &Value, path: &str) -> bool {
+    let canon = |p: &str| std::fs::canonicalize(p).ok();
+    named
+        .as_str()
+        .is_some_and(|n| canon(n).is_some() && canon(n) == canon(path))
+}
+
+/// The plant file plant-sim's status names, as `status --json` gives it.
+fn status_plant_file(sys: &e2e_tests::TestSystem) -> Value {
+    json_of(&ctl(sys, &["status", "--json"]))["plant"]["plant_file"].clone()
+}
+
 /// `fofpidctl simulate ARGS` (offline), its JSON.
 fn simulate(args: &[&str]) -> Value {
     json_of(
@@ -42,6 +55,9 @@ fn realistic_plant_offline_equals_lockstep_bit_for_bit() {
             ..SystemOptions::default()
         },
     );
+    // Its status names its plant file before any run.
+    let named = status_plant_file(&sys);
+    assert!(names_file(&named, &plant), "status: {named}");
     // A gain set with derivative filters (a different cut-off per joint): the daemon runs
     // them as the offline loop does ...
     let dir = tempfile::tempdir().unwrap();
@@ -83,6 +99,11 @@ fn realistic_plant_offline_equals_lockstep_bit_for_bit() {
                 "--json",
             ],
         ));
+        assert!(
+            names_file(&ipc["plant"], &plant),
+            "{c}/{s}: {}",
+            ipc["plant"]
+        );
         let off = simulate(&[
             "--controller",
             c,
@@ -674,6 +695,10 @@ fn run_with_a_plant_file_for_one_run() {
     let mut with: Vec<&str> = args.to_vec();
     with.extend(["--plant", &plant]);
     let ipc = json_of(&ctl(&sys, &with));
+    // The run and plant-sim's status after it name the file; the next plain run, the ideal arm.
+    assert!(names_file(&ipc["plant"], &plant), "{}", ipc["plant"]);
+    let named = status_plant_file(&sys);
+    assert!(names_file(&named, &plant), "status: {named}");
     let off = simulate(&["--controller", "tb-fofpid", "--plant", &plant, "--json"]);
     assert_eq!(
         ipc["itse"].as_f64().map(f64::to_bits),
@@ -681,6 +706,8 @@ fn run_with_a_plant_file_for_one_run() {
         "{ipc} vs {off}"
     );
     let plain = json_of(&ctl(&sys, &args));
+    assert_eq!(plain["plant"], Value::Null, "the ideal arm: {plain}");
+    assert_eq!(status_plant_file(&sys), Value::Null);
     let ideal = simulate(&["--controller", "tb-fofpid", "--json"]);
     assert_eq!(
         plain["itse"].as_f64().map(f64::to_bits),
