@@ -104,6 +104,7 @@ fn status_schema() -> String {
                     "late": {"type": "integer", "minimum": 0, "description": "free coupling: ticks integrated with an older torque"},
                     "missing": {"type": "integer", "minimum": 0, "description": "free coupling: ticks with no torque yet"},
                     "fault": fault,
+                    "plant_file": {"type": ["string", "null"], "description": "the plant file of the run set up (else plant-sim's own --plant); null: the ideal arm"},
                     "message": {"type": "string"}
                 },
                 "required": ["up", "state", "message"]
@@ -183,6 +184,7 @@ fn plant_json(p: Option<&PlantReply>, error: Option<&str>) -> Value {
             "late": p.late,
             "missing": p.missing,
             "fault": fault_json(&p.fault),
+            "plant_file": p.plant_file(),
             "message": p.message(),
         }),
         None => json!({"up": false, "state": "down", "message": error.unwrap_or("")}),
