@@ -120,9 +120,9 @@ pub fn bin(name: &str) -> Command {
 /// and nextest alike), held until dropped. Most tests that run a system, load the machine or
 /// time something take it exclusive and run alone: on a 2-core machine, parallel systems
 /// starve each other and their deadlines fire (with three harness threads and most systems
-/// shared, six tests' plants were late past 100 ms in one run). A test whose system runs at real-time
-/// pace on little CPU and whose assertions are about what it says and records, not when
-/// ([`start_sharing`]: the verdicts under injected faults, what a watcher or a recording
+/// shared, six tests' plants were late past 100 ms in one run). A test whose system runs at
+/// real-time pace on little CPU and whose assertions are about what it says and records, not
+/// when ([`start_sharing`]: the verdicts under injected faults, what a watcher or a recording
 /// sees), takes it shared: one such test per harness thread at once (two on a 2-core
 /// machine), where the end-to-end binary spent its time waiting on real time. (The chaos
 /// soak, with 200 ms deadlines, runs without it: `e2e/chaos.rs`.)
