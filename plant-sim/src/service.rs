@@ -42,12 +42,12 @@ pub struct PlantService {
     desc: PlantDesc,
     /// Faults injected since the last tick, for the run in progress.
     injected: Vec<Fault>,
-    /// A plant file the current run's setup asked for (instead of `desc`).
-    run_desc: Option<PlantDesc>,
-    /// The files behind `desc` (plant-sim's `--plant`, absolute) and `run_desc` (the setup's),
-    /// as replies name them ([`PlantReply::plant_path`]); empty: the ideal arm, none.
+    /// A plant file the current run's setup asked for (instead of `desc`), with its path as
+    /// the setup carried it.
+    run_plant: Option<(PlantDesc, [u8; PLANT_PATH_LEN])>,
+    /// The file behind `desc` (plant-sim's `--plant`, absolute), as replies name it
+    /// ([`PlantReply::plant_path`]); empty: the ideal arm.
     own_plant: [u8; PLANT_PATH_LEN],
-    run_plant: [u8; PLANT_PATH_LEN],
     state_pub: Publisher<ipc::Service, JointState, ()>,
     torque_sub: Subscriber<ipc::Service, TorqueCommand, ()>,
     server: Server<ipc::Service, PlantRequest, (), PlantReply, ()>,
@@ -183,9 +183,8 @@ impl PlantService {
             cfg,
             desc,
             injected: Vec::with_capacity(16),
-            run_desc: None,
+            run_plant: None,
             own_plant,
-            run_plant: [0; PLANT_PATH_LEN],
             state: PlantState::Idle,
             setup: None,
             tick: 0,
@@ -287,11 +286,7 @@ impl PlantService {
             pid: std::process::id(),
             fault: self.fault,
             rt: self.rt,
-            plant_path: if self.run_desc.is_some() {
-                self.run_plant
-            } else {
-                self.own_plant
-            },
+            plant_path: self.run_plant.map_or(self.own_plant, |(_, path)| path),
             ..Default::default()
         };
         set_message(
@@ -329,20 +324,13 @@ impl PlantService {
             PlantCommand::Setup => match req.decode_setup() {
                 Ok(setup) => {
                     // A plant file for this run only, read now so a bad one refuses the setup.
-                    let end = req
-                        .plant_path
-                        .iter()
-                        .position(|b| *b == 0)
-                        .unwrap_or(PLANT_PATH_LEN);
-                    self.run_desc = None;
-                    self.run_plant = [0; PLANT_PATH_LEN];
-                    if end > 0 {
-                        let path = String::from_utf8_lossy(&req.plant_path[..end]).into_owned();
+                    let path = message(&req.plant_path);
+                    self.run_plant = None;
+                    if !path.is_empty() {
                         match PlantDesc::read(std::path::Path::new(&path)) {
                             Ok(d) => {
                                 tracing::info!("run {}: plant {}", setup.run_id, d.describe());
-                                self.run_desc = Some(d);
-                                self.run_plant = req.plant_path;
+                                self.run_plant = Some((d, req.plant_path));
                             }
                             Err(e) => {
                                 tracing::warn!("refused setup: {e}");
@@ -627,7 +615,7 @@ impl PlantService {
         };
         // The scenario on the file's arm, with its sensors and drives; fresh every run (the
         // noise starts again from the seed).
-        let desc = self.run_desc.unwrap_or(self.desc);
+        let desc = self.run_plant.map_or(self.desc, |(d, _)| d);
         let mut hw = HardwarePlant::new(&desc, &desc.apply(&setup.scenario));
         // Drop torques of earlier runs still in the buffer.
         while let Ok(Some(_)) = self.torque_sub.receive() {}

@@ -17,7 +17,8 @@ fn names_file(named: &Value, path: &str) -> bool {
     let canon = |p: &str| std::fs::canonicalize(p).ok();
     named
         .as_str()
-        .is_some_and(|n| canon(n).is_some() && canon(n) == canon(path))
+        .and_then(canon)
+        .is_some_and(|n| canon(path) == Some(n))
 }
 
 /// The plant file plant-sim's status names, as `status --json` gives it.
