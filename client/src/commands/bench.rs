@@ -56,6 +56,11 @@ pub struct Args {
     /// (SIGTERM to its process group) when the benchmark ends.
     #[arg(long, value_name = "CMD")]
     attach: Option<String>,
+    /// Seconds (0-60) between starting --attach's command and the first phase, so that its
+    /// start-up (discovery, connections) is not in the figures.
+    #[arg(long, value_name = "SECONDS", default_value_t = 3, requires = "attach",
+          value_parser = clap::value_parser!(u64).range(0..=60))]
+    attach_settle: u64,
 }
 
 pub fn exec(args: Args) -> Result<()> {
@@ -93,6 +98,7 @@ pub fn exec(args: Args) -> Result<()> {
         load: args.load,
         os_floor: args.os_floor,
         attach: args.attach,
+        attach_settle_s: args.attach_settle,
     };
     let report = bench::run(opts, command_line, &stop);
     print!("{}", bench::markdown(&report));

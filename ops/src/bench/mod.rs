@@ -105,6 +105,8 @@ pub struct BenchOptions {
     pub os_floor: OsFloor,
     /// A shell command run beside the system for the whole benchmark (`{ns}`: its namespace).
     pub attach: Option<String>,
+    /// Seconds between starting `attach` and the first phase.
+    pub attach_settle_s: u64,
 }
 
 /// The `--attach` command, in a process group of its own, ended with it.
@@ -253,7 +255,11 @@ pub fn run(opts: BenchOptions, command_line: String, stop: &AtomicBool) -> Bench
             Ok(a) => {
                 tracing::info!("attached `{cmd}` to namespace {}", sys.namespace);
                 // Its start-up (discovery, connections) is not the steady cost measured.
-                std::thread::sleep(std::time::Duration::from_secs(3));
+                // Checking `stop` every 50 ms: Ctrl-C ends the wait too.
+                let until = Instant::now() + Duration::from_secs(opts.attach_settle_s);
+                while Instant::now() < until && !stop.load(Ordering::Relaxed) {
+                    std::thread::sleep(Duration::from_millis(50));
+                }
                 Some(a)
             }
             Err(e) => {

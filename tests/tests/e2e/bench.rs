@@ -130,6 +130,9 @@ fn builtin_floor_and_missing_load_tool_still_measure() {
                 "echo {{ns}} > {}/attached; exec /bin/sleep 6061",
                 dir.path().display()
             ),
+            // The command's start-up is not measured here; no wait for it.
+            "--attach-settle",
+            "0",
             "--out",
         ])
         .arg(dir.path())
@@ -189,6 +192,15 @@ fn bad_flags_are_refused_with_their_range() {
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(
         !out.status.success() && e.contains("--cpu 999: this machine has CPUs"),
+        "{e}"
+    );
+    let out = bin("fofpidctl")
+        .args(["bench", "--attach", "true", "--attach-settle", "61"])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && e.contains("--attach-settle") && e.contains("0..=60"),
         "{e}"
     );
 }
