@@ -101,6 +101,7 @@ fn run(cli: Cli, m: &clap::ArgMatches) -> Result<()> {
             // The plant file is checked before anything starts (and by --check-config).
             if let Some(p) = &cfg.plant {
                 hardware::PlantDesc::read(p)?;
+                plant_sim::service::plant_path_field(p)?;
             }
             if cli.check_config {
                 print!("{}", cfg.settings.to_toml());

@@ -150,6 +150,23 @@ impl Drop for WatchRelay {
     }
 }
 
+/// `--plant`'s path made absolute, as plant-sim's replies carry it
+/// ([`shm_schema::PlantReply`]'s `plant_path`); refused when it does not fit, rather than cut.
+pub fn plant_path_field(p: &std::path::Path) -> Result<[u8; PLANT_PATH_LEN], PlantError> {
+    let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let text = abs.display().to_string();
+    if text.len() > PLANT_PATH_LEN {
+        return Err(PlantError::PlantPathTooLong {
+            len: text.len(),
+            path: text,
+            max: PLANT_PATH_LEN,
+        });
+    }
+    let mut field = [0; PLANT_PATH_LEN];
+    set_message(&mut field, &text);
+    Ok(field)
+}
+
 impl PlantService {
     pub fn new(names: &Names, cfg: Config, desc: PlantDesc) -> Result<Self, PlantError> {
         let node_name = names.plant_node();
@@ -168,11 +185,10 @@ impl PlantService {
         })?;
         let (watch, states) = rtrb::RingBuffer::new(8192);
         let relay = WatchRelay::start(names, states)?;
-        let mut own_plant = [0; PLANT_PATH_LEN];
-        if let Some(p) = &cfg.plant {
-            let p = std::path::absolute(p).unwrap_or_else(|_| p.clone());
-            set_message(&mut own_plant, &p.display().to_string());
-        }
+        let own_plant = match &cfg.plant {
+            Some(p) => plant_path_field(p)?,
+            None => [0; PLANT_PATH_LEN],
+        };
         Ok(PlantService {
             watch: std::cell::RefCell::new(watch),
             _relay: relay,

@@ -235,6 +235,43 @@ fn a_bad_plant_file_stops_plant_sim_with_the_key_named() {
     );
 }
 
+/// A plant file whose absolute path does not fit plant-sim's replies (which name it) is
+/// refused at start, not named cut short.
+#[test]
+fn a_plant_path_too_long_to_name_stops_plant_sim() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut deep = dir.path().to_path_buf();
+    while deep.as_os_str().len() <= shm_schema::PLANT_PATH_LEN {
+        deep.push("d".repeat(40));
+    }
+    std::fs::create_dir_all(&deep).unwrap();
+    let p = deep.join("realistic.toml");
+    std::fs::copy(plant_file("realistic"), &p).unwrap();
+    let out = bin("plant-sim")
+        .args(["--check-config", "--plant"])
+        .arg(&p)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && e.contains("longer than the 256") && e.contains("realistic.toml"),
+        "{e}"
+    );
+    // The same file by a path that fits is taken.
+    let short = dir.path().join("realistic.toml");
+    std::fs::copy(&p, &short).unwrap();
+    let out = bin("plant-sim")
+        .args(["--check-config", "--plant"])
+        .arg(&short)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// Offline = lockstep also with a scheduled sensor freeze, torque loss and payload on top
 /// of the realistic sensors and drives; fofpidd sees neither (states stay fresh and finite),
 /// the run completes and its verdict is `under-fault` (exit 5): the plant shaped its states.
