@@ -260,6 +260,9 @@ mod bridge {
                         kv("late", p.late),
                         kv("missing", p.missing),
                         kv("fault", p.fault.cause().as_str()),
+                        // Its absolute path, or empty for the ideal arm (`status`'s
+                        // `plant.plant_file`).
+                        kv("plant_file", p.plant_file().unwrap_or_default()),
                     ],
                 });
             }

@@ -189,7 +189,7 @@ pub const DIAGNOSTICS: TopicSpec = TopicSpec {
     type_name: "DiagnosticArray",
     qos: Qos::State,
     direction: Direction::Publish,
-    what: "fofpidd's and plant-sim's state, message and fault, and fofpidd's timing p50/p99/max, once a second",
+    what: "fofpidd's and plant-sim's state, message and fault, plant-sim's plant file, and fofpidd's timing p50/p99/max, once a second",
 };
 pub const REQUEST: TopicSpec = TopicSpec {
     name: "/fofpid/request",

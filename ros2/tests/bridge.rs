@@ -100,7 +100,19 @@ fn a_ros2_peer_sees_the_run_and_switches_the_controller() {
         Ok(n) => n,
         Err(why) => return skip(&format!("cannot make a network namespace: {why}")),
     };
-    let sys = e2e_tests::start("ros2");
+    // plant-sim on a plant file (the paper's arm: the ideal plant to the last bit), which
+    // /diagnostics names.
+    let plant = std::fs::canonicalize(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/plants/paper.toml"),
+    )
+    .unwrap();
+    let sys = e2e_tests::start_with(
+        "ros2",
+        e2e_tests::SystemOptions {
+            plant_args: vec!["--plant".into(), plant.display().to_string()],
+            ..Default::default()
+        },
+    );
     // A fresh private directory, removed when the test ends.
     let csv = e2e_tests::scratch_file("fofpid-ros2-", "run.csv");
     let peer_out = csv.with_file_name("peer.json");
@@ -243,4 +255,26 @@ fn a_ros2_peer_sees_the_run_and_switches_the_controller() {
         "fofpidd's reason should come back: {why}"
     );
     eprintln!("switch: {}\nrefused: {why}", replies[0]["output"]);
+
+    // /diagnostics: both services, and plant-sim's plant file.
+    let diag = peer["diagnostics"]
+        .as_array()
+        .expect("/diagnostics reached the peer");
+    let status = |name: &str| {
+        diag.iter()
+            .find(|s| s["name"] == name)
+            .unwrap_or_else(|| panic!("no {name} in /diagnostics: {diag:?}"))
+    };
+    let daemon = status("fofpid: fofpidd");
+    assert!(
+        daemon["values"]["cycles"].as_str().is_some() && daemon["values"]["state"].is_string(),
+        "{daemon}"
+    );
+    let plant_sim = status("fofpid: plant-sim");
+    assert_eq!(
+        plant_sim["values"]["plant_file"].as_str(),
+        Some(plant.to_str().unwrap()),
+        "{plant_sim}"
+    );
+    eprintln!("diagnostics: {}", plant_sim);
 }

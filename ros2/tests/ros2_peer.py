@@ -3,8 +3,9 @@
 `cyclonedds` package from PyPI, no ROS installation), with the ROS 2 type and topic names.
 
 It reads /joint_states until the states stop, and, a few seconds after the first one, sends
-each --request on /fofpid/request and waits for its answer on /fofpid/reply. Writes JSON:
-{"states": [[sec, nanosec, q1, q2, q3], ...], "replies": [...], "first_state_s": ...}.
+each --request on /fofpid/request and waits for its answer on /fofpid/reply; it keeps the
+newest /fofpid/end_effector_path and /diagnostics. Writes JSON: {"states": [[sec, nanosec,
+q1, q2, q3], ...], "replies": [...], "first_state_s": ..., "path": ..., "diagnostics": [...]}.
 """
 
 import argparse
@@ -17,7 +18,7 @@ from dataclasses import dataclass
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import float64, int32, sequence, uint32
+from cyclonedds.idl.types import byte, float64, int32, sequence, uint32
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
@@ -83,6 +84,27 @@ class Path(IdlStruct, typename="nav_msgs::msg::dds_::Path_"):
     poses: sequence[PoseStamped]
 
 
+@dataclass
+class KeyValue(IdlStruct, typename="diagnostic_msgs::msg::dds_::KeyValue_"):
+    key: str
+    value: str
+
+
+@dataclass
+class DiagnosticStatus(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticStatus_"):
+    level: byte
+    name: str
+    message: str
+    hardware_id: str
+    values: sequence[KeyValue]
+
+
+@dataclass
+class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
+    header: Header
+    status: sequence[DiagnosticStatus]
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", required=True)
@@ -112,13 +134,14 @@ def main():
         Policy.History.KeepLast(1),
     )
     paths = DataReader(dp, Topic(dp, "rt/fofpid/end_effector_path", Path), qos=latched)
+    diagnostics = DataReader(dp, Topic(dp, "rt/diagnostics", DiagnosticArray), qos=latched)
 
     # SIGTERM (a benchmark ending it) still writes what was read.
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     got, answers = [], []
     start = time.monotonic()
     try:
-        read(a, states, replies, requests, got, answers, paths)
+        read(a, states, replies, requests, got, answers, paths, diagnostics)
     except KeyboardInterrupt:
         pass
     first = getattr(read, "first", None)
@@ -128,13 +151,14 @@ def main():
             "replies": answers,
             "first_state_s": None if first is None else first - start,
             "path": getattr(read, "path", None),
+            "diagnostics": getattr(read, "diagnostics", []),
         },
         open(a.out, "w"),
     )
     print(f"peer: {len(got)} states, {len(answers)} replies", file=sys.stderr)
 
 
-def read(a, states, replies, requests, got, answers, paths):
+def read(a, states, replies, requests, got, answers, paths, diagnostics):
     start = time.monotonic()
     read.first = None
     first = None
@@ -164,6 +188,18 @@ def read(a, states, replies, requests, got, answers, paths):
                     ],
                     "frame_id": p.header.frame_id,
                 }
+        for d in diagnostics.take(N=10):
+            if isinstance(d, DiagnosticArray):
+                # The newest array, each status as {name, level, message, values: {key: value}}.
+                read.diagnostics = [
+                    {
+                        "name": st.name,
+                        "level": int(st.level),
+                        "message": st.message,
+                        "values": {kv.key: kv.value for kv in st.values},
+                    }
+                    for st in d.status
+                ]
         for r in replies.take(N=10):
             if not isinstance(r, String):
                 continue
