@@ -208,19 +208,25 @@ fn recordings_of_runs_on_a_plant_file_replay_bit_for_bit() {
     }
 }
 
+/// `plant-sim --check-config --plant PLANT`: whether it took the file, and what it said.
+fn plant_sim_checks(plant: &std::path::Path) -> (bool, String) {
+    let out = bin("plant-sim")
+        .args(["--check-config", "--plant"])
+        .arg(plant)
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&out.stderr).into_owned();
+    (out.status.success(), said)
+}
+
 #[test]
 fn a_bad_plant_file_stops_plant_sim_with_the_key_named() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("bad.toml");
     std::fs::write(&p, "[sensor]\ndelay_samples = 1000\n").unwrap();
-    let out = bin("plant-sim")
-        .args(["--check-config", "--plant"])
-        .arg(&p)
-        .output()
-        .unwrap();
-    let e = String::from_utf8_lossy(&out.stderr);
+    let (ok, e) = plant_sim_checks(&p);
     assert!(
-        !out.status.success() && e.contains("sensor.delay_samples") && e.contains("0 to 100"),
+        !ok && e.contains("sensor.delay_samples") && e.contains("0 to 100"),
         "{e}"
     );
     let out = bin("fofpidctl")
@@ -247,29 +253,16 @@ fn a_plant_path_too_long_to_name_stops_plant_sim() {
     std::fs::create_dir_all(&deep).unwrap();
     let p = deep.join("realistic.toml");
     std::fs::copy(plant_file("realistic"), &p).unwrap();
-    let out = bin("plant-sim")
-        .args(["--check-config", "--plant"])
-        .arg(&p)
-        .output()
-        .unwrap();
-    let e = String::from_utf8_lossy(&out.stderr);
+    let (ok, e) = plant_sim_checks(&p);
     assert!(
-        !out.status.success() && e.contains("longer than the 256") && e.contains("realistic.toml"),
+        !ok && e.contains("longer than the 256") && e.contains("realistic.toml"),
         "{e}"
     );
     // The same file by a path that fits is taken.
     let short = dir.path().join("realistic.toml");
     std::fs::copy(&p, &short).unwrap();
-    let out = bin("plant-sim")
-        .args(["--check-config", "--plant"])
-        .arg(&short)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let (ok, e) = plant_sim_checks(&short);
+    assert!(ok, "{e}");
 }
 
 /// Offline = lockstep also with a scheduled sensor freeze, torque loss and payload on top
