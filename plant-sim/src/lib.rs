@@ -18,10 +18,6 @@ pub enum PlantError {
     Config(#[from] svc::ConfigError),
     #[error("{0}")]
     Thread(String),
-    #[error("plant `{path}`: its absolute path is {len} bytes, longer than the {max} that plant-sim's replies carry (`status` and each run name the plant file); use a shorter path")]
-    PlantPathTooLong {
-        path: String,
-        len: usize,
-        max: usize,
-    },
+    #[error("plant `{path}`: its absolute path is {len} bytes, longer than the {} that plant-sim's replies carry (`status` and each run name the plant file); use a shorter path", shm_schema::PLANT_PATH_LEN)]
+    PlantPathTooLong { path: String, len: usize },
 }

@@ -159,7 +159,6 @@ pub fn plant_path_field(p: &std::path::Path) -> Result<[u8; PLANT_PATH_LEN], Pla
         return Err(PlantError::PlantPathTooLong {
             len: text.len(),
             path: text,
-            max: PLANT_PATH_LEN,
         });
     }
     let mut field = [0; PLANT_PATH_LEN];

@@ -176,31 +176,20 @@ fn builtin_floor_and_missing_load_tool_still_measure() {
     assert!(!left, "the attached command outlived the benchmark");
 }
 
+/// `fofpidctl ARGS`, expected to be refused: what it said on stderr.
+fn refused(args: &[&str]) -> String {
+    let out = bin("fofpidctl").args(args).output().unwrap();
+    let e = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "{args:?} was taken: {e}");
+    e
+}
+
 #[test]
 fn bad_flags_are_refused_with_their_range() {
-    let out = bin("fofpidctl")
-        .args(["bench", "--duration", "0"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let e = String::from_utf8_lossy(&out.stderr);
+    let e = refused(&["bench", "--duration", "0"]);
     assert!(e.contains("--duration") && e.contains("1..=3600"), "{e}");
-    let out = bin("fofpidctl")
-        .args(["bench", "--cpu", "999", "--duration", "1"])
-        .output()
-        .unwrap();
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && e.contains("--cpu 999: this machine has CPUs"),
-        "{e}"
-    );
-    let out = bin("fofpidctl")
-        .args(["bench", "--attach", "true", "--attach-settle", "61"])
-        .output()
-        .unwrap();
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && e.contains("--attach-settle") && e.contains("0..=60"),
-        "{e}"
-    );
+    let e = refused(&["bench", "--cpu", "999", "--duration", "1"]);
+    assert!(e.contains("--cpu 999: this machine has CPUs"), "{e}");
+    let e = refused(&["bench", "--attach", "true", "--attach-settle", "61"]);
+    assert!(e.contains("--attach-settle") && e.contains("0..=60"), "{e}");
 }
