@@ -266,7 +266,7 @@ fn wait_for(limit: Duration, mut f: impl FnMut() -> bool) -> bool {
 
 fn client(ns: &str, free: bool, run_s: f64) -> Result<Child> {
     let exe = exe_dir()?.join("fofpidctl");
-    Command::new(&exe)
+    crate::launch::close_inherited_fds(&mut Command::new(&exe))
         .args([
             "run",
             "--controller",

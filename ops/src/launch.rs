@@ -10,6 +10,49 @@ use std::time::{Duration, Instant};
 use crate::connection::Connection;
 use crate::{OpsError, Result};
 
+/// Makes `cmd`'s program start with none of this process's descriptors but its standard
+/// streams: every descriptor above 2 is marked close-on-exec in the child. iceoryx2 opens its
+/// node and service files without `O_CLOEXEC`, so a service restarted by a client (the chaos
+/// soak, the fault tests) otherwise held the client's node files open for its whole life
+/// (seen: a restarted fofpidd with 9 descriptors more than the first, all the client's).
+/// Every program the operations start goes through this.
+pub fn close_inherited_fds(cmd: &mut Command) -> &mut Command {
+    use std::os::unix::process::CommandExt;
+    // SAFETY: the closure runs in the child between fork and exec; it allocates nothing and
+    // makes only async-signal-safe system calls (close_range, getrlimit, fcntl).
+    unsafe {
+        cmd.pre_exec(|| {
+            let (first, last) = (3 as libc::c_uint, libc::c_uint::MAX);
+            if libc::syscall(
+                libc::SYS_close_range,
+                first,
+                last,
+                libc::CLOSE_RANGE_CLOEXEC,
+            ) == 0
+            {
+                return Ok(());
+            }
+            // A kernel before 5.11: each descriptor in turn, up to the open-file limit.
+            let mut lim = libc::rlimit {
+                rlim_cur: 0,
+                rlim_max: 0,
+            };
+            let top = if libc::getrlimit(libc::RLIMIT_NOFILE, &mut lim) == 0 {
+                lim.rlim_cur.min(1 << 20) as libc::c_int
+            } else {
+                1024
+            };
+            for fd in 3..top {
+                let flags = libc::fcntl(fd, libc::F_GETFD);
+                if flags >= 0 && flags & libc::FD_CLOEXEC == 0 {
+                    libc::fcntl(fd, libc::F_SETFD, flags | libc::FD_CLOEXEC);
+                }
+            }
+            Ok(())
+        })
+    }
+}
+
 /// Where the children's output goes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Logs {
@@ -162,7 +205,8 @@ impl System {
             });
         }
         let mut cmd = Command::new(&exe);
-        cmd.args(["--namespace", &self.namespace])
+        close_inherited_fds(&mut cmd)
+            .args(["--namespace", &self.namespace])
             .args(&args)
             .stdin(Stdio::null());
         match self.log_path(name) {

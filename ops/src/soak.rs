@@ -75,7 +75,7 @@ pub fn rss_kib(pid: u32) -> u64 {
 }
 
 fn start_stress(seconds: u64) -> std::result::Result<Child, String> {
-    Command::new("stress-ng")
+    crate::launch::close_inherited_fds(&mut Command::new("stress-ng"))
         .args(["--cpu", "1", "--taskset", "0", "--timeout"])
         .arg(format!("{seconds}s"))
         .stdout(Stdio::null())

@@ -112,8 +112,11 @@ pub fn scratch_file(prefix: &str, name: &str) -> ScratchFile {
     ScratchFile { _dir: dir, path }
 }
 
+/// A command running `name`, with none of the test's descriptors (its iceoryx2 nodes').
 pub fn bin(name: &str) -> Command {
-    Command::new(bin_path(name))
+    let mut cmd = Command::new(bin_path(name));
+    ops::launch::close_inherited_fds(&mut cmd);
+    cmd
 }
 
 /// The machine-wide test lock (a file in the build directory, across test processes: cargo

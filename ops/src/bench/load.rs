@@ -49,7 +49,8 @@ pub(super) fn start_load(load: Load, timeout_s: u64) -> (LoadGuard, String) {
         .tempdir()
         .ok();
     let mut cmd = Command::new("stress-ng");
-    cmd.args(&args)
+    crate::launch::close_inherited_fds(&mut cmd)
+        .args(&args)
         .args(["--timeout", &format!("{timeout_s}s"), "--quiet"])
         .stdout(Stdio::null())
         .stderr(Stdio::null());

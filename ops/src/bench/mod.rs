@@ -115,7 +115,7 @@ struct Attached(std::process::Child);
 impl Attached {
     fn start(cmd: &str, namespace: &str) -> std::io::Result<Attached> {
         use std::os::unix::process::CommandExt;
-        let child = std::process::Command::new("/bin/sh")
+        let child = crate::launch::close_inherited_fds(&mut std::process::Command::new("/bin/sh"))
             .arg("-c")
             .arg(cmd.replace("{ns}", namespace))
             .process_group(0)

@@ -9,6 +9,7 @@ mod calibrate;
 mod chaos;
 mod collect;
 mod exporter;
+mod launch;
 mod monitor;
 mod recording;
 mod scene;

@@ -26,6 +26,47 @@ const PERIOD_NS: u64 = 1_000_000;
 /// from running: 2-3 of these 7 tests failed in each of three runs beside three busy loops.
 const PRIORITY: u8 = 80;
 
+/// The descriptors of this process's iceoryx2 node files that `pid` holds at the same
+/// numbers (what it inherited; it opens nothing of ours at our numbers itself), in two looks
+/// 50 ms apart, so that a node listing of its own at that instant cannot count: a restarted
+/// service must start with none (`ops::launch::close_inherited_fds`).
+fn our_node_files_held_by(pid: u32) -> Vec<(String, String)> {
+    let fds = |p: &str| -> Vec<(String, String)> {
+        std::fs::read_dir(format!("/proc/{p}/fd"))
+            .map(|d| {
+                d.flatten()
+                    .filter_map(|e| {
+                        let to = std::fs::read_link(e.path()).ok()?;
+                        Some((
+                            e.file_name().to_string_lossy().into_owned(),
+                            to.display().to_string(),
+                        ))
+                    })
+                    .collect()
+            })
+            .unwrap_or_default()
+    };
+    let ours: Vec<_> = fds("self")
+        .into_iter()
+        .filter(|(_, to)| to.contains("/nodes/"))
+        .collect();
+    assert!(
+        !ours.is_empty(),
+        "this test holds no iceoryx2 node: nothing to check"
+    );
+    let held = || -> Vec<_> {
+        let theirs = fds(&pid.to_string());
+        ours.iter()
+            .filter(|o| theirs.contains(o))
+            .cloned()
+            .collect()
+    };
+    let first = held();
+    std::thread::sleep(Duration::from_millis(50));
+    let second = held();
+    first.into_iter().filter(|f| second.contains(f)).collect()
+}
+
 fn system(tag: &str) -> TestSystem {
     start_with(
         tag,
@@ -168,6 +209,11 @@ fn sigkill_of_the_plant_faults_the_daemon_within_its_deadline() {
             .connection()
             .plant_status()
             .is_ok()));
+        let inherited = our_node_files_held_by(sys.pid(PLANT).unwrap());
+        assert!(
+            inherited.is_empty(),
+            "{sync}: the restarted plant-sim holds {inherited:?}"
+        );
         assert_next_run_valid(&sys);
     }
 }
@@ -235,6 +281,11 @@ fn sigkill_of_the_daemon_engages_the_plants_safe_action_within_its_deadline() {
             .connection()
             .daemon_status()
             .is_ok()));
+        let inherited = our_node_files_held_by(sys.pid(DAEMON).unwrap());
+        assert!(
+            inherited.is_empty(),
+            "{sync}: the restarted fofpidd holds {inherited:?}"
+        );
         assert_next_run_valid(&sys);
     }
 }
