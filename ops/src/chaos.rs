@@ -9,7 +9,7 @@
 //! run — the nodes and segments of this system alone, so that other systems on the machine
 //! (a service, a test) neither hide a leak nor fake one. The seed replays the same schedule.
 
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -266,7 +266,7 @@ fn wait_for(limit: Duration, mut f: impl FnMut() -> bool) -> bool {
 
 fn client(ns: &str, free: bool, run_s: f64) -> Result<Child> {
     let exe = exe_dir()?.join("fofpidctl");
-    crate::launch::close_inherited_fds(&mut Command::new(&exe))
+    crate::launch::command(&exe)
         .args([
             "run",
             "--controller",

@@ -10,14 +10,15 @@ use std::time::{Duration, Instant};
 use crate::connection::Connection;
 use crate::{OpsError, Result};
 
-/// Makes `cmd`'s program start with none of this process's descriptors but its standard
-/// streams: every descriptor above 2 is marked close-on-exec in the child. iceoryx2 opens its
-/// node and service files without `O_CLOEXEC`, so a service restarted by a client (the chaos
-/// soak, the fault tests) otherwise held the client's node files open for its whole life
-/// (seen: a restarted fofpidd with 9 descriptors more than the first, all the client's).
-/// Every program the operations start goes through this.
-pub fn close_inherited_fds(cmd: &mut Command) -> &mut Command {
+/// A command running `program` that passes on none of this process's descriptors but the
+/// standard streams: every descriptor above 2 is marked close-on-exec in the child. iceoryx2
+/// opens its node and service files without `O_CLOEXEC`, so a service restarted by a client
+/// (the chaos soak, the fault tests) otherwise held the client's node files open for its whole
+/// life (seen: a restarted fofpidd with 9 descriptors more than the first, all the client's).
+/// Every program the operations start is made here.
+pub fn command(program: impl AsRef<std::ffi::OsStr>) -> Command {
     use std::os::unix::process::CommandExt;
+    let mut cmd = Command::new(program);
     // SAFETY: the closure runs in the child between fork and exec; it allocates nothing and
     // makes only async-signal-safe system calls (close_range, getrlimit, fcntl).
     unsafe {
@@ -49,8 +50,9 @@ pub fn close_inherited_fds(cmd: &mut Command) -> &mut Command {
                 }
             }
             Ok(())
-        })
+        });
     }
+    cmd
 }
 
 /// Where the children's output goes.
@@ -204,9 +206,8 @@ impl System {
                 ),
             });
         }
-        let mut cmd = Command::new(&exe);
-        close_inherited_fds(&mut cmd)
-            .args(["--namespace", &self.namespace])
+        let mut cmd = command(&exe);
+        cmd.args(["--namespace", &self.namespace])
             .args(&args)
             .stdin(Stdio::null());
         match self.log_path(name) {

@@ -4,7 +4,7 @@
 //! overruns, faults (a fault ends a run; the next starts at once), telemetry gaps, the timing
 //! percentiles over all runs, and the memory (RSS) of both processes at start and end.
 
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
@@ -75,7 +75,7 @@ pub fn rss_kib(pid: u32) -> u64 {
 }
 
 fn start_stress(seconds: u64) -> std::result::Result<Child, String> {
-    crate::launch::close_inherited_fds(&mut Command::new("stress-ng"))
+    crate::launch::command("stress-ng")
         .args(["--cpu", "1", "--taskset", "0", "--timeout"])
         .arg(format!("{seconds}s"))
         .stdout(Stdio::null())

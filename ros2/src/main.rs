@@ -167,7 +167,7 @@ mod bridge {
             Ok(r) => r,
             Err(why) => return reply(line, false, None, &why),
         };
-        match ops::launch::close_inherited_fds(&mut std::process::Command::new(ctl))
+        match ops::launch::command(ctl)
             .args(&req.args)
             .stdin(std::process::Stdio::null())
             .output()

@@ -114,9 +114,7 @@ pub fn scratch_file(prefix: &str, name: &str) -> ScratchFile {
 
 /// A command running `name`, with none of the test's descriptors (its iceoryx2 nodes').
 pub fn bin(name: &str) -> Command {
-    let mut cmd = Command::new(bin_path(name));
-    ops::launch::close_inherited_fds(&mut cmd);
-    cmd
+    ops::launch::command(bin_path(name))
 }
 
 /// The machine-wide test lock (a file in the build directory, across test processes: cargo

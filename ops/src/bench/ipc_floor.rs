@@ -14,7 +14,7 @@ pub(super) fn measure(
     let namespace = format!("benchfloor-{}", std::process::id());
     let names = Names::new(&namespace)?;
     let exe = exe_dir()?.join("fofpidctl");
-    let child = crate::launch::close_inherited_fds(&mut Command::new(&exe))
+    let child = crate::launch::command(&exe)
         .args([
             "bench-echo",
             "--namespace",

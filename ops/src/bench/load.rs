@@ -48,9 +48,8 @@ pub(super) fn start_load(load: Load, timeout_s: u64) -> (LoadGuard, String) {
         .prefix("fofpid-load-")
         .tempdir()
         .ok();
-    let mut cmd = Command::new("stress-ng");
-    crate::launch::close_inherited_fds(&mut cmd)
-        .args(&args)
+    let mut cmd = crate::launch::command("stress-ng");
+    cmd.args(&args)
         .args(["--timeout", &format!("{timeout_s}s"), "--quiet"])
         .stdout(Stdio::null())
         .stderr(Stdio::null());

@@ -28,7 +28,7 @@
 //! holds the options, the report and the schedule that interleaves the phases.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -115,7 +115,7 @@ struct Attached(std::process::Child);
 impl Attached {
     fn start(cmd: &str, namespace: &str) -> std::io::Result<Attached> {
         use std::os::unix::process::CommandExt;
-        let child = crate::launch::close_inherited_fds(&mut std::process::Command::new("/bin/sh"))
+        let child = crate::launch::command("/bin/sh")
             .arg("-c")
             .arg(cmd.replace("{ns}", namespace))
             .process_group(0)

@@ -42,7 +42,7 @@ pub(super) fn cyclictest(
         .suffix(".json")
         .tempfile()
         .map_err(|e| OpsError::io("cannot create", std::env::temp_dir(), e))?;
-    let mut child = crate::launch::close_inherited_fds(&mut Command::new("cyclictest"))
+    let mut child = crate::launch::command("cyclictest")
         .args([
             "-t1".to_string(),
             format!("-p{}", opts.priority),

@@ -27,16 +27,15 @@ fn a_started_program_inherits_none_of_our_descriptors() {
         child_has(Command::new("/bin/sh"), fd),
         "a plain Command passes descriptor {fd} on: the case this guards against"
     );
-    let mut clean = Command::new("/bin/sh");
-    ops::launch::close_inherited_fds(&mut clean);
     assert!(
-        !child_has(clean, fd),
-        "close_inherited_fds let descriptor {fd} through"
+        !child_has(ops::launch::command("/bin/sh"), fd),
+        "ops::launch::command let descriptor {fd} through"
     );
     // Its standard streams still reach it.
-    let mut clean = Command::new("/bin/sh");
-    ops::launch::close_inherited_fds(&mut clean).args(["-c", "echo through"]);
-    let out = clean.output().expect("/bin/sh runs");
+    let out = ops::launch::command("/bin/sh")
+        .args(["-c", "echo through"])
+        .output()
+        .expect("/bin/sh runs");
     assert_eq!(String::from_utf8_lossy(&out.stdout), "through\n");
     // SAFETY: our own descriptor.
     unsafe { libc::close(fd) };

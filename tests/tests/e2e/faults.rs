@@ -29,7 +29,7 @@ const PRIORITY: u8 = 80;
 /// The descriptors of this process's iceoryx2 node files that `pid` holds at the same
 /// numbers (what it inherited; it opens nothing of ours at our numbers itself), in two looks
 /// 50 ms apart, so that a node listing of its own at that instant cannot count: a restarted
-/// service must start with none (`ops::launch::close_inherited_fds`).
+/// service must start with none (`ops::launch::command`).
 fn our_node_files_held_by(pid: u32) -> Vec<(String, String)> {
     let fds = |p: &str| -> Vec<(String, String)> {
         std::fs::read_dir(format!("/proc/{p}/fd"))
