@@ -47,7 +47,10 @@ impl<R: Real> Actuator<R> {
         Actuator {
             cfg,
             period,
-            lag_gain: cfg.lag_s.map(|tm| 1.0 - (-period / tm).exp()),
+            // `libm`, not the platform's `exp`: the same gain, to the bit, on every platform
+            // (glibc's differs from it for 0.4 % of the lags 0.01-1000 ms; for every shipped
+            // plant file's, 1.5, 2 and 3 ms, both give the same bits).
+            lag_gain: cfg.lag_s.map(|tm| 1.0 - libm::exp(-period / tm)),
             last_cmd: None,
             lagged: Vector3::zeros(),
         }

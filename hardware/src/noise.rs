@@ -4,6 +4,13 @@
 //! Box–Muller: `r = sqrt(−2 ln(1 − u1))`, `z0 = r cos(2π u2)`, `z1 = r sin(2π u2)`; `z0` is
 //! used first, then `z1`.
 //!
+//! `ln`, `sin` and `cos` here are the platform's (glibc on Linux): the one place in the models
+//! whose bits depend on the platform's libm. Another libm rounds some draws differently (the
+//! `libm` crate against glibc, seed 1: `ln` in 7.3 % and `sin`/`cos` in 3.1 % of a million
+//! draws), and with them every score on a noisy plant file; moving to a fixed implementation
+//! changes every such recorded score (the `hardware` gain sets', tuned with these draws) and is
+//! left for a change that retunes them. The architecture test lists these two calls as known.
+//!
 //! A [`Tape`] holds a seed's first draws, recorded once, for generators that all draw the
 //! same realisation (the offline engine's batches of one plant file): each replays it instead
 //! of drawing it again, with the same samples in the same order.

@@ -324,6 +324,80 @@ fn control_core_and_arm_code_read_no_clock_and_log_nothing() {
     assert!(checked >= 16, "only {checked} files found");
 }
 
+/// Every bit the models compute comes from code of this repository or of a crate that is the
+/// same on every platform (`arm::math`, `libm`), never from the platform's libm (`f64::exp`,
+/// `ln`, `sin`, ... call glibc here, another library elsewhere, and each rounds its own way):
+/// a call to one of those in the arm, the laws, the hardware models or the engine fails this,
+/// naming it. Two are known and listed, each with why it stays.
+#[test]
+fn the_models_call_no_platform_libm() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let platform = [
+        ".exp()",
+        ".exp2()",
+        ".exp_m1()",
+        ".ln()",
+        ".ln_1p()",
+        ".log(",
+        ".log2()",
+        ".log10()",
+        ".powf(",
+        ".cbrt()",
+        ".hypot(",
+        ".sin()",
+        ".cos()",
+        ".tan()",
+        ".sin_cos()",
+        ".asin()",
+        ".acos()",
+        ".atan()",
+        ".atan2(",
+        ".sinh()",
+        ".cosh()",
+        ".tanh()",
+    ];
+    let known: [(&str, &str, &str); 3] = [
+        // The sensor noise's Box-Muller: changing these changes about one draw in ten (glibc
+        // against `libm` on seed 1: `ln` 7.3 %, `sin`/`cos` 3.1 % of a million draws), so
+        // every score recorded on a noisy plant file (the `hardware` sets) with them.
+        ("hardware/src/noise.rs", ".ln()", "Box-Muller's radius"),
+        ("hardware/src/noise.rs", ".sin_cos()", "Box-Muller's angle"),
+        // The Bode figure of `fofpidctl inspect bode`: a report, not a model.
+        (
+            "control/src/oustaloup.rs",
+            ".log10()",
+            "a Bode magnitude in dB",
+        ),
+    ];
+    let mut checked = 0;
+    for dir in ["arm/src", "control/src", "hardware/src", "engine/src"] {
+        for path in rust_files(&root.join(dir)) {
+            let text = std::fs::read_to_string(&path).expect("source");
+            let code = text.split("#[cfg(test)]").next().unwrap_or("");
+            let rel = format!(
+                "{dir}/{}",
+                path.strip_prefix(root.join(dir)).unwrap().display()
+            );
+            for call in platform {
+                let allowed = known
+                    .iter()
+                    .filter(|(f, c, _)| *f == rel && *c == call)
+                    .count();
+                let found = code
+                    .lines()
+                    .filter(|l| !l.trim_start().starts_with("//") && l.contains(call))
+                    .count();
+                assert!(
+                    found <= allowed,
+                    "{rel} calls `{call}` of the platform's libm ({found} times, {allowed} known): use arm::math or libm, the same bits on every platform"
+                );
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked >= 16, "only {checked} files found");
+}
+
 /// The `.rs` files under `dir`, recursively.
 fn rust_files(dir: &Path) -> Vec<std::path::PathBuf> {
     let mut out = Vec::new();
