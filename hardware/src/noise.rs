@@ -1,15 +1,14 @@
 //! Seeded Gaussian noise with a fixed, documented draw order, so any implementation that
 //! follows it reproduces the same samples: ChaCha8 seeded with `seed` (rand_chacha's
-//! `seed_from_u64`), two uniforms `u1, u2` in [0, 1) per pair (`u1` drawn first), and
-//! Box–Muller: `r = sqrt(−2 ln(1 − u1))`, `z0 = r cos(2π u2)`, `z1 = r sin(2π u2)`; `z0` is
-//! used first, then `z1`.
+//! `seed_from_u64`), two uniforms `u1, u2` in [0, 1) per pair (`u1` drawn first, rand's
+//! `random::<f64>()`), and Box–Muller: `r = sqrt(−2 ln(1 − u1))`, `z0 = r cos(2π u2)`,
+//! `z1 = r sin(2π u2)`; `z0` is used first, then `z1`.
 //!
-//! `ln`, `sin` and `cos` here are the platform's (glibc on Linux): the one place in the models
-//! whose bits depend on the platform's libm. Another libm rounds some draws differently (the
-//! `libm` crate against glibc, seed 1: `ln` in 7.3 % and `sin`/`cos` in 3.1 % of a million
-//! draws), and with them every score on a noisy plant file; moving to a fixed implementation
-//! changes every such recorded score (the `hardware` gain sets', tuned with these draws) and is
-//! left for a change that retunes them. The architecture test lists these two calls as known.
+//! `ln` is fdlibm's `log` (the `libm` crate's) and `sin`, `cos` are `arm::math::sin_cos`, never
+//! the platform's libm, so the samples are the same bits on every platform (until 2026-12-25
+//! they were glibc's here, which rounds 7.3 % of these logarithms and 3.1 % of the sines and
+//! cosines otherwise; the encoders' quantisation absorbed those last bits, so no score recorded
+//! in the repository moved).
 //!
 //! A [`Tape`] holds a seed's first draws, recorded once, for generators that all draw the
 //! same realisation (the offline engine's batches of one plant file): each replays it instead
@@ -108,8 +107,8 @@ impl Gaussian {
         let u1: f64 = self.rng.random();
         let u2: f64 = self.rng.random();
         // 1 − u1 is in (0, 1]: the logarithm is finite.
-        let r = (-2.0 * (1.0 - u1).ln()).sqrt();
-        let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
+        let r = (-2.0 * libm::log(1.0 - u1)).sqrt();
+        let (s, c) = arm::math::sin_cos(std::f64::consts::TAU * u2);
         self.spare = Some(r * s);
         r * c
     }

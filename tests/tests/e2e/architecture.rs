@@ -328,7 +328,7 @@ fn control_core_and_arm_code_read_no_clock_and_log_nothing() {
 /// same on every platform (`arm::math`, `libm`), never from the platform's libm (`f64::exp`,
 /// `ln`, `sin`, ... call glibc here, another library elsewhere, and each rounds its own way):
 /// a call to one of those in the arm, the laws, the hardware models or the engine fails this,
-/// naming it. Two are known and listed, each with why it stays.
+/// naming it. One is known and listed, with why it stays.
 #[test]
 fn the_models_call_no_platform_libm() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
@@ -356,12 +356,7 @@ fn the_models_call_no_platform_libm() {
         ".cosh()",
         ".tanh()",
     ];
-    let known: [(&str, &str, &str); 3] = [
-        // The sensor noise's Box-Muller: changing these changes about one draw in ten (glibc
-        // against `libm` on seed 1: `ln` 7.3 %, `sin`/`cos` 3.1 % of a million draws), so
-        // every score recorded on a noisy plant file (the `hardware` sets) with them.
-        ("hardware/src/noise.rs", ".ln()", "Box-Muller's radius"),
-        ("hardware/src/noise.rs", ".sin_cos()", "Box-Muller's angle"),
+    let known: [(&str, &str, &str); 1] = [
         // The Bode figure of `fofpidctl inspect bode`: a report, not a model.
         (
             "control/src/oustaloup.rs",
