@@ -6,9 +6,9 @@
 //!
 //! `ln` is fdlibm's `log` (the `libm` crate's) and `sin`, `cos` are `arm::math::sin_cos`, never
 //! the platform's libm, so the samples are the same bits on every platform (until 2026-12-25
-//! they were glibc's here, which rounds 7.3 % of these logarithms and 3.1 % of the sines and
-//! cosines otherwise; the encoders' quantisation absorbed those last bits, so no score recorded
-//! in the repository moved).
+//! they were glibc's here, whose results differ from these in 7.3 % of the logarithms and 3.1 %
+//! of the sines and cosines; the encoders' quantisation absorbed those last bits, so no score
+//! recorded in the repository moved).
 //!
 //! A [`Tape`] holds a seed's first draws, recorded once, for generators that all draw the
 //! same realisation (the offline engine's batches of one plant file): each replays it instead
