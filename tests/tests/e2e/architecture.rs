@@ -357,7 +357,7 @@ fn the_models_call_no_platform_libm() {
         ".tanh()",
     ];
     let known: [(&str, &str, &str); 1] = [
-        // The Bode figure of `fofpidctl inspect bode`: a report, not a model.
+        // The Bode table of `fofpidctl oustaloup`: a report, not a model.
         (
             "control/src/oustaloup.rs",
             ".log10()",
