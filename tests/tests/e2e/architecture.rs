@@ -293,7 +293,6 @@ fn the_test_build_changes_no_crates_features() {
 
 #[test]
 fn control_core_and_arm_code_read_no_clock_and_log_nothing() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let forbidden = [
         "Instant",
         "SystemTime",
@@ -305,23 +304,35 @@ fn control_core_and_arm_code_read_no_clock_and_log_nothing() {
         "log::",
         "iceoryx2",
     ];
-    let mut checked = 0;
+    for (path, code) in &model_sources() {
+        for word in forbidden {
+            assert!(
+                !code.contains(word),
+                "{path} uses `{word}`: the control core and the arm model stay pure"
+            );
+        }
+    }
+}
+
+/// The code of every `.rs` file of the models (the arm, the laws, the hardware models, the
+/// engine) above its `#[cfg(test)]` (tests may print and call what they like), by path from the
+/// repository's root; at least 16 files.
+fn model_sources() -> Vec<(String, String)> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let mut out = Vec::new();
     for dir in ["control/src", "arm/src", "hardware/src", "engine/src"] {
         for path in rust_files(&root.join(dir)) {
             let text = std::fs::read_to_string(&path).expect("source");
-            // Tests may print; the code above them may not.
-            let code = text.split("#[cfg(test)]").next().unwrap_or("");
-            for word in forbidden {
-                assert!(
-                    !code.contains(word),
-                    "{} uses `{word}`: the control core and the arm model stay pure",
-                    path.display()
-                );
-            }
-            checked += 1;
+            let code = text.split("#[cfg(test)]").next().unwrap_or("").to_string();
+            let rel = format!(
+                "{dir}/{}",
+                path.strip_prefix(root.join(dir)).unwrap().display()
+            );
+            out.push((rel, code));
         }
     }
-    assert!(checked >= 16, "only {checked} files found");
+    assert!(out.len() >= 16, "only {} files found", out.len());
+    out
 }
 
 /// Every bit the models compute comes from code of this repository or of a crate that is the
@@ -331,7 +342,6 @@ fn control_core_and_arm_code_read_no_clock_and_log_nothing() {
 /// naming it. One is known and listed, with why it stays.
 #[test]
 fn the_models_call_no_platform_libm() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let platform = [
         ".exp()",
         ".exp2()",
@@ -356,41 +366,24 @@ fn the_models_call_no_platform_libm() {
         ".cosh()",
         ".tanh()",
     ];
-    let known: [(&str, &str, &str); 1] = [
-        // The Bode table of `fofpidctl oustaloup`: a report, not a model.
-        (
-            "control/src/oustaloup.rs",
-            ".log10()",
-            "a Bode magnitude in dB",
-        ),
-    ];
-    let mut checked = 0;
-    for dir in ["arm/src", "control/src", "hardware/src", "engine/src"] {
-        for path in rust_files(&root.join(dir)) {
-            let text = std::fs::read_to_string(&path).expect("source");
-            let code = text.split("#[cfg(test)]").next().unwrap_or("");
-            let rel = format!(
-                "{dir}/{}",
-                path.strip_prefix(root.join(dir)).unwrap().display()
+    // The Bode table of `fofpidctl oustaloup`: a report, not a model.
+    let known = [("control/src/oustaloup.rs", ".log10()")];
+    for (path, code) in &model_sources() {
+        for call in platform {
+            let allowed = known
+                .iter()
+                .filter(|k| **k == (path.as_str(), call))
+                .count();
+            let found = code
+                .lines()
+                .filter(|l| !l.trim_start().starts_with("//") && l.contains(call))
+                .count();
+            assert!(
+                found <= allowed,
+                "{path} calls `{call}` of the platform's libm ({found} times, {allowed} known): use arm::math or libm, the same bits on every platform"
             );
-            for call in platform {
-                let allowed = known
-                    .iter()
-                    .filter(|(f, c, _)| *f == rel && *c == call)
-                    .count();
-                let found = code
-                    .lines()
-                    .filter(|l| !l.trim_start().starts_with("//") && l.contains(call))
-                    .count();
-                assert!(
-                    found <= allowed,
-                    "{rel} calls `{call}` of the platform's libm ({found} times, {allowed} known): use arm::math or libm, the same bits on every platform"
-                );
-            }
-            checked += 1;
         }
     }
-    assert!(checked >= 16, "only {checked} files found");
 }
 
 /// The `.rs` files under `dir`, recursively.
