@@ -6,7 +6,7 @@ prints the counts after SECONDS or at SIGTERM.
     python3 scripts/foxglove-client.py ws://127.0.0.1:8765 SECONDS
 
 Needs the `websockets` package from PyPI (`pip install websockets`)."""
-import asyncio, collections, json, signal, sys
+import asyncio, collections, json, os, signal, sys
 
 import websockets
 
@@ -16,7 +16,10 @@ counts = collections.Counter()
 
 def report(*_):
     print(" ".join(f"{t} {n}" for t, n in sorted(counts.items())), flush=True)
-    sys.exit(0)
+    # Not sys.exit: raised from a signal handler inside the event loop, its SystemExit went to
+    # asyncio's shutdown, which could wait on the connection's close for good (a run of
+    # scripts/watchers-cost.sh hung on it for 14 minutes after its server had gone).
+    os._exit(0)
 
 
 async def main(url, secs):
