@@ -370,10 +370,7 @@ fn the_models_call_no_platform_libm() {
     let known = [("control/src/oustaloup.rs", ".log10()")];
     for (path, code) in &model_sources() {
         for call in platform {
-            let allowed = known
-                .iter()
-                .filter(|k| **k == (path.as_str(), call))
-                .count();
+            let allowed = usize::from(known.contains(&(path.as_str(), call)));
             let found = code
                 .lines()
                 .filter(|l| !l.trim_start().starts_with("//") && l.contains(call))
