@@ -5,7 +5,7 @@
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Subcommand};
 
 mod commands;
 use commands::*;
@@ -23,7 +23,7 @@ use commands::*;
 /// scenarios, FO structures), `hardware` (MVPA on deploy/plants/realistic.toml's sensors and
 /// drives, with derivative filters), `paper` (Table III), or a TOML gain file (`./NAME` for a
 /// file that shares a built-in set's name).
-#[derive(Parser, Debug)]
+#[derive(clap::Parser, Debug)]
 #[command(name = "fofpidctl", version, about, long_about)]
 pub struct Cli {
     #[command(subcommand)]
@@ -69,6 +69,12 @@ enum Command {
     Completions(completions::Args),
 }
 
+/// The command line: [`Cli`]'s, where every option's value may start with a minus
+/// (`--duration -1` gets `--duration`'s own range error, not clap's "unexpected argument").
+pub fn command() -> clap::Command {
+    svc::params::negative_values(Cli::command())
+}
+
 /// The whole program: parses the arguments, runs the subcommand, turns its result into the
 /// exit code.
 pub fn main() -> ExitCode {
@@ -76,7 +82,7 @@ pub fn main() -> ExitCode {
     // ignores SIGPIPE by default, which turns a closed pipe into a panic.
     // SAFETY: setting a signal's disposition to its default at start-up, before any thread.
     unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
-    let cli = Cli::parse();
+    let cli = Cli::from_arg_matches(&command().get_matches()).unwrap_or_else(|e| e.exit());
     svc::log::init(cli.log_format, &cli.log_level, "fofpidctl");
     let result = match cli.command {
         Command::Run(a) => run::exec(a),

@@ -35,3 +35,20 @@ fn every_subcommand_and_option_has_help() {
         }
     }
 }
+
+/// A negative number for an option gets that option's own error, naming it and its range
+/// (clap would otherwise read `-1` as an unknown flag).
+#[test]
+fn a_negative_value_gets_the_options_range_error() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fofpidctl"))
+        .args(["simulate", "--duration", "-1"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{text}");
+    assert!(
+        text.contains("--duration") && text.contains("0.01") && text.contains("3600"),
+        "{text}"
+    );
+    assert!(!text.contains("unexpected argument"), "{text}");
+}

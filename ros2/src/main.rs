@@ -1,6 +1,6 @@
 use std::process::ExitCode;
 
-use clap::Parser;
+use clap::{CommandFactory, FromArgMatches, Parser};
 
 /// fofpid-ros2: the arm and its controller on ROS 2, without a ROS installation.
 ///
@@ -41,7 +41,9 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
+    // `--every -1` gets --every's range error, not clap's "unexpected argument".
+    let matches = svc::params::negative_values(Args::command()).get_matches();
+    let args = Args::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     if args.topics {
         for t in ros2_bridge::msgs::TYPES {
             println!(

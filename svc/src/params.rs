@@ -446,8 +446,7 @@ mod cli {
                     match p.kind {
                         Kind::Int { min, max } => a
                             .value_parser(clap::value_parser!(i64).range(min..=max))
-                            .value_name("N")
-                            .allow_negative_numbers(min < 0),
+                            .value_name("N"),
                         Kind::Choice(c) => a
                             .value_parser(clap::builder::PossibleValuesParser::new(c))
                             .value_name(value_name(p.key)),
@@ -459,7 +458,22 @@ mod cli {
             };
             cmd = cmd.arg(arg.help(p.flag_help()));
         }
-        cmd
+        negative_values(cmd)
+    }
+
+    /// Lets every option and argument that takes a value, in `cmd` and its subcommands, take
+    /// one that starts with a minus and a digit. Without it clap reads `--period-us -5` as a
+    /// second flag `-5` and says "unexpected argument", where the value's own check names
+    /// the option and the values it allows.
+    pub fn negative_values(cmd: Command) -> Command {
+        cmd.mut_args(|a| {
+            if a.get_action().takes_values() {
+                a.allow_negative_numbers(true)
+            } else {
+                a
+            }
+        })
+        .mut_subcommands(negative_values)
     }
 
     /// `FORMAT` for `log.format`: made once per flag at start-up, kept for the process.
@@ -497,7 +511,7 @@ mod cli {
 }
 
 #[cfg(feature = "clap")]
-pub use cli::{augment, given};
+pub use cli::{augment, given, negative_values};
 
 // ---- Settings more than one program has, defined once. ----
 
@@ -645,5 +659,42 @@ mod tests {
             e.contains("command line") && e.contains("--priority"),
             "{e}"
         );
+    }
+
+    /// A negative value reaches the option's own check (which names it and its range), in
+    /// the flags `augment` adds and in a subcommand's; a switch stays a switch.
+    #[cfg(feature = "clap")]
+    #[test]
+    fn negative_values_reach_their_range_check() {
+        use clap::{error::ErrorKind, Arg, ArgAction, Command};
+        let sub = Command::new("sub").arg(
+            Arg::new("gain")
+                .long("gain")
+                .value_parser(clap::value_parser!(u32).range(1..=9)),
+        );
+        let cmd = || augment(Command::new("t").subcommand(sub.clone()), PARAMS);
+        let e = cmd()
+            .try_get_matches_from(["t", "--priority", "-1"])
+            .unwrap_err();
+        assert_eq!(e.kind(), ErrorKind::ValueValidation, "{e}");
+        let text = e.to_string();
+        assert!(
+            text.contains("--priority") && text.contains("0..=99"),
+            "{text}"
+        );
+        let e = cmd()
+            .try_get_matches_from(["t", "sub", "--gain", "-3"])
+            .unwrap_err();
+        assert_eq!(e.kind(), ErrorKind::ValueValidation, "{e}");
+        assert!(e.to_string().contains("--gain"), "{e}");
+        let m = cmd()
+            .try_get_matches_from(["t", "--priority", "7", "--no-mlock"])
+            .unwrap();
+        assert_eq!(m.get_one::<i64>("priority"), Some(&7));
+        assert!(m.get_flag("lock_memory"));
+        let e = negative_values(cmd().arg(Arg::new("x").long("x").action(ArgAction::SetTrue)))
+            .try_get_matches_from(["t", "--x", "-1"])
+            .unwrap_err();
+        assert_eq!(e.kind(), ErrorKind::UnknownArgument, "{e}");
     }
 }

@@ -1,7 +1,7 @@
 //! `fofpidctl completions`.
 
 use anyhow::Result;
-use clap::{Args as ClapArgs, CommandFactory};
+use clap::Args as ClapArgs;
 use clap_complete::Shell;
 
 /// Print a shell completion script (e.g. `fofpidctl completions bash >
@@ -14,7 +14,7 @@ pub struct Args {
 }
 
 pub fn exec(args: Args) -> Result<()> {
-    let mut cmd = crate::Cli::command();
+    let mut cmd = crate::command();
     clap_complete::generate(args.shell, &mut cmd, "fofpidctl", &mut std::io::stdout());
     Ok(())
 }
