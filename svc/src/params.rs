@@ -462,8 +462,8 @@ mod cli {
     }
 
     /// Lets every option and argument that takes a value, in `cmd` and its subcommands, take
-    /// one that starts with a minus and a digit. Without it clap reads `--period-us -5` as a
-    /// second flag `-5` and says "unexpected argument", where the value's own check names
+    /// one that starts with a minus and a digit. Without it clap reads `--state-periods -3` as a
+    /// second flag `-3` and says "unexpected argument", where the value's own check names
     /// the option and the values it allows.
     pub fn negative_values(cmd: Command) -> Command {
         cmd.mut_args(|a| {
