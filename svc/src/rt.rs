@@ -46,6 +46,15 @@ pub fn lock_memory() -> Result<(), io::Error> {
     check(unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) })
 }
 
+/// Gives thread `tid` of this process (0: the calling thread) SCHED_FIFO `priority` (1-99).
+pub fn set_fifo(tid: i32, priority: i32) -> Result<(), io::Error> {
+    let param = libc::sched_param {
+        sched_priority: priority,
+    };
+    // SAFETY: valid sched_param; pid 0 is the calling thread on Linux.
+    check(unsafe { libc::sched_setscheduler(tid, libc::SCHED_FIFO, &param) })
+}
+
 /// Pins the calling thread to `cpu` and gives it SCHED_FIFO `priority` (0: no priority
 /// change).
 pub fn apply_to_thread(priority: i32, cpu: Option<usize>) -> Applied {
@@ -61,13 +70,7 @@ pub fn apply_to_thread(priority: i32, cpu: Option<usize>) -> Applied {
             ))
         }
     });
-    let fifo = (priority > 0).then(|| {
-        let param = libc::sched_param {
-            sched_priority: priority.clamp(1, 99),
-        };
-        // SAFETY: valid sched_param; pid 0 is the calling thread on Linux.
-        check(unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) })
-    });
+    let fifo = (priority > 0).then(|| set_fifo(0, priority.clamp(1, 99)));
     Applied {
         lock: None,
         fifo,

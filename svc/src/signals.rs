@@ -38,14 +38,10 @@ pub fn raise_for_exit() -> usize {
     if !threads.iter().any(|t| t.is_realtime()) {
         return 0;
     }
-    let param = libc::sched_param {
-        sched_priority: STOPPING_PRIORITY,
-    };
     threads
         .iter()
         .filter(|t| !t.is_realtime())
-        // SAFETY: sched_setscheduler on a thread of this process, with a valid param.
-        .filter(|t| unsafe { libc::sched_setscheduler(t.tid, libc::SCHED_FIFO, &param) } == 0)
+        .filter(|t| crate::rt::set_fifo(t.tid, STOPPING_PRIORITY).is_ok())
         .count()
 }
 
@@ -66,9 +62,7 @@ mod tests {
             let sleeper = std::thread::spawn(move || rx.recv());
             assert_eq!(raise_for_exit(), 0, "no real-time thread: nothing moves");
             assert!(process_threads().iter().all(|t| !t.is_realtime()));
-            let param = libc::sched_param { sched_priority: 10 };
-            // SAFETY: sched_setscheduler on this thread, with a valid param.
-            if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } != 0 {
+            if crate::rt::set_fifo(0, 10).is_err() {
                 println!("SKIP: SCHED_FIFO not allowed here");
                 return;
             }
