@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::lanes::{LaneState, Mask, Real};
 use crate::math;
+use crate::schedule::boundary;
 
 /// Table I: link masses (kg), link lengths (m) and gravity (m/s², along −y).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -51,7 +52,13 @@ impl<R: Real> Trig<R> {
     /// hot spot. The results differ from direct evaluation by a few ulps.
     #[inline(always)]
     fn new(q: &Vector3<R>) -> Self {
-        let [(s1, c1), (s2, c2), (s3, c3)] = math::sin_cos_n([q[0], q[1], q[2]]);
+        Self::of(math::sin_cos_n([q[0], q[1], q[2]]))
+    }
+
+    /// The combinations, from `(sin, cos)` of the three angles.
+    #[inline(always)]
+    fn of(sc: [(R, R); 3]) -> Self {
+        let [(s1, c1), (s2, c2), (s3, c3)] = sc;
         let c12 = c1 * c2 - s1 * s2;
         let s12 = s1 * c2 + c1 * s2;
         Trig {
@@ -279,6 +286,49 @@ impl<R: Real> Dynamics<R> {
         Ldl::of(&g.d).solve(&(tau - g.bias.at(dq)))
     }
 
+    /// One RK4 stage: [`Dynamics::acceleration_at`] the stage's geometry `g`, and
+    /// [`Dynamics::geometry`] at the next stage's angles `x_next` (which need this stage's
+    /// rates, not its acceleration), the same operations on the same values as those two
+    /// calls, in an order that lets them overlap.
+    ///
+    /// The two are independent chains of about the same length: the factorisation's three
+    /// divisions in a row, then the solve; the angles' reduction, the `sin_cos` kernels, then
+    /// `D` and `P + R + G`. One after the other, as LLVM schedules them whatever the source's
+    /// order, the operations waiting on the divisions fill the core's FP scheduler and the
+    /// geometry's ready work waits behind them, so a stage takes about the sum of both. Here
+    /// each step of the factorisation is followed, across a [`boundary`], by a step of the
+    /// geometry that can run while the division waits (on Zen 3 the AVX2 plant stage took
+    /// 0.83× the time; docs/performance.md).
+    #[inline(always)]
+    pub fn stage(
+        &self,
+        g: &Geometry<R>,
+        v: &Vector3<R>,
+        tau: &Vector3<R>,
+        x_next: &Vector3<R>,
+    ) -> (Vector3<R>, Geometry<R>) {
+        let r1 = Ldl::step1(&g.d);
+        let b = tau - g.bias.at(v);
+        boundary();
+        let (big, y, yl) = math::reduce_n([x_next[0], x_next[1], x_next[2]]);
+        boundary();
+        let s2 = Ldl::step2(&g.d, r1);
+        boundary();
+        let sy = math::kernel_sin(y, yl);
+        boundary();
+        let ldl = Ldl::step3(&g.d, r1, s2);
+        boundary();
+        let cy = math::kernel_cos(y, yl);
+        boundary();
+        let acc = ldl.solve(&b);
+        boundary();
+        let t = Trig::of(math::quadrants(big, sy, cy));
+        let d = self.inertia_t(&t);
+        boundary();
+        let bias = self.bias_terms(&t);
+        (acc, Geometry { d, bias })
+    }
+
     /// Inverse dynamics: `D(q) v + P + R + G` (the feedback-linearising torque, SPEC §8).
     #[inline(always)]
     pub fn inverse(&self, q: &Vector3<R>, dq: &Vector3<R>, v: &Vector3<R>) -> Vector3<R> {
@@ -354,17 +404,34 @@ struct Ldl<R: Real> {
 impl<R: Real> Ldl<R> {
     #[inline(always)]
     fn of(a: &Matrix3<R>) -> Self {
-        let one = R::splat(1.0);
-        let zero = R::splat(0.0);
-        let d1 = a[(0, 0)];
-        let r1 = one / d1;
+        let r1 = Self::step1(a);
+        let s2 = Self::step2(a, r1);
+        Self::step3(a, r1, s2)
+    }
+
+    /// The factorisation in the three steps of its division chain, each needing the last
+    /// one's reciprocal ([`Dynamics::stage`] puts other work between them): `r1 = 1/d1`.
+    #[inline(always)]
+    fn step1(a: &Matrix3<R>) -> R {
+        R::splat(1.0) / a[(0, 0)]
+    }
+
+    /// `[l21, l31, d2, r2]`.
+    #[inline(always)]
+    fn step2(a: &Matrix3<R>, r1: R) -> [R; 4] {
         let l21 = a[(1, 0)] * r1;
         let l31 = a[(2, 0)] * r1;
         let d2 = a[(1, 1)] - l21 * a[(1, 0)];
-        let r2 = one / d2;
+        [l21, l31, d2, R::splat(1.0) / d2]
+    }
+
+    #[inline(always)]
+    fn step3(a: &Matrix3<R>, r1: R, [l21, l31, d2, r2]: [R; 4]) -> Self {
+        let zero = R::splat(0.0);
+        let d1 = a[(0, 0)];
         let l32 = (a[(2, 1)] - l31 * a[(1, 0)]) * r2;
         let d3 = a[(2, 2)] - l31 * a[(2, 0)] - l32 * l32 * d2;
-        let r3 = one / d3;
+        let r3 = R::splat(1.0) / d3;
         // Not positive definite (NaN included: the comparisons are false): NaN.
         let pd = d1.gt(zero).and(d2.gt(zero)).and(d3.gt(zero));
         Ldl {

@@ -197,11 +197,10 @@ impl<R: Real> Plant<R> {
         //
         // The model's angle-only part (`Dynamics::geometry`: the sines, D(q), the coefficients
         // of P + R + G) at the next stage's angles needs only this stage's rates, so it is
-        // computed right after this stage's solve, in the same block, rather than at the top
-        // of the next: the out-of-order core then runs the next stage's long `sin_cos` chains
-        // while this stage's factorisation waits on its divisions (the solve first: its
-        // instructions wait longest, and go to the schedulers before the ones that are ready
-        // at once). The same operations on the same values.
+        // computed with this stage's solve rather than at the top of the next, the two
+        // interleaved (`Dynamics::stage`): the out-of-order core then runs the next stage's
+        // long `sin_cos` chains while this stage's factorisation waits on its divisions. The
+        // same operations on the same values.
         let mut g = match self.geometry.take() {
             Some(g) => g,
             None => dynamics.geometry(&q),
@@ -227,9 +226,8 @@ impl<R: Real> Plant<R> {
                 };
                 // The stage's time: t_k + (2j + ⌈s/2⌉)·h/2.
                 let tau = clamped.add_scalar(d[2 * j + s.div_ceil(2)]);
-                kv[s] = dynamics.acceleration_at(&g, &v, &tau);
-                // (After the period's last stage: the next period's first.)
-                g = dynamics.geometry(&x_next);
+                // (After the period's last stage, `g` is the next period's first.)
+                (kv[s], g) = dynamics.stage(&g, &v, &tau, &x_next);
             }
             q = q_next;
             dq += (kv[0] + kv[1] * two + kv[2] * two + kv[3]) * sixth;

@@ -15,6 +15,7 @@ pub mod lanes;
 pub mod math;
 pub mod reference;
 pub mod scenario;
+pub mod schedule;
 
 pub use dynamics::{ArmParams, Dynamics};
 pub use integrator::{Plant, PlantState};

@@ -59,7 +59,7 @@ macro_rules! each {
 /// sin on [−π/4, π/4] of `y + yl` (`yl` the tail of the reduced argument), for each of `N`
 /// arguments.
 #[inline(always)]
-fn kernel_sin<R: Real, const N: usize>(y: [R; N], yl: [R; N]) -> [R; N] {
+pub(crate) fn kernel_sin<R: Real, const N: usize>(y: [R; N], yl: [R; N]) -> [R; N] {
     let s = R::splat;
     let z = each!(|i| y[i] * y[i]);
     let w = each!(|i| z[i] * z[i]);
@@ -70,7 +70,7 @@ fn kernel_sin<R: Real, const N: usize>(y: [R; N], yl: [R; N]) -> [R; N] {
 
 /// cos on [−π/4, π/4] of `y + yl`, for each of `N` arguments.
 #[inline(always)]
-fn kernel_cos<R: Real, const N: usize>(y: [R; N], yl: [R; N]) -> [R; N] {
+pub(crate) fn kernel_cos<R: Real, const N: usize>(y: [R; N], yl: [R; N]) -> [R; N] {
     let s = R::splat;
     let z = each!(|i| y[i] * y[i]);
     let w = each!(|i| z[i] * z[i]);
@@ -94,6 +94,14 @@ pub fn sin_cos<R: Real>(x: R) -> (R, R) {
 /// Each result is [`sin_cos`]'s, bit for bit (the same operations on each angle).
 #[inline(always)]
 pub fn sin_cos_n<R: Real, const N: usize>(x: [R; N]) -> [(R, R); N] {
+    let (big, y, yl) = reduce_n(x);
+    quadrants(big, kernel_sin(y, yl), kernel_cos(y, yl))
+}
+
+/// The first step of [`sin_cos_n`]: each `x` reduced by π/2, as `big` (whose low bits hold the
+/// quadrant) and the reduced argument `y + yl`.
+#[inline(always)]
+pub(crate) fn reduce_n<R: Real, const N: usize>(x: [R; N]) -> ([R; N], [R; N], [R; N]) {
     let s = R::splat;
     let big = each!(|i| x[i] * s(INV_PIO2) + s(MAGIC));
     let n = each!(|i| big[i] - s(MAGIC));
@@ -104,7 +112,16 @@ pub fn sin_cos_n<R: Real, const N: usize>(x: [R; N]) -> [(R, R); N] {
     let w = each!(|i| n[i] * s(PIO2_2T) - ((t[i] - r[i]) - w[i]));
     let y = each!(|i| r[i] - w[i]);
     let yl = each!(|i| (r[i] - y[i]) - w[i]);
-    let (sy, cy) = (kernel_sin(y, yl), kernel_cos(y, yl));
+    (big, y, yl)
+}
+
+/// The last step of [`sin_cos_n`]: `(sin x, cos x)` from the quadrant and the kernels' values.
+#[inline(always)]
+pub(crate) fn quadrants<R: Real, const N: usize>(
+    big: [R; N],
+    sy: [R; N],
+    cy: [R; N],
+) -> [(R, R); N] {
     let mut out = [(R::zero(), R::zero()); N];
     for (i, o) in out.iter_mut().enumerate() {
         let (q1, q2, q3) = (
