@@ -473,7 +473,7 @@ impl<R: Real> Ldl<R> {
 }
 
 /// Solves `D x = b` for symmetric positive definite `D` by the square-root-free Cholesky
-/// factorisation [`Ldl`]. A matrix that is not positive definite gives NaN (per lane).
+/// factorisation (`Ldl`). A matrix that is not positive definite gives NaN (per lane).
 #[inline(always)]
 pub fn cholesky_solve<R: Real>(a: &Matrix3<R>, b: &Vector3<R>) -> Vector3<R> {
     Ldl::of(a).solve(b)

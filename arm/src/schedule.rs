@@ -1,9 +1,11 @@
 //! Instruction order where it decides the speed.
 
-/// A scheduling boundary: no instruction moves across it in the compiled code, so whatever
-/// the source puts before it is issued before whatever comes after. It emits no instruction
-/// (on x86-64 an empty `asm!` with a label operand, which LLVM treats as a block's end; a
-/// no-op elsewhere).
+/// A scheduling boundary: it emits no instruction, but it ends a basic block (on x86-64 an
+/// empty `asm!` with a label operand, which LLVM must treat as a possible jump; a no-op
+/// elsewhere), and LLVM's instruction schedulers reorder only within a block. So the work
+/// the source puts before it is issued ahead of the work that comes after. (An optimisation
+/// that moves an instruction to where its value is used could still carry it across; in the
+/// plant's stage the machine code keeps the source's order, docs/performance.md.)
 ///
 /// For interleaving independent dependency chains: an out-of-order core overlaps two chains
 /// only if both are in its window at once, and LLVM's scheduler, left alone, puts each chain
