@@ -25,6 +25,21 @@ proptest! {
         prop_assert!((ours - theirs).norm() <= 1e-10 * (1.0 + theirs.norm()), "{ours:?} vs {theirs:?}");
     }
 
+    /// `stage` is `acceleration_at` at this stage's geometry and `geometry` at the next
+    /// stage's angles, interleaved: the same bits as the two calls (the geometries compared
+    /// whole through `Debug`, which prints each f64 so that it reads back to its bits).
+    #[test]
+    fn a_stage_is_the_solve_and_the_next_geometry_bit_for_bit(
+        q in arb_q(), v in arb_q(), tau in arb_q(), x in arb_q(), m3 in 0.05..0.2f64,
+    ) {
+        let dy = Dynamics::new(ArmParams::with_m3(m3));
+        let g = dy.geometry(&q);
+        let (acc, next) = dy.stage(&g, &v, &tau, &x);
+        let bits = |a: Vector3<f64>| a.map(f64::to_bits);
+        prop_assert_eq!(bits(acc), bits(dy.acceleration_at(&g, &v, &tau)));
+        prop_assert_eq!(format!("{next:?}"), format!("{:?}", dy.geometry(&x)));
+    }
+
     #[test]
     fn forward_and_inverse_dynamics_agree(q in arb_q(), dq in arb_q(), v in arb_q()) {
         let dy = Dynamics::new(ArmParams::NOMINAL);
