@@ -425,6 +425,7 @@ impl<R: Real> Ldl<R> {
         [l21, l31, d2, R::splat(1.0) / d2]
     }
 
+    /// `l32, d3, r3`: the factorisation.
     #[inline(always)]
     fn step3(a: &Matrix3<R>, r1: R, [l21, l31, d2, r2]: [R; 4]) -> Self {
         let zero = R::splat(0.0);
