@@ -5,7 +5,7 @@
 
 use std::process::ExitCode;
 
-use clap::{CommandFactory, FromArgMatches, Subcommand};
+use clap::{CommandFactory, Subcommand};
 
 mod commands;
 use commands::*;
@@ -82,7 +82,7 @@ pub fn main() -> ExitCode {
     // ignores SIGPIPE by default, which turns a closed pipe into a panic.
     // SAFETY: setting a signal's disposition to its default at start-up, before any thread.
     unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
-    let cli = Cli::from_arg_matches(&command().get_matches()).unwrap_or_else(|e| e.exit());
+    let cli: Cli = svc::params::parse();
     svc::log::init(cli.log_format, &cli.log_level, "fofpidctl");
     let result = match cli.command {
         Command::Run(a) => run::exec(a),

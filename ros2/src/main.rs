@@ -1,6 +1,6 @@
 use std::process::ExitCode;
 
-use clap::{CommandFactory, FromArgMatches, Parser};
+use clap::Parser;
 
 /// fofpid-ros2: the arm and its controller on ROS 2, without a ROS installation.
 ///
@@ -41,9 +41,8 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    // `--every -1` gets --every's range error, not clap's "unexpected argument".
-    let matches = svc::params::negative_values(Args::command()).get_matches();
-    let args = Args::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    // `--every -1` gets an error about --every's value, not clap's "unexpected argument".
+    let args: Args = svc::params::parse();
     if args.topics {
         for t in ros2_bridge::msgs::TYPES {
             println!(

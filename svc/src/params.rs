@@ -476,6 +476,13 @@ mod cli {
         .mut_subcommands(negative_values)
     }
 
+    /// `T::parse()`, with [`negative_values`]: the process's arguments, or clap's message
+    /// and exit status.
+    pub fn parse<T: clap::Parser>() -> T {
+        T::from_arg_matches(&negative_values(T::command()).get_matches())
+            .unwrap_or_else(|e| e.exit())
+    }
+
     /// `FORMAT` for `log.format`: made once per flag at start-up, kept for the process.
     fn value_name(key: &str) -> &'static str {
         let name = key.rsplit('.').next().unwrap_or(key).to_uppercase();
@@ -511,7 +518,7 @@ mod cli {
 }
 
 #[cfg(feature = "clap")]
-pub use cli::{augment, given, negative_values};
+pub use cli::{augment, given, negative_values, parse};
 
 // ---- Settings more than one program has, defined once. ----
 
