@@ -615,3 +615,86 @@ fn speedup_since_times_both_and_refuses_different_results() {
         "{err}"
     );
 }
+
+/// `scripts/targets.sh`: an unknown step is refused, naming the steps; `--dry-run` lists every
+/// step's command, `tests` bringing in the build it is timed after; its `plant` step, on two
+/// small sweeps of the built fofpidctl against itself (`speedup-since.sh`'s settings pass
+/// through), reads the ratio into the table with its verdict (about 1×: not met), and says
+/// that the tune was left out.
+#[test]
+fn targets_tables_each_step_against_its_target() {
+    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let script = || Command::new(repo.join("scripts/targets.sh"));
+    let text = |o: &std::process::Output| {
+        format!(
+            "{}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        )
+    };
+
+    let o = script()
+        .arg("benchmarks")
+        .output()
+        .expect("scripts/targets.sh");
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o)
+            .contains("unknown step 'benchmarks': the steps are build tests ci compare tune plant"),
+        "{}",
+        text(&o)
+    );
+
+    let o = script().args(["--dry-run", "tests"]).output().unwrap();
+    let dry = text(&o);
+    assert!(o.status.success(), "{dry}");
+    let steps: Vec<&str> = dry.lines().filter_map(|l| l.split(':').next()).collect();
+    assert_eq!(steps, ["build", "tests"], "{dry}");
+    let o = script().arg("--dry-run").output().unwrap();
+    let all = text(&o);
+    for cmd in [
+        "cargo build --release",
+        "cargo test --workspace --release",
+        "CI=true .ci/run",
+        "scripts/compare-reference.sh 64",
+        "fofpidctl tune --controller fofpd-fopid",
+        "TUNE=1 scripts/speedup-since.sh",
+    ] {
+        assert!(all.contains(cmd), "no `{cmd}` in {all}");
+    }
+
+    let ctl = e2e_tests::bin_path("fofpidctl");
+    let o = script()
+        .arg("plant")
+        .env("BASE_BIN", &ctl)
+        .env("NEW_BIN", &ctl)
+        .env("ROUNDS", "1")
+        .env("POINTS", "4")
+        .env("PLANT_TUNE", "0")
+        .output()
+        .unwrap();
+    let out = text(&o);
+    assert!(o.status.success(), "{out}");
+    assert!(out.starts_with("CPU: "), "{out}");
+    assert!(out.contains("\n| target | measured | verdict |\n"), "{out}");
+    let sweep = out
+        .lines()
+        .find(|l| l.starts_with("| `--plant` 4-point sweep ≥ 4× against "))
+        .unwrap_or_else(|| panic!("no sweep row: {out}"));
+    let ratio: f64 = sweep
+        .split("| ")
+        .nth(2)
+        .and_then(|m| m.split('×').next())
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("no ratio in {sweep}"));
+    assert!(ratio > 0.0 && ratio < 4.0, "{sweep}");
+    assert!(
+        sweep.contains("the results the same) | not met |"),
+        "{sweep}"
+    );
+    assert!(
+        out.contains("| `--plant` default tune ≥ 4× against ")
+            && out.contains("| left out (PLANT_TUNE=0) | not measured |"),
+        "{out}"
+    );
+}
