@@ -15,8 +15,12 @@
 #   tune     `fofpidctl tune --controller fofpd-fopid` (≤ 60 s wall)
 #   plant    `TUNE=1 scripts/speedup-since.sh`: the --plant sweep and tune against f5b5e30
 #            (≥ 4× each; builds f5b5e30 once, about 10 minutes). PLANT_TUNE=0 leaves out
-#            its tune; its other settings (ROUNDS, POINTS, BASE_BIN, NEW_BIN...) pass through.
+#            its tune.
+# The settings of the scripts it calls pass through: ROUNDS (compare-reference's and
+# speedup-since's rounds), POINTS, CPU, BASE_BIN, NEW_BIN, TUNE_ROUNDS (speedup-since's).
 #
+# Before each step it waits, up to SETTLE_S seconds (0-600, default 120), for the machine to
+# be 90 % idle, and says how idle it was.
 # The fresh clones are of HEAD (committed work only) in a new temporary directory, removed at
 # the end; each step's whole output is kept in a log directory whose path is printed. Nothing
 # here is a timed test: run it on an otherwise idle machine (each step prints the load).
@@ -34,6 +38,9 @@ for s in "${steps[@]}"; do
 done
 want() { [[ " ${steps[*]} " == *" $1 "* ]]; }
 want tests && ! want build && steps=(build "${steps[@]}")
+source scripts/measure.sh
+settle_s=${SETTLE_S:-120}
+in_range SETTLE_S "$settle_s" 0 600
 plant_tune=${PLANT_TUNE:-1}
 [[ $plant_tune == 0 || $plant_tune == 1 ]] || { echo "PLANT_TUNE must be 0 or 1 (got '$plant_tune')" >&2; exit 2; }
 avx512=$(grep -c avx512f /proc/cpuinfo || true)
@@ -58,7 +65,7 @@ logs=$(mktemp -d "${TMPDIR:-/tmp}/fofpid-targets.XXXXXX")
 work=$(mktemp -d "${TMPDIR:-/tmp}/fofpid-targets-clones.XXXXXX")
 trap 'rm -rf "$work"' EXIT
 head=$(git rev-parse --short HEAD)
-[[ -z $(git status --porcelain --untracked-files=no) ]] ||
+! { want build || want ci; } || [[ -z $(git status --porcelain --untracked-files=no) ]] ||
   echo "note: the tree has uncommitted changes; the fresh clones measure HEAD ($head) without them" >&2
 cpu_name=$(grep -m1 '^model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//')
 family=$(grep -m1 '^cpu family' /proc/cpuinfo | cut -d: -f2 | tr -d ' ')
@@ -80,7 +87,27 @@ mmss() { awk -v s="$1" 'BEGIN { printf "%d min %02d s", s / 60, s % 60 }'; }
 le() { awk -v a="$1" -v b="$2" 'BEGIN { exit !(a <= b) }'; }
 ge() { awk -v a="$1" -v b="$2" 'BEGIN { exit !(a >= b) }'; }
 verdict() { if "$@"; then echo met; else echo "not met"; fi; }
-begin() { echo "== $1 (load $(cut -d' ' -f1-3 /proc/loadavg)): ${cmd[$1]}"; }
+# The share of CPU time idle over the next 3 s, in percent (from /proc/stat's first line).
+idle_pct() {
+  local a b
+  read -ra a < <(head -1 /proc/stat)
+  sleep 3
+  read -ra b < <(head -1 /proc/stat)
+  local ta tb
+  ta=$(IFS=+; echo "${a[*]:1}") tb=$(IFS=+; echo "${b[*]:1}")
+  awk -v i=$((b[4] + b[5] - a[4] - a[5])) -v t=$(((tb) - (ta))) \
+    'BEGIN { printf "%d", t ? 100 * i / t : 100 }'
+}
+# Waits, up to SETTLE_S seconds, for the machine to be at least 90 % idle (what the step
+# before left running winds down: a CI run's daemons, a build's last links), then says how
+# idle it was.
+settle() {
+  local t0=$SECONDS idle
+  ((settle_s)) || { echo "not waited for an idle machine (SETTLE_S=0)"; return; }
+  while idle=$(idle_pct) && ((idle < 90 && SECONDS - t0 < settle_s)); do :; done
+  echo "$idle % idle after $((SECONDS - t0)) s of waiting (load $(cut -d' ' -f1-3 /proc/loadavg))"
+}
+begin() { echo "== $1: ${cmd[$1]}; $(settle)"; }
 fail() { row "$1" "failed: see $2" "not measured"; failed=1; }
 tests_of() { grep -E '^test result' "$1" | awk '{p += $4; f += $6} END {printf "%d passed, %d failed", p, f}'; }
 
@@ -141,10 +168,14 @@ if want tune; then
   begin tune
   name="\`tune --controller fofpd-fopid\` ≤ 60 s"
   if cargo build --release -q >"$logs/tune-build.log" 2>&1 &&
-    timed "$logs/tune.log" target/release/fofpidctl tune --controller fofpd-fopid --quiet --out "$work/tune"; then
+    timed "$logs/tune.log" target/release/fofpidctl tune --controller fofpd-fopid --quiet --out "$work/tune.toml"; then
     read -r wall user _ <"$logs/tune.log.time"
-    score=$(sed -n 's/^score = //p' "$work/tune.toml")
-    row "$name" "$wall s wall ($user s user), score $score" "$(verdict le "$wall" 60)"
+    score=$(sed -n 's/^score = //p' "$work/tune.toml" 2>/dev/null)
+    if [[ -n $score ]]; then
+      row "$name" "$wall s wall ($user s user), score $score" "$(verdict le "$wall" 60)"
+    else
+      fail "$name" "$logs/tune.log (no score in its gain file)"
+    fi
   else
     fail "$name" "$logs/tune.log"
   fi

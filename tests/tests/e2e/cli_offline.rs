@@ -616,11 +616,11 @@ fn speedup_since_times_both_and_refuses_different_results() {
     );
 }
 
-/// `scripts/targets.sh`: an unknown step is refused, naming the steps; `--dry-run` lists every
-/// step's command, `tests` bringing in the build it is timed after; its `plant` step, on two
-/// small sweeps of the built fofpidctl against itself (`speedup-since.sh`'s settings pass
-/// through), reads the ratio into the table with its verdict (about 1×: not met), and says
-/// that the tune was left out.
+/// `scripts/targets.sh`: an unknown step and an idle wait out of range are refused, naming
+/// what is allowed; `--dry-run` lists every step's command, `tests` bringing in the build it
+/// is timed after; its `plant` step, on two small sweeps of the built fofpidctl against
+/// itself (`speedup-since.sh`'s settings pass through), reads the ratio into the table with
+/// its verdict (about 1×: not met), and says that the tune was left out.
 #[test]
 fn targets_tables_each_step_against_its_target() {
     let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
@@ -641,6 +641,18 @@ fn targets_tables_each_step_against_its_target() {
     assert!(
         text(&o)
             .contains("unknown step 'benchmarks': the steps are build tests ci compare tune plant"),
+        "{}",
+        text(&o)
+    );
+
+    let o = script()
+        .arg("--dry-run")
+        .env("SETTLE_S", "700")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("SETTLE_S must be an integer from 0 to 600 (got '700')"),
         "{}",
         text(&o)
     );
@@ -671,6 +683,7 @@ fn targets_tables_each_step_against_its_target() {
         .env("ROUNDS", "1")
         .env("POINTS", "4")
         .env("PLANT_TUNE", "0")
+        .env("SETTLE_S", "0")
         .output()
         .unwrap();
     let out = text(&o);
