@@ -12,6 +12,9 @@
 # avx2_x8, portable_x4, avx512_x8. BIN=FILE takes the code from FILE (default
 # target/release/fofpidctl). CPUS="znver1 znver3" by default (first- and third-generation
 # EPYC); any -mcpu llvm-mca knows. Needs llvm-objdump and llvm-mca (Debian's `llvm`).
+# LLVM 14's znver1 model puts every vector add on FP pipe 0 and counts a 256-bit operation
+# as one (Zen 1: adds on pipes 2 and 3, each 256-bit operation two): the script probes the
+# model for both faults and, finding them, prints its znver1 line with that caveat.
 set -euo pipefail
 kernel=${1:-avx2_x4}
 case $kernel in
@@ -59,4 +62,15 @@ for cpu in $cpus; do
         /^Iterations:/ { it = $2 }
         /^Block RThroughput:/ { bound = $3 }
         END { printf "  %-8s %6.1f cycles per evaluation of %d lanes (%.1f a lane; llvm-mca), resource bound %6.1f\n", cpu, cycles / it, lanes, cycles / it / lanes, bound }' "$work/mca.txt"
+    # Said where it is read, if this LLVM's model has the faults LLVM 14's has: four
+    # independent 128-bit adds take 2 cycles on Zen 1 (two adders), four 256-bit multiplies 4
+    # (two 128-bit multipliers, each operation two).
+    if [[ $cpu == znver1 ]]; then
+        probe() { printf "$1 %%${2}1, %%${2}2, %%${2}%d\n" 0 3 4 5 > "$work/probe.s"
+            llvm-mca -mcpu=znver1 -iterations=100 "$work/probe.s" 2> /dev/null | awk '/^Block RThroughput:/ {print $3}'; }
+        faults=""
+        [[ $(probe vaddpd xmm) == 2.0 ]] || faults="every add on one pipe, where Zen 1 adds on two (pipes 2 and 3)"
+        [[ $(probe vmulpd ymm) == 4.0 ]] || faults="${faults:+$faults; }a 256-bit operation as one, where Zen 1 runs two 128-bit ones"
+        [[ -z $faults ]] || echo "  (znver1 as this llvm-mca models it: $faults. The model's figures, not Zen 1's)"
+    fi
 done
