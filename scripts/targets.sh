@@ -26,7 +26,7 @@
 # here is a timed test: run it on an otherwise idle machine (each step prints the load).
 # Exit status: 0 if every step ran (met or not), 1 if one failed, 2 for bad arguments.
 set -uo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/.." || exit 2
 root=$PWD
 all=(build tests ci compare tune plant)
 dry=0
