@@ -4,6 +4,7 @@
 #
 #   scripts/targets.sh [STEP...]      (default: every step, in this order)
 #   scripts/targets.sh --dry-run [STEP...]   (what each step would run)
+#   scripts/targets.sh --help                 (this text)
 #
 # Steps:
 #   build    a fresh clone of HEAD: `cargo build --release` (≤ 4 min), then `fofpidctl demo`
@@ -30,6 +31,10 @@ cd "$(dirname "$0")/.." || exit 2
 root=$PWD
 all=(build tests ci compare tune plant)
 dry=0
+if [[ ${1:-} == -h || ${1:-} == --help ]]; then
+  sed -n '2,/^set -uo pipefail$/p' "$0" | sed '$d; s/^# \{0,1\}//'
+  exit 0
+fi
 if [[ ${1:-} == --dry-run ]]; then dry=1; shift; fi
 steps=("$@")
 ((${#steps[@]})) || steps=("${all[@]}")

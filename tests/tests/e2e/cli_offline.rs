@@ -617,10 +617,11 @@ fn speedup_since_times_both_and_refuses_different_results() {
 }
 
 /// `scripts/targets.sh`: an unknown step and an idle wait out of range are refused, naming
-/// what is allowed; `--dry-run` lists every step's command, `tests` bringing in the build it
-/// is timed after; its `plant` step, on two small sweeps of the built fofpidctl against
-/// itself (`speedup-since.sh`'s settings pass through), reads the ratio into the table with
-/// its verdict (about 1×: not met), and says that the tune was left out.
+/// what is allowed; `--help` prints its usage; `--dry-run` lists every step's command,
+/// `tests` bringing in the build it is timed after; its `plant` step, on two small sweeps of
+/// the built fofpidctl against itself (`speedup-since.sh`'s settings pass through), reads
+/// the ratio into the table with its verdict (about 1×: not met), and says that the tune was
+/// left out.
 #[test]
 fn targets_tables_each_step_against_its_target() {
     let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
@@ -653,6 +654,15 @@ fn targets_tables_each_step_against_its_target() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(
         text(&o).contains("SETTLE_S must be an integer from 0 to 600 (got '700')"),
+        "{}",
+        text(&o)
+    );
+
+    let o = script().arg("--help").output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).starts_with("Issue 17's speed targets on this machine")
+            && text(&o).contains("\nSteps:\n"),
         "{}",
         text(&o)
     );
