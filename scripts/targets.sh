@@ -118,10 +118,11 @@ tests_of() { grep -E '^test result' "$1" | awk '{p += $4; f += $6} END {printf "
 
 if want build; then
   begin build
+  name="clean \`cargo build --release\` ≤ 4 min"
   git clone -q "$root" "$work/first"
   if (cd "$work/first" && timed "$logs/build.log" cargo build --release); then
     read -r wall user _ <"$logs/build.log.time"
-    row "clean \`cargo build --release\` ≤ 4 min" "$(mmss "$wall") ($user s user)" "$(verdict le "$wall" 240)"
+    row "$name" "$(mmss "$wall") ($user s user)" "$(verdict le "$wall" 240)"
     if (cd "$work/first" && timed "$logs/demo.log" target/release/fofpidctl demo); then
       v=$(sed -n 's/.*verdict: \([A-Z_-]*\).*/\1/p' "$logs/demo.log" | tail -1)
       row "the demo after it" "${v:-no verdict}" "$([[ $v == VALID ]] && echo met || echo "not met")"
@@ -129,29 +130,31 @@ if want build; then
       fail "the demo after it" "$logs/demo.log"
     fi
   else
-    fail "clean \`cargo build --release\` ≤ 4 min" "$logs/build.log"
+    fail "$name" "$logs/build.log"
   fi
 fi
 if want tests; then
   begin tests
+  name="\`cargo test --workspace --release\` after it ≤ 4 min"
   if [[ -x $work/first/target/release/fofpidctl ]] &&
     (cd "$work/first" && timed "$logs/tests.log" cargo test --workspace --release); then
     read -r wall _ <"$logs/tests.log.time"
-    row "\`cargo test --workspace --release\` after it ≤ 4 min" "$(mmss "$wall"), $(tests_of "$logs/tests.log")" "$(verdict le "$wall" 240)"
+    row "$name" "$(mmss "$wall"), $(tests_of "$logs/tests.log")" "$(verdict le "$wall" 240)"
   else
-    fail "\`cargo test --workspace --release\` after it ≤ 4 min" "$logs/tests.log"
+    fail "$name" "$logs/tests.log"
   fi
 fi
 rm -rf "$work/first"
 if want ci; then
   begin ci
+  name="fresh-clone \`CI=true .ci/run\` ≤ 10 min"
   git clone -q "$root" "$work/ci"
   if (cd "$work/ci" && timed "$logs/ci.log" env CI=true .ci/run); then
     read -r wall _ <"$logs/ci.log.time"
-    row "fresh-clone \`CI=true .ci/run\` ≤ 10 min" "$(mmss "$wall"), $(tests_of "$logs/ci.log")" "$(verdict le "$wall" 600)"
+    row "$name" "$(mmss "$wall"), $(tests_of "$logs/ci.log")" "$(verdict le "$wall" 600)"
     grep '^\.ci/run:' "$logs/ci.log" | sed 's/^/     /'
   else
-    fail "fresh-clone \`CI=true .ci/run\` ≤ 10 min" "$logs/ci.log"
+    fail "$name" "$logs/ci.log"
   fi
   rm -rf "$work/ci"
 fi
